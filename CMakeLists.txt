@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.25)
+project(wirefit VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(WIREFIT_NATIVE "Optimise for this machine's CPU (-march=native); off for portable packages" OFF)
+option(WIREFIT_BUILD_TESTS "Build the tests" ON)
+option(WIREFIT_BUILD_BENCHMARKS "Build wirefit-bench" ON)
+option(WIREFIT_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# Warnings and options shared by every target of the project (not exported).
+add_library(wirefit_options INTERFACE)
+target_compile_options(wirefit_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                       -Wno-sign-conversion)
+if(WIREFIT_NATIVE)
+  target_compile_options(wirefit_options INTERFACE -march=native)
+endif()
+if(WIREFIT_SANITIZE)
+  target_compile_options(wirefit_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(wirefit_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_subdirectory(common)
+add_subdirectory(sim)
+add_subdirectory(tools)
+
+if(WIREFIT_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,142 @@
+#pragma once
+/// @file
+/// The WFNN Q-learner with advantage learning: one learning core that every
+/// architecture of §5.1-5.3 drives.
+///
+/// | architecture       | calls                                                        |
+/// |--------------------|--------------------------------------------------------------|
+/// | learn              | `learn_act(experience, next action)` (Fig 5.1)                |
+/// | act-learn          | `act`, then `learn_and_think` if the data is valid (Fig 5.2)  |
+/// | act-learn-think    | `act`, `learn`, `think(n)`; `AdaptiveThinks` sizes n (Fig 5.4)|
+/// | act-learn-think-MT | `ThreadedLearner` (Fig 5.5)                                   |
+/// | act-learn-think-C/S| `wirefit::Client` and `wirefit-server` over `ExperienceSink`  |
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "wirefit/common/actor.hpp"
+#include "wirefit/common/experience.hpp"
+#include "wirefit/common/network.hpp"
+#include "wirefit/common/parameters.hpp"
+#include "wirefit/common/replay_buffer.hpp"
+#include "wirefit/common/snapshot.hpp"
+#include "wirefit/common/status.hpp"
+#include "wirefit/common/wire_fitter.hpp"
+
+namespace wirefit {
+
+/// Running totals; nothing a user gives the learner is dropped without a count here.
+struct LearnerCounters {
+  std::uint64_t acts = 0;
+  std::uint64_t explored_acts = 0;
+  std::uint64_t experiences_stored = 0;
+  std::array<std::uint64_t, status_count> rejected{};  ///< experiences refused, by Status
+  std::uint64_t replays = 0;             ///< experiences trained on (Parts 2 and 3)
+  std::uint64_t divergence_resets = 0;   ///< weight resets after detected divergence (§7.6.2)
+
+  std::uint64_t rejected_total() const noexcept {
+    std::uint64_t total = 0;
+    for (auto n : rejected) total += n;
+    return total;
+  }
+};
+
+/// Eq 3.6: r = (1 - gamma) tanh(raw).
+double transform_reward(double raw, double gamma) noexcept;
+
+/// Eq 4.1 (advantage learning):
+///   A_new = (1/k) [r + gamma max_i q_i(x_{t+1})] + (1 - 1/k) max_i q_i(x_t),
+/// where the bracket is r alone for a terminal experience (Fig 3.8 step b).
+/// k = 1 gives the one-step Q-learning target.
+double advantage_target(double reward, bool terminal, double max_next, double max_current,
+                        double gamma, double k) noexcept;
+
+/// Construct the network shape a learner with these sizes uses.
+NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters);
+
+/// The single-threaded learner. Configuration (construction, limits,
+/// restore) may allocate and throw; act, learn and think do neither.
+class Learner {
+ public:
+  /// Throws std::invalid_argument, naming the bad value, when sizes or parameters are invalid.
+  Learner(int state_size, int action_size, const LearnerParameters& parameters = {});
+
+  // ---- Part 1: acting (real-time safe) -----------------------------------
+  /// Greedy action with exploration (Fig 3.7 c-e). Errors leave `action` unchanged.
+  /// A detected divergence resets the weights here (bounded time, no allocation).
+  Status act(std::span<const double> state, std::span<double> action,
+             ActResult* result = nullptr) noexcept;
+  /// Greedy action without exploration; does not feed the divergence monitor.
+  Status greedy(std::span<const double> state, std::span<double> action,
+                ActResult* result = nullptr) noexcept;
+
+  // ---- Storing and learning ---------------------------------------------
+  /// Step 1i: check and store an experience. Invalid or irrelevant experiences
+  /// and any failing the sanity checks are refused, counted by reason, and
+  /// change nothing else. Allocates nothing.
+  Status learn(const ExperienceView& experience) noexcept;
+  /// Parts 2 and 3 (Figs 3.8, 3.9) on `n` experiences drawn uniformly from the
+  /// buffer. Returns how many were replayed (0 when the buffer is empty).
+  int think(int n) noexcept;
+  /// Parts 2 and 3 on one experience given directly (not stored). Checked as `learn`.
+  Status train(const ExperienceView& experience) noexcept;
+  /// act-learn (Fig 5.2): `learn`, then `think(parameters().thinks)` if stored.
+  Status learn_and_think(const ExperienceView& experience) noexcept;
+  /// learn architecture (Fig 5.1): learn from the previous transition, think,
+  /// and return the next action for `experience.next_state` in `next_action`.
+  /// The action is chosen even when the experience is refused.
+  Status learn_act(const ExperienceView& experience, std::span<double> next_action,
+                   ActResult* result = nullptr) noexcept;
+
+  // ---- Analysis ----------------------------------------------------------
+  /// The wires for a state, in the wire layout (fitter().outputs() values).
+  Status wires(std::span<const double> state, std::span<double> out) noexcept;
+  /// Q(x, u) by Eq 3.1.
+  Status q_value(std::span<const double> state, std::span<const double> action,
+                 double* q) noexcept;
+
+  // ---- Divergence and weights -------------------------------------------
+  /// Fresh small random weights; the buffer is kept (§7.6.2). Counted.
+  void reset_weights() noexcept;
+
+  // ---- Snapshots ---------------------------------------------------------
+  /// Weights, shape, parameters and counters.
+  Snapshot snapshot() const;
+  /// Load weights and counters from a snapshot of the same shape; wrong_shape
+  /// otherwise (and nothing changes).
+  SnapshotError restore(const Snapshot& snapshot) noexcept;
+
+  // ---- Accessors ---------------------------------------------------------
+  int state_size() const noexcept { return state_size_; }
+  int action_size() const noexcept { return action_size_; }
+  const LearnerParameters& parameters() const noexcept { return parameters_; }
+  const WireFitter& fitter() const noexcept { return actor_.fitter(); }
+  const Network& network() const noexcept { return network_; }
+  Network& network() noexcept { return network_; }
+  Actor& actor() noexcept { return actor_; }
+  ReplayBuffer& replay() noexcept { return replay_; }
+  const ReplayBuffer& replay() const noexcept { return replay_; }
+  const LearnerCounters& counters() const noexcept { return counters_; }
+
+ private:
+  Status check(const ExperienceView& experience) const noexcept;
+  void train_one(const double* state, const double* action, const double* next_state,
+                 double reward, bool terminal) noexcept;
+  double max_value(const double* outputs) const noexcept;
+
+  int state_size_;
+  int action_size_;
+  LearnerParameters parameters_;
+  Network network_;
+  Actor actor_;
+  ReplayBuffer replay_;
+  Rng weight_rng_;
+  Rng replay_rng_;
+  NetworkWorkspace workspace_;
+  std::vector<double> new_wires_;
+  LearnerCounters counters_;
+};
+
+}  // namespace wirefit

@@ -1,0 +1,90 @@
+#pragma once
+/// @file
+/// The feedforward network of the WFNN (§3.2, §5.5): one hidden layer of tanh
+/// units and tanh outputs, trained by incremental backpropagation with a
+/// per-layer learning rate alpha / sqrt(fan-in) (§4.4.3).
+///
+/// Parameters live in one contiguous vector, in the order (all column-major):
+///   W1 (hidden x inputs), b1 (hidden), W2 (outputs x hidden), b2 (outputs).
+/// That order is the weight block of the snapshot format (proto/SNAPSHOT.md).
+
+#include <cstddef>
+#include <span>
+#include <vector>
+
+#include "wirefit/common/random.hpp"
+
+namespace wirefit {
+
+/// Sizes of the three layers.
+struct NetworkShape {
+  int inputs = 0;
+  int hidden = 0;
+  int outputs = 0;
+
+  /// Number of weights and biases.
+  std::size_t parameter_count() const noexcept {
+    return static_cast<std::size_t>(hidden) * inputs + hidden +
+           static_cast<std::size_t>(outputs) * hidden + outputs;
+  }
+  bool operator==(const NetworkShape&) const = default;
+};
+
+/// Scratch space for one forward (and backward) pass; allocate once, reuse.
+struct NetworkWorkspace {
+  explicit NetworkWorkspace(const NetworkShape& shape)
+      : hidden(static_cast<std::size_t>(shape.hidden)),
+        outputs(static_cast<std::size_t>(shape.outputs)),
+        output_delta(static_cast<std::size_t>(shape.outputs)),
+        hidden_delta(static_cast<std::size_t>(shape.hidden)) {}
+  std::vector<double> hidden;        ///< hidden activations after tanh
+  std::vector<double> outputs;       ///< outputs after tanh
+  std::vector<double> output_delta;  ///< dE/d(output pre-activation)
+  std::vector<double> hidden_delta;  ///< dE/d(hidden pre-activation)
+};
+
+/// A one-hidden-layer tanh network. Forward passes are const and allocate
+/// nothing, so several threads may evaluate one network at once.
+class Network {
+ public:
+  /// Shape must have positive sizes (checked by the learner's parameter validation).
+  explicit Network(const NetworkShape& shape, bool fast_tanh = true);
+
+  const NetworkShape& shape() const noexcept { return shape_; }
+  bool fast_tanh() const noexcept { return fast_tanh_; }
+
+  /// All weights and biases in the documented order.
+  std::span<const double> parameters() const noexcept { return parameters_; }
+  std::span<double> parameters() noexcept { return parameters_; }
+
+  /// Draw every weight uniformly from +-scale / sqrt(fan-in) of its unit.
+  void randomize(Rng& rng, double scale) noexcept;
+
+  /// Forward pass: x has `inputs` values; activations land in `ws.hidden` and
+  /// `ws.outputs`. Real-time safe: no allocation, bounded time.
+  void forward(const double* x, NetworkWorkspace& ws) const noexcept;
+
+  /// One step of incremental backpropagation toward `target` (outputs values)
+  /// on squared error, after `forward(x, ws)` has been called with the same x.
+  /// Layer rates are alpha / sqrt(fan-in): alpha/sqrt(inputs) for W1, b1 and
+  /// alpha/sqrt(hidden) for W2, b2 (§4.4.3; fan-in counts the weights from
+  /// the previous layer). Allocates nothing.
+  void backpropagate(const double* x, const double* target, double alpha,
+                     NetworkWorkspace& ws) noexcept;
+
+  /// Gradient of E = 1/2 |y - target|^2 with respect to every parameter, in
+  /// parameter order, after `forward(x, ws)`. For gradient checks and tools.
+  void gradient(const double* x, const double* target, NetworkWorkspace& ws,
+                std::span<double> gradient_out) const noexcept;
+
+ private:
+  void compute_deltas(const double* target, NetworkWorkspace& ws) const noexcept;
+
+  NetworkShape shape_;
+  bool fast_tanh_;
+  std::vector<double> parameters_;
+  // Offsets of the four blocks in parameters_.
+  std::size_t b1_ = 0, w2_ = 0, b2_ = 0;
+};
+
+}  // namespace wirefit

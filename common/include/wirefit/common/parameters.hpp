@@ -1,0 +1,75 @@
+#pragma once
+/// @file
+/// Every tunable of the learner in one plain struct, with the thesis's
+/// defaults (§4.4: k 0.2, gamma 0.8, alpha 0.25, hidden 10, wires 9,
+/// thinks 200, c 0.01, approximate derivatives).
+
+#include <cstdint>
+#include <string>
+
+namespace wirefit {
+
+/// How the wire fitter obtains dQ/dq and dQ/du (§4.4.8).
+enum class DerivativeMode : std::uint8_t {
+  approximate = 0,              ///< Eq 3.4 and 3.5 for every wire (inexact for the top wire)
+  finite_difference_top = 1,    ///< central differences for the wire with the highest q, Eq 3.4/3.5 for the rest
+  finite_difference_all = 2,    ///< central differences for every wire
+};
+
+/// How exploration perturbs the greedy action in `act`.
+enum class ExplorationKind : std::uint8_t {
+  none = 0,
+  uniform = 1,     ///< with probability p, a uniformly random action instead of the greedy one (§3.4)
+  gaussian = 2,    ///< greedy action plus N(0, sigma^2) noise per component (§6.4.1)
+  sinusoidal = 3,  ///< greedy action plus smoothly varying sinusoids of random amplitude and frequency (§6.7.1)
+};
+
+/// Exploration settings. Amplitudes are in the learner's action units ([-1, 1]).
+struct ExplorationParameters {
+  ExplorationKind kind = ExplorationKind::uniform;
+  double probability = 0.1;        ///< uniform: chance of a random action per act (§3.4: 10%)
+  double sigma = 0.1;              ///< gaussian: standard deviation
+  double amplitude = 0.3;          ///< sinusoidal: largest amplitude
+  double min_period = 10.0;        ///< sinusoidal: shortest period, in acts
+  double max_period = 100.0;       ///< sinusoidal: longest period, in acts
+  double retune_probability = 0.02;///< sinusoidal: chance per act of drawing a new amplitude and frequency
+};
+
+/// Divergence detection (§7.6.2): sustained chosen-action values above a
+/// threshold mean the network diverged; the weights are reset, the
+/// experiences kept.
+struct DivergenceParameters {
+  bool enabled = true;
+  double threshold = 0.5;   ///< chosen-action value above which an act counts as suspicious
+  int window = 30;          ///< consecutive suspicious acts that declare divergence
+};
+
+/// The learner's parameters. `validate` says what is wrong, if anything.
+struct LearnerParameters {
+  // Method (§4.4 defaults).
+  double advantage_k = 0.2;   ///< k of Eq 4.1; 1 gives one-step Q-learning
+  double gamma = 0.8;         ///< discount factor
+  double alpha = 0.25;        ///< global learning rate; each layer uses alpha / sqrt(fan-in) (§4.4.3)
+  int hidden = 10;            ///< hidden tanh units
+  int wires = 9;              ///< wires (action, value pairs)
+  int thinks = 200;           ///< experience replays per action
+  double smoothing = 0.01;    ///< c of Eq 3.1
+  double epsilon = 1e-4;      ///< epsilon of Eq 3.1 (Appendix B)
+  bool reward_transform = true;  ///< r = (1 - gamma) tanh(raw) (Eq 3.6)
+  DerivativeMode derivatives = DerivativeMode::approximate;
+  double init_scale = 0.5;    ///< initial weights uniform in +-init_scale / sqrt(fan-in)
+  bool fast_tanh = true;      ///< rational tanh approximation (§5.5); max abs error below 1e-7
+
+  // Data management.
+  std::uint32_t replay_capacity = 100000;  ///< experiences kept; the oldest are overwritten (counted)
+
+  ExplorationParameters exploration;
+  DivergenceParameters divergence;
+
+  std::uint64_t seed = 1;     ///< seeds weights, exploration and replay sampling
+
+  /// Empty when every field is in range; otherwise a message naming the first bad field.
+  std::string validate() const;
+};
+
+}  // namespace wirefit

@@ -1,0 +1,39 @@
+#pragma once
+/// @file
+/// Sanity checks on state and action vectors (§5.1, §6.7.1): a reading
+/// outside its physical range ("a velocity approaching the speed of light,
+/// backwards") must be ignored by both the learner and the controller.
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "wirefit/common/experience.hpp"
+#include "wirefit/common/status.hpp"
+
+namespace wirefit {
+
+/// Per-component inclusive bounds on a state vector. Empty vectors mean
+/// "finite is enough".
+struct SanityLimits {
+  std::vector<double> lower;
+  std::vector<double> upper;
+
+  /// Empty when the limits are usable for vectors of `size` components.
+  std::string validate(int size) const;
+};
+
+/// ok, wrong_size, not_finite or out_of_limits. Real-time safe.
+Status check_state(std::span<const double> state, int expected_size,
+                   const SanityLimits& limits) noexcept;
+
+/// ok, wrong_size, not_finite or action_out_of_range ([-1, 1]). Real-time safe.
+Status check_action(std::span<const double> action, int expected_size) noexcept;
+
+/// Every check an experience must pass before it is learned from, in order:
+/// invalid_data, irrelevant, then state, action, next state (unless
+/// terminal) and a finite reward. Real-time safe.
+Status check_experience(const ExperienceView& experience, int state_size, int action_size,
+                        const SanityLimits& limits) noexcept;
+
+}  // namespace wirefit

@@ -1,0 +1,135 @@
+#pragma once
+/// @file
+/// act-learn-think-MT (§5.2, Fig 5.5): thinking runs in its own lower-priority
+/// thread; `act` and `learn` never wait for it. The act thread reads weights
+/// through a wait-free mailbox and hands experiences over through a
+/// drop-oldest queue; the think thread owns the learner and the replay buffer.
+///
+/// The experience sink and the weight mailbox are also the seam of the
+/// client/server form: a client replaces the local think thread by a
+/// transport that ships experiences out and writes received weights into
+/// the same mailbox.
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <thread>
+
+#include "wirefit/common/actor.hpp"
+#include "wirefit/common/experience_queue.hpp"
+#include "wirefit/common/learner.hpp"
+#include "wirefit/common/weight_mailbox.hpp"
+
+namespace wirefit {
+
+/// Where the act side sends experiences: the local think thread, or a network
+/// transport. `submit` must be real-time safe.
+class ExperienceSink {
+ public:
+  virtual ~ExperienceSink() = default;
+  /// Hand over a checked experience; never blocks.
+  virtual void submit(const ExperienceView& experience) noexcept = 0;
+};
+
+/// Options of the think thread.
+struct ThreadedOptions {
+  std::size_t queue_capacity = 4096;   ///< experiences waiting for the think thread
+  int think_batch = 20;                ///< replays between checks of the queue
+  int publish_every = 200;             ///< replays between weight publications
+  /// Replays allowed per stored experience (0: think without limit, as
+  /// fast as the thread runs). The simulator sets it to `thinks` so that
+  /// results match the thesis's fixed thinks per action.
+  int thinks_per_experience = 0;
+  bool low_priority = true;            ///< run the think thread at idle priority (SCHED_IDLE)
+};
+
+/// Counters of a threaded learner, readable from any thread.
+struct ThreadedCounters {
+  std::uint64_t acts = 0;
+  std::uint64_t learned = 0;           ///< experiences accepted by `learn`
+  std::array<std::uint64_t, status_count> rejected{};
+  std::uint64_t queue_dropped = 0;     ///< dropped because the queue was full
+  std::uint64_t stored = 0;            ///< in the replay buffer (think side)
+  std::uint64_t replays = 0;
+  std::uint64_t published = 0;         ///< weight sets published by the think thread
+  std::uint64_t swapped_in = 0;        ///< weight sets taken by the act thread
+  std::uint64_t divergence_resets = 0;
+};
+
+class ThreadedLearner {
+ public:
+  /// Throws std::invalid_argument on bad sizes or parameters.
+  ThreadedLearner(int state_size, int action_size, const LearnerParameters& parameters = {},
+                  const ThreadedOptions& options = {});
+  ~ThreadedLearner();
+  ThreadedLearner(const ThreadedLearner&) = delete;
+  ThreadedLearner& operator=(const ThreadedLearner&) = delete;
+
+  /// Start and stop the think thread (Fig 5.5 startThinking). Idempotent.
+  void start();
+  void stop();
+
+  /// Act on the newest published weights. Real-time safe; never waits.
+  Status act(std::span<const double> state, std::span<double> action,
+             ActResult* result = nullptr) noexcept;
+  /// Check and queue an experience. Real-time safe; never waits. Refusals are
+  /// counted by reason; a full queue drops its oldest (counted).
+  Status learn(const ExperienceView& experience) noexcept;
+
+  /// Block until the think thread has done every replay its budget allows
+  /// (thinks_per_experience > 0) and published the result. For simulations
+  /// that want the thesis's fixed thinks per action; never call it in a
+  /// real-time loop. Returns false if the thread is not running.
+  bool wait_until_thought();
+
+  /// Snapshot of the think side's learner (takes the think lock briefly).
+  Snapshot snapshot();
+  /// Load weights into the think side and publish them.
+  SnapshotError restore(const Snapshot& snapshot);
+  /// Load `experience` into the replay buffer directly (passive learning:
+  /// experiences another controller produced, §2.4.2).
+  Status preload(const ExperienceView& experience);
+
+  ThreadedCounters counters() const noexcept;
+  Actor& actor() noexcept { return actor_; }
+  int state_size() const noexcept { return state_size_; }
+  int action_size() const noexcept { return action_size_; }
+
+ private:
+  void think_loop();
+  void drain_queue();
+
+  int state_size_;
+  int action_size_;
+  LearnerParameters parameters_;
+  ThreadedOptions options_;
+  std::mutex learner_mutex_;      // guards learner_ (think thread vs snapshot/restore)
+  std::unique_ptr<Learner> learner_;
+  WeightMailbox mailbox_;
+  Actor actor_;                   // act-thread-owned
+  ExperienceQueue queue_;
+  ExperienceRecord scratch_;      // think-thread-owned
+
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+  std::atomic<bool> reset_requested_{false};
+  std::mutex wake_mutex_;
+  std::condition_variable wake_;
+  std::condition_variable thought_;
+  std::uint64_t unpublished_replays_ = 0;     // think-thread-owned
+  std::atomic<std::uint64_t> unpublished_{0};  // replays not yet in the mailbox
+  std::atomic<std::uint64_t> budget_{0};     // replays allowed so far
+  std::atomic<std::uint64_t> replays_{0};
+  std::atomic<std::uint64_t> stored_{0};
+  std::atomic<std::uint64_t> published_{0};
+  std::atomic<std::uint64_t> acts_{0};
+  std::atomic<std::uint64_t> learned_{0};
+  std::atomic<std::uint64_t> resets_{0};
+  std::array<std::atomic<std::uint64_t>, status_count> rejected_{};
+};
+
+}  // namespace wirefit

@@ -1,0 +1,12 @@
+#include "wirefit/common/byte_io.hpp"
+
+#include <zlib.h>
+
+namespace wirefit {
+
+std::uint32_t crc32_of(std::span<const std::uint8_t> bytes) noexcept {
+  return static_cast<std::uint32_t>(
+      ::crc32(::crc32(0L, Z_NULL, 0), bytes.data(), static_cast<uInt>(bytes.size())));
+}
+
+}  // namespace wirefit

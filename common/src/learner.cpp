@@ -1,0 +1,229 @@
+#include "wirefit/common/learner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace wirefit {
+namespace {
+
+// Independent random streams derived from the one user seed.
+constexpr std::uint64_t kActorStream = 0x243f6a8885a308d3ULL;
+constexpr std::uint64_t kReplayStream = 0x13198a2e03707344ULL;
+// Stack buffers in the wire fitter's finite differences bound the output count.
+constexpr int kMaxOutputs = 1024;
+
+}  // namespace
+
+double transform_reward(double raw, double gamma) noexcept {
+  return (1.0 - gamma) * std::tanh(raw);  // Eq 3.6
+}
+
+double advantage_target(double reward, bool terminal, double max_next, double max_current,
+                        double gamma, double k) noexcept {
+  // Fig 3.8 step b: r + gamma max_i q'_i, or r alone for a terminal experience.
+  const double q_learning = terminal ? reward : reward + gamma * max_next;
+  // Eq 4.1: A_new = (1/k) [q-learning target] + (1 - 1/k) max_i q_i(x_t).
+  return q_learning / k + (1.0 - 1.0 / k) * max_current;
+}
+
+NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters) {
+  return NetworkShape{state_size, parameters.hidden, parameters.wires * (action_size + 1)};
+}
+
+namespace {
+
+const LearnerParameters& validated(int state_size, int action_size,
+                                   const LearnerParameters& parameters) {
+  if (state_size < 1 || state_size > 65536) {
+    throw std::invalid_argument("state size " + std::to_string(state_size) +
+                                " is outside [1, 65536]");
+  }
+  if (action_size < 1 || action_size > 64) {
+    throw std::invalid_argument("action size " + std::to_string(action_size) +
+                                " is outside [1, 64]");
+  }
+  if (const std::string problem = parameters.validate(); !problem.empty()) {
+    throw std::invalid_argument(problem);
+  }
+  if (parameters.wires * (action_size + 1) > kMaxOutputs) {
+    throw std::invalid_argument("wires * (actions + 1) must be at most " +
+                                std::to_string(kMaxOutputs));
+  }
+  return parameters;
+}
+
+}  // namespace
+
+Learner::Learner(int state_size, int action_size, const LearnerParameters& parameters)
+    : state_size_(state_size),
+      action_size_(action_size),
+      parameters_(validated(state_size, action_size, parameters)),
+      network_(learner_shape(state_size, action_size, parameters), parameters.fast_tanh),
+      actor_(state_size, action_size, parameters, parameters.seed ^ kActorStream),
+      replay_(state_size, action_size, parameters.replay_capacity),
+      weight_rng_(parameters.seed),
+      replay_rng_(parameters.seed ^ kReplayStream),
+      workspace_(network_.shape()),
+      new_wires_(static_cast<std::size_t>(network_.shape().outputs)) {
+  network_.randomize(weight_rng_, parameters_.init_scale);
+}
+
+Status Learner::act(std::span<const double> state, std::span<double> action,
+                    ActResult* result) noexcept {
+  ActResult local;
+  const Status s = actor_.act(network_, state, action, &local);
+  if (s != Status::ok) return s;
+  ++counters_.acts;
+  if (local.explored) ++counters_.explored_acts;
+  if (local.diverged) reset_weights();
+  if (result != nullptr) *result = local;
+  return Status::ok;
+}
+
+Status Learner::greedy(std::span<const double> state, std::span<double> action,
+                       ActResult* result) noexcept {
+  return actor_.greedy(network_, state, action, result);
+}
+
+Status Learner::check(const ExperienceView& e) const noexcept {
+  return check_experience(e, state_size_, action_size_, actor_.limits());
+}
+
+Status Learner::learn(const ExperienceView& experience) noexcept {
+  const Status s = check(experience);
+  if (s != Status::ok) {
+    ++counters_.rejected[static_cast<std::size_t>(s)];
+    return s;
+  }
+  replay_.add(experience);
+  ++counters_.experiences_stored;
+  return Status::ok;
+}
+
+double Learner::max_value(const double* outputs) const noexcept {
+  const WireFitter& f = fitter();
+  return outputs[top_wire(f, outputs) * f.stride() + f.actions];
+}
+
+void Learner::train_one(const double* state, const double* action, const double* next_state,
+                        double reward, bool terminal) noexcept {
+  const double r = parameters_.reward_transform ? transform_reward(reward, parameters_.gamma)
+                                                : reward;
+  // Part 2 (Fig 3.8): max_u Q(x_{t+1}, u) = max_i q'_i, from the next state's wires.
+  double max_next = 0.0;
+  if (!terminal) {
+    network_.forward(next_state, workspace_);
+    max_next = max_value(workspace_.outputs.data());
+  }
+  // Part 3 (Fig 3.9): wires for x_t, the target, the moved wires, backpropagation.
+  network_.forward(state, workspace_);
+  const double max_current = max_value(workspace_.outputs.data());
+  const double q_new = advantage_target(r, terminal, max_next, max_current, parameters_.gamma,
+                                        parameters_.advantage_k);
+  wire_fit_update(fitter(), workspace_.outputs.data(), action, q_new, parameters_.derivatives,
+                  new_wires_.data());
+  network_.backpropagate(state, new_wires_.data(), parameters_.alpha, workspace_);
+  ++counters_.replays;
+}
+
+int Learner::think(int n) noexcept {
+  if (replay_.size() == 0 || n <= 0) return 0;
+  for (int i = 0; i < n; ++i) {
+    const StoredExperience e = replay_.sample(replay_rng_);  // Fig 3.8 step a
+    train_one(e.state, e.action, e.next_state, e.reward, e.terminal);
+  }
+  return n;
+}
+
+Status Learner::train(const ExperienceView& experience) noexcept {
+  const Status s = check(experience);
+  if (s != Status::ok) {
+    ++counters_.rejected[static_cast<std::size_t>(s)];
+    return s;
+  }
+  train_one(experience.state.data(), experience.action.data(),
+            experience.terminal ? nullptr : experience.next_state.data(), experience.reward,
+            experience.terminal);
+  return Status::ok;
+}
+
+Status Learner::learn_and_think(const ExperienceView& experience) noexcept {
+  const Status s = learn(experience);
+  if (s == Status::ok) think(parameters_.thinks);
+  return s;
+}
+
+Status Learner::learn_act(const ExperienceView& experience, std::span<double> next_action,
+                          ActResult* result) noexcept {
+  const Status learned = learn_and_think(experience);
+  const Status acted = act(experience.next_state, next_action, result);
+  return learned != Status::ok ? learned : acted;
+}
+
+Status Learner::wires(std::span<const double> state, std::span<double> out) noexcept {
+  if (Status s = check_state(state, state_size_, actor_.limits()); s != Status::ok) return s;
+  if (static_cast<int>(out.size()) != fitter().outputs()) return Status::wrong_size;
+  network_.forward(state.data(), workspace_);
+  std::copy(workspace_.outputs.begin(), workspace_.outputs.end(), out.begin());
+  return Status::ok;
+}
+
+Status Learner::q_value(std::span<const double> state, std::span<const double> action,
+                        double* q) noexcept {
+  if (Status s = check_state(state, state_size_, actor_.limits()); s != Status::ok) return s;
+  if (static_cast<int>(action.size()) != action_size_) return Status::wrong_size;
+  for (double v : action) {
+    if (!std::isfinite(v)) return Status::not_finite;
+  }
+  network_.forward(state.data(), workspace_);
+  *q = wire_fit(fitter(), workspace_.outputs.data(), action.data()).q;
+  return Status::ok;
+}
+
+void Learner::reset_weights() noexcept {
+  network_.randomize(weight_rng_, parameters_.init_scale);
+  actor_.divergence().reset();
+  ++counters_.divergence_resets;
+}
+
+Snapshot Learner::snapshot() const {
+  Snapshot s;
+  s.state_size = static_cast<std::uint32_t>(state_size_);
+  s.action_size = static_cast<std::uint32_t>(action_size_);
+  s.hidden = static_cast<std::uint32_t>(parameters_.hidden);
+  s.wires = static_cast<std::uint32_t>(parameters_.wires);
+  s.advantage_k = parameters_.advantage_k;
+  s.gamma = parameters_.gamma;
+  s.alpha = parameters_.alpha;
+  s.smoothing = parameters_.smoothing;
+  s.epsilon = parameters_.epsilon;
+  s.thinks = static_cast<std::uint32_t>(parameters_.thinks);
+  s.reward_transform = parameters_.reward_transform ? 1 : 0;
+  s.derivatives = static_cast<std::uint8_t>(parameters_.derivatives);
+  s.fast_tanh = parameters_.fast_tanh ? 1 : 0;
+  s.seed = parameters_.seed;
+  s.snapshot_id = counters_.replays;
+  s.experiences = counters_.experiences_stored;
+  s.replays = counters_.replays;
+  s.divergence_resets = counters_.divergence_resets;
+  s.weights.assign(network_.parameters().begin(), network_.parameters().end());
+  return s;
+}
+
+SnapshotError Learner::restore(const Snapshot& s) noexcept {
+  if (s.state_size != static_cast<std::uint32_t>(state_size_) ||
+      s.action_size != static_cast<std::uint32_t>(action_size_) ||
+      s.hidden != static_cast<std::uint32_t>(parameters_.hidden) ||
+      s.wires != static_cast<std::uint32_t>(parameters_.wires)) {
+    return SnapshotError::wrong_shape;
+  }
+  if (s.weights.size() != network_.parameters().size()) return SnapshotError::malformed;
+  std::copy(s.weights.begin(), s.weights.end(), network_.parameters().begin());
+  counters_.experiences_stored = s.experiences;
+  counters_.replays = s.replays;
+  counters_.divergence_resets = s.divergence_resets;
+  return SnapshotError::ok;
+}
+
+}  // namespace wirefit

@@ -1,0 +1,106 @@
+#include "wirefit/common/network.hpp"
+
+#include <Eigen/Core>
+#include <cmath>
+
+#include "wirefit/common/fast_tanh.hpp"
+
+namespace wirefit {
+namespace {
+
+using MatrixMap = Eigen::Map<Eigen::MatrixXd>;
+using ConstMatrixMap = Eigen::Map<const Eigen::MatrixXd>;
+using VectorMap = Eigen::Map<Eigen::VectorXd>;
+using ConstVectorMap = Eigen::Map<const Eigen::VectorXd>;
+
+}  // namespace
+
+Network::Network(const NetworkShape& shape, bool fast_tanh)
+    : shape_(shape), fast_tanh_(fast_tanh), parameters_(shape.parameter_count(), 0.0) {
+  b1_ = static_cast<std::size_t>(shape_.hidden) * shape_.inputs;
+  w2_ = b1_ + shape_.hidden;
+  b2_ = w2_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden;
+}
+
+void Network::randomize(Rng& rng, double scale) noexcept {
+  const double hidden_range = scale / std::sqrt(static_cast<double>(shape_.inputs));
+  const double output_range = scale / std::sqrt(static_cast<double>(shape_.hidden));
+  for (std::size_t i = 0; i < w2_; ++i) parameters_[i] = rng.uniform(-hidden_range, hidden_range);
+  for (std::size_t i = w2_; i < parameters_.size(); ++i) {
+    parameters_[i] = rng.uniform(-output_range, output_range);
+  }
+}
+
+void Network::forward(const double* x, NetworkWorkspace& ws) const noexcept {
+  const double* p = parameters_.data();
+  ConstMatrixMap w1(p, shape_.hidden, shape_.inputs);
+  ConstVectorMap b1(p + b1_, shape_.hidden);
+  ConstMatrixMap w2(p + w2_, shape_.outputs, shape_.hidden);
+  ConstVectorMap b2(p + b2_, shape_.outputs);
+  ConstVectorMap input(x, shape_.inputs);
+  VectorMap hidden(ws.hidden.data(), shape_.hidden);
+  VectorMap out(ws.outputs.data(), shape_.outputs);
+
+  hidden = b1;
+  hidden.noalias() += w1 * input;
+  tanh_inplace(hidden.data(), shape_.hidden, fast_tanh_);
+  out = b2;
+  out.noalias() += w2 * hidden;
+  tanh_inplace(out.data(), shape_.outputs, fast_tanh_);
+}
+
+void Network::compute_deltas(const double* target, NetworkWorkspace& ws) const noexcept {
+  const double* p = parameters_.data();
+  ConstMatrixMap w2(p + w2_, shape_.outputs, shape_.hidden);
+  ConstVectorMap t(target, shape_.outputs);
+  ConstVectorMap y(ws.outputs.data(), shape_.outputs);
+  ConstVectorMap h(ws.hidden.data(), shape_.hidden);
+  VectorMap d2(ws.output_delta.data(), shape_.outputs);
+  VectorMap d1(ws.hidden_delta.data(), shape_.hidden);
+  // dE/dz for tanh units: (y - t) (1 - y^2); back through W2 to the hidden layer.
+  d2 = (y - t).cwiseProduct((1.0 - y.array().square()).matrix());
+  d1.noalias() = w2.transpose() * d2;
+  d1 = d1.cwiseProduct((1.0 - h.array().square()).matrix());
+}
+
+void Network::backpropagate(const double* x, const double* target, double alpha,
+                            NetworkWorkspace& ws) noexcept {
+  compute_deltas(target, ws);
+  double* p = parameters_.data();
+  MatrixMap w1(p, shape_.hidden, shape_.inputs);
+  VectorMap b1(p + b1_, shape_.hidden);
+  MatrixMap w2(p + w2_, shape_.outputs, shape_.hidden);
+  VectorMap b2(p + b2_, shape_.outputs);
+  ConstVectorMap input(x, shape_.inputs);
+  ConstVectorMap h(ws.hidden.data(), shape_.hidden);
+  ConstVectorMap d2(ws.output_delta.data(), shape_.outputs);
+  ConstVectorMap d1(ws.hidden_delta.data(), shape_.hidden);
+
+  // §4.4.3: learning rate per layer is alpha / sqrt(fan-in).
+  const double rate_hidden = alpha / std::sqrt(static_cast<double>(shape_.inputs));
+  const double rate_output = alpha / std::sqrt(static_cast<double>(shape_.hidden));
+  w2.noalias() -= (rate_output * d2) * h.transpose();
+  b2 -= rate_output * d2;
+  w1.noalias() -= (rate_hidden * d1) * input.transpose();
+  b1 -= rate_hidden * d1;
+}
+
+void Network::gradient(const double* x, const double* target, NetworkWorkspace& ws,
+                       std::span<double> gradient_out) const noexcept {
+  compute_deltas(target, ws);
+  double* g = gradient_out.data();
+  MatrixMap gw1(g, shape_.hidden, shape_.inputs);
+  VectorMap gb1(g + b1_, shape_.hidden);
+  MatrixMap gw2(g + w2_, shape_.outputs, shape_.hidden);
+  VectorMap gb2(g + b2_, shape_.outputs);
+  ConstVectorMap input(x, shape_.inputs);
+  ConstVectorMap h(ws.hidden.data(), shape_.hidden);
+  ConstVectorMap d2(ws.output_delta.data(), shape_.outputs);
+  ConstVectorMap d1(ws.hidden_delta.data(), shape_.hidden);
+  gw2.noalias() = d2 * h.transpose();
+  gb2 = d2;
+  gw1.noalias() = d1 * input.transpose();
+  gb1 = d1;
+}
+
+}  // namespace wirefit

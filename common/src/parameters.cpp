@@ -1,0 +1,51 @@
+#include <cmath>
+#include <string>
+
+#include "wirefit/common/parameters.hpp"
+
+namespace wirefit {
+namespace {
+
+std::string range_message(const char* name, double value, const char* range) {
+  return std::string(name) + " = " + std::to_string(value) + " is outside " + range;
+}
+
+}  // namespace
+
+std::string LearnerParameters::validate() const {
+  if (!(advantage_k > 0.0 && advantage_k <= 1.0)) return range_message("k", advantage_k, "(0, 1]");
+  if (!(gamma >= 0.0 && gamma < 1.0)) return range_message("gamma", gamma, "[0, 1)");
+  if (!(alpha > 0.0 && std::isfinite(alpha))) return range_message("alpha", alpha, "(0, inf)");
+  if (hidden < 1 || hidden > 4096) return range_message("hidden", hidden, "[1, 4096]");
+  if (wires < 1 || wires > 256) return range_message("wires", wires, "[1, 256]");
+  if (thinks < 0) return range_message("thinks", thinks, "[0, inf)");
+  if (!(smoothing >= 0.0 && std::isfinite(smoothing))) {
+    return range_message("smoothing", smoothing, "[0, inf)");
+  }
+  if (!(epsilon > 0.0 && std::isfinite(epsilon))) return range_message("epsilon", epsilon, "(0, inf)");
+  if (!(init_scale >= 0.0 && std::isfinite(init_scale))) {
+    return range_message("init_scale", init_scale, "[0, inf)");
+  }
+  if (replay_capacity < 1) return "replay_capacity must be at least 1";
+  if (!(exploration.probability >= 0.0 && exploration.probability <= 1.0)) {
+    return range_message("exploration probability", exploration.probability, "[0, 1]");
+  }
+  if (!(exploration.sigma >= 0.0 && std::isfinite(exploration.sigma))) {
+    return range_message("exploration sigma", exploration.sigma, "[0, inf)");
+  }
+  if (!(exploration.amplitude >= 0.0 && exploration.amplitude <= 2.0)) {
+    return range_message("exploration amplitude", exploration.amplitude, "[0, 2]");
+  }
+  if (!(exploration.min_period >= 2.0 && exploration.max_period >= exploration.min_period &&
+        std::isfinite(exploration.max_period))) {
+    return "exploration periods must satisfy 2 <= min_period <= max_period";
+  }
+  if (!(exploration.retune_probability >= 0.0 && exploration.retune_probability <= 1.0)) {
+    return range_message("exploration retune probability", exploration.retune_probability, "[0, 1]");
+  }
+  if (divergence.window < 1) return range_message("divergence window", divergence.window, "[1, inf)");
+  if (!std::isfinite(divergence.threshold)) return "divergence threshold must be finite";
+  return {};
+}
+
+}  // namespace wirefit

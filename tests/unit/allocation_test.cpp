@@ -1,0 +1,101 @@
+// The real-time path allocates nothing: act (single-threaded and threaded),
+// learn, think, the weight swap and the queue. Global operator new is
+// replaced here to count allocations inside a scope.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+#include "wirefit/common/learner.hpp"
+#include "wirefit/common/threaded_learner.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace wirefit {
+namespace {
+
+/// Counts allocations made by this thread's code while alive.
+class AllocationGuard {
+ public:
+  AllocationGuard() {
+    g_allocations = 0;
+    g_counting = true;
+  }
+  ~AllocationGuard() { g_counting = false; }
+  long count() const { return g_allocations.load(); }
+};
+
+// The counter itself works (so a zero below means something).
+TEST(Allocation, GuardSeesAnAllocation) {
+  AllocationGuard guard;
+  std::vector<double>* volatile p = new std::vector<double>(3);
+  delete p;
+  EXPECT_GE(guard.count(), 1);
+}
+
+TEST(Allocation, LearnerActLearnThinkAllocateNothing) {
+  for (auto kind : {ExplorationKind::uniform, ExplorationKind::gaussian, ExplorationKind::sinusoidal}) {
+    for (auto mode : {DerivativeMode::approximate, DerivativeMode::finite_difference_top}) {
+      LearnerParameters p;
+      p.exploration.kind = kind;
+      p.derivatives = mode;
+      p.divergence.threshold = -2.0;  // also exercise the divergence reset inside act
+      p.divergence.window = 10;
+      Learner l(16, 4, p);
+      std::vector<double> s(16, 0.1), n(16, 0.2), a(4);
+      ActResult r;
+      AllocationGuard guard;
+      for (int i = 0; i < 100; ++i) {
+        ASSERT_EQ(l.act(s, a, &r), Status::ok);
+        ASSERT_EQ(l.learn({s, a, n, -0.5}), Status::ok);
+        l.think(5);
+        ASSERT_EQ(l.learn_and_think({s, a, {}, -1.0, true}), Status::ok);
+      }
+      EXPECT_EQ(guard.count(), 0);
+      EXPECT_GT(l.counters().divergence_resets, 0u);
+    }
+  }
+}
+
+TEST(Allocation, ThreadedActAndLearnAllocateNothing) {
+  ThreadedOptions o;
+  o.low_priority = false;
+  ThreadedLearner l(16, 4, {}, o);
+  l.start();
+  std::vector<double> s(16, 0.1), n(16, 0.2), a(4);
+  {
+    AllocationGuard guard;  // counts every thread, including the think thread
+    // Act and learn until the think thread has replayed and published a few
+    // times (bounded by a deadline), so both threads' steady state is counted.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    for (int i = 0; i < 2000 || (l.counters().swapped_in < 3 &&
+                                 std::chrono::steady_clock::now() < deadline); ++i) {
+      ASSERT_EQ(l.act(s, a), Status::ok);
+      ASSERT_EQ(l.learn({s, a, n, -0.5}), Status::ok);
+    }
+    EXPECT_EQ(guard.count(), 0);
+  }
+  l.stop();
+  EXPECT_GE(l.counters().swapped_in, 3u);
+  EXPECT_GT(l.counters().replays, 0u);
+}
+
+}  // namespace
+}  // namespace wirefit

@@ -1,0 +1,217 @@
+// The learner: targets (Eq 3.6, 4.1), data management (§5.1), exact error
+// codes that change nothing, divergence resets (§7.6.2), determinism.
+#include "wirefit/common/learner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+namespace wirefit {
+namespace {
+
+std::vector<double> weights_of(const Learner& l) {
+  return {l.network().parameters().begin(), l.network().parameters().end()};
+}
+
+// Eq 3.6 on hand numbers.
+TEST(Targets, RewardTransform) {
+  EXPECT_DOUBLE_EQ(transform_reward(0.0, 0.8), 0.0);
+  EXPECT_NEAR(transform_reward(-0.5, 0.8), 0.2 * std::tanh(-0.5), 1e-16);
+  EXPECT_NEAR(transform_reward(-100.0, 0.8), -0.2, 1e-16);
+}
+
+// Eq 4.1 on hand numbers: r = -0.1, gamma = 0.8, max q' = 0.3, max q = -0.2, k = 0.2:
+// (1/0.2)(-0.1 + 0.24) + (1 - 5)(-0.2) = 5 * 0.14 + 0.8 = 1.5.
+TEST(Targets, AdvantageLearningMatchesEquation41) {
+  EXPECT_NEAR(advantage_target(-0.1, false, 0.3, -0.2, 0.8, 0.2), 1.5, 1e-14);
+  // Terminal: (1/k) r + (1 - 1/k) max q = 5 * -0.1 + (-4)(-0.2) = 0.3.
+  EXPECT_NEAR(advantage_target(-0.1, true, 0.3, -0.2, 0.8, 0.2), 0.3, 1e-14);
+}
+
+// k = 1 is one-step Q-learning: r + gamma max q', or r when terminal.
+TEST(Targets, KOneIsOneStepQLearning) {
+  EXPECT_DOUBLE_EQ(advantage_target(-0.1, false, 0.3, -0.2, 0.8, 1.0), -0.1 + 0.8 * 0.3);
+  EXPECT_DOUBLE_EQ(advantage_target(-0.1, true, 0.3, -0.2, 0.8, 1.0), -0.1);
+}
+
+// Bad parameters and sizes are refused at construction with a message naming them.
+TEST(Learner, ConstructionRejectsBadConfiguration) {
+  LearnerParameters p;
+  p.advantage_k = 0.0;
+  try {
+    Learner l(3, 1, p);
+    FAIL() << "k = 0 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("k"), std::string::npos);
+  }
+  EXPECT_THROW(Learner(0, 1), std::invalid_argument);
+  EXPECT_THROW(Learner(3, 0), std::invalid_argument);
+  p = {};
+  p.gamma = 1.0;
+  EXPECT_THROW(Learner(3, 1, p), std::invalid_argument);
+  p = {};
+  p.wires = 300;
+  EXPECT_THROW(Learner(3, 1, p), std::invalid_argument);
+}
+
+// Every bad experience gets its own status, is counted by it, and changes nothing.
+TEST(Learner, BadExperiencesAreRefusedByReasonAndChangeNothing) {
+  Learner l(2, 1);
+  ASSERT_TRUE(l.actor().set_limits({{-5.0, -5.0}, {5.0, 5.0}}).empty());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<double> s = {0.1, 0.2}, a = {0.3}, n = {0.2, 0.1};
+  const std::vector<double> s_nan = {nan, 0.0}, s_inf = {0.0, -inf}, s_far = {0.0, 300000000.0};
+  const std::vector<double> s_short = {0.1}, a_big = {1.5}, a_nan = {nan};
+  const auto before = weights_of(l);
+
+  struct Case {
+    ExperienceView e;
+    Status expected;
+  };
+  const std::vector<Case> cases = {
+      {{s, a, n, 0.0, false, true, false}, Status::invalid_data},
+      {{s, a, n, 0.0, false, false, true}, Status::irrelevant},
+      {{s_short, a, n, 0.0}, Status::wrong_size},
+      {{s, a, s_short, 0.0}, Status::wrong_size},
+      {{s_nan, a, n, 0.0}, Status::not_finite},
+      {{s, a, s_inf, 0.0}, Status::not_finite},
+      {{s_far, a, n, 0.0}, Status::out_of_limits},
+      {{s, a_big, n, 0.0}, Status::action_out_of_range},
+      {{s, a_nan, n, 0.0}, Status::not_finite},
+      {{s, a, n, nan}, Status::not_finite},
+  };
+  for (const auto& c : cases) {
+    EXPECT_EQ(l.learn(c.e), c.expected) << to_string(c.expected);
+    EXPECT_EQ(l.train(c.e), c.expected) << to_string(c.expected);
+  }
+  EXPECT_EQ(l.replay().size(), 0u);
+  EXPECT_EQ(l.counters().experiences_stored, 0u);
+  EXPECT_EQ(l.counters().replays, 0u);
+  EXPECT_EQ(l.counters().rejected_total(), 2 * cases.size());
+  EXPECT_EQ(l.counters().rejected[static_cast<int>(Status::not_finite)], 2u * 4);
+  EXPECT_EQ(l.counters().rejected[static_cast<int>(Status::wrong_size)], 2u * 2);
+  EXPECT_EQ(weights_of(l), before);
+  EXPECT_EQ(l.think(10), 0);  // nothing stored, nothing replayed
+
+  // A terminal experience needs no next state.
+  EXPECT_EQ(l.learn({s, a, {}, -1.0, true}), Status::ok);
+  EXPECT_EQ(l.replay().size(), 1u);
+}
+
+// act refuses bad states with the exact status and leaves the action alone.
+TEST(Learner, ActRefusesBadStatesAndLeavesTheActionUnchanged) {
+  Learner l(2, 2);
+  std::vector<double> action = {0.25, -0.25};
+  const std::vector<double> bad = {std::numeric_limits<double>::quiet_NaN(), 0.0};
+  EXPECT_EQ(l.act(bad, action), Status::not_finite);
+  EXPECT_EQ(l.act(std::vector<double>{0.0}, action), Status::wrong_size);
+  std::vector<double> short_action = {0.0};
+  EXPECT_EQ(l.act(std::vector<double>{0.0, 0.0}, short_action), Status::wrong_size);
+  EXPECT_EQ(action, (std::vector<double>{0.25, -0.25}));
+  EXPECT_EQ(l.counters().acts, 0u);
+  ActResult r;
+  EXPECT_EQ(l.greedy(std::vector<double>{0.1, 0.1}, action, &r), Status::ok);
+  for (double v : action) EXPECT_TRUE(std::isfinite(v) && std::fabs(v) <= 1.0);
+  // The greedy action is the top wire's action.
+  std::vector<double> wires(static_cast<std::size_t>(l.fitter().outputs()));
+  ASSERT_EQ(l.wires(std::vector<double>{0.1, 0.1}, wires), Status::ok);
+  EXPECT_EQ(r.wire, top_wire(l.fitter(), wires.data()));
+  EXPECT_EQ(action[0], wires[static_cast<std::size_t>(r.wire * 3)]);
+  EXPECT_EQ(r.value, wires[static_cast<std::size_t>(r.wire * 3 + 2)]);
+}
+
+// The same seed and the same single-threaded calls give bit-identical weights;
+// another seed does not.
+TEST(Learner, SameSeedGivesIdenticalWeights) {
+  auto run = [](std::uint64_t seed) {
+    LearnerParameters p;
+    p.seed = seed;
+    Learner l(3, 2, p);
+    Rng rng(100);  // the environment's randomness is fixed
+    std::vector<double> s(3), a(2), n(3);
+    for (int step = 0; step < 50; ++step) {
+      for (auto& v : s) v = rng.uniform(-1, 1);
+      for (auto& v : n) v = rng.uniform(-1, 1);
+      EXPECT_EQ(l.act(s, a), Status::ok);
+      EXPECT_EQ(l.learn({s, a, n, -rng.uniform()}), Status::ok);
+      l.think(20);
+    }
+    return weights_of(l);
+  };
+  EXPECT_EQ(run(5), run(5));
+  EXPECT_NE(run(5), run(6));
+}
+
+// One replay changes Q(x_t, u_t) in the direction of the Eq 4.1 target.
+TEST(Learner, TrainMovesQTowardTheTarget) {
+  LearnerParameters p;
+  p.alpha = 0.01;
+  Learner l(2, 1, p);
+  const std::vector<double> s = {0.4, -0.3}, a = {0.2};
+  double q_before = 0.0;
+  ASSERT_EQ(l.q_value(s, a, &q_before), Status::ok);
+  // Terminal with a large negative reward: the target is far below Q.
+  ASSERT_EQ(l.train({s, a, {}, -3.0, true}), Status::ok);
+  double q_after = 0.0;
+  ASSERT_EQ(l.q_value(s, a, &q_after), Status::ok);
+  EXPECT_LT(q_after, q_before);
+  EXPECT_EQ(l.counters().replays, 1u);
+}
+
+// §7.6.2: sustained chosen-action values above the threshold reset the
+// weights, keep the buffer, and are counted.
+TEST(Learner, DivergenceResetsWeightsAndKeepsExperiences) {
+  LearnerParameters p;
+  p.divergence.threshold = -2.0;  // every value is "too high": forces detection
+  p.divergence.window = 5;
+  p.exploration.kind = ExplorationKind::none;
+  Learner l(2, 1, p);
+  const std::vector<double> s = {0.1, 0.2}, a = {0.0};
+  ASSERT_EQ(l.learn({s, a, s, -0.5}), Status::ok);
+  const auto before = weights_of(l);
+  std::vector<double> action(1);
+  for (int i = 0; i < 4; ++i) ASSERT_EQ(l.act(s, action), Status::ok);
+  EXPECT_EQ(weights_of(l), before);
+  ActResult r;
+  ASSERT_EQ(l.act(s, action, &r), Status::ok);
+  EXPECT_TRUE(r.diverged);
+  EXPECT_NE(weights_of(l), before);
+  EXPECT_EQ(l.counters().divergence_resets, 1u);
+  EXPECT_EQ(l.replay().size(), 1u);
+}
+
+// The monitor ignores isolated high values (they "can be expected occasionally").
+TEST(Divergence, OnlySustainedRunsCount) {
+  DivergenceMonitor m({true, 0.5, 3});
+  EXPECT_FALSE(m.observe(0.9));
+  EXPECT_FALSE(m.observe(0.9));
+  EXPECT_FALSE(m.observe(0.1));  // run broken
+  EXPECT_FALSE(m.observe(0.9));
+  EXPECT_FALSE(m.observe(0.9));
+  EXPECT_TRUE(m.observe(0.9));
+  EXPECT_EQ(m.run(), 0);
+}
+
+// The learn architecture (Fig 5.1) learns and returns the next action in one call.
+TEST(Learner, LearnArchitectureStoresThinksAndActs) {
+  LearnerParameters p;
+  p.thinks = 7;
+  Learner l(2, 1, p);
+  const std::vector<double> s = {0.1, 0.2}, a = {0.5}, n = {0.0, 0.3};
+  std::vector<double> next_action = {9.0};
+  EXPECT_EQ(l.learn_act({s, a, n, -0.2}, next_action), Status::ok);
+  EXPECT_EQ(l.counters().replays, 7u);
+  EXPECT_LE(std::fabs(next_action[0]), 1.0);
+  // A refused experience still yields an action, and reports why.
+  next_action[0] = 9.0;
+  EXPECT_EQ(l.learn_act({s, a, n, 0.0, false, true}, next_action), Status::invalid_data);
+  EXPECT_LE(std::fabs(next_action[0]), 1.0);
+  EXPECT_EQ(l.counters().replays, 7u);
+}
+
+}  // namespace
+}  // namespace wirefit
