@@ -27,6 +27,23 @@ double advantage_target(double reward, bool terminal, double max_next, double ma
   return q_learning / k + (1.0 - 1.0 / k) * max_current;
 }
 
+LearnerParameters parameters_of(const Snapshot& s) {
+  LearnerParameters p;
+  p.advantage_k = s.advantage_k;
+  p.gamma = s.gamma;
+  p.alpha = s.alpha;
+  p.hidden = static_cast<int>(s.hidden);
+  p.wires = static_cast<int>(s.wires);
+  p.thinks = static_cast<int>(s.thinks);
+  p.smoothing = s.smoothing;
+  p.epsilon = s.epsilon;
+  p.reward_transform = s.reward_transform != 0;
+  p.derivatives = static_cast<DerivativeMode>(s.derivatives);
+  p.fast_tanh = s.fast_tanh != 0;
+  p.seed = s.seed;
+  return p;
+}
+
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters) {
   return NetworkShape{state_size, parameters.hidden, parameters.wires * (action_size + 1)};
 }

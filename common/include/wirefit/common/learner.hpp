@@ -53,6 +53,10 @@ double transform_reward(double raw, double gamma) noexcept;
 double advantage_target(double reward, bool terminal, double max_next, double max_current,
                         double gamma, double k) noexcept;
 
+/// The parameters a snapshot records, over the defaults for what it does not
+/// (exploration, divergence, replay capacity).
+LearnerParameters parameters_of(const Snapshot& snapshot);
+
 /// Construct the network shape a learner with these sizes uses.
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters);
 

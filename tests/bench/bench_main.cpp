@@ -1,0 +1,227 @@
+// wirefit-bench: think throughput and act latency of the learning core.
+//
+//   wirefit-bench                 Google Benchmark suite (per-stage timings)
+//   wirefit-bench --json          the contract figures as one JSON object:
+//     {"think_per_second":{"boat":…,"hydra4x4":…},
+//      "act_latency_ns":{"boat":{"p50":…,"p99":…},"hydra4x4":{…}}, …}
+//
+// Networks: boat = 7 inputs, 10 hidden, 9 wires, 2 actions (§3.4, §4.4 defaults);
+// hydra4x4 = 16 inputs (angle and velocity of 4 joints, pixel error and
+// velocity of 4 image axes, Fig 7.6), 20 hidden, 9 wires, 4 actions.
+#include <benchmark/benchmark.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "wirefit/common/fast_tanh.hpp"
+#include "wirefit/common/learner.hpp"
+#include "wirefit/common/threaded_learner.hpp"
+
+namespace wirefit {
+namespace {
+
+struct Task {
+  const char* name;
+  int state_size;
+  int action_size;
+  int hidden;
+};
+constexpr Task kBoat{"boat", 7, 2, 10};
+constexpr Task kHydra{"hydra4x4", 16, 4, 20};
+
+std::unique_ptr<Learner> make_learner(const Task& task, std::size_t experiences, bool fast_tanh = true) {
+  LearnerParameters p;
+  p.hidden = task.hidden;
+  p.fast_tanh = fast_tanh;
+  auto l = std::make_unique<Learner>(task.state_size, task.action_size, p);
+  Rng rng(99);
+  std::vector<double> s(task.state_size), a(task.action_size), n(task.state_size);
+  for (std::size_t i = 0; i < experiences; ++i) {
+    for (auto& v : s) v = rng.uniform(-1, 1);
+    for (auto& v : a) v = rng.uniform(-1, 1);
+    for (auto& v : n) v = rng.uniform(-1, 1);
+    l->learn({s, a, n, -rng.uniform(), i % 50 == 0});
+  }
+  return l;
+}
+
+double think_rate(const Task& task, int replays) {
+  auto l = make_learner(task, 10000);
+  l->think(1000);  // warm caches
+  const auto start = std::chrono::steady_clock::now();
+  l->think(replays);
+  const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - start;
+  return replays / elapsed.count();
+}
+
+struct Percentiles {
+  double p50, p99, p999, max;
+};
+
+Percentiles act_latency(const Task& task, int acts) {
+  auto l = make_learner(task, 100);
+  Rng rng(5);
+  std::vector<std::vector<double>> states(1024, std::vector<double>(task.state_size));
+  for (auto& s : states)
+    for (auto& v : s) v = rng.uniform(-1, 1);
+  std::vector<double> a(task.action_size);
+  std::vector<double> ns(static_cast<std::size_t>(acts));
+  for (int i = 0; i < 1000; ++i) l->act(states[i % 1024], a);
+  for (int i = 0; i < acts; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    l->act(states[static_cast<std::size_t>(i) % 1024], a);
+    const auto t1 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(a.data());
+    ns[static_cast<std::size_t>(i)] = std::chrono::duration<double, std::nano>(t1 - t0).count();
+  }
+  std::sort(ns.begin(), ns.end());
+  auto at = [&](double q) { return ns[static_cast<std::size_t>(q * static_cast<double>(ns.size() - 1))]; };
+  return {at(0.5), at(0.99), at(0.999), ns.back()};  // NOLINT
+}
+
+double clock_overhead_ns() {
+  std::vector<double> ns(10001);
+  for (auto& v : ns) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto t1 = std::chrono::steady_clock::now();
+    v = std::chrono::duration<double, std::nano>(t1 - t0).count();
+  }
+  std::sort(ns.begin(), ns.end());
+  return ns[ns.size() / 2];
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// ---- Google Benchmark suite ------------------------------------------------
+
+void BM_Think(benchmark::State& state, Task task, bool fast) {
+  auto l = make_learner(task, 10000, fast);
+  for (auto _ : state) l->think(100);
+  state.SetItemsProcessed(state.iterations() * 100);
+}
+void BM_Act(benchmark::State& state, Task task) {
+  auto l = make_learner(task, 100);
+  std::vector<double> s(task.state_size, 0.1), a(task.action_size);
+  for (auto _ : state) {
+    l->act(s, a);
+    benchmark::DoNotOptimize(a.data());
+  }
+}
+void BM_ThreadedAct(benchmark::State& state, Task task) {
+  ThreadedOptions o;
+  ThreadedLearner l(task.state_size, task.action_size, [&] {
+    LearnerParameters p;
+    p.hidden = task.hidden;
+    return p;
+  }(), o);
+  l.start();
+  std::vector<double> s(task.state_size, 0.1), a(task.action_size);
+  for (auto _ : state) {
+    l.act(s, a);
+    l.learn({s, a, s, -0.1});
+    benchmark::DoNotOptimize(a.data());
+  }
+  l.stop();
+}
+void BM_Forward(benchmark::State& state, Task task) {
+  Network net({task.state_size, task.hidden, 9 * (task.action_size + 1)});
+  Rng rng(1);
+  net.randomize(rng, 0.5);
+  NetworkWorkspace ws(net.shape());
+  std::vector<double> x(task.state_size, 0.2);
+  for (auto _ : state) {
+    net.forward(x.data(), ws);
+    benchmark::DoNotOptimize(ws.outputs.data());
+  }
+}
+void BM_WireFitUpdate(benchmark::State& state, Task task) {
+  const WireFitter f{9, task.action_size, 0.01, 1e-4};
+  std::vector<double> wires(f.outputs()), moved(f.outputs()), u(task.action_size, 0.1);
+  Rng rng(2);
+  for (auto& w : wires) w = rng.uniform(-1, 1);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        wire_fit_update(f, wires.data(), u.data(), -0.1, DerivativeMode::approximate, moved.data()));
+  }
+}
+void BM_Tanh(benchmark::State& state, bool fast) {
+  std::vector<double> v(64);
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = -3.0 + 0.1 * static_cast<double>(i);
+  for (auto _ : state) {
+    std::vector<double> w = v;
+    tanh_inplace(w.data(), static_cast<int>(w.size()), fast);
+    benchmark::DoNotOptimize(w.data());
+  }
+  state.SetItemsProcessed(state.iterations() * 64);
+}
+
+BENCHMARK_CAPTURE(BM_Think, boat_fast_tanh, kBoat, true);
+BENCHMARK_CAPTURE(BM_Think, boat_std_tanh, kBoat, false);
+BENCHMARK_CAPTURE(BM_Think, hydra4x4_fast_tanh, kHydra, true);
+BENCHMARK_CAPTURE(BM_Think, hydra4x4_std_tanh, kHydra, false);
+BENCHMARK_CAPTURE(BM_Act, boat, kBoat);
+BENCHMARK_CAPTURE(BM_Act, hydra4x4, kHydra);
+BENCHMARK_CAPTURE(BM_ThreadedAct, hydra4x4_act_and_learn, kHydra);
+BENCHMARK_CAPTURE(BM_Forward, boat, kBoat);
+BENCHMARK_CAPTURE(BM_Forward, hydra4x4, kHydra);
+BENCHMARK_CAPTURE(BM_WireFitUpdate, boat, kBoat);
+BENCHMARK_CAPTURE(BM_Tanh, fast, true);
+BENCHMARK_CAPTURE(BM_Tanh, std, false);
+
+}  // namespace
+}  // namespace wirefit
+
+int main(int argc, char** argv) {
+  using namespace wirefit;
+  bool json = false;
+  int runs = 5, replays = 2000000, acts = 200000;
+  CLI::App app{"wirefit-bench: think throughput and act latency"};
+  app.allow_extras();  // everything else goes to Google Benchmark
+  app.add_flag("--json", json, "print the contract figures as one JSON object");
+  app.add_option("--runs", runs, "independent runs; the median is reported")->check(CLI::Range(1, 100));
+  app.add_option("--replays", replays, "replays per think-throughput run")->check(CLI::Range(1000, 100000000));
+  app.add_option("--acts", acts, "acts timed per latency run")->check(CLI::Range(1000, 100000000));
+  CLI11_PARSE(app, argc, argv);
+
+  if (!json) {
+    std::vector<char*> rest = {argv[0]};
+    auto extras = app.remaining();
+    for (auto& e : extras) rest.push_back(e.data());
+    int n = static_cast<int>(rest.size());
+    benchmark::Initialize(&n, rest.data());
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+  }
+
+  nlohmann::json out;
+  out["runs"] = runs;
+  out["clock_overhead_ns"] = clock_overhead_ns();
+  for (const Task* task : {&kBoat, &kHydra}) {
+    std::vector<double> rates, p50, p99, p999, worst;
+    for (int r = 0; r < runs; ++r) {
+      rates.push_back(think_rate(*task, replays));
+      const Percentiles p = act_latency(*task, acts);
+      p50.push_back(p.p50);
+      p99.push_back(p.p99);
+      p999.push_back(p.p999);
+      worst.push_back(p.max);
+    }
+    out["think_per_second"][task->name] = median(rates);
+    out["think_per_second_runs"][task->name] = rates;
+    out["act_latency_ns"][task->name] = {{"p50", median(p50)}, {"p99", median(p99)},
+                                         {"p999", median(p999)}, {"max", median(worst)}};
+    out["network"][task->name] = {{"inputs", task->state_size}, {"hidden", task->hidden},
+                                  {"wires", 9}, {"actions", task->action_size}};
+  }
+  std::printf("%s\n", out.dump().c_str());
+  return 0;
+}

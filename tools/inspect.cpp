@@ -1,0 +1,201 @@
+// wirefit-inspect: load a weight snapshot and look at the learned policy and
+// value function (thesis Figs 3.14, 7.19, 7.22).
+//
+//   wirefit-inspect info   SNAPSHOT                         shape, parameters, counters
+//   wirefit-inspect wires  SNAPSHOT --state a,b,…           each wire's action and q
+//   wirefit-inspect q      SNAPSHOT --state … --action …    interpolated Q (Eq 3.1)
+//   wirefit-inspect policy SNAPSHOT --state …               greedy action and its value
+//   wirefit-inspect sweep  SNAPSHOT --state … --component i [--from --to --steps]
+//                                                            policy along one state component (CSV)
+// Every command takes --json. Exit status: 0 ok, 1 bad arguments, 2 unreadable
+// or invalid snapshot, 3 a state or action the network cannot take.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "wirefit/common/learner.hpp"
+
+namespace {
+
+using wirefit::Status;
+
+constexpr int kBadSnapshot = 2;
+constexpr int kBadInput = 3;
+
+std::vector<double> parse_vector(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    std::size_t used = 0;
+    const double x = std::stod(item, &used);
+    if (used != item.size()) throw std::invalid_argument("not a number: '" + item + "'");
+    v.push_back(x);
+  }
+  return v;
+}
+
+std::string join(const std::vector<double>& v) {
+  std::ostringstream os;
+  os.precision(17);
+  for (std::size_t i = 0; i < v.size(); ++i) os << (i ? "," : "") << v[i];
+  return os.str();
+}
+
+int fail_status(const char* what, Status s) {
+  std::fprintf(stderr, "wirefit-inspect: %s refused: %s\n", what, std::string(to_string(s)).c_str());
+  return kBadInput;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"wirefit-inspect: analyse a wirefit weight snapshot"};
+  app.require_subcommand(1);
+  std::string path, state_text, action_text;
+  bool json = false;
+  int component = 0, steps = 21;
+  double from = -1.0, to = 1.0;
+
+  auto add_common = [&](CLI::App* sub, bool needs_state) {
+    sub->add_option("snapshot", path, "snapshot file")->required()->check(CLI::ExistingFile);
+    sub->add_flag("--json", json, "print JSON");
+    if (needs_state) sub->add_option("--state", state_text, "state, comma-separated")->required();
+  };
+  auto* info = app.add_subcommand("info", "shape, parameters and counters");
+  add_common(info, false);
+  auto* wires = app.add_subcommand("wires", "each wire's action and value for a state");
+  add_common(wires, true);
+  auto* q = app.add_subcommand("q", "interpolated Q(x, u)");
+  add_common(q, true);
+  q->add_option("--action", action_text, "action, comma-separated")->required();
+  auto* policy = app.add_subcommand("policy", "greedy action and its value");
+  add_common(policy, true);
+  auto* sweep = app.add_subcommand("sweep", "policy along one state component (CSV)");
+  add_common(sweep, true);
+  sweep->add_option("--component", component, "index of the state component to vary")->required();
+  sweep->add_option("--from", from, "first value");
+  sweep->add_option("--to", to, "last value");
+  sweep->add_option("--steps", steps, "number of points")->check(CLI::Range(2, 100000));
+  CLI11_PARSE(app, argc, argv);
+
+  wirefit::Snapshot snapshot;
+  if (const auto e = wirefit::load_snapshot(path, snapshot); e != wirefit::SnapshotError::ok) {
+    std::fprintf(stderr, "wirefit-inspect: cannot load %s: %s\n", path.c_str(),
+                 std::string(wirefit::to_string(e)).c_str());
+    return kBadSnapshot;
+  }
+  std::unique_ptr<wirefit::Learner> learner;
+  try {
+    learner = std::make_unique<wirefit::Learner>(static_cast<int>(snapshot.state_size),
+                                                 static_cast<int>(snapshot.action_size),
+                                                 wirefit::parameters_of(snapshot));
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "wirefit-inspect: snapshot parameters unusable: %s\n", e.what());
+    return kBadSnapshot;
+  }
+  if (learner->restore(snapshot) != wirefit::SnapshotError::ok) {
+    std::fprintf(stderr, "wirefit-inspect: snapshot does not fit its own shape\n");
+    return kBadSnapshot;
+  }
+
+  if (info->parsed()) {
+    nlohmann::json j = {{"inputs", snapshot.state_size}, {"hidden", snapshot.hidden},
+                        {"wires", snapshot.wires}, {"actions", snapshot.action_size},
+                        {"smoothing", snapshot.smoothing}, {"epsilon", snapshot.epsilon},
+                        {"k", snapshot.advantage_k}, {"gamma", snapshot.gamma},
+                        {"alpha", snapshot.alpha}, {"thinks", snapshot.thinks},
+                        {"reward_transform", snapshot.reward_transform != 0},
+                        {"seed", snapshot.seed}, {"snapshot_id", snapshot.snapshot_id},
+                        {"experiences", snapshot.experiences}, {"replays", snapshot.replays},
+                        {"divergence_resets", snapshot.divergence_resets},
+                        {"weights", snapshot.weights.size()}};
+    if (json) {
+      std::cout << j.dump() << "\n";
+    } else {
+      for (auto& [k, v] : j.items()) std::cout << k << ": " << v << "\n";
+    }
+    return 0;
+  }
+
+  std::vector<double> state, action;
+  try {
+    state = parse_vector(state_text);
+    if (q->parsed()) action = parse_vector(action_text);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "wirefit-inspect: bad vector: %s\n", e.what());
+    return 1;
+  }
+
+  const int actions = learner->action_size();
+  if (wires->parsed()) {
+    std::vector<double> w(static_cast<std::size_t>(learner->fitter().outputs()));
+    if (Status s = learner->wires(state, w); s != Status::ok) return fail_status("state", s);
+    nlohmann::json list = nlohmann::json::array();
+    for (int i = 0; i < learner->fitter().wires; ++i) {
+      const auto* wire = w.data() + i * (actions + 1);
+      list.push_back({{"action", std::vector<double>(wire, wire + actions)}, {"q", wire[actions]}});
+    }
+    if (json) {
+      std::cout << nlohmann::json{{"wires", list}}.dump() << "\n";
+    } else {
+      for (const auto& wire : list) {
+        std::cout << join(wire["action"].get<std::vector<double>>()) << " q=" << wire["q"] << "\n";
+      }
+    }
+    return 0;
+  }
+  if (q->parsed()) {
+    double value = 0.0;
+    if (Status s = learner->q_value(state, action, &value); s != Status::ok) {
+      return fail_status("state or action", s);
+    }
+    if (json) {
+      std::cout << nlohmann::json{{"q", value}}.dump() << "\n";
+    } else {
+      std::cout << nlohmann::json(value).dump() << "\n";
+    }
+    return 0;
+  }
+  if (policy->parsed()) {
+    std::vector<double> a(static_cast<std::size_t>(actions));
+    wirefit::ActResult r;
+    if (Status s = learner->greedy(state, a, &r); s != Status::ok) return fail_status("state", s);
+    if (json) {
+      std::cout << nlohmann::json{{"action", a}, {"value", r.value}, {"wire", r.wire}}.dump() << "\n";
+    } else {
+      std::cout << "action " << join(a) << " value " << nlohmann::json(r.value).dump() << "\n";
+    }
+    return 0;
+  }
+  // sweep
+  if (component < 0 || component >= static_cast<int>(state.size())) {
+    std::fprintf(stderr, "wirefit-inspect: --component %d is outside the state (size %zu)\n",
+                 component, state.size());
+    return 1;
+  }
+  nlohmann::json rows = nlohmann::json::array();
+  if (!json) {
+    std::cout << "x" << component;
+    for (int j = 0; j < actions; ++j) std::cout << ",u" << j;
+    std::cout << ",value\n";
+  }
+  std::vector<double> a(static_cast<std::size_t>(actions));
+  for (int i = 0; i < steps; ++i) {
+    state[static_cast<std::size_t>(component)] = from + (to - from) * i / (steps - 1);
+    wirefit::ActResult r;
+    if (Status s = learner->greedy(state, a, &r); s != Status::ok) return fail_status("state", s);
+    if (json) {
+      rows.push_back({{"x", state[static_cast<std::size_t>(component)]}, {"action", a}, {"value", r.value}});
+    } else {
+      std::cout << join({state[static_cast<std::size_t>(component)]}) << "," << join(a) << ","
+                << nlohmann::json(r.value).dump() << "\n";
+    }
+  }
+  if (json) std::cout << nlohmann::json{{"component", component}, {"points", rows}}.dump() << "\n";
+  return 0;
+}
