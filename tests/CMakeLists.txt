@@ -24,3 +24,13 @@ target_link_libraries(wirefit-alloc-tests PRIVATE wirefit::common GTest::gtest_m
 gtest_discover_tests(wirefit-alloc-tests DISCOVERY_TIMEOUT 60)
 
 add_subdirectory(bench)
+
+add_executable(wirefit-sim-tests sim/boat_test.cpp)
+target_link_libraries(wirefit-sim-tests PRIVATE wirefit::sim GTest::gtest_main wirefit_options)
+gtest_discover_tests(wirefit-sim-tests DISCOVERY_TIMEOUT 60)
+
+# Command-line contracts of the programs (exit codes, JSON keys).
+add_test(NAME cli.sim_and_inspect
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh
+                 $<TARGET_FILE:wirefit-sim> $<TARGET_FILE:wirefit-inspect>)
+set_tests_properties(cli.sim_and_inspect PROPERTIES TIMEOUT 300)

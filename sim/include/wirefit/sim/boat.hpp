@@ -1,0 +1,79 @@
+#pragma once
+/// @file
+/// The boat navigation task (§3.4): a boat with left and right thrusters
+/// steers to a target. Dynamics Eq 3.7 in body-fixed coordinates, Euler
+/// integration with time step 1; reward Eq 3.8 (distance, energy and change
+/// penalties); evaluation protocol of §4.2.
+
+#include <array>
+#include <vector>
+
+#include "wirefit/common/random.hpp"
+#include "wirefit/sim/task.hpp"
+
+namespace wirefit::sim {
+
+/// Full physical state of the boat, world frame for pose, body frame for velocities.
+struct BoatState {
+  double x = 0.0, y = 0.0, heading = 0.0;        // world position and rotation theta
+  double surge = 0.0, sway = 0.0, yaw_rate = 0.0;  // body-frame velocities x', y', theta'
+  double last_a = 0.0, last_b = 0.0;             // previous thrusts a, b (Eq 3.8)
+  double target_x = 1.0, target_y = 0.0;         // world target
+};
+
+/// One Euler step of Eq 3.7 with thrusts A (left) and B (right) in [-1, 1]:
+///   theta'' = 0.1 (A - B) - 0.15 theta',  x'' = 0.1 (A + B) - 0.15 x',  y'' = -0.15 y'.
+/// Positions advance by the current body velocities rotated into the world
+/// frame, then velocities by the accelerations (explicit Euler, time step 1).
+BoatState boat_step(const BoatState& s, double a, double b) noexcept;
+
+/// Eq 3.8: r = -0.5 |target| - 0.5 (A^2 + B^2) - 2 ((A - a)^2 + (B - b)^2).
+double boat_reward(double distance, double a, double b, double last_a, double last_b) noexcept;
+
+/// The task moves its target itself every `steps_per_target` steps (§4.2:
+/// one unit away in a random direction), inside the step, so the step that
+/// moves it reports an irrelevant transition (§5.1).
+class BoatTask final : public Task {
+ public:
+  explicit BoatTask(int steps_per_target = 200) : steps_per_target_(steps_per_target) {}
+
+  /// State (Fig 3.10 plus the previous thrusts): target x', y' in the body
+  /// frame, surge and sway velocity, yaw rate, previous thrusts a, b.
+  static constexpr int kStateSize = 7;
+
+  std::string_view name() const noexcept override { return "boat"; }
+  int state_size() const noexcept override { return kStateSize; }
+  int action_size() const noexcept override { return 2; }
+  double control_period() const noexcept override { return 0.1; }
+  void reset(std::uint64_t seed) override;
+  std::span<const double> state() const noexcept override { return observation_; }
+  StepResult step(std::span<const double> action) override;
+
+  double distance_to_target() const noexcept;
+  /// Distance to the target at the end of the last step, before any target move.
+  double last_distance() const noexcept { return last_distance_; }
+  /// Index of the target the last step was scored against (0 = first).
+  int last_target() const noexcept { return last_target_; }
+  const BoatState& physical() const noexcept { return boat_; }
+
+ private:
+  void new_target();
+  void observe() noexcept;
+  int steps_per_target_;
+  BoatState boat_;
+  std::array<double, kStateSize> observation_{};
+  Rng rng_{1};
+  int target_ = 0;
+  int steps_in_target_ = 0;
+  int last_target_ = 0;
+  double last_distance_ = 1.0;
+};
+
+/// The hand-coded baseline: turn toward the target with yaw-rate damping,
+/// drive forward in proportion to the along-heading distance with surge damping.
+class BoatBaseline final : public Controller {
+ public:
+  void act(const Task& task, std::span<double> action) override;
+};
+
+}  // namespace wirefit::sim

@@ -1,0 +1,38 @@
+#pragma once
+/// @file
+/// The boat's evaluation protocol (§4.2): targets one unit away in a random
+/// direction, 200 steps each, 40 targets; a target's score is the mean
+/// distance to it over its 200 steps; a run's score is the mean over
+/// targets 36 to 40. Random firing scores about 1, the thesis's hand-coded
+/// controller about 0.25.
+
+#include <functional>
+#include <vector>
+
+#include "wirefit/sim/boat.hpp"
+
+namespace wirefit::sim {
+
+struct BoatProtocol {
+  int targets = 40;
+  int steps_per_target = 200;
+  int score_from = 36;  ///< first scored target, 1-based
+  int score_to = 40;    ///< last scored target, 1-based
+};
+
+struct BoatRun {
+  std::vector<double> target_scores;  ///< mean distance per target
+  double score = 0.0;                 ///< mean of the scored targets
+  std::uint64_t invalid = 0, irrelevant = 0;
+};
+
+/// Called after every target with (targets done, targets in all).
+using Progress = std::function<void(int, int)>;
+/// Called after every step with the boat's state (for trajectories).
+using BoatTrace = std::function<void(int target, const BoatState&)>;
+
+BoatRun run_boat_protocol(Controller& controller, const BoatProtocol& protocol,
+                          std::uint64_t seed, const Progress& progress = {},
+                          const BoatTrace& trace = {});
+
+}  // namespace wirefit::sim

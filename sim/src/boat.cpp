@@ -1,0 +1,87 @@
+#include "wirefit/sim/boat.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace wirefit::sim {
+
+BoatState boat_step(const BoatState& s, double a, double b) noexcept {
+  BoatState n = s;
+  // Eq 3.7, time step 1.
+  const double yaw_acceleration = 0.1 * (a - b) - 0.15 * s.yaw_rate;
+  const double surge_acceleration = 0.1 * (a + b) - 0.15 * s.surge;
+  const double sway_acceleration = -0.15 * s.sway;
+  const double c = std::cos(s.heading), si = std::sin(s.heading);
+  n.x = s.x + s.surge * c - s.sway * si;
+  n.y = s.y + s.surge * si + s.sway * c;
+  n.heading = s.heading + s.yaw_rate;
+  n.yaw_rate = s.yaw_rate + yaw_acceleration;
+  n.surge = s.surge + surge_acceleration;
+  n.sway = s.sway + sway_acceleration;
+  n.last_a = a;
+  n.last_b = b;
+  return n;
+}
+
+double boat_reward(double distance, double a, double b, double last_a, double last_b) noexcept {
+  return -0.5 * distance - 0.5 * (a * a + b * b) -
+         2.0 * ((a - last_a) * (a - last_a) + (b - last_b) * (b - last_b));  // Eq 3.8
+}
+
+void BoatTask::reset(std::uint64_t seed) {
+  rng_.reseed(seed);
+  boat_ = BoatState{};
+  target_ = 0;
+  steps_in_target_ = 0;
+  new_target();
+}
+
+void BoatTask::new_target() {
+  // §4.2: "place targets one unit away from the simulated boat in a random direction".
+  const double direction = rng_.uniform(0.0, 2.0 * std::numbers::pi);
+  boat_.target_x = boat_.x + std::cos(direction);
+  boat_.target_y = boat_.y + std::sin(direction);
+  observe();
+}
+
+double BoatTask::distance_to_target() const noexcept {
+  return std::hypot(boat_.target_x - boat_.x, boat_.target_y - boat_.y);
+}
+
+void BoatTask::observe() noexcept {
+  const double dx = boat_.target_x - boat_.x, dy = boat_.target_y - boat_.y;
+  const double c = std::cos(boat_.heading), s = std::sin(boat_.heading);
+  observation_ = {dx * c + dy * s, -dx * s + dy * c, boat_.surge, boat_.sway, boat_.yaw_rate,
+                  boat_.last_a, boat_.last_b};
+}
+
+StepResult BoatTask::step(std::span<const double> action) {
+  const double a = std::clamp(action[0], -1.0, 1.0), b = std::clamp(action[1], -1.0, 1.0);
+  const BoatState before = boat_;
+  boat_ = boat_step(boat_, a, b);
+  observe();
+  StepResult r;
+  last_distance_ = distance_to_target();
+  last_target_ = target_;
+  r.reward = boat_reward(last_distance_, a, b, before.last_a, before.last_b);
+  if (++steps_in_target_ == steps_per_target_) {
+    steps_in_target_ = 0;
+    ++target_;
+    new_target();
+    r.irrelevant = true;  // the state jumped because the target moved (§5.1)
+  }
+  return r;
+}
+
+void BoatBaseline::act(const Task& task, std::span<double> action) {
+  const auto s = task.state();
+  const double bearing = std::atan2(s[1], s[0]);
+  const double distance = std::hypot(s[0], s[1]);
+  const double turn = std::clamp(1.5 * bearing - 4.0 * s[4], -0.5, 0.5);
+  const double forward = std::clamp(0.6 * distance * std::cos(bearing) - 2.0 * s[2], -0.5, 0.5);
+  action[0] = std::clamp(forward + turn, -1.0, 1.0);
+  action[1] = std::clamp(forward - turn, -1.0, 1.0);
+}
+
+}  // namespace wirefit::sim

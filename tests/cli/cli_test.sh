@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Contracts of wirefit-sim and wirefit-inspect (ARCHITECTURE §5): JSON keys,
+# exact exit codes for bad input, and a snapshot written by one program
+# analysed by the other.
+set -euo pipefail
+sim=$1
+inspect=$2
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+expect_code() {  # expected-code command...
+  local want=$1; shift
+  set +e; "$@" >"$dir/out" 2>"$dir/err"; local got=$?; set -e
+  [ "$got" -eq "$want" ] || fail "'$*' exited $got, expected $want: $(cat "$dir/err")"
+}
+json_has() {  # file key...
+  python3 - "$@" <<'PY'
+import json, sys
+doc = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+for key in sys.argv[2:]:
+    if key not in doc: sys.exit(f"missing key {key} in {doc}")
+PY
+}
+
+# A short boat run with output directory and JSON summary.
+"$sim" boat --runs 2 --targets 4 --steps-per-target 50 --thinks 20 --out "$dir/run" --json >"$dir/sim.json"
+json_has "$dir/sim.json" task score_name lower_is_better scores median baseline random
+for f in summary.json run_0.csv run_1.csv run_0.wfs run_1.wfs; do [ -s "$dir/run/$f" ] || fail "missing $f"; done
+[ "$(wc -l <"$dir/run/run_0.csv")" -eq 5 ] || fail "run_0.csv should have a header and 4 targets"
+
+snap="$dir/run/run_0.wfs"
+"$inspect" info "$snap" --json >"$dir/info.json"
+json_has "$dir/info.json" inputs hidden wires actions smoothing
+"$inspect" wires "$snap" --state 1,0,0,0,0,0,0 --json >"$dir/wires.json"
+python3 - "$dir/wires.json" <<'PY'
+import json, sys
+w = json.load(open(sys.argv[1]))["wires"]
+assert len(w) == 9 and all(len(x["action"]) == 2 and -1 <= x["q"] <= 1 for x in w), w
+PY
+"$inspect" q "$snap" --state 1,0,0,0,0,0,0 --action 0.5,0.5 --json >"$dir/q.json"
+json_has "$dir/q.json" q
+"$inspect" policy "$snap" --state 1,0,0,0,0,0,0 --json >"$dir/policy.json"
+json_has "$dir/policy.json" action value
+# The greedy value is the top wire's q (§3.2).
+python3 - "$dir/wires.json" "$dir/policy.json" <<'PY'
+import json, sys
+w = json.load(open(sys.argv[1]))["wires"]; p = json.load(open(sys.argv[2]))
+top = max(w, key=lambda x: x["q"])
+assert top["q"] == p["value"] and top["action"] == p["action"], (top, p)
+PY
+"$inspect" sweep "$snap" --state 1,0,0,0,0,0,0 --component 0 --steps 5 >"$dir/sweep.csv"
+[ "$(wc -l <"$dir/sweep.csv")" -eq 6 ] || fail "sweep should print a header and 5 rows"
+
+# Bad input: exact exit codes, clear messages.
+expect_code 3 "$inspect" policy "$snap" --state 1,0,0
+grep -q wrong_size "$dir/err" || fail "wrong_size not named"
+expect_code 3 "$inspect" policy "$snap" --state nan,0,0,0,0,0,0
+grep -q not_finite "$dir/err" || fail "not_finite not named"
+expect_code 1 "$inspect" policy "$snap" --state 1,x,0
+head -c 100 "$snap" >"$dir/truncated.wfs"
+expect_code 2 "$inspect" info "$dir/truncated.wfs"
+grep -q truncated "$dir/err" || fail "truncated not named"
+printf 'not a snapshot at all, just text' >"$dir/text.wfs"
+expect_code 2 "$inspect" info "$dir/text.wfs"
+grep -q bad_magic "$dir/err" || fail "bad_magic not named"
+expect_code 2 "$sim" nosuchtask
+expect_code 2 "$sim" boat --k 0
+expect_code 2 "$sim" boat --agent udp://127.0.0.1:1
+echo "cli: 1 passed, 0 failed"

@@ -1,0 +1,106 @@
+// The boat plant (§3.4): single Euler steps of Eq 3.7 checked by hand, the
+// reward of Eq 3.8, the state layout, target moves flagged irrelevant, seeding.
+#include "wirefit/sim/boat.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "wirefit/sim/boat_protocol.hpp"
+#include "wirefit/sim/controllers.hpp"
+
+namespace wirefit::sim {
+namespace {
+
+TEST(Boat, OneEulerStepOfEquation37ByHand) {
+  BoatState s;
+  s.heading = std::numbers::pi / 2;  // facing +y
+  s.surge = 0.2;
+  s.sway = 0.1;
+  s.yaw_rate = 0.05;
+  const BoatState n = boat_step(s, 1.0, -0.5);
+  // theta'' = 0.1 (1 + 0.5) - 0.15 * 0.05 = 0.1425; x'' = 0.1 * 0.5 - 0.15 * 0.2 = 0.02; y'' = -0.015.
+  EXPECT_NEAR(n.yaw_rate, 0.05 + 0.1425, 1e-15);
+  EXPECT_NEAR(n.surge, 0.2 + 0.02, 1e-15);
+  EXPECT_NEAR(n.sway, 0.1 - 0.015, 1e-15);
+  // Position moves by the old body velocities rotated by the old heading:
+  // surge along +y, sway along -x.
+  EXPECT_NEAR(n.x, -0.1, 1e-15);
+  EXPECT_NEAR(n.y, 0.2, 1e-15);
+  EXPECT_NEAR(n.heading, std::numbers::pi / 2 + 0.05, 1e-15);
+  EXPECT_EQ(n.last_a, 1.0);
+  EXPECT_EQ(n.last_b, -0.5);
+}
+
+TEST(Boat, RewardIsEquation38) {
+  // -0.5 * 2 - 0.5 (0.25 + 1) - 2 ((0.5 - 0)^2 + (-1 - 0.5)^2) = -1 - 0.625 - 5 = -6.625.
+  EXPECT_DOUBLE_EQ(boat_reward(2.0, 0.5, -1.0, 0.0, 0.5), -6.625);
+  EXPECT_DOUBLE_EQ(boat_reward(0.0, 0.0, 0.0, 0.0, 0.0), 0.0);
+}
+
+TEST(Boat, StateLayoutAndTargetMoves) {
+  BoatTask task(3);
+  task.reset(4);
+  ASSERT_EQ(task.state().size(), 7u);
+  EXPECT_NEAR(std::hypot(task.state()[0], task.state()[1]), 1.0, 1e-12);  // one unit away
+  const std::vector<double> action = {0.3, 0.3};
+  EXPECT_FALSE(task.step(action).irrelevant);
+  EXPECT_EQ(task.state()[5], 0.3);  // previous thrusts are in the state
+  EXPECT_EQ(task.state()[6], 0.3);
+  EXPECT_FALSE(task.step(action).irrelevant);
+  const StepResult third = task.step(action);
+  EXPECT_TRUE(third.irrelevant);  // the target moved inside this step
+  EXPECT_EQ(task.last_target(), 0);
+  EXPECT_NEAR(std::hypot(task.state()[0], task.state()[1]), 1.0, 1e-12);
+  EXPECT_FALSE(task.step(action).irrelevant);
+  EXPECT_EQ(task.last_target(), 1);
+}
+
+TEST(Boat, SameSeedSameTargets) {
+  BoatTask a, b, c;
+  a.reset(7);
+  b.reset(7);
+  c.reset(8);
+  EXPECT_EQ(std::vector<double>(a.state().begin(), a.state().end()),
+            std::vector<double>(b.state().begin(), b.state().end()));
+  EXPECT_NE(a.state()[0], c.state()[0]);
+}
+
+// Protocol bookkeeping: 40 targets x 200 steps, 40 irrelevant transitions,
+// the hand-coded baseline far better than random on the same protocol.
+TEST(BoatProtocol, BaselineBeatsRandomAndBookkeepingAddsUp) {
+  BoatProtocol protocol;
+  BoatBaseline baseline;
+  RandomController random(1);
+  const BoatRun b = run_boat_protocol(baseline, protocol, 1);
+  const BoatRun r = run_boat_protocol(random, protocol, 1);
+  EXPECT_EQ(b.target_scores.size(), 40u);
+  EXPECT_EQ(b.irrelevant, 40u);
+  double tail = 0.0;
+  for (int t = 35; t < 40; ++t) tail += b.target_scores[static_cast<std::size_t>(t)];
+  EXPECT_DOUBLE_EQ(b.score, tail / 5);
+  EXPECT_LT(b.score, 0.25);
+  EXPECT_GT(r.score, 0.9);
+}
+
+// Smoke test of learning on the boat with the thesis defaults, shortened to
+// 20 targets: the learner must beat the random controller by a wide margin.
+TEST(BoatProtocol, LearnerImprovesOnRandom) {
+  BoatProtocol protocol;
+  protocol.targets = 20;
+  protocol.score_from = 16;
+  protocol.score_to = 20;
+  LearnerParameters p;
+  p.seed = 1;
+  LearnerController learner(BoatTask::kStateSize, 2, p);
+  const BoatRun l = run_boat_protocol(learner, protocol, 1);
+  RandomController random(1);
+  const BoatRun r = run_boat_protocol(random, protocol, 1);
+  EXPECT_LT(l.score, 0.8);
+  EXPECT_LT(l.score, 0.5 * r.score);
+  EXPECT_EQ(learner.learner().counters().rejected[static_cast<int>(Status::irrelevant)], 20u);
+}
+
+}  // namespace
+}  // namespace wirefit::sim
