@@ -13,6 +13,20 @@ using ConstMatrixMap = Eigen::Map<const Eigen::MatrixXd>;
 using VectorMap = Eigen::Map<Eigen::VectorXd>;
 using ConstVectorMap = Eigen::Map<const Eigen::VectorXd>;
 
+// The four parameter blocks of a buffer laid out like Network::parameters().
+struct Blocks {
+  MatrixMap w1;
+  VectorMap b1;
+  MatrixMap w2;
+  VectorMap b2;
+};
+
+Blocks blocks_of(double* base, const NetworkShape& shape, std::size_t b1, std::size_t w2,
+                 std::size_t b2) noexcept {
+  return {MatrixMap(base, shape.hidden, shape.inputs), VectorMap(base + b1, shape.hidden),
+          MatrixMap(base + w2, shape.outputs, shape.hidden), VectorMap(base + b2, shape.outputs)};
+}
+
 }  // namespace
 
 Network::Network(const NetworkShape& shape, bool fast_tanh)
@@ -66,11 +80,7 @@ void Network::compute_deltas(const double* target, NetworkWorkspace& ws) const n
 void Network::backpropagate(const double* x, const double* target, double alpha,
                             NetworkWorkspace& ws) noexcept {
   compute_deltas(target, ws);
-  double* p = parameters_.data();
-  MatrixMap w1(p, shape_.hidden, shape_.inputs);
-  VectorMap b1(p + b1_, shape_.hidden);
-  MatrixMap w2(p + w2_, shape_.outputs, shape_.hidden);
-  VectorMap b2(p + b2_, shape_.outputs);
+  Blocks p = blocks_of(parameters_.data(), shape_, b1_, w2_, b2_);
   ConstVectorMap input(x, shape_.inputs);
   ConstVectorMap h(ws.hidden.data(), shape_.hidden);
   ConstVectorMap d2(ws.output_delta.data(), shape_.outputs);
@@ -79,28 +89,24 @@ void Network::backpropagate(const double* x, const double* target, double alpha,
   // §4.4.3: learning rate per layer is alpha / sqrt(fan-in).
   const double rate_hidden = alpha / std::sqrt(static_cast<double>(shape_.inputs));
   const double rate_output = alpha / std::sqrt(static_cast<double>(shape_.hidden));
-  w2.noalias() -= (rate_output * d2) * h.transpose();
-  b2 -= rate_output * d2;
-  w1.noalias() -= (rate_hidden * d1) * input.transpose();
-  b1 -= rate_hidden * d1;
+  p.w2.noalias() -= (rate_output * d2) * h.transpose();
+  p.b2 -= rate_output * d2;
+  p.w1.noalias() -= (rate_hidden * d1) * input.transpose();
+  p.b1 -= rate_hidden * d1;
 }
 
 void Network::gradient(const double* x, const double* target, NetworkWorkspace& ws,
                        std::span<double> gradient_out) const noexcept {
   compute_deltas(target, ws);
-  double* g = gradient_out.data();
-  MatrixMap gw1(g, shape_.hidden, shape_.inputs);
-  VectorMap gb1(g + b1_, shape_.hidden);
-  MatrixMap gw2(g + w2_, shape_.outputs, shape_.hidden);
-  VectorMap gb2(g + b2_, shape_.outputs);
+  Blocks g = blocks_of(gradient_out.data(), shape_, b1_, w2_, b2_);
   ConstVectorMap input(x, shape_.inputs);
   ConstVectorMap h(ws.hidden.data(), shape_.hidden);
   ConstVectorMap d2(ws.output_delta.data(), shape_.outputs);
   ConstVectorMap d1(ws.hidden_delta.data(), shape_.hidden);
-  gw2.noalias() = d2 * h.transpose();
-  gb2 = d2;
-  gw1.noalias() = d1 * input.transpose();
-  gb1 = d1;
+  g.w2.noalias() = d2 * h.transpose();
+  g.b2 = d2;
+  g.w1.noalias() = d1 * input.transpose();
+  g.b1 = d1;
 }
 
 }  // namespace wirefit

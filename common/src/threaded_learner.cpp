@@ -64,10 +64,12 @@ Status ThreadedLearner::learn(const ExperienceView& experience) noexcept {
     rejected_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
     return s;
   }
-  queue_.push(experience);
+  submit(experience);
   learned_.fetch_add(1, std::memory_order_relaxed);
   return Status::ok;
 }
+
+void ThreadedLearner::submit(const ExperienceView& experience) noexcept { queue_.push(experience); }
 
 void ThreadedLearner::drain_queue() {
   while (queue_.pop(scratch_)) {

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
+#include <thread>
 #include <limits>
 
 namespace wirefit {
@@ -76,6 +78,26 @@ TEST(ThreadedLearner, FullQueueDropsOldestAndCounts) {
   for (int i = 0; i < 20; ++i) ASSERT_EQ(l.learn({s, a, s, -0.1}), Status::ok);
   EXPECT_EQ(l.counters().queue_dropped, 12u);
   EXPECT_EQ(l.counters().learned, 20u);
+}
+
+// Passive learning (§2.4.2): experiences another controller produced go
+// straight into the buffer and are learned from before the learner acts.
+TEST(ThreadedLearner, PreloadedExperiencesAreLearnedFrom) {
+  ThreadedOptions o;
+  o.low_priority = false;
+  ThreadedLearner l(2, 1, {}, o);
+  const std::vector<double> s = {0.1, -0.1}, a = {0.3}, bad = {std::nan(""), 0.0};
+  for (int i = 0; i < 20; ++i) ASSERT_EQ(l.preload({s, a, s, -0.1}), Status::ok);
+  EXPECT_EQ(l.preload({bad, a, s, -0.1}), Status::not_finite);
+  EXPECT_EQ(l.counters().stored, 20u);
+  l.start();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (l.counters().replays < 100 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  l.stop();
+  EXPECT_GE(l.counters().replays, 100u);
+  EXPECT_EQ(l.snapshot().experiences, 20u);
 }
 
 }  // namespace

@@ -60,12 +60,14 @@ struct ThreadedCounters {
   std::uint64_t divergence_resets = 0;
 };
 
-class ThreadedLearner {
+/// The local think thread is itself an ExperienceSink: `learn` checks, then
+/// submits; a client/server transport is another sink behind the same checks.
+class ThreadedLearner final : public ExperienceSink {
  public:
   /// Throws std::invalid_argument on bad sizes or parameters.
   ThreadedLearner(int state_size, int action_size, const LearnerParameters& parameters = {},
                   const ThreadedOptions& options = {});
-  ~ThreadedLearner();
+  ~ThreadedLearner() override;
   ThreadedLearner(const ThreadedLearner&) = delete;
   ThreadedLearner& operator=(const ThreadedLearner&) = delete;
 
@@ -79,6 +81,8 @@ class ThreadedLearner {
   /// Check and queue an experience. Real-time safe; never waits. Refusals are
   /// counted by reason; a full queue drops its oldest (counted).
   Status learn(const ExperienceView& experience) noexcept;
+  /// Queue an already checked experience for the think thread. Real-time safe.
+  void submit(const ExperienceView& experience) noexcept override;
 
   /// Block until the think thread has done every replay its budget allows
   /// (thinks_per_experience > 0) and published the result. For simulations
