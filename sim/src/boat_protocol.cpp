@@ -1,5 +1,7 @@
 #include "wirefit/sim/boat_protocol.hpp"
 
+#include <chrono>
+#include <thread>
 #include <vector>
 
 namespace wirefit::sim {
@@ -12,7 +14,11 @@ BoatRun run_boat_protocol(Controller& controller, const BoatProtocol& protocol,
   run.target_scores.assign(static_cast<std::size_t>(protocol.targets), 0.0);
   std::vector<double> state(BoatTask::kStateSize), action(2);
   const int steps = protocol.targets * protocol.steps_per_target;
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(task.control_period()));
+  const auto start = std::chrono::steady_clock::now();
   for (int step = 0; step < steps; ++step) {
+    if (protocol.realtime) std::this_thread::sleep_until(start + step * period);
     // Fig 3.7: measure, act, wait for the tick, measure again, store the experience.
     const auto observed = task.state();
     state.assign(observed.begin(), observed.end());

@@ -109,7 +109,7 @@ int main(int argc, char** argv) {
   }
   boat.score_to = boat.targets;
   boat.score_from = std::max(1, boat.targets - 4);
-  if (realtime) std::fprintf(stderr, "wirefit-sim: --realtime steps the boat every 0.1 s\n");
+  boat.realtime = realtime;
 
   if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
   std::vector<BoatRun> results(static_cast<std::size_t>(runs));
@@ -122,10 +122,7 @@ int main(int argc, char** argv) {
       LearnerParameters run_parameters = p;
       run_parameters.seed = seed + static_cast<std::uint64_t>(i);
       LearnerController learner(BoatTask::kStateSize, 2, run_parameters);
-      auto progress = [&](int, int) {
-        bar.advance();
-        if (realtime) std::this_thread::sleep_for(std::chrono::milliseconds(0));
-      };
+      auto progress = [&](int, int) { bar.advance(); };
       results[static_cast<std::size_t>(i)] =
           run_boat_protocol(learner, boat, run_parameters.seed, progress);
       snapshots[static_cast<std::size_t>(i)] = learner.learner().snapshot();
@@ -140,12 +137,14 @@ int main(int argc, char** argv) {
 
   // The hand-coded and random controllers on the same protocol and seeds.
   std::vector<double> scores, baseline_scores, random_scores;
+  BoatProtocol references = boat;  // the reference controllers need no pacing
+  references.realtime = false;
   for (int i = 0; i < runs; ++i) {
     scores.push_back(results[static_cast<std::size_t>(i)].score);
     BoatBaseline baseline;
-    baseline_scores.push_back(run_boat_protocol(baseline, boat, seed + static_cast<std::uint64_t>(i)).score);
+    baseline_scores.push_back(run_boat_protocol(baseline, references, seed + static_cast<std::uint64_t>(i)).score);
     RandomController random(seed + static_cast<std::uint64_t>(i));
-    random_scores.push_back(run_boat_protocol(random, boat, seed + static_cast<std::uint64_t>(i)).score);
+    random_scores.push_back(run_boat_protocol(random, references, seed + static_cast<std::uint64_t>(i)).score);
   }
 
   nlohmann::json summary = {

@@ -51,6 +51,12 @@ PY
 "$inspect" sweep "$snap" --state 1,0,0,0,0,0,0 --component 0 --steps 5 >"$dir/sweep.csv"
 [ "$(wc -l <"$dir/sweep.csv")" -eq 6 ] || fail "sweep should print a header and 5 rows"
 
+# --realtime paces the boat at its 0.1 s control period: 10 steps take at least 0.9 s.
+t0=$(date +%s%N)
+"$sim" boat --realtime --targets 1 --steps-per-target 10 --thinks 5 >/dev/null
+elapsed_ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+[ "$elapsed_ms" -ge 900 ] || fail "--realtime run took only ${elapsed_ms} ms"
+
 # Bad input: exact exit codes, clear messages.
 expect_code 3 "$inspect" policy "$snap" --state 1,0,0
 grep -q wrong_size "$dir/err" || fail "wrong_size not named"
