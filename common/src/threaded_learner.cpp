@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <chrono>
 
 namespace wirefit {
@@ -19,7 +20,11 @@ ThreadedLearner::ThreadedLearner(int state_size, int action_size,
     : state_size_(state_size),
       action_size_(action_size),
       parameters_(parameters),
-      options_(options),
+      options_([&options] {
+        ThreadedOptions o = options;
+        o.publish_every = std::max(1, o.publish_every);
+        return o;
+      }()),
       learner_(std::make_unique<Learner>(state_size, action_size, parameters)),
       mailbox_(learner_->network()),
       actor_(state_size, action_size, parameters, parameters.seed ^ kActorStream),
@@ -76,7 +81,7 @@ void ThreadedLearner::drain_queue() {
     // Already checked on the act side; the learner checks again against its own limits.
     if (learner_->learn(scratch_.view()) == Status::ok) {
       stored_.fetch_add(1, std::memory_order_relaxed);
-      if (options_.thinks_per_experience > 0) {
+      if (options_.budgeted()) {
         budget_.fetch_add(static_cast<std::uint64_t>(options_.thinks_per_experience),
                           std::memory_order_relaxed);
       }
@@ -97,7 +102,7 @@ void ThreadedLearner::think_loop() {
         since_publish = options_.publish_every;  // publish the reset at once
       }
       int batch = options_.think_batch;
-      if (options_.thinks_per_experience > 0) {
+      if (options_.budgeted()) {
         const std::uint64_t budget = budget_.load(std::memory_order_relaxed);
         const std::uint64_t done = replays_.load(std::memory_order_relaxed);
         batch = budget > done ? static_cast<int>(std::min<std::uint64_t>(budget - done, batch)) : 0;
@@ -109,7 +114,7 @@ void ThreadedLearner::think_loop() {
         worked = true;
       }
       const bool budget_reached =
-          options_.thinks_per_experience > 0 &&
+          options_.budgeted() &&
           replays_.load(std::memory_order_relaxed) >= budget_.load(std::memory_order_relaxed);
       if (since_publish >= static_cast<std::uint64_t>(options_.publish_every) ||
           (budget_reached && since_publish > 0)) {
@@ -129,7 +134,7 @@ void ThreadedLearner::think_loop() {
 }
 
 bool ThreadedLearner::wait_until_thought() {
-  if (options_.thinks_per_experience <= 0) return running_.load();
+  if (!options_.budgeted()) return running_.load();
   std::unique_lock lock(wake_mutex_);
   wake_.notify_all();
   return thought_.wait_for(lock, std::chrono::seconds(60), [this] {

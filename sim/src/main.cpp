@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "wirefit/common/statistics.hpp"
 #include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/controllers.hpp"
 
@@ -29,13 +30,6 @@ using namespace wirefit;
 using namespace wirefit::sim;
 
 constexpr int kUsageError = 2;
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 /// A progress bar on stderr when it is a terminal; silent otherwise.
 class ProgressBar {

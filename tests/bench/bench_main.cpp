@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "wirefit/common/fast_tanh.hpp"
+#include "wirefit/common/statistics.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/threaded_learner.hpp"
 
@@ -93,11 +94,6 @@ double clock_overhead_ns() {
   }
   std::sort(ns.begin(), ns.end());
   return ns[ns.size() / 2];
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
 // ---- Google Benchmark suite ------------------------------------------------

@@ -68,6 +68,27 @@ TEST(ThreadedLearner, BudgetedThinkingMatchesThinksPerExperience) {
   EXPECT_EQ(l.counters().queue_dropped, 0u);
 }
 
+// A budget of 0 thinks per experience means no thinking at all (not "no
+// limit"), and wait_until_thought still returns.
+TEST(ThreadedLearner, ZeroThinksPerExperienceNeverThinks) {
+  ThreadedOptions o;
+  o.thinks_per_experience = 0;
+  o.publish_every = 0;  // taken as 1
+  o.low_priority = false;
+  ThreadedLearner l(2, 1, {}, o);
+  l.start();
+  const std::vector<double> s = {0.1, -0.1}, a = {0.3};
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_EQ(l.learn({s, a, s, -0.1}), Status::ok);
+    ASSERT_TRUE(l.wait_until_thought());
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  l.stop();
+  EXPECT_EQ(l.counters().stored, 5u);
+  EXPECT_EQ(l.counters().replays, 0u);
+  EXPECT_EQ(l.counters().published, 0u);
+}
+
 // A producer far faster than the think thread fills the queue: the oldest are
 // dropped and every experience is accounted for.
 TEST(ThreadedLearner, FullQueueDropsOldestAndCounts) {

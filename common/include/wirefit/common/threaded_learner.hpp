@@ -39,11 +39,15 @@ class ExperienceSink {
 struct ThreadedOptions {
   std::size_t queue_capacity = 4096;   ///< experiences waiting for the think thread
   int think_batch = 20;                ///< replays between checks of the queue
-  int publish_every = 200;             ///< replays between weight publications
-  /// Replays allowed per stored experience (0: think without limit, as
-  /// fast as the thread runs). The simulator sets it to `thinks` so that
-  /// results match the thesis's fixed thinks per action.
-  int thinks_per_experience = 0;
+  int publish_every = 200;             ///< replays between weight publications (at least 1)
+  /// Replays allowed per stored experience; `unlimited_thinks` (the
+  /// default) thinks as fast as the thread runs, 0 never thinks. The
+  /// simulator sets it to `thinks` so that results match the thesis's fixed
+  /// thinks per action.
+  int thinks_per_experience = unlimited_thinks;
+  static constexpr int unlimited_thinks = -1;
+  /// True when thinking is limited to a budget per stored experience.
+  bool budgeted() const noexcept { return thinks_per_experience >= 0; }
   bool low_priority = true;            ///< run the think thread at idle priority (SCHED_IDLE)
 };
 
@@ -85,7 +89,7 @@ class ThreadedLearner final : public ExperienceSink {
   void submit(const ExperienceView& experience) noexcept override;
 
   /// Block until the think thread has done every replay its budget allows
-  /// (thinks_per_experience > 0) and published the result. For simulations
+  /// (when budgeted) and published the result. For simulations
   /// that want the thesis's fixed thinks per action; never call it in a
   /// real-time loop. Returns false if the thread is not running.
   bool wait_until_thought();
