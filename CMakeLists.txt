@@ -34,7 +34,20 @@ if(WIREFIT_SANITIZE)
   target_link_options(wirefit_options INTERFACE -fsanitize=address,undefined)
 endif()
 
+# One library per folder: wirefit_<name>, exported as wirefit::<name>, its
+# public headers in <folder>/include.
+function(wirefit_add_library name)
+  add_library(wirefit_${name} ${ARGN})
+  add_library(wirefit::${name} ALIAS wirefit_${name})
+  set_target_properties(wirefit_${name} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME wirefit-${name})
+  target_include_directories(wirefit_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(wirefit_${name} PRIVATE $<BUILD_INTERFACE:wirefit_options>)
+endfunction()
+
 add_subdirectory(common)
+#PROTO#
 add_subdirectory(sim)
 add_subdirectory(tools)
 

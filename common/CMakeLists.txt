@@ -1,4 +1,4 @@
-add_library(wirefit_common
+wirefit_add_library(common
   src/actor.cpp
   src/byte_io.cpp
   src/experience_queue.cpp
@@ -12,13 +12,8 @@ add_library(wirefit_common
   src/threaded_learner.cpp
   src/wire_fitter.cpp
 )
-add_library(wirefit::common ALIAS wirefit_common)
-set_target_properties(wirefit_common PROPERTIES EXPORT_NAME common OUTPUT_NAME wirefit-common)
-target_include_directories(wirefit_common PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(wirefit_common
   PUBLIC Threads::Threads
-  PRIVATE Eigen3::Eigen ZLIB::ZLIB $<BUILD_INTERFACE:wirefit_options>)
+  PRIVATE Eigen3::Eigen ZLIB::ZLIB)
 # GCC 12 reports false positives inside Eigen's AVX-512 kernels.
 set_source_files_properties(src/network.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")

@@ -7,6 +7,8 @@
 //   wirefit-inspect policy SNAPSHOT --state …               greedy action and its value
 //   wirefit-inspect sweep  SNAPSHOT --state … --component i [--from --to --steps]
 //                                                            policy along one state component (CSV)
+//   wirefit-inspect surface SNAPSHOT --state … [--steps N]  Q over a grid of the first two action
+//                                                            components, the rest 0 (CSV; Fig 3.14)
 // Every command takes --json. Exit status: 0 ok, 1 bad arguments, 2 unreadable
 // or invalid snapshot, 3 a state or action the network cannot take.
 #include <CLI/CLI.hpp>
@@ -81,6 +83,9 @@ int main(int argc, char** argv) {
   sweep->add_option("--from", from, "first value");
   sweep->add_option("--to", to, "last value");
   sweep->add_option("--steps", steps, "number of points")->check(CLI::Range(2, 100000));
+  auto* surface = app.add_subcommand("surface", "Q over a grid of the first two action components (CSV)");
+  add_common(surface, true);
+  surface->add_option("--steps", steps, "grid points per action component")->check(CLI::Range(2, 10000));
   CLI11_PARSE(app, argc, argv);
 
   wirefit::Snapshot snapshot;
@@ -170,6 +175,31 @@ int main(int argc, char** argv) {
     } else {
       std::cout << "action " << join(a) << " value " << nlohmann::json(r.value).dump() << "\n";
     }
+    return 0;
+  }
+  if (surface->parsed()) {
+    // Fig 3.14: the action-values of one state, over the action space.
+    std::vector<double> u(static_cast<std::size_t>(actions), 0.0);
+    const int second = actions > 1 ? steps : 1;
+    nlohmann::json rows = nlohmann::json::array();
+    if (!json) std::cout << (actions > 1 ? "u0,u1,q\n" : "u0,q\n");
+    for (int i = 0; i < steps; ++i) {
+      for (int j = 0; j < second; ++j) {
+        u[0] = -1.0 + 2.0 * i / (steps - 1);
+        if (actions > 1) u[1] = -1.0 + 2.0 * j / (steps - 1);
+        double value = 0.0;
+        if (Status s = learner->q_value(state, u, &value); s != Status::ok) {
+          return fail_status("state", s);
+        }
+        if (json) {
+          rows.push_back({{"action", u}, {"q", value}});
+        } else {
+          std::cout << join(std::vector<double>(u.begin(), u.begin() + std::min(actions, 2))) << ","
+                    << nlohmann::json(value).dump() << "\n";
+        }
+      }
+    }
+    if (json) std::cout << nlohmann::json{{"points", rows}}.dump() << "\n";
     return 0;
   }
   // sweep

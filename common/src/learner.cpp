@@ -82,7 +82,8 @@ Learner::Learner(int state_size, int action_size, const LearnerParameters& param
       weight_rng_(parameters.seed),
       replay_rng_(parameters.seed ^ kReplayStream),
       workspace_(network_.shape()),
-      new_wires_(static_cast<std::size_t>(network_.shape().outputs)) {
+      new_wires_(static_cast<std::size_t>(network_.shape().outputs)),
+      transformed_(static_cast<std::size_t>(2 * state_size + action_size)) {
   network_.randomize(weight_rng_, parameters_.init_scale);
 }
 
@@ -148,7 +149,19 @@ int Learner::think(int n) noexcept {
   if (replay_.size() == 0 || n <= 0) return 0;
   for (int i = 0; i < n; ++i) {
     const StoredExperience e = replay_.sample(replay_rng_);  // Fig 3.8 step a
-    train_one(e.state, e.action, e.next_state, e.reward, e.terminal);
+    if (transform_ == nullptr) {
+      train_one(e.state, e.action, e.next_state, e.reward, e.terminal);
+      continue;
+    }
+    // §2.4.1: a transformed copy (phantom target, mirror image); the stored one is kept.
+    const auto s = static_cast<std::size_t>(state_size_), a = static_cast<std::size_t>(action_size_);
+    double* copy = transformed_.data();
+    std::copy_n(e.state, s, copy);
+    std::copy_n(e.action, a, copy + s);
+    std::copy_n(e.next_state, s, copy + s + a);
+    MutableExperience m{{copy, s}, {copy + s, a}, {copy + s + a, s}, e.reward, e.terminal};
+    transform_->apply(m, replay_rng_);
+    train_one(copy, copy + s, copy + s + a, m.reward, m.terminal);
   }
   return n;
 }

@@ -167,6 +167,11 @@ Status ThreadedLearner::preload(const ExperienceView& experience) {
   return s;
 }
 
+void ThreadedLearner::set_replay_transform(const ReplayTransform* transform) {
+  std::lock_guard lock(learner_mutex_);
+  learner_->set_replay_transform(transform);
+}
+
 ThreadedCounters ThreadedLearner::counters() const noexcept {
   ThreadedCounters c;
   c.acts = acts_.load(std::memory_order_relaxed);

@@ -74,6 +74,35 @@ StepResult BoatTask::step(std::span<const double> action) {
   return r;
 }
 
+void boat_move_target(MutableExperience& e, double dx, double dy) noexcept {
+  e.state[0] += dx;
+  e.state[1] += dy;
+  // The frame of x_{t+1} is the frame of x_t turned by the yaw rate theta' (Eq 3.7, step 1).
+  const double turn = e.state[4], c = std::cos(turn), s = std::sin(turn);
+  e.next_state[0] += dx * c + dy * s;
+  e.next_state[1] += -dx * s + dy * c;
+  e.reward = boat_reward(std::hypot(e.next_state[0], e.next_state[1]), e.action[0], e.action[1],
+                         e.state[5], e.state[6]);
+}
+
+void BoatPhantomTargets::apply(MutableExperience& e, Rng& rng) const noexcept {
+  if (e.terminal || rng.uniform() >= probability_) return;
+  const double distance = rng.uniform(0.0, radius_);
+  const double direction = rng.uniform(0.0, 2.0 * std::numbers::pi);
+  boat_move_target(e, distance * std::cos(direction), distance * std::sin(direction));
+}
+
+void boat_mirror(MutableExperience& e) noexcept {
+  for (auto* x : {&e.state, &e.next_state}) {
+    std::span<double>& v = *x;
+    v[1] = -v[1];  // target y'
+    v[3] = -v[3];  // sway
+    v[4] = -v[4];  // yaw rate
+    std::swap(v[5], v[6]);  // previous left and right thrust
+  }
+  std::swap(e.action[0], e.action[1]);
+}
+
 void BoatBaseline::act(const Task& task, std::span<double> action) {
   const auto s = task.state();
   const double bearing = std::atan2(s[1], s[0]);

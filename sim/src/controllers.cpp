@@ -3,11 +3,14 @@
 namespace wirefit::sim {
 
 LearnerController::LearnerController(int state_size, int action_size,
-                                     const LearnerParameters& parameters) {
+                                     const LearnerParameters& parameters,
+                                     std::unique_ptr<ReplayTransform> transform)
+    : transform_(std::move(transform)) {
   ThreadedOptions options;
   options.thinks_per_experience = parameters.thinks;
   options.publish_every = parameters.thinks;
   learner_ = std::make_unique<ThreadedLearner>(state_size, action_size, parameters, options);
+  if (transform_) learner_->set_replay_transform(transform_.get());
   learner_->start();
 }
 

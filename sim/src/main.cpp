@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "wirefit/common/statistics.hpp"
-#include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/controllers.hpp"
+#include "wirefit/sim/suite.hpp"
 
 namespace {
 
@@ -34,23 +34,52 @@ constexpr int kUsageError = 2;
 /// A progress bar on stderr when it is a terminal; silent otherwise.
 class ProgressBar {
  public:
-  explicit ProgressBar(int total) : total_(total), enabled_(::isatty(STDERR_FILENO) != 0) {}
+  ProgressBar(int total, std::string unit)
+      : total_(std::max(1, total)), unit_(std::move(unit)), enabled_(::isatty(STDERR_FILENO) != 0) {}
   void advance() {
     const int done = ++done_;
     if (!enabled_) return;
     std::lock_guard lock(mutex_);
-    const int width = 40, filled = width * done / total_;
-    std::fprintf(stderr, "\r[%s%s] %d/%d targets", std::string(static_cast<std::size_t>(filled), '#').c_str(),
-                 std::string(static_cast<std::size_t>(width - filled), ' ').c_str(), done, total_);
-    if (done == total_) std::fprintf(stderr, "\n");
+    const int width = 40, filled = std::min(width, width * done / total_);
+    std::fprintf(stderr, "\r[%s%s] %d/%d %s", std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                 std::string(static_cast<std::size_t>(width - filled), ' ').c_str(), done, total_,
+                 unit_.c_str());
+    if (done >= total_) std::fprintf(stderr, "\n");
+  }
+  void finish() {
+    if (enabled_ && done_ < total_) std::fprintf(stderr, "\n");
   }
 
  private:
   int total_;
+  std::string unit_;
   bool enabled_;
   std::atomic<int> done_{0};
   std::mutex mutex_;
 };
+
+/// What one learning run leaves behind.
+struct RunRecord {
+  RunResult result;
+  Snapshot snapshot;
+  ThreadedCounters counters;
+};
+
+nlohmann::json metrics_json(const RunResult& r) {
+  nlohmann::json m = nlohmann::json::object();
+  for (const auto& [name, value] : r.metrics) m[name] = value;
+  return m;
+}
+
+nlohmann::json counters_json(const ThreadedCounters& c) {
+  nlohmann::json rejected = nlohmann::json::object();
+  for (std::size_t i = 0; i < c.rejected.size(); ++i) {
+    if (c.rejected[i] != 0) rejected[std::string(to_string(static_cast<Status>(i)))] = c.rejected[i];
+  }
+  return {{"acts", c.acts}, {"learned", c.learned}, {"rejected", rejected},
+          {"queue_dropped", c.queue_dropped}, {"stored", c.stored}, {"replays", c.replays},
+          {"divergence_resets", c.divergence_resets}};
+}
 
 }  // namespace
 
@@ -59,18 +88,20 @@ int main(int argc, char** argv) {
   std::string task_name, agent = "local", out_dir;
   std::uint64_t seed = 1;
   int runs = 1;
-  bool json = false, realtime = false;
+  bool json = false, trace = false;
   LearnerParameters p;
-  BoatProtocol boat;
+  SimOptions o;
   double exploration = p.exploration.probability;
 
-  app.add_option("task", task_name, "boat (cartpole, track1d, nomad-wander, nomad-servo, hydra: see docs)")
-      ->required();
+  std::string names;
+  for (auto n : task_names()) names += (names.empty() ? "" : ", ") + std::string(n);
+  app.add_option("task", task_name, "task: " + names)->required();
   app.add_option("--seed", seed, "seed of the first run; run i uses seed + i");
   app.add_option("--runs", runs, "independent runs")->check(CLI::Range(1, 10000));
   app.add_option("--agent", agent, "local (in-process act-learn-think-MT learner)");
-  app.add_flag("--realtime", realtime, "step at the task's control period");
+  app.add_flag("--realtime", o.realtime, "step at the task's control period");
   app.add_option("--out", out_dir, "write per-run CSV, summary.json and final snapshots here");
+  app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
   app.add_flag("--json", json, "print the summary as one JSON object, last line of stdout");
   app.add_option("--k", p.advantage_k, "advantage learning factor k (Eq 4.1)")->capture_default_str();
   app.add_option("--gamma", p.gamma, "discount factor")->capture_default_str();
@@ -81,14 +112,46 @@ int main(int argc, char** argv) {
   app.add_option("--smoothing", p.smoothing, "smoothing factor c (Eq 3.1)")->capture_default_str();
   app.add_option("--exploration", exploration, "probability of a uniformly random action")
       ->capture_default_str();
-  app.add_option("--targets", boat.targets, "boat: targets per run")->check(CLI::Range(1, 100000));
-  app.add_option("--steps-per-target", boat.steps_per_target, "boat: steps per target")
+  app.add_option("--divergence-threshold", p.divergence.threshold,
+                 "chosen-action value that counts as divergent (7.6.2)")->capture_default_str();
+  app.add_option("--divergence-window", p.divergence.window,
+                 "consecutive divergent acts that reset the weights")->capture_default_str();
+  bool no_divergence = false;
+  app.add_flag("--no-divergence-reset", no_divergence, "never reset diverged weights");
+  app.add_option("--init-scale", p.init_scale, "initial weights uniform in +-scale/sqrt(fan-in)")
+      ->capture_default_str();
+  app.add_option("--phantom", o.phantom,
+                 "boat: probability that a replay learns from a phantom target (1: only phantoms, 3.4.2)")
+      ->capture_default_str();
+  app.add_option("--mirror", o.mirror, "probability that a replay is mirrored (2.4.1)")
+      ->capture_default_str();
+  app.add_option("--passive-steps", o.passive_steps,
+                 "the hand-coded controller drives this many steps while the learner learns (2.4.2)")
+      ->check(CLI::NonNegativeNumber);
+  auto* boat = app.add_option_group("boat");
+  boat->add_option("--targets", o.boat.targets, "boat: targets per run")->check(CLI::Range(1, 100000));
+  boat->add_option("--steps-per-target", o.boat.steps_per_target, "boat: steps per target")
       ->check(CLI::Range(1, 1000000));
+  auto* cart = app.add_option_group("cartpole");
+  cart->add_option("--attempts", o.cartpole.attempts, "cartpole: attempts per run")
+      ->check(CLI::Range(1, 1000000))->capture_default_str();
+  cart->add_option("--max-steps", o.cartpole.max_steps, "cartpole: steps that count as balanced")
+      ->check(CLI::Range(1, 100000000))->capture_default_str();
+  cart->add_option("--step-budget", o.cartpole.step_budget, "cartpole: steps per run in all")
+      ->check(CLI::Range(1L, 1000000000L))->capture_default_str();
+  cart->add_option("--track-length", o.cartpole.track_length, "cartpole: track length, m")
+      ->capture_default_str();
+  auto* track = app.add_option_group("track1d");
+  track->add_option("--steps", o.track.steps, "track1d: steps per run")
+      ->check(CLI::Range(1, 100000000))->capture_default_str();
+  track->add_option("--block", o.track.block, "track1d: steps per reported block")
+      ->check(CLI::Range(1, 100000000))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
-  if (task_name != "boat") {
-    std::fprintf(stderr, "wirefit-sim: task '%s' is not available in this build (available: boat)\n",
-                 task_name.c_str());
+  const TaskSpec* spec = find_task(task_name);
+  if (spec == nullptr) {
+    std::fprintf(stderr, "wirefit-sim: task '%s' is not available in this build (available: %s)\n",
+                 task_name.c_str(), names.c_str());
     return kUsageError;
   }
   if (agent != "local") {
@@ -97,29 +160,51 @@ int main(int argc, char** argv) {
     return kUsageError;
   }
   p.exploration.probability = exploration;
-  if (const std::string problem = p.validate(); !problem.empty()) {
+  if (no_divergence) p.divergence.enabled = false;
+  o.boat.score_to = o.boat.targets;
+  o.boat.score_from = std::max(1, o.boat.targets - 4);
+  std::string problem = p.validate();
+  if (problem.empty()) problem = spec->check(o);
+  if (problem.empty() && trace && out_dir.empty()) problem = "--trace needs --out";
+  if (!problem.empty()) {
     std::fprintf(stderr, "wirefit-sim: %s\n", problem.c_str());
     return kUsageError;
   }
-  boat.score_to = boat.targets;
-  boat.score_from = std::max(1, boat.targets - 4);
-  boat.realtime = realtime;
 
-  if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
-  std::vector<BoatRun> results(static_cast<std::size_t>(runs));
-  std::vector<Snapshot> snapshots(static_cast<std::size_t>(runs));
-  ProgressBar bar(runs * boat.targets);
+  const std::filesystem::path out(out_dir);
+  if (!out_dir.empty()) std::filesystem::create_directories(out);
+  std::vector<RunRecord> records(static_cast<std::size_t>(runs));
+  ProgressBar bar(runs * spec->units(o), std::string(task_name == "boat" ? "targets" : "units"));
   std::atomic<int> next{0};
+  std::atomic<bool> trace_failed{false};
   const auto start = std::chrono::steady_clock::now();
   auto worker = [&] {
     for (int i = next++; i < runs; i = next++) {
       LearnerParameters run_parameters = p;
       run_parameters.seed = seed + static_cast<std::uint64_t>(i);
-      LearnerController learner(BoatTask::kStateSize, 2, run_parameters);
-      auto progress = [&](int, int) { bar.advance(); };
-      results[static_cast<std::size_t>(i)] =
-          run_boat_protocol(learner, boat, run_parameters.seed, progress);
-      snapshots[static_cast<std::size_t>(i)] = learner.learner().snapshot();
+      std::unique_ptr<TransformChain> transforms = spec->transforms(o);
+      if (transforms->empty()) transforms.reset();
+      LearnerController learner(spec->state_size(), spec->action_size(), run_parameters,
+                                std::move(transforms));
+      std::unique_ptr<Controller> teacher = spec->baseline();
+      PassiveThenActive controller(*teacher, learner, o.passive_steps, exploration,
+                                   run_parameters.seed ^ 0x5eedULL);
+      std::ofstream trace_file;
+      Trace tracer;
+      if (trace) {
+        trace_file.open(out / ("run_" + std::to_string(i) + "_trace.csv"));
+        trace_file.precision(9);
+        trace_file << spec->trace_columns() << "\n";
+        tracer = [&trace_file](std::span<const double> row) {
+          for (std::size_t c = 0; c < row.size(); ++c) trace_file << (c ? "," : "") << row[c];
+          trace_file << "\n";
+        };
+      }
+      auto& record = records[static_cast<std::size_t>(i)];
+      record.result = spec->run(controller, o, run_parameters.seed, [&](int, int) { bar.advance(); }, tracer);
+      record.snapshot = learner.learner().snapshot();
+      record.counters = learner.learner().counters();
+      if (trace && !trace_file) trace_failed = true;
     }
   };
   const unsigned workers = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(),
@@ -127,63 +212,85 @@ int main(int argc, char** argv) {
   std::vector<std::thread> pool;
   for (unsigned w = 0; w < workers; ++w) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
+  bar.finish();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (trace_failed) {
+    std::fprintf(stderr, "wirefit-sim: could not write a trace file in %s\n", out_dir.c_str());
+    return 1;
+  }
 
   // The hand-coded and random controllers on the same protocol and seeds.
-  std::vector<double> scores, baseline_scores, random_scores;
-  BoatProtocol references = boat;  // the reference controllers need no pacing
+  SimOptions references = o;  // the reference controllers need no pacing
   references.realtime = false;
+  references.passive_steps = 0;
+  std::vector<double> scores, baseline_scores, random_scores;
+  nlohmann::json details = nlohmann::json::array();
   for (int i = 0; i < runs; ++i) {
-    scores.push_back(results[static_cast<std::size_t>(i)].score);
-    BoatBaseline baseline;
-    baseline_scores.push_back(run_boat_protocol(baseline, references, seed + static_cast<std::uint64_t>(i)).score);
-    RandomController random(seed + static_cast<std::uint64_t>(i));
-    random_scores.push_back(run_boat_protocol(random, references, seed + static_cast<std::uint64_t>(i)).score);
+    const auto& record = records[static_cast<std::size_t>(i)];
+    const std::uint64_t run_seed = seed + static_cast<std::uint64_t>(i);
+    scores.push_back(record.result.score);
+    std::unique_ptr<Controller> baseline = spec->baseline();
+    baseline_scores.push_back(spec->run(*baseline, references, run_seed).score);
+    RandomController random(run_seed);
+    random_scores.push_back(spec->run(random, references, run_seed).score);
+    details.push_back({{"seed", run_seed}, {"score", record.result.score},
+                       {"metrics", metrics_json(record.result)},
+                       {"steps", record.result.steps}, {"irrelevant", record.result.irrelevant},
+                       {"terminal", record.result.terminal}, {"invalid", record.result.invalid},
+                       {"learner", counters_json(record.counters)}});
   }
 
   nlohmann::json summary = {
       {"task", task_name},
-      {"score_name", "mean_distance_to_target"},
-      {"score_detail", "mean over targets " + std::to_string(boat.score_from) + "-" +
-                           std::to_string(boat.score_to) + " of the mean distance over each target's " +
-                           std::to_string(boat.steps_per_target) + " steps (thesis 4.2)"},
-      {"lower_is_better", true},
+      {"score_name", spec->score_name()},
+      {"score_detail", spec->score_detail(o)},
+      {"series_name", spec->series_name()},
+      {"lower_is_better", spec->lower_is_better()},
       {"scores", scores},
       {"median", median(scores)},
       {"baseline", median(baseline_scores)},
       {"random", median(random_scores)},
+      {"baseline_scores", baseline_scores},
+      {"random_scores", random_scores},
       {"runs", runs},
       {"seed", seed},
       {"seconds", seconds},
+      {"run_details", details},
       {"parameters", {{"k", p.advantage_k}, {"gamma", p.gamma}, {"alpha", p.alpha},
                       {"hidden", p.hidden}, {"wires", p.wires}, {"thinks", p.thinks},
-                      {"smoothing", p.smoothing}, {"exploration", exploration}}},
+                      {"smoothing", p.smoothing}, {"exploration", exploration},
+                      {"phantom", o.phantom}, {"mirror", o.mirror},
+                      {"passive_steps", o.passive_steps}}},
   };
 
   if (!out_dir.empty()) {
     for (int i = 0; i < runs; ++i) {
-      const auto& r = results[static_cast<std::size_t>(i)];
-      std::ofstream csv(std::filesystem::path(out_dir) / ("run_" + std::to_string(i) + ".csv"));
+      const auto& r = records[static_cast<std::size_t>(i)];
+      std::ofstream csv(out / ("run_" + std::to_string(i) + ".csv"));
       csv.precision(17);
-      csv << "target,mean_distance\n";
-      for (std::size_t t = 0; t < r.target_scores.size(); ++t) csv << t + 1 << "," << r.target_scores[t] << "\n";
-      const auto path = (std::filesystem::path(out_dir) / ("run_" + std::to_string(i) + ".wfs")).string();
-      if (save_snapshot(path, snapshots[static_cast<std::size_t>(i)]) != SnapshotError::ok) {
-        std::fprintf(stderr, "wirefit-sim: could not write %s\n", path.c_str());
+      csv << "unit," << spec->series_name() << "\n";
+      for (std::size_t t = 0; t < r.result.series.size(); ++t) csv << t + 1 << "," << r.result.series[t] << "\n";
+      const auto path = (out / ("run_" + std::to_string(i) + ".wfs")).string();
+      if (!csv || save_snapshot(path, r.snapshot) != SnapshotError::ok) {
+        std::fprintf(stderr, "wirefit-sim: could not write run %d's results in %s\n", i, out_dir.c_str());
         return 1;
       }
     }
-    std::ofstream(std::filesystem::path(out_dir) / "summary.json") << summary.dump(2) << "\n";
+    std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
   }
 
   if (json) {
     std::cout << summary.dump() << std::endl;
   } else {
     std::printf("%s: %d run(s) in %.1f s\n", task_name.c_str(), runs, seconds);
-    for (int i = 0; i < runs; ++i) std::printf("  run %d (seed %llu): %.4f\n", i,
-                                               static_cast<unsigned long long>(seed + static_cast<std::uint64_t>(i)), scores[static_cast<std::size_t>(i)]);
-    std::printf("median %.4f   hand-coded baseline %.4f   random %.4f   (mean distance to target, lower is better)\n",
-                median(scores), median(baseline_scores), median(random_scores));
+    for (int i = 0; i < runs; ++i) {
+      std::printf("  run %d (seed %llu): %.4f\n", i,
+                  static_cast<unsigned long long>(seed + static_cast<std::uint64_t>(i)),
+                  scores[static_cast<std::size_t>(i)]);
+    }
+    std::printf("median %.4f   hand-coded baseline %.4f   random %.4f   (%s, %s is better)\n",
+                median(scores), median(baseline_scores), median(random_scores),
+                spec->score_name().c_str(), spec->lower_is_better() ? "lower" : "higher");
   }
   return 0;
 }

@@ -28,6 +28,25 @@ json_has "$dir/sim.json" task score_name lower_is_better scores median baseline 
 for f in summary.json run_0.csv run_1.csv run_0.wfs run_1.wfs; do [ -s "$dir/run/$f" ] || fail "missing $f"; done
 [ "$(wc -l <"$dir/run/run_0.csv")" -eq 5 ] || fail "run_0.csv should have a header and 4 targets"
 
+# Every task runs, with the contract keys, an output directory and traces.
+"$sim" cartpole --runs 2 --attempts 5 --step-budget 400 --thinks 5 --mirror 0.5 --out "$dir/cart" --trace --json >"$dir/cart.json"
+json_has "$dir/cart.json" task score_name lower_is_better scores median baseline random run_details
+[ -s "$dir/cart/run_1_trace.csv" ] || fail "missing cartpole trace"
+"$sim" track1d --runs 1 --steps 300 --thinks 5 --passive-steps 100 --json >"$dir/track.json"
+python3 - "$dir/cart.json" "$dir/track.json" <<'PY'
+import json, sys
+cart = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+track = json.loads(open(sys.argv[2]).read().strip().splitlines()[-1])
+assert cart["task"] == "cartpole" and cart["lower_is_better"] is False, cart
+assert len(cart["scores"]) == 2 and all(r["steps"] <= 400 for r in cart["run_details"]), cart
+assert cart["parameters"]["mirror"] == 0.5
+assert track["task"] == "track1d" and track["lower_is_better"] is True
+assert "score_after_passive" in track["run_details"][0]["metrics"], track
+PY
+"$sim" boat --runs 1 --targets 3 --steps-per-target 20 --thinks 5 --phantom 1 --out "$dir/boattrace" --trace >/dev/null
+[ "$(head -1 "$dir/boattrace/run_0_trace.csv")" = "target,x,y,heading,target_x,target_y" ] || fail "boat trace header"
+[ "$(wc -l <"$dir/boattrace/run_0_trace.csv")" -eq 61 ] || fail "boat trace should have 60 steps"
+
 snap="$dir/run/run_0.wfs"
 "$inspect" info "$snap" --json >"$dir/info.json"
 json_has "$dir/info.json" inputs hidden wires actions smoothing
@@ -50,6 +69,12 @@ assert top["q"] == p["value"] and top["action"] == p["action"], (top, p)
 PY
 "$inspect" sweep "$snap" --state 1,0,0,0,0,0,0 --component 0 --steps 5 >"$dir/sweep.csv"
 [ "$(wc -l <"$dir/sweep.csv")" -eq 6 ] || fail "sweep should print a header and 5 rows"
+"$inspect" surface "$snap" --state 1,0,0,0,0,0,0 --steps 4 >"$dir/surface.csv"
+[ "$(wc -l <"$dir/surface.csv")" -eq 17 ] || fail "surface should print a header and 4x4 rows"
+# The surface's Q at an action equals what q reports for it.
+want=$("$inspect" q "$snap" --state 1,0,0,0,0,0,0 --action -1,1)
+got=$(grep '^-1,1,' "$dir/surface.csv" | cut -d, -f3)
+[ "$want" = "$got" ] || fail "surface Q $got differs from q $want"
 
 # --realtime paces the boat at its 0.1 s control period: 10 steps take at least 0.9 s.
 t0=$(date +%s%N)
@@ -72,4 +97,8 @@ grep -q bad_magic "$dir/err" || fail "bad_magic not named"
 expect_code 2 "$sim" nosuchtask
 expect_code 2 "$sim" boat --k 0
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:1
+expect_code 2 "$sim" cartpole --phantom 0.5
+grep -q "phantom" "$dir/err" || fail "--phantom on cartpole not explained"
+expect_code 2 "$sim" boat --mirror 2
+expect_code 2 "$sim" boat --trace
 echo "cli: 1 passed, 0 failed"

@@ -59,6 +59,11 @@ TEST(Allocation, LearnerActLearnThinkAllocateNothing) {
       p.divergence.threshold = -2.0;  // also exercise the divergence reset inside act
       p.divergence.window = 10;
       Learner l(16, 4, p);
+      // Replays through a transform chain (phantom targets, mirroring) too.
+      TransformChain chain;
+      chain.add(std::make_unique<RandomlyApplied>(
+          [](MutableExperience& e) noexcept { e.action[0] = -e.action[0]; }, 0.5));
+      if (mode == DerivativeMode::approximate) l.set_replay_transform(&chain);
       std::vector<double> s(16, 0.1), n(16, 0.2), a(4);
       ActResult r;
       AllocationGuard guard;

@@ -215,3 +215,48 @@ TEST(Learner, LearnArchitectureStoresThinksAndActs) {
 
 }  // namespace
 }  // namespace wirefit
+
+namespace wirefit {
+namespace {
+
+/// A deterministic transform: negate the first state component of both states,
+/// halve the reward, flip the action.
+class Flip final : public ReplayTransform {
+ public:
+  void apply(MutableExperience& e, Rng&) const noexcept override {
+    e.state[0] = -e.state[0];
+    e.next_state[0] = -e.next_state[0];
+    e.action[0] = -e.action[0];
+    e.reward *= 0.5;
+    ++calls;
+  }
+  mutable int calls = 0;
+};
+
+// §2.4.1: a replay transform trains on the transformed copy, exactly as if
+// that copy had been stored, and never changes the stored experience.
+TEST(ReplayTransform, TrainsOnTheTransformedCopyAndKeepsTheStoredOne) {
+  LearnerParameters p;
+  p.seed = 11;
+  Learner with(2, 1, p), stored_transformed(2, 1, p);
+  Flip flip;
+  with.set_replay_transform(&flip);
+  const std::vector<double> s{0.3, -0.2}, a{0.4}, n{0.25, -0.1};
+  const std::vector<double> fs{-0.3, -0.2}, fa{-0.4}, fn{-0.25, -0.1};
+  ASSERT_EQ(with.learn({s, a, n, -0.6}), Status::ok);
+  ASSERT_EQ(stored_transformed.learn({fs, fa, fn, -0.3}), Status::ok);
+  EXPECT_EQ(with.think(50), 50);
+  EXPECT_EQ(stored_transformed.think(50), 50);
+  EXPECT_EQ(flip.calls, 50);
+  EXPECT_EQ(weights_of(with), weights_of(stored_transformed));
+  const StoredExperience kept = with.replay().at(0);
+  EXPECT_EQ(kept.state[0], 0.3);
+  EXPECT_EQ(kept.action[0], 0.4);
+  EXPECT_EQ(kept.reward, -0.6);
+  with.set_replay_transform(nullptr);
+  with.think(1);
+  EXPECT_EQ(flip.calls, 50);
+}
+
+}  // namespace
+}  // namespace wirefit

@@ -21,6 +21,7 @@
 #include "wirefit/common/network.hpp"
 #include "wirefit/common/parameters.hpp"
 #include "wirefit/common/replay_buffer.hpp"
+#include "wirefit/common/replay_transform.hpp"
 #include "wirefit/common/snapshot.hpp"
 #include "wirefit/common/status.hpp"
 #include "wirefit/common/wire_fitter.hpp"
@@ -94,6 +95,11 @@ class Learner {
   Status learn_act(const ExperienceView& experience, std::span<double> next_action,
                    ActResult* result = nullptr) noexcept;
 
+  /// Rewrite every replayed experience with `transform` (phantom targets,
+  /// mirroring; §2.4.1). Not owned: it must outlive its use; nullptr
+  /// replays the stored experiences as they are.
+  void set_replay_transform(const ReplayTransform* transform) noexcept { transform_ = transform; }
+
   // ---- Analysis ----------------------------------------------------------
   /// The wires for a state, in the wire layout (fitter().outputs() values).
   Status wires(std::span<const double> state, std::span<double> out) noexcept;
@@ -140,6 +146,8 @@ class Learner {
   Rng replay_rng_;
   NetworkWorkspace workspace_;
   std::vector<double> new_wires_;
+  const ReplayTransform* transform_ = nullptr;
+  std::vector<double> transformed_;  // state, action, next state of a transformed replay
   LearnerCounters counters_;
 };
 

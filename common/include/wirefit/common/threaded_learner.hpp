@@ -101,6 +101,8 @@ class ThreadedLearner final : public ExperienceSink {
   /// Load `experience` into the replay buffer directly (passive learning:
   /// experiences another controller produced, §2.4.2).
   Status preload(const ExperienceView& experience);
+  /// Rewrite replays on the think side (Learner::set_replay_transform). Not owned.
+  void set_replay_transform(const ReplayTransform* transform);
 
   ThreadedCounters counters() const noexcept;
   Actor& actor() noexcept { return actor_; }

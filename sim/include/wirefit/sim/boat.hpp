@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "wirefit/common/random.hpp"
+#include "wirefit/common/replay_transform.hpp"
 #include "wirefit/sim/task.hpp"
 
 namespace wirefit::sim {
@@ -75,5 +76,31 @@ class BoatBaseline final : public Controller {
  public:
   void act(const Task& task, std::span<double> action) override;
 };
+
+/// Move the target of a boat experience by (dx, dy) in the body frame of its
+/// first state, and recompute the reward (Eq 3.8) for the moved target. The
+/// body frame turns by the recorded yaw rate (state[4]) over the step, so the
+/// offset is rotated into the next state's frame. The result is the
+/// experience the boat would have had with its target there.
+void boat_move_target(MutableExperience& experience, double dx, double dy) noexcept;
+
+/// Learning from phantom targets (§3.4.2): with probability `probability` a
+/// replayed experience has its target moved by a random distance (uniform in
+/// [0, radius], in a uniform direction). Probability 1 learns purely from
+/// phantom targets: the real target is never used.
+class BoatPhantomTargets final : public ReplayTransform {
+ public:
+  explicit BoatPhantomTargets(double probability, double radius = 1.0)
+      : probability_(probability), radius_(radius) {}
+  void apply(MutableExperience& experience, Rng& rng) const noexcept override;
+
+ private:
+  double probability_, radius_;
+};
+
+/// Mirror a boat experience in its own heading axis: the sideways components
+/// (target y', sway, yaw rate) change sign and the left and right thrusts
+/// swap. The reward (Eq 3.8) is unchanged.
+void boat_mirror(MutableExperience& experience) noexcept;
 
 }  // namespace wirefit::sim

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "wirefit/sim/boat.hpp"
+#include "wirefit/sim/protocol.hpp"
 
 namespace wirefit::sim {
 
@@ -21,18 +22,12 @@ struct BoatProtocol {
   bool realtime = false;  ///< step at the task's control period instead of as fast as possible
 };
 
-struct BoatRun {
-  std::vector<double> target_scores;  ///< mean distance per target
-  double score = 0.0;                 ///< mean of the scored targets
-  std::uint64_t invalid = 0, irrelevant = 0;
-};
-
-/// Called after every target with (targets done, targets in all).
-using Progress = std::function<void(int, int)>;
 /// Called after every step with the boat's state (for trajectories).
 using BoatTrace = std::function<void(int target, const BoatState&)>;
 
-BoatRun run_boat_protocol(Controller& controller, const BoatProtocol& protocol,
+/// RunResult::series holds the mean distance per target; the score is the
+/// mean over the scored targets.
+RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol,
                           std::uint64_t seed, const Progress& progress = {},
                           const BoatTrace& trace = {});
 

@@ -28,7 +28,9 @@ class RandomController final : public Controller {
 /// thinks per action).
 class LearnerController final : public Controller {
  public:
-  LearnerController(int state_size, int action_size, const LearnerParameters& parameters);
+  /// `transform` (optional) rewrites replays: phantom targets, mirroring (§2.4.1).
+  LearnerController(int state_size, int action_size, const LearnerParameters& parameters,
+                    std::unique_ptr<ReplayTransform> transform = nullptr);
   ~LearnerController() override;
   void act(const Task& task, std::span<double> action) override;
   void observe(std::span<const double> state, std::span<const double> action,
@@ -37,6 +39,7 @@ class LearnerController final : public Controller {
   ThreadedLearner& learner() noexcept { return *learner_; }
 
  private:
+  std::unique_ptr<ReplayTransform> transform_;  // outlives the think thread
   std::unique_ptr<ThreadedLearner> learner_;
 };
 

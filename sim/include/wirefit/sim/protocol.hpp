@@ -1,0 +1,62 @@
+#pragma once
+/// @file
+/// What every evaluation protocol shares: the result of a run and the control
+/// step of Fig 3.7 (measure, act, apply for one control period, measure
+/// again, hand the experience to the controller).
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "wirefit/sim/task.hpp"
+
+namespace wirefit::sim {
+
+/// One run of a task's evaluation protocol.
+struct RunResult {
+  double score = 0.0;          ///< the protocol's score (see the task's score name)
+  std::vector<double> series;  ///< one figure per target, attempt or segment, in order
+  /// Task-specific figures (for example the first attempt that balanced the pole).
+  std::vector<std::pair<std::string, double>> metrics;
+  std::uint64_t steps = 0;      ///< control steps taken
+  std::uint64_t invalid = 0;    ///< steps whose state was flagged invalid
+  std::uint64_t irrelevant = 0; ///< transitions flagged irrelevant
+  std::uint64_t terminal = 0;   ///< transitions into a terminating state
+};
+
+/// Called as a protocol advances with (units done, units in all), where a unit
+/// is the protocol's natural segment (target, attempt, stretch of steps).
+using Progress = std::function<void(int, int)>;
+
+/// The loop of Fig 3.7 for one task and one controller, paced at the task's
+/// control period when `realtime`.
+class ControlLoop {
+ public:
+  ControlLoop(Task& task, Controller& controller, bool realtime);
+
+  /// One control step; the controller observes the transition it caused.
+  StepResult step();
+
+  /// The state the last step started from, and the action it applied.
+  const std::vector<double>& last_state() const noexcept { return state_; }
+  const std::vector<double>& last_action() const noexcept { return action_; }
+  /// Fill the bookkeeping fields of `run` (steps, invalid, irrelevant, terminal).
+  void account(RunResult& run) const noexcept;
+
+ private:
+  Task& task_;
+  Controller& controller_;
+  bool realtime_;
+  std::chrono::steady_clock::duration period_;
+  std::chrono::steady_clock::time_point start_;
+  std::vector<double> state_, action_;
+  std::uint64_t steps_ = 0, invalid_ = 0, irrelevant_ = 0, terminal_ = 0;
+};
+
+/// Mean of `values[from, to)`; 0 for an empty range.
+double mean_of(const std::vector<double>& values, std::size_t from, std::size_t to) noexcept;
+
+}  // namespace wirefit::sim

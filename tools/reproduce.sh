@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Reproduce every figure and number in docs/RESULTS.md.
+#   tools/reproduce.sh [--plots-only] [RESULTS_DIR]   (default: results/; figures go to docs/figures/)
+# Needs a release build (cmake --preset release && cmake --build --preset release).
+# About 15 minutes on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+sim=build/release/sim/wirefit-sim
+inspect=build/release/tools/wirefit-inspect
+plots_only=0
+if [ "${1:-}" = "--plots-only" ]; then plots_only=1; shift; fi
+out=${1:-results}
+figures=docs/figures
+# Debian's interpreter, which has python3-matplotlib (deploy/install-deps.sh).
+py=/usr/bin/python3
+[ -x "$py" ] || py=python3
+mkdir -p "$out" "$figures"
+run() {  # name, then wirefit-sim arguments
+  local name=$1; shift
+  echo "== $name: wirefit-sim $*"
+  "$sim" "$@" --out "$out/$name" --json | tail -1 >"$out/$name.json"
+}
+
+[ "$plots_only" = 1 ] || {
+run boat-default       boat --runs 20 --trace
+run boat-q-learning    boat --runs 20 --k 1
+run boat-phantom-only  boat --runs 20 --phantom 1
+run boat-phantom-half  boat --runs 20 --phantom 0.5
+run boat-mirror        boat --runs 20 --mirror 0.5
+run boat-passive       boat --runs 20 --passive-steps 4000
+run cartpole           cartpole --runs 10
+run track1d            track1d --runs 20 --trace
+}
+
+"$py" tools/plot.py boxes "$out/boat-default" "$figures/boat_boxes_advantage.png" --ymax 2 \
+  --title "boat, advantage learning (k 0.2): mean distance per target, 20 runs"
+"$py" tools/plot.py boxes "$out/boat-q-learning" "$figures/boat_boxes_q_learning.png" --ymax 2 \
+  --title "boat, Q-learning (k 1): mean distance per target, 20 runs"
+"$py" tools/plot.py boxes "$out/boat-phantom-only" "$figures/boat_boxes_phantom_only.png" --ymax 2 \
+  --title "boat, learning only from phantom targets, 20 runs"
+"$py" tools/plot.py boxes "$out/boat-passive" "$figures/boat_boxes_passive.png" --ymax 2 \
+  --title "boat, hand-coded controller drives targets 1-20, learner 21-40"
+"$py" tools/plot.py trace "$out/boat-default" "$figures/boat_trajectory.png" --run 0 --first 1 --last 10
+"$py" tools/plot.py trace "$out/boat-default" "$figures/boat_trajectory_late.png" --run 0 --first 31 --last 40
+"$py" tools/plot.py surface "$out/boat-default/run_0.wfs" "$figures/boat_surface.png" --inspect "$inspect" \
+  --state 0.5,0.5,0,0,0,0,0 --title "boat, learned action values, target ahead-left (0.5, 0.5)"
+"$py" tools/plot.py attempts "$out/cartpole" "$figures/cartpole_attempts.png"
+"$py" tools/plot.py trace "$out/track1d" "$figures/track1d_trace.png" --run 0 --steps 500
+"$py" tools/plot.py boxes "$out/track1d" "$figures/track1d_boxes.png" \
+  --title "track1d: mean |error| per 200 steps, 20 runs"
+
+"$py" - "$out" <<'PY'
+import json, sys, statistics as st
+out = sys.argv[1]
+for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phantom-half", "boat-mirror",
+             "boat-passive", "cartpole", "track1d"]:
+    d = json.load(open(f"{out}/{name}.json"))
+    s = d["scores"]
+    line = f"{name:18s} median {d['median']:.4f}  baseline {d['baseline']:.4f}  random {d['random']:.4f}"
+    if d["task"] == "boat":
+        line += f"  runs <= 0.5: {sum(x <= 0.5 for x in s)}/{len(s)}"
+        after = [r["metrics"].get("score_after_passive") for r in d["run_details"]]
+        if after[0] is not None:
+            line += f"  after passive: median {st.median(after):.4f}"
+    if d["task"] == "cartpole":
+        m = [r["metrics"] for r in d["run_details"]]
+        line += (f"  balanced 10k: {sum(x['balanced_attempts'] > 0 for x in m)}/{len(m)} runs,"
+                 f" held after first: {[round(x['balanced_after_first_fraction'], 2) for x in m if x['balanced_attempts'] > 0]}")
+    print(line, f"({d['seconds']:.0f} s)")
+PY
