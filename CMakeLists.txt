@@ -47,7 +47,7 @@ function(wirefit_add_library name)
 endfunction()
 
 add_subdirectory(common)
-#PROTO#
+add_subdirectory(proto)
 add_subdirectory(sim)
 add_subdirectory(tools)
 

@@ -35,3 +35,8 @@ add_test(NAME cli.sim_and_inspect
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh
                  $<TARGET_FILE:wirefit-sim> $<TARGET_FILE:wirefit-inspect>)
 set_tests_properties(cli.sim_and_inspect PROPERTIES TIMEOUT 300)
+
+# The wire format and snapshot reassembly.
+add_executable(wirefit-proto-tests proto/datagram_test.cpp)
+target_link_libraries(wirefit-proto-tests PRIVATE wirefit::proto GTest::gtest_main wirefit_options)
+gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,5 @@
+wirefit_add_library(proto
+  src/datagram.cpp
+  src/snapshot_assembler.cpp
+)
+target_link_libraries(wirefit_proto PUBLIC wirefit::common)

@@ -1,0 +1,146 @@
+#pragma once
+/// @file
+/// The UDP wire format of act-learn-think-C/S (§5.3), specified normatively
+/// in proto/PROTOCOL.md. Every datagram is a 28-byte little-endian header,
+/// a payload, and a zlib CRC-32 over both. A datagram that fails any check
+/// is refused with the reason, never half-used. Decoding allocates nothing.
+
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "wirefit/common/experience.hpp"
+
+namespace wirefit::proto {
+
+inline constexpr std::uint32_t kMagic = 0x47444657;  ///< "WFDG" in byte order
+inline constexpr std::uint16_t kVersion = 1;
+inline constexpr std::size_t kHeaderSize = 28;
+inline constexpr std::size_t kTrailerSize = 4;       ///< the CRC-32
+inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
+inline constexpr std::size_t kMaxDatagram = 65507;   ///< the largest UDP payload over IPv4
+
+enum class MessageType : std::uint8_t {
+  hello = 1,             ///< a session's shape and parameter digest
+  experience_batch = 2,  ///< client -> server: one or more experiences
+  snapshot_chunk = 3,    ///< server -> client: one piece of a weight snapshot
+  heartbeat = 4,         ///< either way: liveness and progress
+};
+
+/// Why a datagram or payload was refused. Values are stable: they label
+/// metrics (`wirefit_datagrams_rejected_total{reason=…}`).
+enum class DecodeError : std::uint8_t {
+  ok = 0,
+  truncated = 1,            ///< shorter than header and trailer
+  oversize = 2,             ///< longer than the configured limit
+  bad_magic = 3,
+  length_mismatch = 4,      ///< the payload length field disagrees with the datagram size
+  checksum_mismatch = 5,
+  unsupported_version = 6,
+  unknown_type = 7,
+  bad_flags = 8,            ///< reserved header flags set
+  malformed = 9,            ///< the payload does not match its message type
+  unknown_session = 10,     ///< (receiver side) no such session
+  wrong_shape = 11,         ///< (receiver side) sizes disagree with the session
+};
+inline constexpr int decode_error_count = 12;
+std::string_view to_string(DecodeError e) noexcept;
+
+struct Header {
+  MessageType type = MessageType::heartbeat;
+  std::uint8_t flags = 0;      ///< reserved, must be 0
+  std::uint32_t session = 0;   ///< the learning session (one learner, one replay buffer)
+  std::uint32_t sender = 0;    ///< the client or server that sent it
+  std::uint64_t sequence = 0;  ///< per sender, increasing by one per datagram
+  std::uint16_t version = kVersion;
+};
+
+/// A checked datagram: its header and a view of its payload.
+struct DatagramView {
+  Header header;
+  std::span<const std::uint8_t> payload;
+};
+
+/// Append header, payload and CRC to `out` (cleared first). Reuses `out`'s capacity.
+void encode_datagram(const Header& header, std::span<const std::uint8_t> payload,
+                     std::vector<std::uint8_t>& out);
+
+/// Check a datagram in the order of PROTOCOL.md §3 and expose its parts.
+DecodeError decode_datagram(std::span<const std::uint8_t> datagram, DatagramView& out,
+                            std::size_t max_size = kMaxDatagram) noexcept;
+
+// ---- HELLO -------------------------------------------------------------
+struct Hello {
+  std::uint32_t state_size = 0, action_size = 0, hidden = 0, wires = 0;
+  std::uint32_t parameter_digest = 0;  ///< CRC-32 of the learner parameters (parameter_digest())
+  std::uint8_t role = 0;               ///< 0 client, 1 server
+};
+inline constexpr std::size_t kHelloSize = 21;
+void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out);
+DecodeError decode_hello(std::span<const std::uint8_t> payload, Hello& out) noexcept;
+
+// ---- EXPERIENCE_BATCH --------------------------------------------------
+inline constexpr std::uint8_t kTerminal = 1, kInvalid = 2, kIrrelevant = 4;
+/// Bytes of one experience record for these sizes.
+constexpr std::size_t experience_record_size(std::size_t state, std::size_t action) noexcept {
+  return 1 + 8 + 8 * (2 * state + action);
+}
+inline constexpr std::size_t kBatchHeaderSize = 6;
+
+/// Builds an EXPERIENCE_BATCH payload in a caller-owned buffer.
+class ExperienceBatchWriter {
+ public:
+  /// Start a batch for these sizes in `out` (cleared; capacity reused).
+  void begin(std::vector<std::uint8_t>& out, std::uint16_t state_size, std::uint16_t action_size);
+  /// Append one experience (sizes are the caller's to check; a terminal
+  /// experience's next state may be empty and is sent as zeros).
+  void add(const ExperienceView& e);
+  std::uint16_t count() const noexcept { return count_; }
+
+ private:
+  std::vector<std::uint8_t>* out_ = nullptr;
+  std::uint16_t state_ = 0, action_ = 0, count_ = 0;
+};
+
+/// A checked EXPERIENCE_BATCH payload.
+class ExperienceBatchView {
+ public:
+  DecodeError decode(std::span<const std::uint8_t> payload) noexcept;
+  std::uint16_t state_size() const noexcept { return state_; }
+  std::uint16_t action_size() const noexcept { return action_; }
+  std::uint16_t count() const noexcept { return count_; }
+  /// Copy experience i out (buffers sized state, action, state).
+  void read(std::size_t i, double* state, double* action, double* next_state, double& reward,
+            std::uint8_t& flags) const noexcept;
+
+ private:
+  std::span<const std::uint8_t> payload_;
+  std::uint16_t state_ = 0, action_ = 0, count_ = 0;
+};
+
+// ---- SNAPSHOT_CHUNK ----------------------------------------------------
+inline constexpr std::size_t kChunkHeaderSize = 16;
+struct SnapshotChunk {
+  std::uint64_t snapshot_id = 0;
+  std::uint32_t total_size = 0;  ///< bytes of the whole encoded snapshot
+  std::uint16_t index = 0, count = 0;
+  std::span<const std::uint8_t> bytes;
+};
+void encode_snapshot_chunk(const SnapshotChunk& chunk, std::vector<std::uint8_t>& out);
+DecodeError decode_snapshot_chunk(std::span<const std::uint8_t> payload, SnapshotChunk& out) noexcept;
+/// Split an encoded snapshot into chunk views of at most `chunk_bytes` (at most 65535 chunks).
+std::vector<SnapshotChunk> split_snapshot(std::span<const std::uint8_t> snapshot, std::uint64_t id,
+                                          std::size_t chunk_bytes);
+
+// ---- HEARTBEAT ---------------------------------------------------------
+struct Heartbeat {
+  std::uint64_t time_ns = 0;        ///< sender's steady clock
+  std::uint64_t experiences = 0;    ///< sender's running experience count (sent or stored)
+  std::uint64_t snapshot_id = 0;    ///< newest snapshot the sender has (applied or published)
+};
+inline constexpr std::size_t kHeartbeatSize = 24;
+void encode_heartbeat(const Heartbeat& heartbeat, std::vector<std::uint8_t>& out);
+DecodeError decode_heartbeat(std::span<const std::uint8_t> payload, Heartbeat& out) noexcept;
+
+}  // namespace wirefit::proto

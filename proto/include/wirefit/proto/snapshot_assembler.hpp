@@ -1,0 +1,54 @@
+#pragma once
+/// @file
+/// Reassembles a snapshot from SNAPSHOT_CHUNK messages that may be lost,
+/// duplicated or reordered (PROTOCOL.md §5). Only a complete set of chunks of
+/// one snapshot id is ever handed out, and the caller still checks the
+/// whole snapshot (its own CRC, its shape) before applying it.
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "wirefit/proto/datagram.hpp"
+
+namespace wirefit::proto {
+
+class SnapshotAssembler {
+ public:
+  enum class Result : std::uint8_t {
+    incomplete,    ///< stored; more chunks needed
+    complete,      ///< this chunk completed the snapshot: bytes() holds it
+    duplicate,     ///< a chunk already held (or of the snapshot just completed)
+    stale,         ///< an older snapshot than the one being assembled or last completed
+    inconsistent,  ///< disagrees with earlier chunks of the same id (size, count, length)
+    too_large,     ///< the snapshot would exceed the configured limit
+  };
+
+  explicit SnapshotAssembler(std::size_t max_total_size = 64u << 20) : max_total_(max_total_size) {}
+
+  Result add(const SnapshotChunk& chunk);
+  /// The completed snapshot (valid after `complete`, until the next add).
+  std::span<const std::uint8_t> bytes() const noexcept { return buffer_; }
+  std::uint64_t current_id() const noexcept { return id_; }
+
+  struct Counters {
+    std::uint64_t chunks = 0, completed = 0, abandoned = 0, duplicates = 0, stale = 0,
+                  inconsistent = 0, too_large = 0;
+  };
+  const Counters& counters() const noexcept { return counters_; }
+
+ private:
+  void start(const SnapshotChunk& chunk);
+  std::size_t max_total_;
+  bool active_ = false;      // assembling id_
+  bool done_ = false;        // id_ completed
+  std::uint64_t id_ = 0;
+  std::uint32_t total_ = 0;
+  std::uint16_t count_ = 0, received_ = 0;
+  std::size_t chunk_bytes_ = 0;  // size of every chunk but the last
+  std::vector<std::uint8_t> buffer_;
+  std::vector<bool> have_;
+  Counters counters_;
+};
+
+}  // namespace wirefit::proto

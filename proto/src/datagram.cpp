@@ -1,0 +1,208 @@
+#include "wirefit/proto/datagram.hpp"
+
+#include <algorithm>
+
+#include "wirefit/common/byte_io.hpp"
+
+namespace wirefit::proto {
+
+std::string_view to_string(DecodeError e) noexcept {
+  switch (e) {
+    case DecodeError::ok: return "ok";
+    case DecodeError::truncated: return "truncated";
+    case DecodeError::oversize: return "oversize";
+    case DecodeError::bad_magic: return "bad_magic";
+    case DecodeError::length_mismatch: return "length_mismatch";
+    case DecodeError::checksum_mismatch: return "checksum_mismatch";
+    case DecodeError::unsupported_version: return "unsupported_version";
+    case DecodeError::unknown_type: return "unknown_type";
+    case DecodeError::bad_flags: return "bad_flags";
+    case DecodeError::malformed: return "malformed";
+    case DecodeError::unknown_session: return "unknown_session";
+    case DecodeError::wrong_shape: return "wrong_shape";
+  }
+  return "unknown";
+}
+
+void encode_datagram(const Header& h, std::span<const std::uint8_t> payload,
+                     std::vector<std::uint8_t>& out) {
+  out.clear();
+  ByteWriter w(out);
+  w.u32(kMagic);
+  w.u16(h.version);
+  w.u8(static_cast<std::uint8_t>(h.type));
+  w.u8(h.flags);
+  w.u32(h.session);
+  w.u32(h.sender);
+  w.u64(h.sequence);
+  w.u32(static_cast<std::uint32_t>(payload.size()));
+  w.bytes(payload);
+  w.u32(crc32_of(out));
+}
+
+DecodeError decode_datagram(std::span<const std::uint8_t> d, DatagramView& out,
+                            std::size_t max_size) noexcept {
+  // PROTOCOL.md §3: the checks, in this order.
+  if (d.size() > max_size) return DecodeError::oversize;
+  if (d.size() < kOverhead) return DecodeError::truncated;
+  ByteReader r(d);
+  if (r.u32() != kMagic) return DecodeError::bad_magic;
+  Header h;
+  h.version = r.u16();
+  const std::uint8_t type = r.u8();
+  h.flags = r.u8();
+  h.session = r.u32();
+  h.sender = r.u32();
+  h.sequence = r.u64();
+  const std::uint32_t length = r.u32();
+  if (static_cast<std::uint64_t>(length) + kOverhead != d.size()) return DecodeError::length_mismatch;
+  ByteReader trailer(d.subspan(d.size() - kTrailerSize));
+  if (trailer.u32() != crc32_of(d.first(d.size() - kTrailerSize))) return DecodeError::checksum_mismatch;
+  if (h.version != kVersion) return DecodeError::unsupported_version;
+  if (type < 1 || type > 4) return DecodeError::unknown_type;
+  if (h.flags != 0) return DecodeError::bad_flags;
+  h.type = static_cast<MessageType>(type);
+  out.header = h;
+  out.payload = d.subspan(kHeaderSize, length);
+  return DecodeError::ok;
+}
+
+void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out) {
+  out.clear();
+  ByteWriter w(out);
+  w.u32(hello.state_size);
+  w.u32(hello.action_size);
+  w.u32(hello.hidden);
+  w.u32(hello.wires);
+  w.u32(hello.parameter_digest);
+  w.u8(hello.role);
+}
+
+DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
+  if (p.size() != kHelloSize) return DecodeError::malformed;
+  ByteReader r(p);
+  Hello h;
+  h.state_size = r.u32();
+  h.action_size = r.u32();
+  h.hidden = r.u32();
+  h.wires = r.u32();
+  h.parameter_digest = r.u32();
+  h.role = r.u8();
+  if (h.role > 1 || h.state_size == 0 || h.action_size == 0) return DecodeError::malformed;
+  out = h;
+  return DecodeError::ok;
+}
+
+void ExperienceBatchWriter::begin(std::vector<std::uint8_t>& out, std::uint16_t state_size,
+                                  std::uint16_t action_size) {
+  out.clear();
+  out_ = &out;
+  state_ = state_size;
+  action_ = action_size;
+  count_ = 0;
+  ByteWriter w(out);
+  w.u16(state_size);
+  w.u16(action_size);
+  w.u16(0);  // count, patched by add
+}
+
+void ExperienceBatchWriter::add(const ExperienceView& e) {
+  ByteWriter w(*out_);
+  w.u8(static_cast<std::uint8_t>((e.terminal ? kTerminal : 0) | (e.invalid ? kInvalid : 0) |
+                                 (e.irrelevant ? kIrrelevant : 0)));
+  w.f64(e.reward);
+  for (std::size_t i = 0; i < state_; ++i) w.f64(e.state[i]);
+  for (std::size_t i = 0; i < action_; ++i) w.f64(e.action[i]);
+  for (std::size_t i = 0; i < state_; ++i) w.f64(i < e.next_state.size() ? e.next_state[i] : 0.0);
+  ++count_;
+  (*out_)[4] = static_cast<std::uint8_t>(count_);
+  (*out_)[5] = static_cast<std::uint8_t>(count_ >> 8);
+}
+
+DecodeError ExperienceBatchView::decode(std::span<const std::uint8_t> p) noexcept {
+  if (p.size() < kBatchHeaderSize) return DecodeError::malformed;
+  ByteReader r(p);
+  const std::uint16_t state = r.u16(), action = r.u16(), count = r.u16();
+  if (state == 0 || action == 0 || count == 0) return DecodeError::malformed;
+  const std::size_t record = experience_record_size(state, action);
+  if (p.size() != kBatchHeaderSize + record * count) return DecodeError::malformed;
+  for (std::size_t i = 0; i < count; ++i) {
+    if ((p[kBatchHeaderSize + i * record] & ~(kTerminal | kInvalid | kIrrelevant)) != 0) {
+      return DecodeError::malformed;
+    }
+  }
+  payload_ = p;
+  state_ = state;
+  action_ = action;
+  count_ = count;
+  return DecodeError::ok;
+}
+
+void ExperienceBatchView::read(std::size_t i, double* state, double* action, double* next_state,
+                               double& reward, std::uint8_t& flags) const noexcept {
+  ByteReader r(payload_.subspan(kBatchHeaderSize + i * experience_record_size(state_, action_)));
+  flags = r.u8();
+  reward = r.f64();
+  for (std::size_t k = 0; k < state_; ++k) state[k] = r.f64();
+  for (std::size_t k = 0; k < action_; ++k) action[k] = r.f64();
+  for (std::size_t k = 0; k < state_; ++k) next_state[k] = r.f64();
+}
+
+void encode_snapshot_chunk(const SnapshotChunk& c, std::vector<std::uint8_t>& out) {
+  out.clear();
+  ByteWriter w(out);
+  w.u64(c.snapshot_id);
+  w.u32(c.total_size);
+  w.u16(c.index);
+  w.u16(c.count);
+  w.bytes(c.bytes);
+}
+
+DecodeError decode_snapshot_chunk(std::span<const std::uint8_t> p, SnapshotChunk& out) noexcept {
+  if (p.size() <= kChunkHeaderSize) return DecodeError::malformed;
+  ByteReader r(p);
+  SnapshotChunk c;
+  c.snapshot_id = r.u64();
+  c.total_size = r.u32();
+  c.index = r.u16();
+  c.count = r.u16();
+  c.bytes = p.subspan(kChunkHeaderSize);
+  if (c.count == 0 || c.index >= c.count || c.total_size == 0 || c.bytes.size() > c.total_size) {
+    return DecodeError::malformed;
+  }
+  out = c;
+  return DecodeError::ok;
+}
+
+std::vector<SnapshotChunk> split_snapshot(std::span<const std::uint8_t> s, std::uint64_t id,
+                                          std::size_t chunk_bytes) {
+  // PROTOCOL.md §5: count = ceil(total / limit); every chunk but the last holds ceil(total / count).
+  const std::size_t count = (s.size() + chunk_bytes - 1) / chunk_bytes;
+  const std::size_t each = (s.size() + count - 1) / count;
+  std::vector<SnapshotChunk> chunks;
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::size_t from = i * each, to = std::min(s.size(), from + each);
+    chunks.push_back({id, static_cast<std::uint32_t>(s.size()), static_cast<std::uint16_t>(i),
+                      static_cast<std::uint16_t>(count), s.subspan(from, to - from)});
+  }
+  return chunks;
+}
+
+void encode_heartbeat(const Heartbeat& h, std::vector<std::uint8_t>& out) {
+  out.clear();
+  ByteWriter w(out);
+  w.u64(h.time_ns);
+  w.u64(h.experiences);
+  w.u64(h.snapshot_id);
+}
+
+DecodeError decode_heartbeat(std::span<const std::uint8_t> p, Heartbeat& out) noexcept {
+  if (p.size() != kHeartbeatSize) return DecodeError::malformed;
+  ByteReader r(p);
+  out.time_ns = r.u64();
+  out.experiences = r.u64();
+  out.snapshot_id = r.u64();
+  return DecodeError::ok;
+}
+
+}  // namespace wirefit::proto

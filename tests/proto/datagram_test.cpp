@@ -1,0 +1,302 @@
+// The UDP wire format (proto/PROTOCOL.md): the header layout read without the
+// decoder, every field boundary, every truncation length, every single-bit
+// flip, each refusal reason, and snapshot reassembly under loss,
+// duplication, reordering and mixing.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <vector>
+
+#include "wirefit/common/byte_io.hpp"
+#include "wirefit/common/learner.hpp"
+#include "wirefit/proto/datagram.hpp"
+#include "wirefit/proto/snapshot_assembler.hpp"
+
+namespace wirefit::proto {
+namespace {
+
+std::vector<std::uint8_t> sample_datagram(std::size_t payload_size = 37) {
+  std::vector<std::uint8_t> payload(payload_size);
+  for (std::size_t i = 0; i < payload.size(); ++i) payload[i] = static_cast<std::uint8_t>(i * 7 + 1);
+  Header h;
+  h.type = MessageType::experience_batch;
+  h.session = 0x01020304;
+  h.sender = 0xa0b0c0d0;
+  h.sequence = 0x1122334455667788ULL;
+  std::vector<std::uint8_t> out;
+  encode_datagram(h, payload, out);
+  return out;
+}
+
+// PROTOCOL.md §2, byte by byte.
+TEST(Datagram, HeaderLayoutByHand) {
+  const auto d = sample_datagram();
+  ASSERT_EQ(d.size(), kOverhead + 37);
+  const std::vector<std::uint8_t> head(d.begin(), d.begin() + 28);
+  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 1, 0, 2, 0,
+                                       0x04, 0x03, 0x02, 0x01, 0xd0, 0xc0, 0xb0, 0xa0,
+                                       0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,
+                                       37, 0, 0, 0};
+  EXPECT_EQ(head, want);
+  const std::uint32_t crc = crc32_of(std::span(d).first(d.size() - 4));
+  EXPECT_EQ(d[d.size() - 4], crc & 0xff);
+  EXPECT_EQ(d[d.size() - 1], crc >> 24);
+  DatagramView v;
+  ASSERT_EQ(decode_datagram(d, v), DecodeError::ok);
+  EXPECT_EQ(v.header.session, 0x01020304u);
+  EXPECT_EQ(v.header.sender, 0xa0b0c0d0u);
+  EXPECT_EQ(v.header.sequence, 0x1122334455667788ULL);
+  EXPECT_EQ(v.header.type, MessageType::experience_batch);
+  ASSERT_EQ(v.payload.size(), 37u);
+  EXPECT_EQ(v.payload[1], 8);
+}
+
+TEST(Datagram, EveryTruncationIsRefused) {
+  const auto d = sample_datagram();
+  for (std::size_t n = 0; n < d.size(); ++n) {
+    DatagramView v;
+    const DecodeError e = decode_datagram(std::span(d).first(n), v);
+    EXPECT_EQ(e, n < kOverhead ? DecodeError::truncated : DecodeError::length_mismatch) << n;
+  }
+}
+
+TEST(Datagram, EverySingleBitFlipIsRefused) {
+  const auto d = sample_datagram();
+  for (std::size_t bit = 0; bit < d.size() * 8; ++bit) {
+    auto bad = d;
+    bad[bit / 8] ^= static_cast<std::uint8_t>(1u << (bit % 8));
+    DatagramView v;
+    const DecodeError e = decode_datagram(bad, v);
+    const std::size_t byte = bit / 8;
+    if (byte < 4) {
+      EXPECT_EQ(e, DecodeError::bad_magic) << bit;
+    } else if (byte >= 24 && byte < 28) {
+      EXPECT_EQ(e, DecodeError::length_mismatch) << bit;
+    } else {
+      EXPECT_EQ(e, DecodeError::checksum_mismatch) << bit;
+    }
+  }
+}
+
+/// Re-seal a datagram after editing its header (a well-formed datagram with a bad field).
+void reseal(std::vector<std::uint8_t>& d) {
+  const std::uint32_t crc = crc32_of(std::span(d).first(d.size() - 4));
+  for (int i = 0; i < 4; ++i) d[d.size() - 4 + i] = static_cast<std::uint8_t>(crc >> (8 * i));
+}
+
+TEST(Datagram, FieldBoundariesAndReasons) {
+  DatagramView v;
+  auto d = sample_datagram();
+  d[4] = 2;  // version 2
+  reseal(d);
+  EXPECT_EQ(decode_datagram(d, v), DecodeError::unsupported_version);
+  for (int type : {0, 5, 255}) {
+    d = sample_datagram();
+    d[6] = static_cast<std::uint8_t>(type);
+    reseal(d);
+    EXPECT_EQ(decode_datagram(d, v), DecodeError::unknown_type) << type;
+  }
+  for (int type : {1, 4}) {  // the first and last known types
+    d = sample_datagram();
+    d[6] = static_cast<std::uint8_t>(type);
+    reseal(d);
+    EXPECT_EQ(decode_datagram(d, v), DecodeError::ok) << type;
+  }
+  d = sample_datagram();
+  d[7] = 0x80;
+  reseal(d);
+  EXPECT_EQ(decode_datagram(d, v), DecodeError::bad_flags);
+  // Size limit: exactly the limit passes, one byte more is oversize.
+  d = sample_datagram(100);
+  EXPECT_EQ(decode_datagram(d, v, d.size()), DecodeError::ok);
+  EXPECT_EQ(decode_datagram(d, v, d.size() - 1), DecodeError::oversize);
+  // An empty payload is a valid datagram (the overhead exactly).
+  d = sample_datagram(0);
+  EXPECT_EQ(d.size(), kOverhead);
+  EXPECT_EQ(decode_datagram(d, v), DecodeError::ok);
+  EXPECT_TRUE(v.payload.empty());
+  // Trailing garbage after a good datagram.
+  d = sample_datagram();
+  d.push_back(0);
+  EXPECT_EQ(decode_datagram(d, v), DecodeError::length_mismatch);
+}
+
+TEST(Messages, HelloRoundTripAndBounds) {
+  const Hello h{7, 2, 10, 9, 0xdeadbeef, 1};
+  std::vector<std::uint8_t> p;
+  encode_hello(h, p);
+  ASSERT_EQ(p.size(), kHelloSize);
+  Hello back;
+  ASSERT_EQ(decode_hello(p, back), DecodeError::ok);
+  EXPECT_EQ(back.state_size, 7u);
+  EXPECT_EQ(back.parameter_digest, 0xdeadbeefu);
+  EXPECT_EQ(back.role, 1);
+  for (std::size_t n = 0; n < p.size(); ++n) EXPECT_EQ(decode_hello(std::span(p).first(n), back), DecodeError::malformed);
+  p.push_back(0);
+  EXPECT_EQ(decode_hello(p, back), DecodeError::malformed);
+  p.pop_back();
+  p[20] = 2;  // no such role
+  EXPECT_EQ(decode_hello(p, back), DecodeError::malformed);
+}
+
+TEST(Messages, ExperienceBatchRoundTripAndBounds) {
+  const std::vector<double> s1{0.1, 0.2, 0.3}, a1{-0.5}, n1{0.4, 0.5, 0.6};
+  const std::vector<double> s2{1.5, -2.5, 3.25}, a2{0.75};
+  std::vector<std::uint8_t> p;
+  ExperienceBatchWriter w;
+  w.begin(p, 3, 1);
+  w.add({s1, a1, n1, -0.25});
+  w.add({s2, a2, {}, -1.0, true, false, true});
+  ASSERT_EQ(w.count(), 2);
+  ASSERT_EQ(p.size(), kBatchHeaderSize + 2 * experience_record_size(3, 1));
+  ExperienceBatchView v;
+  ASSERT_EQ(v.decode(p), DecodeError::ok);
+  ASSERT_EQ(v.count(), 2);
+  std::vector<double> s(3), a(1), n(3);
+  double r = 0.0;
+  std::uint8_t flags = 0;
+  v.read(0, s.data(), a.data(), n.data(), r, flags);
+  EXPECT_EQ(s, s1);
+  EXPECT_EQ(a, a1);
+  EXPECT_EQ(n, n1);
+  EXPECT_EQ(r, -0.25);
+  EXPECT_EQ(flags, 0);
+  v.read(1, s.data(), a.data(), n.data(), r, flags);
+  EXPECT_EQ(s, s2);
+  EXPECT_EQ(flags, kTerminal | kIrrelevant);
+  EXPECT_EQ(n, (std::vector<double>{0.0, 0.0, 0.0}));
+  // Every truncation, one extra byte, unknown flags, zero sizes or count.
+  for (std::size_t k = 0; k < p.size(); ++k) EXPECT_EQ(v.decode(std::span(p).first(k)), DecodeError::malformed) << k;
+  auto longer = p;
+  longer.push_back(0);
+  EXPECT_EQ(v.decode(longer), DecodeError::malformed);
+  auto bad = p;
+  bad[kBatchHeaderSize] = 8;
+  EXPECT_EQ(v.decode(bad), DecodeError::malformed);
+  bad = p;
+  bad[4] = 3;  // count says 3
+  EXPECT_EQ(v.decode(bad), DecodeError::malformed);
+  bad = p;
+  bad[0] = 0;  // state size 0
+  bad[1] = 0;
+  EXPECT_EQ(v.decode(bad), DecodeError::malformed);
+}
+
+TEST(Messages, HeartbeatAndChunkBounds) {
+  std::vector<std::uint8_t> p;
+  encode_heartbeat({1, 2, 3}, p);
+  Heartbeat h;
+  ASSERT_EQ(decode_heartbeat(p, h), DecodeError::ok);
+  EXPECT_EQ(h.experiences, 2u);
+  EXPECT_EQ(decode_heartbeat(std::span(p).first(23), h), DecodeError::malformed);
+  const std::vector<std::uint8_t> bytes{1, 2, 3};
+  encode_snapshot_chunk({9, 10, 3, 4, bytes}, p);
+  SnapshotChunk c;
+  ASSERT_EQ(decode_snapshot_chunk(p, c), DecodeError::ok);
+  EXPECT_EQ(c.snapshot_id, 9u);
+  EXPECT_EQ(c.index, 3);
+  EXPECT_EQ(c.count, 4);
+  EXPECT_EQ(c.bytes.size(), 3u);
+  EXPECT_EQ(decode_snapshot_chunk(std::span(p).first(kChunkHeaderSize), c), DecodeError::malformed);
+  encode_snapshot_chunk({9, 10, 4, 4, bytes}, p);  // index == count
+  EXPECT_EQ(decode_snapshot_chunk(p, c), DecodeError::malformed);
+  encode_snapshot_chunk({9, 2, 0, 1, bytes}, p);  // more bytes than the snapshot
+  EXPECT_EQ(decode_snapshot_chunk(p, c), DecodeError::malformed);
+}
+
+std::vector<std::uint8_t> encoded_snapshot(std::uint64_t seed) {
+  LearnerParameters p;
+  p.seed = seed;
+  Learner l(7, 2, p);
+  return encode_snapshot(l.snapshot());
+}
+
+TEST(Assembler, SplitSizesFollowTheRule) {
+  const std::vector<std::uint8_t> nine(9, 1), ten(10, 1);
+  auto c = split_snapshot(nine, 1, 4);  // 3 chunks of ceil(9/3) = 3
+  ASSERT_EQ(c.size(), 3u);
+  EXPECT_EQ(c[0].bytes.size(), 3u);
+  EXPECT_EQ(c[2].bytes.size(), 3u);
+  c = split_snapshot(ten, 1, 4);  // 3 chunks: 4, 4, 2
+  ASSERT_EQ(c.size(), 3u);
+  EXPECT_EQ(c[2].bytes.size(), 2u);
+}
+
+TEST(Assembler, ReorderedDuplicatedAndLostChunks) {
+  const auto snap = encoded_snapshot(1);
+  auto chunks = split_snapshot(snap, 100, 97);
+  ASSERT_GT(chunks.size(), 5u);
+  Rng rng(5);
+  for (int trial = 0; trial < 50; ++trial) {
+    SnapshotAssembler a;
+    // Shuffle, duplicate some, drop one unless this is a complete trial.
+    std::vector<SnapshotChunk> order = chunks;
+    for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng.below(i)]);
+    order.push_back(order[rng.below(order.size())]);
+    const bool lose = trial % 2 == 1;
+    if (lose) order.erase(order.begin() + static_cast<long>(rng.below(order.size())));
+    int completes = 0;
+    for (const auto& c : order) {
+      if (a.add(c) == SnapshotAssembler::Result::complete) {
+        ++completes;
+        EXPECT_TRUE(std::equal(a.bytes().begin(), a.bytes().end(), snap.begin(), snap.end()));
+      }
+    }
+    // A lost chunk whose duplicate survived still completes; otherwise nothing is handed out.
+    std::vector<bool> seen(chunks.size());
+    for (const auto& c : order) seen[c.index] = true;
+    const bool all = std::all_of(seen.begin(), seen.end(), [](bool b) { return b; });
+    EXPECT_EQ(completes, all ? 1 : 0) << trial;
+    const auto distinct = static_cast<std::uint64_t>(std::count(seen.begin(), seen.end(), true));
+    EXPECT_EQ(a.counters().duplicates, order.size() - distinct);
+  }
+}
+
+TEST(Assembler, MixedSnapshotsNeverCombine) {
+  const auto old_snap = encoded_snapshot(1), new_snap = encoded_snapshot(2);
+  ASSERT_EQ(old_snap.size(), new_snap.size());
+  const auto old_chunks = split_snapshot(old_snap, 5, 100), new_chunks = split_snapshot(new_snap, 6, 100);
+  SnapshotAssembler a;
+  // Half of the old snapshot, then the new one interleaved with the rest of the old.
+  for (std::size_t i = 0; i < old_chunks.size() / 2; ++i) a.add(old_chunks[i]);
+  int completes = 0;
+  for (std::size_t i = 0; i < new_chunks.size(); ++i) {
+    if (a.add(new_chunks[i]) == SnapshotAssembler::Result::complete) {
+      ++completes;
+      EXPECT_TRUE(std::equal(a.bytes().begin(), a.bytes().end(), new_snap.begin(), new_snap.end()));
+    }
+    if (i + old_chunks.size() / 2 < old_chunks.size()) {
+      EXPECT_EQ(a.add(old_chunks[i + old_chunks.size() / 2]), SnapshotAssembler::Result::stale);
+    }
+  }
+  EXPECT_EQ(completes, 1);
+  EXPECT_EQ(a.counters().abandoned, 1u);
+  Snapshot decoded;
+  EXPECT_EQ(decode_snapshot(a.bytes(), decoded), SnapshotError::ok);
+  EXPECT_EQ(decoded.seed, 2u);
+}
+
+TEST(Assembler, InconsistentAndOversizeChunksAreRefused) {
+  const auto snap = encoded_snapshot(1);
+  auto chunks = split_snapshot(snap, 7, 200);
+  SnapshotAssembler a;
+  ASSERT_EQ(a.add(chunks[0]), SnapshotAssembler::Result::incomplete);
+  SnapshotChunk wrong_total = chunks[1];
+  wrong_total.total_size += 1;
+  EXPECT_EQ(a.add(wrong_total), SnapshotAssembler::Result::inconsistent);
+  SnapshotChunk wrong_length = chunks[1];
+  wrong_length.bytes = wrong_length.bytes.first(wrong_length.bytes.size() - 1);
+  EXPECT_EQ(a.add(wrong_length), SnapshotAssembler::Result::inconsistent);
+  for (std::size_t i = 1; i < chunks.size(); ++i) a.add(chunks[i]);
+  EXPECT_EQ(a.counters().completed, 1u);
+  SnapshotAssembler small(100);
+  SnapshotChunk big = chunks[0];
+  big.snapshot_id = 8;
+  EXPECT_EQ(small.add(big), SnapshotAssembler::Result::too_large);
+  // A count that cannot fit the total (every chunk but the last would hold everything).
+  const std::vector<std::uint8_t> two{1, 2};
+  EXPECT_EQ(small.add({9, 2, 0, 3, std::span(two).first(1)}), SnapshotAssembler::Result::inconsistent);
+}
+
+}  // namespace
+}  // namespace wirefit::proto
