@@ -59,8 +59,8 @@ void CartPoleTask::observe() noexcept {
 }
 
 StepResult CartPoleTask::step(std::span<const double> action) {
-  const double force = C::max_force * std::clamp(action[0], -1.0, 1.0);
-  cart_ = cartpole_step(cart_, force);
+  last_force_ = C::max_force * std::clamp(action[0], -1.0, 1.0);
+  cart_ = cartpole_step(cart_, last_force_);
   observe();
   // §4.5.1: failure past 12 degrees or at the track ends; reward 0 until then, -1 at failure.
   failed_ = std::abs(cart_.theta) > C::max_angle || std::abs(cart_.x) > half_track_;
@@ -81,7 +81,7 @@ void CartPoleBaseline::act(const Task& task, std::span<double> action) {
 
 RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& protocol,
                                 std::uint64_t seed, const Progress& progress,
-                                const std::function<void(std::span<const double>)>& trace) {
+                                const Trace& trace) {
   CartPoleTask task(protocol.track_length);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
@@ -89,29 +89,22 @@ RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& 
   long spent = 0;
   int balanced = 0, first_balanced = 0, balanced_after_first = 0;
   bool cut = false;
-  while (static_cast<int>(run.series.size()) < protocol.attempts && !cut) {
+  while (static_cast<int>(run.series.size()) < protocol.attempts && spent < protocol.step_budget) {
     int steps = 0;
-    while (true) {
-      if (spent == protocol.step_budget) {
-        cut = true;
-        break;
-      }
+    bool ended = false;  // the pole fell or the attempt reached max_steps
+    while (!ended && spent < protocol.step_budget) {
       const StepResult r = loop.step();
       ++steps;
+      ++spent;
       if (trace) {
         const CartPoleState& c = task.physical();
         const std::array<double, 6> row{static_cast<double>(run.series.size() + 1), c.x, c.x_dot,
-                                        c.theta, c.theta_dot,
-                                        CartPoleConstants::max_force * loop.last_action()[0]};
+                                        c.theta, c.theta_dot, task.last_force()};
         trace(row);
       }
-      ++spent;
-      if (r.terminal || steps == protocol.max_steps) break;
+      ended = r.terminal || steps == protocol.max_steps;
     }
-    if (cut && steps == 0) {
-      cut = false;  // the budget ended exactly at an attempt boundary
-      break;
-    }
+    cut = !ended;  // the budget ran out inside this attempt
     run.series.push_back(steps);
     if (steps == protocol.max_steps) {
       ++balanced;

@@ -174,7 +174,7 @@ int main(int argc, char** argv) {
   const std::filesystem::path out(out_dir);
   if (!out_dir.empty()) std::filesystem::create_directories(out);
   std::vector<RunRecord> records(static_cast<std::size_t>(runs));
-  ProgressBar bar(runs * spec->units(o), std::string(task_name == "boat" ? "targets" : "units"));
+  ProgressBar bar(runs * spec->units(o), spec->unit_name());
   std::atomic<int> next{0};
   std::atomic<bool> trace_failed{false};
   const auto start = std::chrono::steady_clock::now();
@@ -182,10 +182,8 @@ int main(int argc, char** argv) {
     for (int i = next++; i < runs; i = next++) {
       LearnerParameters run_parameters = p;
       run_parameters.seed = seed + static_cast<std::uint64_t>(i);
-      std::unique_ptr<TransformChain> transforms = spec->transforms(o);
-      if (transforms->empty()) transforms.reset();
       LearnerController learner(spec->state_size(), spec->action_size(), run_parameters,
-                                std::move(transforms));
+                                spec->transforms(o));
       std::unique_ptr<Controller> teacher = spec->baseline();
       PassiveThenActive controller(*teacher, learner, o.passive_steps, exploration,
                                    run_parameters.seed ^ 0x5eedULL);

@@ -37,12 +37,4 @@ void ControlLoop::account(RunResult& run) const noexcept {
   run.terminal = terminal_;
 }
 
-double mean_of(const std::vector<double>& values, std::size_t from, std::size_t to) noexcept {
-  if (to > values.size()) to = values.size();
-  if (from >= to) return 0.0;
-  double sum = 0.0;
-  for (std::size_t i = from; i < to; ++i) sum += values[i];
-  return sum / static_cast<double>(to - from);
-}
-
 }  // namespace wirefit::sim

@@ -35,6 +35,7 @@ class BoatSpec final : public TaskSpec {
   std::string trace_columns() const override { return "target,x,y,heading,target_x,target_y"; }
   bool lower_is_better() const noexcept override { return true; }
   int units(const SimOptions& o) const noexcept override { return o.boat.targets; }
+  std::string unit_name() const override { return "targets"; }
   std::unique_ptr<Controller> baseline() const override { return std::make_unique<BoatBaseline>(); }
   RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
@@ -52,16 +53,13 @@ class BoatSpec final : public TaskSpec {
     add_after_passive(r, o, p.steps_per_target, 5);
     return r;
   }
-  std::unique_ptr<TransformChain> transforms(const SimOptions& o) const override {
-    auto chain = std::make_unique<TransformChain>();
-    if (o.phantom > 0.0) chain->add(std::make_unique<BoatPhantomTargets>(o.phantom));
-    if (o.mirror > 0.0) chain->add(std::make_unique<RandomlyApplied>(&boat_mirror, o.mirror));
-    return chain;
+  RandomlyApplied::Function mirror() const noexcept override { return &boat_mirror; }
+  std::unique_ptr<ReplayTransform> phantom_targets(double probability) const override {
+    return std::make_unique<BoatPhantomTargets>(probability);
   }
-  std::string check(const SimOptions& o) const override {
-    if (auto e = probability_problem("--phantom", o.phantom); !e.empty()) return e;
-    return probability_problem("--mirror", o.mirror);
-  }
+
+ protected:
+  std::string check_task(const SimOptions&) const override { return {}; }
 };
 
 class CartPoleSpec final : public TaskSpec {
@@ -79,6 +77,7 @@ class CartPoleSpec final : public TaskSpec {
   std::string trace_columns() const override { return "attempt,x,x_dot,theta,theta_dot,force"; }
   bool lower_is_better() const noexcept override { return false; }
   int units(const SimOptions& o) const noexcept override { return o.cartpole.attempts; }
+  std::string unit_name() const override { return "attempts"; }
   std::unique_ptr<Controller> baseline() const override {
     return std::make_unique<CartPoleBaseline>();
   }
@@ -88,15 +87,12 @@ class CartPoleSpec final : public TaskSpec {
     p.realtime = o.realtime;
     return run_cartpole_protocol(c, p, seed, progress, trace);
   }
-  std::unique_ptr<TransformChain> transforms(const SimOptions& o) const override {
-    auto chain = std::make_unique<TransformChain>();
-    if (o.mirror > 0.0) chain->add(std::make_unique<RandomlyApplied>(&cartpole_mirror, o.mirror));
-    return chain;
-  }
-  std::string check(const SimOptions& o) const override {
-    if (o.phantom != 0.0) return "--phantom needs a task with a target (boat)";
+  RandomlyApplied::Function mirror() const noexcept override { return &cartpole_mirror; }
+
+ protected:
+  std::string check_task(const SimOptions& o) const override {
     if (!(o.cartpole.track_length > 0.0)) return "--track-length must be positive";
-    return probability_problem("--mirror", o.mirror);
+    return {};
   }
 };
 
@@ -117,6 +113,7 @@ class TrackSpec final : public TaskSpec {
   int units(const SimOptions& o) const noexcept override {
     return (o.track.steps + o.track.block - 1) / o.track.block;
   }
+  std::string unit_name() const override { return "blocks"; }
   std::unique_ptr<Controller> baseline() const override { return std::make_unique<TrackBaseline>(); }
   RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
@@ -126,17 +123,14 @@ class TrackSpec final : public TaskSpec {
     add_after_passive(r, o, p.block, 1);
     return r;
   }
-  std::unique_ptr<TransformChain> transforms(const SimOptions& o) const override {
-    auto chain = std::make_unique<TransformChain>();
-    if (o.mirror > 0.0) chain->add(std::make_unique<RandomlyApplied>(&track_mirror, o.mirror));
-    return chain;
-  }
-  std::string check(const SimOptions& o) const override {
-    if (o.phantom != 0.0) return "--phantom needs a task with a target (boat)";
+  RandomlyApplied::Function mirror() const noexcept override { return &track_mirror; }
+
+ protected:
+  std::string check_task(const SimOptions& o) const override {
     if (o.track.min_hold < 1 || o.track.max_hold < o.track.min_hold) {
       return "target hold times need 1 <= min <= max";
     }
-    return probability_problem("--mirror", o.mirror);
+    return {};
   }
 };
 
@@ -146,6 +140,23 @@ const TrackSpec kTrack;
 const std::array<const TaskSpec*, 3> kTasks{&kBoat, &kCartPole, &kTrack};
 
 }  // namespace
+
+std::unique_ptr<TransformChain> TaskSpec::transforms(const SimOptions& o) const {
+  auto chain = std::make_unique<TransformChain>();
+  if (o.phantom > 0.0) chain->add(phantom_targets(o.phantom));
+  if (o.mirror > 0.0) chain->add(std::make_unique<RandomlyApplied>(mirror(), o.mirror));
+  if (chain->empty()) chain.reset();
+  return chain;
+}
+
+std::string TaskSpec::check(const SimOptions& o) const {
+  if (auto e = probability_problem("--phantom", o.phantom); !e.empty()) return e;
+  if (o.phantom > 0.0 && phantom_targets(o.phantom) == nullptr) {
+    return "--phantom needs a task with a target (boat)";
+  }
+  if (auto e = probability_problem("--mirror", o.mirror); !e.empty()) return e;
+  return check_task(o);
+}
 
 const TaskSpec* find_task(std::string_view name) noexcept {
   for (const TaskSpec* t : kTasks) {

@@ -54,29 +54,30 @@ void TrackBaseline::act(const Task& task, std::span<double> action) {
 
 RunResult run_track_protocol(Controller& controller, const TrackProtocol& protocol,
                              std::uint64_t seed, const Progress& progress,
-                             const std::function<void(std::span<const double>)>& trace) {
+                             const Trace& trace) {
   TrackTask task(protocol.min_hold, protocol.max_hold);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
   RunResult run;
   const int blocks = (protocol.steps + protocol.block - 1) / protocol.block;
   run.series.assign(static_cast<std::size_t>(blocks), 0.0);
-  std::vector<int> counts(static_cast<std::size_t>(blocks), 0);
   for (int step = 0; step < protocol.steps; ++step) {
     loop.step();
     if (trace) {
       // The target the step was scored against (before any jump) and the position after it.
       const std::array<double, 4> row{static_cast<double>(step + 1), task.last_target(),
-                                      task.position(), 0.2 * loop.last_action()[0]};
+                                      task.position(), task.velocity()};
       trace(row);
     }
     const auto b = static_cast<std::size_t>(step / protocol.block);
     run.series[b] += task.last_error();
-    ++counts[b];
     if ((step + 1) % protocol.block == 0 && progress) progress(static_cast<int>(b) + 1, blocks);
   }
   if (protocol.steps % protocol.block != 0 && progress) progress(blocks, blocks);
-  for (std::size_t b = 0; b < run.series.size(); ++b) run.series[b] /= counts[b];
+  for (std::size_t b = 0; b < run.series.size(); ++b) {
+    const int first = static_cast<int>(b) * protocol.block;
+    run.series[b] /= std::min(protocol.block, protocol.steps - first);  // the last block may be short
+  }
   loop.account(run);
   const auto n = run.series.size(), scored = static_cast<std::size_t>(protocol.scored_blocks);
   run.score = mean_of(run.series, n > scored ? n - scored : 0, n);

@@ -204,8 +204,8 @@ TEST(Suite, TasksAndOptionChecks) {
   EXPECT_EQ(find_task("boat")->check(phantom), "");
   EXPECT_NE(find_task("cartpole")->check(phantom), "");
   EXPECT_NE(find_task("track1d")->check(phantom), "");
-  EXPECT_TRUE(find_task("boat")->transforms(SimOptions{})->empty());
-  EXPECT_FALSE(find_task("boat")->transforms(phantom)->empty());
+  EXPECT_EQ(find_task("boat")->transforms(SimOptions{}), nullptr);
+  EXPECT_NE(find_task("boat")->transforms(phantom), nullptr);
 }
 
 // Passive-then-active on the boat: 10 targets driven by the hand-coded

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Order statistics for reporting results and benchmark figures.
+/// Summary statistics for reporting results and benchmark figures.
 
 #include <algorithm>
 #include <vector>
@@ -13,6 +13,15 @@ inline double median(std::vector<double> values) {
   std::sort(values.begin(), values.end());
   const std::size_t n = values.size();
   return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+/// Mean of `values[from, to)` (`to` clipped to the size); 0 for an empty range.
+inline double mean_of(const std::vector<double>& values, std::size_t from, std::size_t to) noexcept {
+  to = std::min(to, values.size());
+  if (from >= to) return 0.0;
+  double sum = 0.0;
+  for (std::size_t i = from; i < to; ++i) sum += values[i];
+  return sum / static_cast<double>(to - from);
 }
 
 }  // namespace wirefit

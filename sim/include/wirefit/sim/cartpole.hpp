@@ -8,7 +8,6 @@
 
 #include <array>
 #include <cstdint>
-#include <functional>
 
 #include "wirefit/common/random.hpp"
 #include "wirefit/common/replay_transform.hpp"
@@ -66,6 +65,8 @@ class CartPoleTask final : public Task {
   /// A new attempt from the start distribution (after a failure or a cap).
   void begin_attempt();
   bool failed() const noexcept { return failed_; }
+  /// The force the last step applied (N, after saturation).
+  double last_force() const noexcept { return last_force_; }
   const CartPoleState& physical() const noexcept { return cart_; }
   void set_physical(const CartPoleState& s) noexcept;
 
@@ -76,6 +77,7 @@ class CartPoleTask final : public Task {
   std::array<double, kStateSize> observation_{};
   Rng rng_{1};
   bool failed_ = false;
+  double last_force_ = 0.0;
 };
 
 /// Mirror image: the plant is symmetric under x -> -x, theta -> -theta, F -> -F.
@@ -100,6 +102,6 @@ struct CartPoleProtocol {
 };
 RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& protocol,
                                 std::uint64_t seed, const Progress& progress = {},
-                                const std::function<void(std::span<const double>)>& trace = {});
+                                const Trace& trace = {});
 
 }  // namespace wirefit::sim

@@ -7,10 +7,12 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "wirefit/common/statistics.hpp"
 #include "wirefit/sim/task.hpp"
 
 namespace wirefit::sim {
@@ -30,6 +32,8 @@ struct RunResult {
 /// Called as a protocol advances with (units done, units in all), where a unit
 /// is the protocol's natural segment (target, attempt, stretch of steps).
 using Progress = std::function<void(int, int)>;
+/// One row of a run's per-step trace (see TaskSpec::trace_columns).
+using Trace = std::function<void(std::span<const double> row)>;
 
 /// The loop of Fig 3.7 for one task and one controller, paced at the task's
 /// control period when `realtime`.
@@ -55,8 +59,5 @@ class ControlLoop {
   std::vector<double> state_, action_;
   std::uint64_t steps_ = 0, invalid_ = 0, irrelevant_ = 0, terminal_ = 0;
 };
-
-/// Mean of `values[from, to)`; 0 for an empty range.
-double mean_of(const std::vector<double>& values, std::size_t from, std::size_t to) noexcept;
 
 }  // namespace wirefit::sim

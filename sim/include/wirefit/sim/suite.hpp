@@ -17,9 +17,6 @@
 
 namespace wirefit::sim {
 
-/// One row of a run's trace (see TaskSpec::trace_columns).
-using Trace = std::function<void(std::span<const double> row)>;
-
 /// Every protocol's options plus the off-policy techniques.
 struct SimOptions {
   bool realtime = false;
@@ -43,17 +40,30 @@ class TaskSpec {
   /// What RunResult::series holds.
   virtual std::string series_name() const = 0;
   virtual bool lower_is_better() const noexcept = 0;
-  /// Progress units (targets, attempts, blocks) of one run.
+  /// Progress units (targets, attempts, blocks) of one run, and their name.
   virtual int units(const SimOptions& options) const noexcept = 0;
+  virtual std::string unit_name() const = 0;
   virtual std::unique_ptr<Controller> baseline() const = 0;
   /// Columns of the per-step trace (trajectory) rows `run` emits.
   virtual std::string trace_columns() const = 0;
   virtual RunResult run(Controller& controller, const SimOptions& options, std::uint64_t seed,
                         const Progress& progress = {}, const Trace& trace = {}) const = 0;
-  /// The replay transforms these options ask for; empty when none.
-  virtual std::unique_ptr<TransformChain> transforms(const SimOptions& options) const = 0;
+  /// The plant's mirror image (§2.4.1), for `--mirror`.
+  virtual RandomlyApplied::Function mirror() const noexcept = 0;
+  /// Phantom targets (§3.4.2) for `--phantom`; nullptr for a task without a target.
+  virtual std::unique_ptr<ReplayTransform> phantom_targets(double probability) const {
+    (void)probability;
+    return nullptr;
+  }
+
+  /// The replay transforms these options ask for; nullptr when none.
+  std::unique_ptr<TransformChain> transforms(const SimOptions& options) const;
   /// Empty when the options make sense for this task, else what is wrong.
-  virtual std::string check(const SimOptions& options) const = 0;
+  std::string check(const SimOptions& options) const;
+
+ protected:
+  /// The task's own option checks (after the shared ones).
+  virtual std::string check_task(const SimOptions& options) const = 0;
 };
 
 /// The task called `name`, or nullptr.

@@ -9,7 +9,6 @@
 
 #include <array>
 #include <cstdint>
-#include <functional>
 
 #include "wirefit/common/random.hpp"
 #include "wirefit/common/replay_transform.hpp"
@@ -39,6 +38,8 @@ class TrackTask final : public Task {
   StepResult step(std::span<const double> action) override;
 
   double position() const noexcept { return position_; }
+  /// dp/dt over the last step (0.2 u, u after saturation).
+  double velocity() const noexcept { return velocity_; }
   double target() const noexcept { return target_; }
   /// |target - p| after the last step, before any target jump.
   double last_error() const noexcept { return last_error_; }
@@ -75,6 +76,6 @@ struct TrackProtocol {
 };
 RunResult run_track_protocol(Controller& controller, const TrackProtocol& protocol,
                              std::uint64_t seed, const Progress& progress = {},
-                                const std::function<void(std::span<const double>)>& trace = {});
+                                const Trace& trace = {});
 
 }  // namespace wirefit::sim
