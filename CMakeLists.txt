@@ -21,6 +21,8 @@ find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(spdlog REQUIRED)
 
 # Warnings and options shared by every target of the project (not exported).
 add_library(wirefit_options INTERFACE)
@@ -48,6 +50,8 @@ endfunction()
 
 add_subdirectory(common)
 add_subdirectory(proto)
+add_subdirectory(client)
+add_subdirectory(server)
 add_subdirectory(sim)
 add_subdirectory(tools)
 

@@ -7,7 +7,7 @@ wirefit_add_library(sim
   src/suite.cpp
   src/track1d.cpp
 )
-target_link_libraries(wirefit_sim PUBLIC wirefit::common)
+target_link_libraries(wirefit_sim PUBLIC wirefit::common wirefit::client)
 
 add_executable(wirefit-sim src/main.cpp)
 target_link_libraries(wirefit-sim PRIVATE wirefit::sim CLI11::CLI11 nlohmann_json::nlohmann_json

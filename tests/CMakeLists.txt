@@ -20,7 +20,9 @@ gtest_discover_tests(wirefit-common-tests DISCOVERY_TIMEOUT 60)
 
 # The allocation tests replace global operator new, so they get a binary of their own.
 add_executable(wirefit-alloc-tests unit/allocation_test.cpp)
-target_link_libraries(wirefit-alloc-tests PRIVATE wirefit::common GTest::gtest_main wirefit_options)
+target_link_libraries(wirefit-alloc-tests PRIVATE wirefit::client wirefit::server GTest::gtest_main wirefit_options)
+# GCC 12 misreads the replaced global operator new/delete pair.
+target_compile_options(wirefit-alloc-tests PRIVATE -Wno-mismatched-new-delete)
 gtest_discover_tests(wirefit-alloc-tests DISCOVERY_TIMEOUT 60)
 
 add_subdirectory(bench)
@@ -40,3 +42,17 @@ set_tests_properties(cli.sim_and_inspect PROPERTIES TIMEOUT 300)
 add_executable(wirefit-proto-tests proto/datagram_test.cpp)
 target_link_libraries(wirefit-proto-tests PRIVATE wirefit::proto GTest::gtest_main wirefit_options)
 gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60)
+
+# The act client on its own, and the server's experience log.
+add_executable(wirefit-client-tests client/client_test.cpp server/experience_log_test.cpp)
+target_link_libraries(wirefit-client-tests PRIVATE wirefit::client wirefit::server GTest::gtest_main wirefit_options)
+gtest_discover_tests(wirefit-client-tests DISCOVERY_TIMEOUT 60)
+
+# Multi-process client/server tests: real wirefit-server and wirefit-sim processes on loopback.
+add_executable(wirefit-integration-tests integration/client_server_test.cpp)
+target_link_libraries(wirefit-integration-tests PRIVATE wirefit::client GTest::gtest_main
+                      nlohmann_json::nlohmann_json Boost::headers wirefit_options)
+target_compile_definitions(wirefit-integration-tests PRIVATE
+  WIREFIT_SERVER_BIN="$<TARGET_FILE:wirefit-server>" WIREFIT_SIM_BIN="$<TARGET_FILE:wirefit-sim>")
+add_dependencies(wirefit-integration-tests wirefit-server wirefit-sim)
+gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -67,28 +67,92 @@ DecodeError decode_datagram(std::span<const std::uint8_t> d, DatagramView& out,
   return DecodeError::ok;
 }
 
+namespace {
+
+// PROTOCOL.md §4, HELLO: the parameter block after the shape and role.
+void write_parameters(ByteWriter& w, const LearnerParameters& p) {
+  w.u32(static_cast<std::uint32_t>(p.hidden));
+  w.u32(static_cast<std::uint32_t>(p.wires));
+  w.f64(p.advantage_k);
+  w.f64(p.gamma);
+  w.f64(p.alpha);
+  w.f64(p.smoothing);
+  w.f64(p.epsilon);
+  w.f64(p.init_scale);
+  w.u32(static_cast<std::uint32_t>(p.thinks));
+  w.u32(p.replay_capacity);
+  w.u8(p.reward_transform ? 1 : 0);
+  w.u8(static_cast<std::uint8_t>(p.derivatives));
+  w.u8(p.fast_tanh ? 1 : 0);
+  w.u8(p.divergence.enabled ? 1 : 0);
+  w.f64(p.divergence.threshold);
+  w.u32(static_cast<std::uint32_t>(p.divergence.window));
+}
+
+constexpr std::size_t kParameterBlock = 4 + 4 + 6 * 8 + 4 + 4 + 4 + 8 + 4;
+
+}  // namespace
+
+std::uint32_t parameter_digest(const LearnerParameters& parameters) {
+  std::vector<std::uint8_t> block;
+  ByteWriter w(block);
+  write_parameters(w, parameters);
+  return crc32_of(block);
+}
+
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out) {
   out.clear();
   ByteWriter w(out);
   w.u32(hello.state_size);
   w.u32(hello.action_size);
-  w.u32(hello.hidden);
-  w.u32(hello.wires);
-  w.u32(hello.parameter_digest);
   w.u8(hello.role);
+  w.u64(hello.parameters.seed);
+  const std::size_t block = out.size();
+  write_parameters(w, hello.parameters);
+  w.u32(crc32_of(std::span(out).subspan(block)));
 }
 
 DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
+  static_assert(kHelloSize == 17 + kParameterBlock + 4);
   if (p.size() != kHelloSize) return DecodeError::malformed;
   ByteReader r(p);
   Hello h;
   h.state_size = r.u32();
   h.action_size = r.u32();
-  h.hidden = r.u32();
-  h.wires = r.u32();
-  h.parameter_digest = r.u32();
   h.role = r.u8();
-  if (h.role > 1 || h.state_size == 0 || h.action_size == 0) return DecodeError::malformed;
+  LearnerParameters& q = h.parameters;
+  q.seed = r.u64();
+  q.hidden = static_cast<int>(r.u32());
+  q.wires = static_cast<int>(r.u32());
+  q.advantage_k = r.f64();
+  q.gamma = r.f64();
+  q.alpha = r.f64();
+  q.smoothing = r.f64();
+  q.epsilon = r.f64();
+  q.init_scale = r.f64();
+  q.thinks = static_cast<int>(r.u32());
+  q.replay_capacity = r.u32();
+  const std::uint8_t reward_transform = r.u8(), derivatives = r.u8(), fast_tanh = r.u8(),
+                     divergence = r.u8();
+  q.divergence.threshold = r.f64();
+  q.divergence.window = static_cast<int>(r.u32());
+  h.parameter_digest = r.u32();
+  if (h.parameter_digest != crc32_of(p.subspan(17, kParameterBlock))) return DecodeError::malformed;
+  if (h.role > 1 || h.state_size == 0 || h.action_size == 0 || h.state_size > 0xffff ||
+      h.action_size > 0xffff || reward_transform > 1 || derivatives > 2 || fast_tanh > 1 ||
+      divergence > 1 || q.hidden <= 0 || q.wires <= 0 || q.thinks < 0 ||
+      q.divergence.window <= 0) {
+    return DecodeError::malformed;
+  }
+  q.reward_transform = reward_transform == 1;
+  q.derivatives = static_cast<DerivativeMode>(derivatives);
+  q.fast_tanh = fast_tanh == 1;
+  q.divergence.enabled = divergence == 1;
+  try {
+    if (!q.validate().empty()) return DecodeError::malformed;
+  } catch (...) {
+    return DecodeError::malformed;
+  }
   out = h;
   return DecodeError::ok;
 }
@@ -106,14 +170,31 @@ void ExperienceBatchWriter::begin(std::vector<std::uint8_t>& out, std::uint16_t 
   w.u16(0);  // count, patched by add
 }
 
-void ExperienceBatchWriter::add(const ExperienceView& e) {
-  ByteWriter w(*out_);
+void append_experience_record(std::vector<std::uint8_t>& out, std::size_t state_size,
+                              std::size_t action_size, const ExperienceView& e) {
+  ByteWriter w(out);
   w.u8(static_cast<std::uint8_t>((e.terminal ? kTerminal : 0) | (e.invalid ? kInvalid : 0) |
                                  (e.irrelevant ? kIrrelevant : 0)));
   w.f64(e.reward);
-  for (std::size_t i = 0; i < state_; ++i) w.f64(e.state[i]);
-  for (std::size_t i = 0; i < action_; ++i) w.f64(e.action[i]);
-  for (std::size_t i = 0; i < state_; ++i) w.f64(i < e.next_state.size() ? e.next_state[i] : 0.0);
+  for (std::size_t i = 0; i < state_size; ++i) w.f64(e.state[i]);
+  for (std::size_t i = 0; i < action_size; ++i) w.f64(e.action[i]);
+  for (std::size_t i = 0; i < state_size; ++i) w.f64(i < e.next_state.size() ? e.next_state[i] : 0.0);
+}
+
+bool read_experience_record(std::span<const std::uint8_t> record, std::size_t state_size,
+                            std::size_t action_size, double* state, double* action,
+                            double* next_state, double& reward, std::uint8_t& flags) noexcept {
+  ByteReader r(record);
+  flags = r.u8();
+  reward = r.f64();
+  for (std::size_t k = 0; k < state_size; ++k) state[k] = r.f64();
+  for (std::size_t k = 0; k < action_size; ++k) action[k] = r.f64();
+  for (std::size_t k = 0; k < state_size; ++k) next_state[k] = r.f64();
+  return r.ok() && (flags & ~(kTerminal | kInvalid | kIrrelevant)) == 0;
+}
+
+void ExperienceBatchWriter::add(const ExperienceView& e) {
+  append_experience_record(*out_, state_, action_, e);
   ++count_;
   (*out_)[4] = static_cast<std::uint8_t>(count_);
   (*out_)[5] = static_cast<std::uint8_t>(count_ >> 8);
@@ -140,12 +221,9 @@ DecodeError ExperienceBatchView::decode(std::span<const std::uint8_t> p) noexcep
 
 void ExperienceBatchView::read(std::size_t i, double* state, double* action, double* next_state,
                                double& reward, std::uint8_t& flags) const noexcept {
-  ByteReader r(payload_.subspan(kBatchHeaderSize + i * experience_record_size(state_, action_)));
-  flags = r.u8();
-  reward = r.f64();
-  for (std::size_t k = 0; k < state_; ++k) state[k] = r.f64();
-  for (std::size_t k = 0; k < action_; ++k) action[k] = r.f64();
-  for (std::size_t k = 0; k < state_; ++k) next_state[k] = r.f64();
+  const std::size_t record = experience_record_size(state_, action_);
+  read_experience_record(payload_.subspan(kBatchHeaderSize + i * record, record), state_, action_,
+                         state, action, next_state, reward, flags);
 }
 
 void encode_snapshot_chunk(const SnapshotChunk& c, std::vector<std::uint8_t>& out) {

@@ -1,23 +1,51 @@
 #include "wirefit/sim/controllers.hpp"
 
+#include <sstream>
+#include <stdexcept>
+
+#include "wirefit/proto/endpoint.hpp"
+
 namespace wirefit::sim {
+
+std::string parse_agent(const std::string& text, Agent& out) {
+  out.servers.clear();
+  if (text == "local") return {};
+  std::stringstream list(text);
+  for (std::string url; std::getline(list, url, ',');) {
+    proto::Endpoint e;
+    if (std::string problem = proto::parse_udp_url(url, e); !problem.empty()) {
+      return "--agent: " + problem + " (use local or udp://HOST:PORT[,udp://HOST:PORT...])";
+    }
+    out.servers.push_back(url);
+  }
+  if (out.servers.empty()) return "--agent: no server given";
+  return {};
+}
 
 LearnerController::LearnerController(int state_size, int action_size,
                                      const LearnerParameters& parameters,
-                                     std::unique_ptr<ReplayTransform> transform)
+                                     std::unique_ptr<ReplayTransform> transform, const Agent& agent)
     : transform_(std::move(transform)) {
-  ThreadedOptions options;
-  options.thinks_per_experience = parameters.thinks;
-  options.publish_every = parameters.thinks;
-  learner_ = std::make_unique<ThreadedLearner>(state_size, action_size, parameters, options);
-  if (transform_) learner_->set_replay_transform(transform_.get());
-  learner_->start();
+  ClientOptions options;
+  options.state_size = state_size;
+  options.action_size = action_size;
+  options.parameters = parameters;
+  options.servers = agent.servers;
+  options.session = agent.session;
+  options.local.thinks_per_experience = parameters.thinks;
+  options.local.publish_every = parameters.thinks;
+  client_ = std::make_unique<Client>(options);
+  if (client_->remote() && !client_->wait_for_server(std::chrono::seconds(3))) {
+    throw std::runtime_error("no think server answered at " + agent.servers.front() +
+                             " (is wirefit-server running there?)");
+  }
+  if (transform_ && !client_->set_replay_transform(transform_.get())) {
+    throw std::invalid_argument("replay transforms (phantom targets, mirroring) need --agent local");
+  }
 }
 
-LearnerController::~LearnerController() { learner_->stop(); }
-
 void LearnerController::act(const Task& task, std::span<double> action) {
-  learner_->act(task.state(), action);
+  client_->act(task.state(), action);
 }
 
 void LearnerController::observe(std::span<const double> state, std::span<const double> action,
@@ -25,7 +53,7 @@ void LearnerController::observe(std::span<const double> state, std::span<const d
                                 bool state_valid) {
   const ExperienceView e{state, action, next_state, result.reward, result.terminal,
                          !state_valid, result.irrelevant};
-  if (learner_->learn(e) == Status::ok) learner_->wait_until_thought();
+  if (client_->learn(e) == Status::ok) client_->wait_for_weights();
 }
 
 }  // namespace wirefit::sim

@@ -1,6 +1,7 @@
 // wirefit-sim: a simulated plant learning with the WFNN learner.
 //
-//   wirefit-sim TASK [--seed N] [--runs N] [--agent local] [--realtime] [--out DIR] [--json]
+//   wirefit-sim TASK [--seed N] [--runs N] [--agent local|udp://H:P[,…]] [--session ID]
+//               [--realtime] [--out DIR] [--json]
 //               [--k --gamma --alpha --hidden --wires --thinks --smoothing] [task options]
 //
 // Runs are independent seeds (seed, seed+1, …) spread over the machine's
@@ -62,7 +63,7 @@ class ProgressBar {
 struct RunRecord {
   RunResult result;
   Snapshot snapshot;
-  ThreadedCounters counters;
+  ClientStats counters;
 };
 
 nlohmann::json metrics_json(const RunResult& r) {
@@ -71,14 +72,16 @@ nlohmann::json metrics_json(const RunResult& r) {
   return m;
 }
 
-nlohmann::json counters_json(const ThreadedCounters& c) {
+nlohmann::json counters_json(const ClientStats& c) {
   nlohmann::json rejected = nlohmann::json::object();
   for (std::size_t i = 0; i < c.rejected.size(); ++i) {
     if (c.rejected[i] != 0) rejected[std::string(to_string(static_cast<Status>(i)))] = c.rejected[i];
   }
   return {{"acts", c.acts}, {"learned", c.learned}, {"rejected", rejected},
           {"queue_dropped", c.queue_dropped}, {"stored", c.stored}, {"replays", c.replays},
-          {"divergence_resets", c.divergence_resets}};
+          {"divergence_resets", c.divergence_resets}, {"remote", c.remote},
+          {"experiences_sent", c.experiences_sent}, {"snapshots_applied", c.snapshots_applied},
+          {"snapshots_refused", c.snapshots_refused}, {"weight_wait_timeouts", c.weight_wait_timeouts}};
 }
 
 }  // namespace
@@ -98,7 +101,12 @@ int main(int argc, char** argv) {
   app.add_option("task", task_name, "task: " + names)->required();
   app.add_option("--seed", seed, "seed of the first run; run i uses seed + i");
   app.add_option("--runs", runs, "independent runs")->check(CLI::Range(1, 10000));
-  app.add_option("--agent", agent, "local (in-process act-learn-think-MT learner)");
+  app.add_option("--agent", agent,
+                 "local (in-process act-learn-think-MT learner) or udp://HOST:PORT[,udp://HOST:PORT...] "
+                 "(think servers; run them with --budgeted for the thesis's fixed thinks per action)");
+  std::uint32_t session = 0;
+  app.add_option("--session", session, "with udp://: the session of the first run; run i uses session + i "
+                                        "(default: the seed)");
   app.add_flag("--realtime", o.realtime, "step at the task's control period");
   app.add_option("--out", out_dir, "write per-run CSV, summary.json and final snapshots here");
   app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
@@ -154,11 +162,21 @@ int main(int argc, char** argv) {
                  task_name.c_str(), names.c_str());
     return kUsageError;
   }
-  if (agent != "local") {
-    std::fprintf(stderr, "wirefit-sim: agent '%s' is not available in this build (available: local)\n",
-                 agent.c_str());
+  Agent where;
+  if (agent.rfind("dds://", 0) == 0) {
+    std::fprintf(stderr, "wirefit-sim: the DDS transport is not available in this build (available: local, udp://)\n");
     return kUsageError;
   }
+  if (const std::string problem = parse_agent(agent, where); !problem.empty()) {
+    std::fprintf(stderr, "wirefit-sim: %s\n", problem.c_str());
+    return kUsageError;
+  }
+  if (!where.servers.empty() && (o.phantom > 0.0 || o.mirror > 0.0)) {
+    std::fprintf(stderr, "wirefit-sim: --phantom and --mirror rewrite replays, which happen on the server; "
+                         "they need --agent local\n");
+    return kUsageError;
+  }
+  if (session == 0) session = static_cast<std::uint32_t>(seed);
   p.exploration.probability = exploration;
   if (no_divergence) p.divergence.enabled = false;
   o.boat.score_to = o.boat.targets;
@@ -178,12 +196,16 @@ int main(int argc, char** argv) {
   std::atomic<int> next{0};
   std::atomic<bool> trace_failed{false};
   const auto start = std::chrono::steady_clock::now();
+  std::mutex error_mutex;
+  std::string run_error;
   auto worker = [&] {
-    for (int i = next++; i < runs; i = next++) {
+    for (int i = next++; i < runs; i = next++) try {
       LearnerParameters run_parameters = p;
       run_parameters.seed = seed + static_cast<std::uint64_t>(i);
+      Agent run_agent = where;
+      run_agent.session = session + static_cast<std::uint32_t>(i);
       LearnerController learner(spec->state_size(), spec->action_size(), run_parameters,
-                                spec->transforms(o));
+                                spec->transforms(o), run_agent);
       std::unique_ptr<Controller> teacher = spec->baseline();
       PassiveThenActive controller(*teacher, learner, o.passive_steps, exploration,
                                    run_parameters.seed ^ 0x5eedULL);
@@ -200,9 +222,13 @@ int main(int argc, char** argv) {
       }
       auto& record = records[static_cast<std::size_t>(i)];
       record.result = spec->run(controller, o, run_parameters.seed, [&](int, int) { bar.advance(); }, tracer);
-      record.snapshot = learner.learner().snapshot();
-      record.counters = learner.learner().counters();
+      record.snapshot = learner.client().snapshot();
+      record.counters = learner.client().stats();
       if (trace && !trace_file) trace_failed = true;
+    } catch (const std::exception& e) {
+      std::lock_guard lock(error_mutex);
+      run_error = e.what();
+      next = runs;  // stop handing out runs
     }
   };
   const unsigned workers = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(),
@@ -212,6 +238,10 @@ int main(int argc, char** argv) {
   for (auto& t : pool) t.join();
   bar.finish();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!run_error.empty()) {
+    std::fprintf(stderr, "wirefit-sim: %s\n", run_error.c_str());
+    return 1;
+  }
   if (trace_failed) {
     std::fprintf(stderr, "wirefit-sim: could not write a trace file in %s\n", out_dir.c_str());
     return 1;

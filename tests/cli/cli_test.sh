@@ -96,7 +96,12 @@ expect_code 2 "$inspect" info "$dir/text.wfs"
 grep -q bad_magic "$dir/err" || fail "bad_magic not named"
 expect_code 2 "$sim" nosuchtask
 expect_code 2 "$sim" boat --k 0
-expect_code 2 "$sim" boat --agent udp://127.0.0.1:1
+expect_code 2 "$sim" boat --agent dds://0/robots        # not in this build
+expect_code 2 "$sim" boat --agent tcp://127.0.0.1:1
+expect_code 2 "$sim" boat --agent udp://127.0.0.1:99999
+expect_code 2 "$sim" boat --agent udp://127.0.0.1:7700 --mirror 0.5   # replays happen on the server
+expect_code 1 "$sim" boat --agent udp://127.0.0.1:1     # no server answers: a clear error, quickly
+grep -q "no think server answered" "$dir/err" || fail "no-server error should say so: $(cat "$dir/err")"
 expect_code 2 "$sim" cartpole --phantom 0.5
 grep -q "phantom" "$dir/err" || fail "--phantom on cartpole not explained"
 expect_code 2 "$sim" boat --mirror 2

@@ -122,20 +122,62 @@ TEST(Datagram, FieldBoundariesAndReasons) {
 }
 
 TEST(Messages, HelloRoundTripAndBounds) {
-  const Hello h{7, 2, 10, 9, 0xdeadbeef, 1};
+  Hello h;
+  h.state_size = 7;
+  h.action_size = 2;
+  h.role = 1;
+  h.parameters.advantage_k = 0.35;
+  h.parameters.hidden = 12;
+  h.parameters.wires = 5;
+  h.parameters.seed = 0x0102030405060708ULL;
+  h.parameters.divergence.window = 17;
+  h.parameters.derivatives = wirefit::DerivativeMode::finite_difference_top;
   std::vector<std::uint8_t> p;
   encode_hello(h, p);
   ASSERT_EQ(p.size(), kHelloSize);
+  // Layout: sizes, role, seed, then the parameter block starting with hidden and wires.
+  EXPECT_EQ(p[0], 7);
+  EXPECT_EQ(p[4], 2);
+  EXPECT_EQ(p[8], 1);
+  EXPECT_EQ(p[9], 0x08);  // seed, little-endian
+  EXPECT_EQ(p[16], 0x01);
+  EXPECT_EQ(p[17], 12);
+  EXPECT_EQ(p[21], 5);
   Hello back;
   ASSERT_EQ(decode_hello(p, back), DecodeError::ok);
   EXPECT_EQ(back.state_size, 7u);
-  EXPECT_EQ(back.parameter_digest, 0xdeadbeefu);
+  EXPECT_EQ(back.action_size, 2u);
   EXPECT_EQ(back.role, 1);
+  EXPECT_EQ(back.parameters.advantage_k, 0.35);
+  EXPECT_EQ(back.parameters.hidden, 12);
+  EXPECT_EQ(back.parameters.wires, 5);
+  EXPECT_EQ(back.parameters.seed, h.parameters.seed);
+  EXPECT_EQ(back.parameters.divergence.window, 17);
+  EXPECT_EQ(back.parameters.derivatives, wirefit::DerivativeMode::finite_difference_top);
+  EXPECT_EQ(back.parameter_digest, parameter_digest(h.parameters));
+  // The digest changes with any parameter.
+  Hello other = h;
+  other.parameters.gamma = 0.9;
+  EXPECT_NE(parameter_digest(other.parameters), back.parameter_digest);
+  other = h;
+  other.parameters.seed = 5;  // a fleet's robots differ in seed only: one session
+  EXPECT_EQ(parameter_digest(other.parameters), back.parameter_digest);
   for (std::size_t n = 0; n < p.size(); ++n) EXPECT_EQ(decode_hello(std::span(p).first(n), back), DecodeError::malformed);
   p.push_back(0);
   EXPECT_EQ(decode_hello(p, back), DecodeError::malformed);
   p.pop_back();
-  p[20] = 2;  // no such role
+  auto refused = [&](std::size_t at, std::uint8_t value) {
+    std::vector<std::uint8_t> q = p;
+    q[at] = value;
+    return decode_hello(q, back);
+  };
+  EXPECT_EQ(refused(8, 2), DecodeError::malformed);   // no such role
+  EXPECT_EQ(refused(0, 0), DecodeError::malformed);   // sizes must be non-zero... (state 7 -> 0)
+  EXPECT_EQ(refused(40, 0xff), DecodeError::malformed);  // a parameter byte changed: digest fails
+  // A valid digest over invalid parameters is still refused.
+  Hello bad = h;
+  bad.parameters.gamma = 1.5;
+  encode_hello(bad, p);
   EXPECT_EQ(decode_hello(p, back), DecodeError::malformed);
 }
 

@@ -101,7 +101,7 @@ TEST(BoatProtocol, LearnerImprovesOnRandom) {
   const RunResult r = run_boat_protocol(random, protocol, 1);
   EXPECT_LT(l.score, 0.8);
   EXPECT_LT(l.score, 0.5 * r.score);
-  EXPECT_EQ(learner.learner().counters().rejected[static_cast<int>(Status::irrelevant)], 20u);
+  EXPECT_EQ(learner.client().stats().rejected[static_cast<int>(Status::irrelevant)], 20u);
 }
 
 }  // namespace

@@ -140,7 +140,7 @@ TEST(CartPoleProtocol, LearnerOutlastsRandom) {
   double best = 0.0;
   for (std::size_t i = 0; i + 10 <= l.series.size(); ++i) best = std::max(best, mean_of(l.series, i, i + 10));
   EXPECT_GT(best, 2.0 * r.score);
-  EXPECT_EQ(learner.learner().counters().learned, l.steps);  // every experience learned
+  EXPECT_EQ(learner.client().stats().learned, l.steps);  // every experience learned
 }
 
 }  // namespace

@@ -75,7 +75,7 @@ TEST(TrackProtocol, LearnerTracks) {
   RandomController random(3);
   const RunResult r = run_track_protocol(random, protocol, 3);
   EXPECT_LT(l.score, 0.3 * r.score);
-  EXPECT_EQ(learner.learner().counters().rejected[static_cast<int>(Status::irrelevant)], l.irrelevant);
+  EXPECT_EQ(learner.client().stats().rejected[static_cast<int>(Status::irrelevant)], l.irrelevant);
 }
 
 }  // namespace

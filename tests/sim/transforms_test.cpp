@@ -233,7 +233,7 @@ TEST(Suite, PassiveThenActiveBoatLearnsFromTheBaseline) {
   EXPECT_DOUBLE_EQ(after, mean_of(r.series, 10, 15));
   EXPECT_LT(r.score, 0.8);
   EXPECT_LT(mean_of(r.series, 0, 10), 0.5);  // the teacher drove well, exploration and all
-  EXPECT_EQ(learner.learner().counters().learned, 25u * 200 - 25);
+  EXPECT_EQ(learner.client().stats().learned, 25u * 200 - 25);
 }
 
 }  // namespace

@@ -7,18 +7,26 @@
 #include <chrono>
 #include <cstdlib>
 #include <new>
+#include <thread>
 #include <vector>
 
 #include "wirefit/common/learner.hpp"
+#include "wirefit/client.hpp"
 #include "wirefit/common/threaded_learner.hpp"
+#include "wirefit/server/server.hpp"
 
 namespace {
 std::atomic<long> g_allocations{0};
 std::atomic<bool> g_counting{false};
+std::atomic<bool> g_one_thread{false};  // count only g_thread's allocations
+std::atomic<std::thread::id> g_thread{};
 }  // namespace
 
 void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  if (g_counting.load(std::memory_order_relaxed) &&
+      (!g_one_thread.load(std::memory_order_relaxed) || g_thread.load() == std::this_thread::get_id())) {
+    g_allocations.fetch_add(1);
+  }
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
@@ -31,14 +39,19 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace wirefit {
 namespace {
 
-/// Counts allocations made by this thread's code while alive.
+/// Counts allocations while alive: by every thread, or by this thread only.
 class AllocationGuard {
  public:
-  AllocationGuard() {
+  explicit AllocationGuard(bool this_thread_only = false) {
     g_allocations = 0;
+    g_thread = std::this_thread::get_id();
+    g_one_thread = this_thread_only;
     g_counting = true;
   }
-  ~AllocationGuard() { g_counting = false; }
+  ~AllocationGuard() {
+    g_counting = false;
+    g_one_thread = false;
+  }
   long count() const { return g_allocations.load(); }
 };
 
@@ -100,6 +113,43 @@ TEST(Allocation, ThreadedActAndLearnAllocateNothing) {
   l.stop();
   EXPECT_GE(l.counters().swapped_in, 3u);
   EXPECT_GT(l.counters().replays, 0u);
+}
+
+// The robot's side of act-learn-think-C/S: act and learn on a remote Client
+// allocate nothing while snapshots arrive from a server and are swapped in
+// (the I/O thread may allocate; the control loop's thread must not).
+TEST(Allocation, RemoteClientActAndLearnAllocateNothingWhileSnapshotsArrive) {
+  server::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.http = "";
+  so.think_threads = 1;
+  so.publish_interval = std::chrono::milliseconds(2);
+  server::Server server(so);
+  server.start();
+  ClientOptions o;
+  o.state_size = 7;
+  o.action_size = 2;
+  o.parameters.replay_capacity = 1000;
+  o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
+  std::vector<double> s(7, 0.1), n(7, 0.2), a(2);
+  std::vector<double> proposed(2), actual(2, 0.0);
+  const std::uint64_t applied_before = client.stats().snapshots_applied;
+  {
+    AllocationGuard guard(true);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    for (int i = 0; i < 2000 || (client.stats().snapshots_applied < applied_before + 5 &&
+                                 std::chrono::steady_clock::now() < deadline); ++i) {
+      ASSERT_EQ(client.act(s, a), Status::ok);
+      ASSERT_EQ(client.learn({s, a, n, -0.5}), Status::ok);
+      ASSERT_EQ(client.learn_vetoed({s, a, actual, n, -0.5, -0.9}), Status::ok);
+      if (i % 64 == 0) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    EXPECT_EQ(guard.count(), 0);
+  }
+  EXPECT_GE(client.stats().snapshots_applied, applied_before + 5);
+  server.stop();
 }
 
 }  // namespace

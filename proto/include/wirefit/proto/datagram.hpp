@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "wirefit/common/experience.hpp"
+#include "wirefit/common/parameters.hpp"
 
 namespace wirefit::proto {
 
@@ -71,13 +72,21 @@ DecodeError decode_datagram(std::span<const std::uint8_t> datagram, DatagramView
                             std::size_t max_size = kMaxDatagram) noexcept;
 
 // ---- HELLO -------------------------------------------------------------
+/// A session's shape and the learner parameters its server trains with
+/// (PROTOCOL.md §4). Exploration is the client's own and is not sent.
 struct Hello {
-  std::uint32_t state_size = 0, action_size = 0, hidden = 0, wires = 0;
-  std::uint32_t parameter_digest = 0;  ///< CRC-32 of the learner parameters (parameter_digest())
+  std::uint32_t state_size = 0, action_size = 0;
   std::uint8_t role = 0;               ///< 0 client, 1 server
+  LearnerParameters parameters;        ///< seed, hidden, wires, method, divergence
+  /// CRC-32 of the encoded parameter block (everything but the seed: robots
+  /// of one fleet explore with their own seeds); set by encode_hello, checked by decode_hello.
+  std::uint32_t parameter_digest = 0;
 };
-inline constexpr std::size_t kHelloSize = 21;
+inline constexpr std::size_t kHelloSize = 101;
+/// CRC-32 of the parameter block of HELLO for these parameters (the session's digest).
+std::uint32_t parameter_digest(const LearnerParameters& parameters);
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out);
+/// Checks the size, the digest, non-zero sizes and LearnerParameters::validate.
 DecodeError decode_hello(std::span<const std::uint8_t> payload, Hello& out) noexcept;
 
 // ---- EXPERIENCE_BATCH --------------------------------------------------
@@ -87,6 +96,17 @@ constexpr std::size_t experience_record_size(std::size_t state, std::size_t acti
   return 1 + 8 + 8 * (2 * state + action);
 }
 inline constexpr std::size_t kBatchHeaderSize = 6;
+
+/// Append one experience record (the EXPERIENCE_BATCH record layout, also
+/// used by the server's experience log). A terminal experience's next state
+/// may be empty and is written as zeros.
+void append_experience_record(std::vector<std::uint8_t>& out, std::size_t state_size,
+                              std::size_t action_size, const ExperienceView& e);
+/// Read a record of `experience_record_size(state_size, action_size)` bytes
+/// (buffers sized state, action, state). Returns false if a flag bit is unknown.
+bool read_experience_record(std::span<const std::uint8_t> record, std::size_t state_size,
+                            std::size_t action_size, double* state, double* action,
+                            double* next_state, double& reward, std::uint8_t& flags) noexcept;
 
 /// Builds an EXPERIENCE_BATCH payload in a caller-owned buffer.
 class ExperienceBatchWriter {

@@ -1,12 +1,15 @@
 #pragma once
 /// @file
-/// Controllers that drive any task: the learner (act-learn-think-MT), and a
-/// uniformly random controller (the "no progress" reference of §4.2).
+/// Controllers that drive any task: the learner (through wirefit::Client,
+/// in process or against think servers), and a uniformly random controller
+/// (the "no progress" reference of §4.2).
 
 #include <memory>
+#include <string>
+#include <vector>
 
+#include "wirefit/client.hpp"
 #include "wirefit/common/random.hpp"
-#include "wirefit/common/threaded_learner.hpp"
 #include "wirefit/sim/task.hpp"
 
 namespace wirefit::sim {
@@ -22,25 +25,33 @@ class RandomController final : public Controller {
   Rng rng_;
 };
 
-/// The embedded default (`--agent local`): the act-learn-think-MT learner,
-/// thinking `thinks` replays per stored experience in its own thread
-/// (simulation time waits for them, so results follow the thesis's fixed
-/// thinks per action).
+/// Where the learner thinks: in process (`--agent local`, the embedded
+/// default) or on think servers (`--agent udp://H:P[,udp://H:P…]`).
+struct Agent {
+  std::vector<std::string> servers;  ///< empty: in process
+  std::uint32_t session = 1;
+};
+
+/// Parse `local` or a comma-separated list of udp:// URLs. Returns what is wrong, or "".
+std::string parse_agent(const std::string& text, Agent& out);
+
+/// The learner as a controller: a wirefit::Client, thinking `thinks` replays
+/// per stored experience (simulation time waits for them, so results follow
+/// the thesis's fixed thinks per action; a server must run --budgeted).
 class LearnerController final : public Controller {
  public:
-  /// `transform` (optional) rewrites replays: phantom targets, mirroring (§2.4.1).
+  /// `transform` (optional, in process only) rewrites replays: phantom targets, mirroring (§2.4.1).
   LearnerController(int state_size, int action_size, const LearnerParameters& parameters,
-                    std::unique_ptr<ReplayTransform> transform = nullptr);
-  ~LearnerController() override;
+                    std::unique_ptr<ReplayTransform> transform = nullptr, const Agent& agent = {});
   void act(const Task& task, std::span<double> action) override;
   void observe(std::span<const double> state, std::span<const double> action,
                std::span<const double> next_state, const StepResult& result,
                bool state_valid) override;
-  ThreadedLearner& learner() noexcept { return *learner_; }
+  Client& client() noexcept { return *client_; }
 
  private:
   std::unique_ptr<ReplayTransform> transform_;  // outlives the think thread
-  std::unique_ptr<ThreadedLearner> learner_;
+  std::unique_ptr<Client> client_;
 };
 
 }  // namespace wirefit::sim

@@ -1,0 +1,198 @@
+#pragma once
+/// @file
+/// The act client: what a robot embeds in its control loop (act-learn-think,
+/// §5.3, Fig 5.6; ARCHITECTURE §5-§7).
+///
+///     wirefit::ClientOptions options;
+///     options.state_size = 6;
+///     options.action_size = 2;
+///     options.servers = {"udp://127.0.0.1:7700"};   // empty: learn in-process
+///     wirefit::Client client(options);
+///     ...
+///     client.act(state, action);                    // real-time safe
+///     client.learn({prev_state, action, state, reward});  // never blocks
+///
+/// With no server the same Client runs the act-learn-think-MT learner in
+/// process (the embedded default); with servers it streams CRC-checked
+/// experiences to every one of them over UDP and applies the weight
+/// snapshots that the server it follows pushes back. Either way `act` keeps
+/// working on the last good weights whatever the network does.
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "wirefit/common/actor.hpp"
+#include "wirefit/common/experience.hpp"
+#include "wirefit/common/parameters.hpp"
+#include "wirefit/common/replay_transform.hpp"
+#include "wirefit/common/sanity.hpp"
+#include "wirefit/common/snapshot.hpp"
+#include "wirefit/common/status.hpp"
+#include "wirefit/common/threaded_learner.hpp"
+#include "wirefit/proto/datagram.hpp"
+
+namespace wirefit {
+
+/// Robot-side safety filters applied to every action `act` returns (§5.4).
+struct ActionFilter {
+  /// Per-component limits inside [-1, 1]; empty means [-1, 1].
+  std::vector<double> lower, upper;
+  /// Largest change of any component from one act to the next (an
+  /// acceleration limit when actions are velocities); 0 turns it off.
+  double max_change = 0.0;
+  /// Empty when usable for `action_size` components.
+  std::string validate(int action_size) const;
+};
+
+struct ClientOptions {
+  int state_size = 0;
+  int action_size = 0;
+  /// The learner's parameters. With servers they travel in HELLO and the
+  /// session's server trains with them; exploration stays on the client.
+  LearnerParameters parameters;
+  /// `udp://HOST:PORT` of each think server; experiences go to all of them
+  /// and weights come from the one followed. Empty: think in process.
+  std::vector<std::string> servers;
+  std::uint32_t session = 1;     ///< the learning session this robot feeds
+  std::uint32_t client_id = 0;   ///< sender id on the wire; 0 picks a random one
+  /// Start from this snapshot file (same shape); empty starts from random weights.
+  std::string initial_snapshot;
+  SanityLimits state_limits;     ///< §6.7.1: states outside are refused with out_of_limits
+  ActionFilter filter;
+
+  // Transport tuning (remote only).
+  std::size_t queue_capacity = 4096;  ///< experiences waiting for the I/O thread (drop-oldest)
+  std::size_t max_datagram = 1472;    ///< bytes per datagram (fits a 1500-byte MTU)
+  std::chrono::microseconds flush_interval{1000};  ///< how often queued experiences are sent
+  std::chrono::milliseconds hello_interval{250};   ///< HELLO and HEARTBEAT to every server
+  std::chrono::milliseconds server_timeout{1500};  ///< silence after which a server counts as gone
+
+  ThreadedOptions local;  ///< the in-process think thread (no servers)
+};
+
+/// What a client has done; nothing it was given is lost without a count here.
+struct ClientStats {
+  bool remote = false;
+  std::uint64_t acts = 0;
+  std::uint64_t act_errors = 0;       ///< acts refused (bad state)
+  std::uint64_t filtered = 0;         ///< acts changed by the safety filter
+  std::uint64_t learned = 0;          ///< experiences accepted by learn
+  std::array<std::uint64_t, status_count> rejected{};  ///< refused by learn, by Status
+  std::uint64_t vetoes = 0;           ///< learn_vetoed calls that learned both experiences
+  std::uint64_t queue_dropped = 0;    ///< oldest dropped because the queue was full
+  // Remote only.
+  std::uint64_t experiences_sent = 0; ///< experiences put in datagrams (to each server)
+  std::uint64_t datagrams_sent = 0;
+  std::uint64_t send_errors = 0;      ///< datagrams the socket refused (counted, not retried)
+  std::uint64_t datagrams_received = 0;
+  std::array<std::uint64_t, proto::decode_error_count> received_rejected{};  ///< by DecodeError
+  std::uint64_t chunks_received = 0;
+  std::uint64_t snapshots_completed = 0;   ///< reassembled whole
+  std::uint64_t snapshots_applied = 0;     ///< decoded, shape-checked and swapped in
+  std::uint64_t snapshots_refused = 0;     ///< complete but corrupt or of the wrong shape
+  std::uint64_t snapshots_abandoned = 0;   ///< partial snapshots overtaken by newer ones
+  std::uint64_t server_switches = 0;       ///< failovers to another server
+  std::uint64_t datagrams_ignored = 0;     ///< valid, but from no configured server, another session or a server not followed
+  std::uint64_t server_restarts = 0;       ///< the followed server came back without its snapshots
+  std::uint64_t weight_wait_timeouts = 0;  ///< wait_for_weights calls that timed out
+  std::uint64_t snapshot_id = 0;           ///< id of the weights acted on (0: initial)
+  double weights_age_seconds = 0.0;        ///< since those weights were applied (or the client started)
+  bool server_alive = false;               ///< the followed server spoke within server_timeout
+  // The learner's counts (remote: as of the applied snapshot).
+  std::uint64_t stored = 0;             ///< experiences in the learner's replay history
+  std::uint64_t replays = 0;
+  std::uint64_t divergence_resets = 0;
+};
+
+/// Extra outcome of `Client::act`.
+struct ClientActResult : ActResult {
+  bool filtered = false;  ///< the safety filter changed the learner's action
+};
+
+/// An action vetoed by the robot's safety system (§5.4): the learner
+/// proposed one action, the robot executed another.
+struct VetoedExperience {
+  std::span<const double> state;         ///< x_t
+  std::span<const double> proposed;      ///< u_t proposed by the learner
+  std::span<const double> actual;        ///< u_t actually executed
+  std::span<const double> next_state;    ///< x_{t+1}, measured after executing `actual`
+  double reward_actual = 0.0;            ///< r(x_t, u_actual, x_{t+1})
+  double reward_proposed = 0.0;          ///< r(x_t, u_proposed, x_{t+1}), Eq 5.4
+  bool terminal = false;
+};
+
+class Client {
+ public:
+  /// Configuration happens here: throws std::invalid_argument naming a bad
+  /// option, std::runtime_error when a snapshot or a server address cannot
+  /// be used. Starts the think thread or the I/O thread.
+  explicit Client(const ClientOptions& options);
+  ~Client();
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+
+  /// Greedy action with exploration on the newest good weights, then the
+  /// safety filter. Real-time safe: no allocation, no lock, no exception,
+  /// bounded time. On an error status `action` is unchanged.
+  Status act(std::span<const double> state, std::span<double> action,
+             ClientActResult* result = nullptr) noexcept;
+
+  /// Check an experience (§5.1, §6.7.1) and hand it to the learner. Never
+  /// blocks; a full queue drops its oldest (counted). The action is the one
+  /// actually executed.
+  Status learn(const ExperienceView& experience) noexcept;
+
+  /// Learn from a vetoed action twice (§5.4): Eq 5.1 (the actual action with
+  /// its reward) and Eq 5.4 (the proposed action, the same next state and the
+  /// reward the proposed action deserves). Both are checked before either is
+  /// learned; returns the first refusal.
+  Status learn_vetoed(const VetoedExperience& experience) noexcept;
+
+  /// Forget the previous action of the acceleration filter (a new episode).
+  void reset_filter() noexcept { have_previous_ = false; }
+
+  /// For simulations that want the thesis's fixed thinks per action: block
+  /// until the learner has thought about everything given so far and its
+  /// weights are the ones `act` uses. Never call it in a real-time loop.
+  /// Returns false on timeout (remote) or when the think thread is not running.
+  bool wait_for_weights(std::chrono::milliseconds timeout = std::chrono::seconds(2));
+  /// Block until a compatible server has answered (true at once in process).
+  /// For start-up checks; never call it in a real-time loop.
+  bool wait_for_server(std::chrono::milliseconds timeout);
+
+  /// The weights acted on (remote: the last applied snapshot; local: the learner's).
+  Snapshot snapshot() const;
+  ClientStats stats() const noexcept;
+  /// The learner's action before the safety filter, from the last successful act.
+  std::span<const double> last_proposed() const noexcept { return proposed_; }
+  bool remote() const noexcept;
+  /// Rewrite replays (phantom targets, mirroring; §2.4.1). Only the
+  /// in-process learner replays here; returns false for a remote client.
+  bool set_replay_transform(const ReplayTransform* transform);
+  int state_size() const noexcept { return state_size_; }
+  int action_size() const noexcept { return action_size_; }
+
+  class Backend;  ///< where acting and learning happen (in-process or a transport)
+
+ private:
+  bool apply_filter(std::span<double> action) noexcept;
+
+  int state_size_;
+  int action_size_;
+  ActionFilter filter_;
+  std::vector<double> proposed_;   // act-thread-owned
+  std::vector<double> previous_;   // act-thread-owned
+  bool have_previous_ = false;
+  std::atomic<std::uint64_t> filtered_{0};
+  std::atomic<std::uint64_t> vetoes_{0};
+  std::atomic<std::uint64_t> act_errors_{0};
+  std::unique_ptr<Backend> backend_;
+};
+
+}  // namespace wirefit

@@ -1,0 +1,312 @@
+// The client's UDP transport (PROTOCOL.md): one I/O thread that batches
+// queued experiences into EXPERIENCE_BATCH datagrams for every server,
+// announces the session with HELLO and HEARTBEAT, and reassembles the
+// SNAPSHOT_CHUNKs of the server it follows.
+
+#include <array>
+#include <atomic>
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
+#include <boost/asio.hpp>
+#include <chrono>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include "wirefit/client/transport.hpp"
+#include "wirefit/proto/endpoint.hpp"
+#include "wirefit/proto/snapshot_assembler.hpp"
+
+namespace wirefit {
+namespace {
+
+namespace asio = boost::asio;
+using asio::ip::udp;
+using Clock = std::chrono::steady_clock;
+
+std::int64_t now_ns() { return Clock::now().time_since_epoch().count(); }
+
+class UdpTransport final : public Transport {
+ public:
+  UdpTransport(const ClientOptions& o, std::uint32_t id)
+      : options_(o),
+        id_(id),
+        record_(o.state_size, o.action_size),
+        socket_(io_),
+        flush_timer_(io_),
+        hello_timer_(io_) {
+    const std::size_t record = proto::experience_record_size(o.state_size, o.action_size);
+    per_datagram_ = std::min<std::size_t>(
+        0xffff, (o.max_datagram - proto::kOverhead - proto::kBatchHeaderSize) / record);
+    udp::resolver resolver(io_);
+    for (const std::string& url : o.servers) {
+      proto::Endpoint e;
+      if (const std::string problem = proto::parse_udp_url(url, e); !problem.empty()) {
+        throw std::invalid_argument(problem);
+      }
+      boost::system::error_code ec;
+      const auto results = resolver.resolve(udp::v4(), e.host, std::to_string(e.port), ec);
+      if (ec || results.empty()) {
+        throw std::runtime_error("cannot resolve '" + url + "': " + ec.message());
+      }
+      servers_.push_back(Server{results.begin()->endpoint()});
+    }
+    socket_.open(udp::v4());
+    socket_.bind(udp::endpoint(udp::v4(), 0));
+    socket_.non_blocking(true);
+    socket_.set_option(asio::socket_base::receive_buffer_size(1 << 21));
+  }
+
+  ~UdpTransport() override { stop(); }
+
+  void start(TransportHost& host) override {
+    host_ = &host;
+    proto::encode_hello(host.hello(), payload_);
+    hello_payload_ = payload_;
+    receive();
+    on_hello_timer({});
+    on_flush_timer({});
+    thread_ = std::thread([this] { io_.run(); });
+  }
+
+  void stop() override {
+    if (!thread_.joinable()) return;
+    asio::post(io_, [this] {
+      send_batches();
+      io_.stop();
+    });
+    thread_.join();
+  }
+
+  void flush() override {
+    asio::post(io_, [this] { send_batches(); });
+  }
+
+  void fill(ClientStats& s) const noexcept override {
+    s.experiences_sent = experiences_sent_.load(std::memory_order_relaxed);
+    s.datagrams_sent = datagrams_sent_.load(std::memory_order_relaxed);
+    s.send_errors = send_errors_.load(std::memory_order_relaxed);
+    s.datagrams_received = received_.load(std::memory_order_relaxed);
+    for (std::size_t i = 0; i < s.received_rejected.size(); ++i) {
+      s.received_rejected[i] = rejected_[i].load(std::memory_order_relaxed);
+    }
+    s.datagrams_ignored = ignored_.load(std::memory_order_relaxed);
+    s.chunks_received = chunks_.load(std::memory_order_relaxed);
+    s.snapshots_completed = completed_.load(std::memory_order_relaxed);
+    s.snapshots_abandoned = abandoned_.load(std::memory_order_relaxed) + abandoned_before_.load(std::memory_order_relaxed);
+    s.server_switches = switches_.load(std::memory_order_relaxed);
+    s.server_restarts = restarts_.load(std::memory_order_relaxed);
+    const std::int64_t heard = followed_heard_ns_.load(std::memory_order_relaxed);
+    s.server_alive = heard > 0 && now_ns() - heard <
+        std::chrono::duration_cast<std::chrono::nanoseconds>(options_.server_timeout).count();
+  }
+
+ private:
+  struct Server {
+    udp::endpoint endpoint;
+    std::int64_t heard_ns = 0;   // last valid datagram
+    std::uint32_t sender = 0;    // its sender id (new with every start)
+    bool compatible = true;      // its HELLO agreed with ours
+  };
+
+  void send(proto::MessageType type, std::span<const std::uint8_t> payload) {
+    proto::Header h;
+    h.type = type;
+    h.session = options_.session;
+    h.sender = id_;
+    h.sequence = sequence_++;
+    proto::encode_datagram(h, payload, datagram_);
+    for (const Server& server : servers_) {
+      boost::system::error_code ec;
+      socket_.send_to(asio::buffer(datagram_), server.endpoint, 0, ec);
+      if (ec) {
+        send_errors_.fetch_add(1, std::memory_order_relaxed);
+      } else {
+        datagrams_sent_.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+  }
+
+  // Drain the queue into as few datagrams as fit.
+  void send_batches() {
+    while (true) {
+      writer_.begin(payload_, static_cast<std::uint16_t>(options_.state_size),
+                    static_cast<std::uint16_t>(options_.action_size));
+      while (writer_.count() < per_datagram_ && host_->next_experience(record_)) {
+        writer_.add(record_.view());
+      }
+      if (writer_.count() == 0) return;
+      send(proto::MessageType::experience_batch, payload_);
+      experiences_sent_.fetch_add(writer_.count(), std::memory_order_relaxed);
+      if (writer_.count() < per_datagram_) return;
+    }
+  }
+
+  void on_flush_timer(const boost::system::error_code& ec) {
+    if (ec) return;
+    send_batches();
+    flush_timer_.expires_after(options_.flush_interval);
+    flush_timer_.async_wait([this](const boost::system::error_code& e) { on_flush_timer(e); });
+  }
+
+  void on_hello_timer(const boost::system::error_code& ec) {
+    if (ec) return;
+    send(proto::MessageType::hello, hello_payload_);
+    proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), experiences_sent_.load(),
+                        host_->applied_id()};
+    proto::encode_heartbeat(hb, payload_);
+    send(proto::MessageType::heartbeat, payload_);
+    fail_over();
+    hello_timer_.expires_after(options_.hello_interval);
+    hello_timer_.async_wait([this](const boost::system::error_code& e) { on_hello_timer(e); });
+  }
+
+  bool alive(const Server& s, std::int64_t now) const {
+    return s.heard_ns > 0 && now - s.heard_ns <
+        std::chrono::duration_cast<std::chrono::nanoseconds>(options_.server_timeout).count();
+  }
+
+  // §6 (several think servers): follow one server's weights; when it goes
+  // quiet, follow another that is alive.
+  void fail_over() {
+    const std::int64_t now = now_ns();
+    if (followed_ < 0 || alive(servers_[static_cast<std::size_t>(followed_)], now)) return;
+    for (std::size_t i = 0; i < servers_.size(); ++i) {
+      if (static_cast<int>(i) != followed_ && servers_[i].compatible && alive(servers_[i], now)) {
+        follow(static_cast<int>(i));
+        switches_.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+    }
+  }
+
+  void follow(int index) {
+    followed_ = index;
+    abandoned_before_.fetch_add(assembler_.counters().abandoned, std::memory_order_relaxed);
+    assembler_ = proto::SnapshotAssembler{};  // ids of another server are not comparable
+    abandoned_.store(0);
+    followed_heard_ns_.store(servers_[static_cast<std::size_t>(index)].heard_ns);
+  }
+
+  void receive() {
+    socket_.async_receive_from(asio::buffer(buffer_), from_,
+                               [this](const boost::system::error_code& ec, std::size_t n) {
+                                 if (ec == asio::error::operation_aborted) return;
+                                 if (!ec) handle(std::span(buffer_.data(), n));
+                                 receive();
+                               });
+  }
+
+  void reject(proto::DecodeError e) {
+    rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed);
+  }
+
+  void handle(std::span<const std::uint8_t> bytes) {
+    received_.fetch_add(1, std::memory_order_relaxed);
+    proto::DatagramView d;
+    if (const auto e = proto::decode_datagram(bytes, d); e != proto::DecodeError::ok) return reject(e);
+    int index = -1;
+    for (std::size_t i = 0; i < servers_.size(); ++i) {
+      if (servers_[i].endpoint == from_) index = static_cast<int>(i);
+    }
+    if (index < 0 || d.header.session != options_.session) {
+      ignored_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    Server& server = servers_[static_cast<std::size_t>(index)];
+    if (server.sender != d.header.sender) {
+      // A server picks a new sender id when it starts: this one restarted, and
+      // its snapshot ids need not continue the old ones.
+      if (server.sender != 0 && index == followed_) {
+        follow(index);
+        restarts_.fetch_add(1, std::memory_order_relaxed);
+      }
+      server.sender = d.header.sender;
+    }
+    switch (d.header.type) {
+      case proto::MessageType::hello: {
+        proto::Hello hello;
+        if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) {
+          return reject(e);
+        }
+        const proto::Hello& ours = host_->hello();
+        server.compatible = hello.state_size == ours.state_size &&
+                            hello.action_size == ours.action_size &&
+                            hello.parameter_digest == ours.parameter_digest;
+        if (!server.compatible) {
+          reject(proto::DecodeError::wrong_shape);
+          if (followed_ == index) followed_ = -1;
+          return;
+        }
+        break;
+      }
+      case proto::MessageType::heartbeat: {
+        proto::Heartbeat hb;
+        if (const auto e = proto::decode_heartbeat(d.payload, hb); e != proto::DecodeError::ok) {
+          return reject(e);
+        }
+        if (index == followed_) host_->acknowledged(hb.experiences, hb.snapshot_id);
+        break;
+      }
+      case proto::MessageType::snapshot_chunk: {
+        proto::SnapshotChunk chunk;
+        if (const auto e = proto::decode_snapshot_chunk(d.payload, chunk); e != proto::DecodeError::ok) {
+          return reject(e);
+        }
+        if (!server.compatible) {
+          ignored_.fetch_add(1, std::memory_order_relaxed);
+          return;
+        }
+        if (followed_ < 0) follow(index);
+        if (index != followed_) {
+          ignored_.fetch_add(1, std::memory_order_relaxed);
+          break;
+        }
+        chunks_.fetch_add(1, std::memory_order_relaxed);
+        if (assembler_.add(chunk) == proto::SnapshotAssembler::Result::complete) {
+          completed_.fetch_add(1, std::memory_order_relaxed);
+          host_->offer_snapshot(assembler_.bytes());
+        }
+        abandoned_.store(assembler_.counters().abandoned, std::memory_order_relaxed);
+        break;
+      }
+      case proto::MessageType::experience_batch:
+        ignored_.fetch_add(1, std::memory_order_relaxed);  // servers do not send experiences
+        return;
+    }
+    server.heard_ns = now_ns();
+    if (followed_ < 0 && server.compatible) follow(index);
+    if (index == followed_) followed_heard_ns_.store(server.heard_ns, std::memory_order_relaxed);
+  }
+
+  ClientOptions options_;
+  std::uint32_t id_;
+  TransportHost* host_ = nullptr;
+  std::size_t per_datagram_ = 1;
+  ExperienceRecord record_;
+  asio::io_context io_;
+  udp::socket socket_;
+  asio::steady_timer flush_timer_;
+  asio::steady_timer hello_timer_;
+  std::thread thread_;
+  std::vector<Server> servers_;
+  int followed_ = -1;
+  proto::SnapshotAssembler assembler_;
+  proto::ExperienceBatchWriter writer_;
+  std::vector<std::uint8_t> payload_, hello_payload_, datagram_;
+  std::array<std::uint8_t, 65536> buffer_{};
+  udp::endpoint from_;
+  std::uint64_t sequence_ = 0;
+  std::atomic<std::uint64_t> abandoned_before_{0};
+  std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},
+      ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0};
+  std::atomic<std::int64_t> followed_heard_ns_{0};
+  std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
+};
+
+}  // namespace
+
+std::unique_ptr<Transport> make_udp_transport(const ClientOptions& options, std::uint32_t client_id) {
+  return std::make_unique<UdpTransport>(options, client_id);
+}
+
+}  // namespace wirefit

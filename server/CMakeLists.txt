@@ -1,0 +1,13 @@
+wirefit_add_library(server
+  src/experience_log.cpp
+  src/http.cpp
+  src/server.cpp
+)
+target_link_libraries(wirefit_server
+  PUBLIC wirefit::common wirefit::proto
+  PRIVATE Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json)
+target_include_directories(wirefit_server PRIVATE src)
+
+add_executable(wirefit-server src/main.cpp)
+target_link_libraries(wirefit-server PRIVATE wirefit::server CLI11::CLI11 spdlog::spdlog
+                      $<BUILD_INTERFACE:wirefit_options>)

@@ -1,0 +1,74 @@
+#pragma once
+/// @file
+/// The think server (act-learn-think-C/S, §5.3, Fig 5.6): receives
+/// experiences from act clients, keeps a learner and replay buffer per
+/// session, thinks on every core it is given and pushes weight snapshots
+/// back. Many sessions at once; many clients (a fleet) per session.
+///
+/// Threads: one I/O thread owns the UDP socket, the sessions' client lists
+/// and the experience logs; think threads (low priority) share the sessions
+/// fairly, one batch of replays per session per pass; an HTTP thread serves
+/// /metrics and /status.
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace wirefit::server {
+
+struct ServerOptions {
+  std::string listen = "127.0.0.1:7700";   ///< UDP HOST:PORT (udp:// accepted); port 0 picks one
+  std::string http = "127.0.0.1:7780";     ///< HTTP HOST:PORT for /metrics and /status; empty: none
+  std::string data_dir;                    ///< persistence; empty keeps everything in memory
+  int think_threads = 0;                   ///< 0: one less than the cores, at least one
+  int think_batch = 20;                    ///< replays per session per pass (the fair share)
+  /// Think exactly `thinks` replays per stored experience (the thesis's
+  /// fixed thinks per action; for simulations), publishing as soon as that
+  /// budget is met, instead of as fast as the cores allow.
+  bool budgeted = false;
+  std::chrono::milliseconds publish_interval{50};   ///< snapshots to every client of a session
+  std::chrono::milliseconds heartbeat_interval{250};
+  std::chrono::milliseconds persist_interval{200};  ///< log flush and snapshot file
+  std::chrono::milliseconds client_timeout{10000};  ///< silent clients stop receiving snapshots
+  std::size_t max_sessions = 64;
+  std::size_t max_clients_per_session = 256;
+  std::uint32_t max_replay_capacity = 1000000;  ///< a session's replay buffer is capped here
+  std::size_t queue_capacity = 65536;           ///< experiences waiting per session (drop-oldest)
+  std::size_t chunk_bytes = 1400;               ///< snapshot bytes per SNAPSHOT_CHUNK
+  std::size_t max_datagram = 65507;             ///< larger datagrams are refused as oversize
+  /// Sender id; 0 picks a random one. It must change at every start: that is how clients notice a restart.
+  std::uint32_t server_id = 0;
+
+  /// Empty when usable; otherwise what is wrong.
+  std::string validate() const;
+};
+
+class Server {
+ public:
+  /// Binds the sockets and restores the sessions in `data_dir`. Throws
+  /// std::invalid_argument for bad options, std::runtime_error when a
+  /// socket cannot be bound or the data directory cannot be used.
+  explicit Server(const ServerOptions& options);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  void start();
+  /// Graceful stop: stop thinking, flush every log, write every snapshot. Idempotent.
+  void stop();
+
+  std::uint16_t udp_port() const noexcept;
+  std::uint16_t http_port() const noexcept;  ///< 0 without HTTP
+  /// Prometheus text exposition (the /metrics body).
+  std::string metrics() const;
+  /// The /status body: a JSON object.
+  std::string status() const;
+
+  class Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace wirefit::server

@@ -1,0 +1,123 @@
+#include "http.hpp"
+
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <chrono>
+#include <stdexcept>
+#include <thread>
+
+namespace wirefit::server {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using tcp = asio::ip::tcp;
+
+namespace {
+
+constexpr auto kDeadline = std::chrono::seconds(5);
+
+class Connection : public std::enable_shared_from_this<Connection> {
+ public:
+  Connection(tcp::socket socket, const HttpServer::Handler& handler)
+      : stream_(std::move(socket)), handler_(handler) {}
+
+  void run() {
+    stream_.expires_after(kDeadline);
+    http::async_read(stream_, buffer_, request_,
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) { self->respond(ec); });
+  }
+
+ private:
+  void respond(beast::error_code ec) {
+    if (ec) return;
+    response_.version(request_.version());
+    response_.keep_alive(false);
+    std::string type, body;
+    int status = 405;
+    if (request_.method() == http::verb::get) {
+      status = handler_(std::string(request_.target()), type, body);
+    } else {
+      type = "text/plain";
+      body = "only GET\n";
+    }
+    response_.result(static_cast<http::status>(status));
+    response_.set(http::field::content_type, type);
+    response_.set(http::field::server, "wirefit-server");
+    response_.body() = std::move(body);
+    response_.prepare_payload();
+    http::async_write(stream_, response_, [self = shared_from_this()](beast::error_code, std::size_t) {
+      beast::error_code ignored;
+      self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    });
+  }
+
+  beast::tcp_stream stream_;
+  const HttpServer::Handler& handler_;
+  beast::flat_buffer buffer_;
+  http::request<http::string_body> request_;
+  http::response<http::string_body> response_;
+};
+
+}  // namespace
+
+class HttpServer::Impl {
+ public:
+  Impl(const std::string& host, std::uint16_t port, Handler handler)
+      : handler_(std::move(handler)), acceptor_(io_) {
+    beast::error_code ec;
+    const auto address = asio::ip::make_address(host, ec);
+    if (ec) throw std::runtime_error("--http: '" + host + "' is not an IP address");
+    const tcp::endpoint endpoint(address, port);
+    acceptor_.open(endpoint.protocol());
+    acceptor_.set_option(asio::socket_base::reuse_address(true));
+    acceptor_.bind(endpoint, ec);
+    if (ec) throw std::runtime_error("cannot bind http " + host + ":" + std::to_string(port) + ": " + ec.message());
+    acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+    if (ec) throw std::runtime_error("cannot listen on http port: " + ec.message());
+    port_ = acceptor_.local_endpoint().port();
+  }
+
+  void start() {
+    accept();
+    thread_ = std::thread([this] { io_.run(); });
+  }
+
+  void stop() {
+    if (!thread_.joinable()) return;
+    asio::post(io_, [this] {
+      beast::error_code ignored;
+      acceptor_.close(ignored);
+      io_.stop();
+    });
+    thread_.join();
+  }
+
+  std::uint16_t port() const noexcept { return port_; }
+
+ private:
+  void accept() {
+    acceptor_.async_accept([this](beast::error_code ec, tcp::socket socket) {
+      if (ec == asio::error::operation_aborted) return;
+      if (!ec) std::make_shared<Connection>(std::move(socket), handler_)->run();
+      accept();
+    });
+  }
+
+  Handler handler_;
+  asio::io_context io_;
+  tcp::acceptor acceptor_;
+  std::thread thread_;
+  std::uint16_t port_ = 0;
+};
+
+HttpServer::HttpServer(const std::string& host, std::uint16_t port, Handler handler)
+    : impl_(std::make_unique<Impl>(host, port, std::move(handler))) {}
+HttpServer::~HttpServer() { stop(); }
+void HttpServer::start() { impl_->start(); }
+void HttpServer::stop() { impl_->stop(); }
+std::uint16_t HttpServer::port() const noexcept { return impl_->port(); }
+
+}  // namespace wirefit::server

@@ -1,0 +1,83 @@
+// wirefit-server: the think daemon of act-learn-think-C/S (§5.3).
+//
+//   wirefit-server [--config FILE] [--listen udp://H:P] [--data-dir DIR] [--http H:P] …
+//
+// Every option can also be given in the config file (INI/TOML: `key = value`,
+// the option's long name as the key; see deploy/wirefit-server.conf).
+// Exit status: 0 after a graceful stop (SIGINT/SIGTERM), 2 bad options,
+// 1 the sockets or the data directory could not be used.
+#include <CLI/CLI.hpp>
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
+#include <boost/asio.hpp>
+#include <csignal>
+#include <cstdio>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "wirefit/server/server.hpp"
+
+int main(int argc, char** argv) {
+  wirefit::server::ServerOptions o;
+  CLI::App app{"wirefit-server: the think server of the wire-fitted neural network learner"};
+  app.set_config("--config", "", "read options from this file (key = value)");
+  app.add_option("--listen", o.listen, "UDP address to receive experiences on (loopback unless told)")
+      ->capture_default_str();
+  app.add_option("--http", o.http, "HTTP address of /metrics and /status; '' for none")->capture_default_str();
+  app.add_option("--dds", "DDS DOMAIN/PARTITION (not available in this build)");
+  app.add_option("--data-dir", o.data_dir, "keep experience logs and snapshots here and restore them on start");
+  app.add_option("--think-threads", o.think_threads, "think threads; 0: one less than the cores")
+      ->capture_default_str();
+  app.add_option("--think-batch", o.think_batch, "replays per session per turn")->capture_default_str();
+  app.add_flag("--budgeted", o.budgeted, "think exactly `thinks` replays per experience (simulations)");
+  int publish_ms = static_cast<int>(o.publish_interval.count());
+  int persist_ms = static_cast<int>(o.persist_interval.count());
+  int client_timeout_ms = static_cast<int>(o.client_timeout.count());
+  app.add_option("--publish-ms", publish_ms, "snapshot interval, ms")->capture_default_str()->check(CLI::Range(1, 3600000));
+  app.add_option("--persist-ms", persist_ms, "log flush and snapshot file interval, ms")->capture_default_str()->check(CLI::Range(1, 3600000));
+  app.add_option("--client-timeout-ms", client_timeout_ms, "silence after which a client gets no snapshots, ms")
+      ->capture_default_str()->check(CLI::Range(1, 86400000));
+  app.add_option("--max-sessions", o.max_sessions, "sessions at most")->capture_default_str();
+  app.add_option("--max-clients", o.max_clients_per_session, "clients per session at most")->capture_default_str();
+  app.add_option("--max-replay", o.max_replay_capacity, "replay buffer capacity cap per session")->capture_default_str();
+  app.add_option("--queue", o.queue_capacity, "experiences waiting per session (drop-oldest)")->capture_default_str();
+  app.add_option("--chunk-bytes", o.chunk_bytes, "snapshot bytes per datagram")->capture_default_str();
+  app.add_option("--max-datagram", o.max_datagram, "larger datagrams are refused as oversize")->capture_default_str();
+  std::string level = "info";
+  app.add_option("--log-level", level, "trace, debug, info, warn, error, off")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  if (app.count("--dds") > 0) {
+    std::fprintf(stderr, "wirefit-server: the DDS transport is not available in this build (available: udp)\n");
+    return 2;
+  }
+  o.publish_interval = std::chrono::milliseconds(publish_ms);
+  o.persist_interval = std::chrono::milliseconds(persist_ms);
+  o.client_timeout = std::chrono::milliseconds(client_timeout_ms);
+  // Logs go to stderr (journald under systemd); stdout carries only the ports line.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("wirefit-server"));
+  spdlog::set_level(spdlog::level::from_str(level));
+  if (const std::string problem = o.validate(); !problem.empty()) {
+    std::fprintf(stderr, "wirefit-server: %s\n", problem.c_str());
+    return 2;
+  }
+  // Block the signals in every thread; this one waits for them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  try {
+    wirefit::server::Server server(o);
+    server.start();
+    // The ports, for scripts that asked for port 0.
+    std::printf("listening udp %u http %u\n", server.udp_port(), server.http_port());
+    std::fflush(stdout);
+    int signal = 0;
+    sigwait(&signals, &signal);
+    spdlog::info("signal {}: stopping", signal);
+    server.stop();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,172 @@
+// wirefit::Client on its own: error codes, the safety filter and vetoes
+// (§5.4), starting from a snapshot, and the in-process and remote forms
+// acting identically on the same weights.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "wirefit/client.hpp"
+#include "wirefit/common/learner.hpp"
+
+namespace wirefit {
+namespace {
+
+ClientOptions options(int state = 3, int action = 2) {
+  ClientOptions o;
+  o.state_size = state;
+  o.action_size = action;
+  o.parameters.thinks = 5;
+  o.parameters.replay_capacity = 1000;
+  return o;
+}
+
+TEST(Client, BadInputGetsItsErrorCodeAndChangesNothing) {
+  ClientOptions o = options();
+  o.state_limits.lower = {-2, -2, -2};
+  o.state_limits.upper = {2, 2, 2};
+  Client c(o);
+  std::vector<double> action{0.25, 0.25};
+  const std::vector<double> good{0.1, 0.2, 0.3};
+  EXPECT_EQ(c.act(std::vector<double>{0.1, 0.2}, action), Status::wrong_size);
+  EXPECT_EQ(c.act(std::vector<double>{0.1, NAN, 0.3}, action), Status::not_finite);
+  EXPECT_EQ(c.act(std::vector<double>{0.1, 0.2, 3.0}, action), Status::out_of_limits);
+  EXPECT_EQ(c.act(good, std::span<double>(action).first(1)), Status::wrong_size);
+  EXPECT_EQ(action, (std::vector<double>{0.25, 0.25}));
+  EXPECT_EQ(c.stats().act_errors, 3u);
+  const std::vector<double> a{0.5, -0.5};
+  EXPECT_EQ(c.learn({good, a, std::vector<double>{0.1, INFINITY, 0.0}, 0.0}), Status::not_finite);
+  EXPECT_EQ(c.learn({good, std::vector<double>{1.5, 0.0}, good, 0.0}), Status::action_out_of_range);
+  EXPECT_EQ(c.learn({good, a, good, std::numeric_limits<double>::quiet_NaN()}), Status::not_finite);
+  EXPECT_EQ(c.learn({good, a, good, 0.0, false, true}), Status::invalid_data);
+  EXPECT_EQ(c.learn({good, a, good, 0.0, false, false, true}), Status::irrelevant);
+  EXPECT_EQ(c.learn({good, a, good, 0.0}), Status::ok);
+  const ClientStats s = c.stats();
+  EXPECT_EQ(s.learned, 1u);
+  EXPECT_EQ(s.rejected[static_cast<int>(Status::not_finite)], 2u);
+  EXPECT_EQ(s.rejected[static_cast<int>(Status::action_out_of_range)], 1u);
+  EXPECT_EQ(s.rejected[static_cast<int>(Status::invalid_data)], 1u);
+  EXPECT_EQ(s.rejected[static_cast<int>(Status::irrelevant)], 1u);
+}
+
+TEST(Client, BadOptionsAreRefusedAtConstruction) {
+  ClientOptions o = options();
+  o.filter.lower = {-0.5};
+  o.filter.upper = {0.5};
+  EXPECT_THROW(Client{o}, std::invalid_argument);  // one limit for two actions
+  o = options();
+  o.filter.max_change = -1;
+  EXPECT_THROW(Client{o}, std::invalid_argument);
+  o = options();
+  o.servers = {"tcp://127.0.0.1:1"};
+  EXPECT_THROW(Client{o}, std::invalid_argument);
+  o = options();
+  o.initial_snapshot = "/nonexistent/weights.wfs";
+  EXPECT_THROW(Client{o}, std::runtime_error);
+  o = options();
+  o.parameters.gamma = 1.0;
+  EXPECT_THROW(Client{o}, std::invalid_argument);
+  o = options();
+  o.max_datagram = 40;  // cannot hold one experience
+  EXPECT_THROW(Client{o}, std::invalid_argument);
+}
+
+TEST(Client, SafetyFilterLimitsAndRateLimitsWhatIsExecuted) {
+  ClientOptions o = options();
+  o.parameters.exploration.kind = ExplorationKind::uniform;
+  o.parameters.exploration.probability = 1.0;  // random actions: the filter has work to do
+  o.filter.lower = {-0.3, 0.0};
+  o.filter.upper = {0.3, 0.5};
+  o.filter.max_change = 0.1;
+  Client c(o);
+  const std::vector<double> state{0.1, 0.2, 0.3};
+  std::vector<double> action(2), previous;
+  int filtered = 0;
+  for (int i = 0; i < 200; ++i) {
+    ClientActResult r;
+    ASSERT_EQ(c.act(state, action, &r), Status::ok);
+    const auto proposed = c.last_proposed();
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_GE(action[k], o.filter.lower[k]);
+      EXPECT_LE(action[k], o.filter.upper[k]);
+      if (!previous.empty()) {
+        EXPECT_LE(std::abs(action[k] - previous[k]), 0.1 + 1e-12);
+      }
+    }
+    const bool changed = action[0] != proposed[0] || action[1] != proposed[1];
+    EXPECT_EQ(r.filtered, changed);
+    filtered += changed;
+    previous = action;
+  }
+  EXPECT_GT(filtered, 100);
+  EXPECT_EQ(c.stats().filtered, static_cast<std::uint64_t>(filtered));
+  // A new episode: the first action is only limited, not rate-limited.
+  c.reset_filter();
+  ASSERT_EQ(c.act(state, action), Status::ok);
+}
+
+TEST(Client, VetoLearnsBothTheActualAndTheProposedAction) {
+  Client c(options());
+  const std::vector<double> x{0.1, 0.2, 0.3}, next{0.2, 0.2, 0.2};
+  const std::vector<double> proposed{0.9, 0.0}, actual{0.0, 0.0};
+  EXPECT_EQ(c.learn_vetoed({x, proposed, actual, next, 0.5, -0.5}), Status::ok);
+  EXPECT_EQ(c.stats().learned, 2u);  // Eq 5.1 and Eq 5.4
+  EXPECT_EQ(c.stats().vetoes, 1u);
+  const std::vector<double> bad{NAN, 0.0};
+  EXPECT_EQ(c.learn_vetoed({x, bad, actual, next, 0.5, -0.5}), Status::not_finite);
+  EXPECT_EQ(c.learn_vetoed({x, proposed, actual, next, 0.5, NAN}), Status::not_finite);
+  EXPECT_EQ(c.stats().learned, 2u);  // a refusal learns neither
+  EXPECT_EQ(c.stats().vetoes, 1u);
+}
+
+TEST(Client, InProcessAndRemoteActIdenticallyOnTheSameWeights) {
+  ClientOptions o = options(7, 2);
+  Client local(o);
+  o.servers = {"udp://127.0.0.1:9"};  // nobody there: acts on the initial weights
+  Client remote(o);
+  EXPECT_TRUE(remote.remote());
+  EXPECT_FALSE(local.remote());
+  EXPECT_EQ(local.snapshot().weights, remote.snapshot().weights);
+  const std::vector<double> state{0.1, -0.2, 0.3, 0.0, 0.5, -0.5, 0.2};
+  std::vector<double> a(2), b(2);
+  for (int i = 0; i < 100; ++i) {  // same weights and the same exploration stream
+    ASSERT_EQ(local.act(state, a), Status::ok);
+    ASSERT_EQ(remote.act(state, b), Status::ok);
+    ASSERT_EQ(a, b) << i;
+  }
+  EXPECT_FALSE(remote.wait_for_server(std::chrono::milliseconds(50)));
+  EXPECT_FALSE(remote.stats().server_alive);
+}
+
+TEST(Client, StartsFromASavedSnapshot) {
+  LearnerParameters p = options(7, 2).parameters;
+  p.seed = 99;
+  Learner trained(7, 2, p);
+  const Snapshot saved = trained.snapshot();
+  const auto path = (std::filesystem::temp_directory_path() / "wirefit-client-start.wfs").string();
+  ASSERT_EQ(save_snapshot(path, saved), SnapshotError::ok);
+  Learner reference(7, 2, p);
+  ASSERT_EQ(reference.restore(saved), SnapshotError::ok);
+  const std::vector<double> state(7, 0.1);
+  std::vector<double> action(2), expected(2);
+  ASSERT_EQ(reference.greedy(state, expected), Status::ok);
+  for (bool remote : {false, true}) {
+    ClientOptions o = options(7, 2);
+    o.initial_snapshot = path;
+    o.parameters.exploration.kind = ExplorationKind::none;
+    if (remote) o.servers = {"udp://127.0.0.1:9"};
+    Client c(o);
+    EXPECT_EQ(c.snapshot().weights, saved.weights) << remote;
+    ASSERT_EQ(c.act(state, action), Status::ok);
+    EXPECT_EQ(action, expected) << remote;
+  }
+  ClientOptions wrong = options(7, 2);
+  wrong.parameters.hidden = 4;
+  wrong.initial_snapshot = path;
+  EXPECT_THROW(Client{wrong}, std::runtime_error);
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace wirefit

@@ -1,0 +1,401 @@
+// Multi-process tests of act-learn-think-C/S (issue acceptance 1-5): real
+// wirefit-server and wirefit-sim processes on 127.0.0.1, ephemeral ports,
+// bounded in count and time.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <thread>
+
+#include "harness.hpp"
+#include "wirefit/client.hpp"
+#include "wirefit/common/byte_io.hpp"
+#include "wirefit/common/learner.hpp"
+#include "wirefit/proto/datagram.hpp"
+
+namespace wirefit {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::Child;
+using testing::ServerProcess;
+
+nlohmann::json last_json_line(const std::string& out) {
+  const auto end = out.find_last_not_of('\n');
+  const auto start = out.rfind('\n', end);
+  return nlohmann::json::parse(out.substr(start == std::string::npos ? 0 : start + 1));
+}
+
+nlohmann::json run_sim(const std::vector<std::string>& args, std::chrono::seconds timeout = 120s) {
+  std::vector<std::string> argv{WIREFIT_SIM_BIN};
+  argv.insert(argv.end(), args.begin(), args.end());
+  argv.push_back("--json");
+  Child sim(argv);
+  auto [code, out] = sim.finish(timeout);
+  if (code != 0) throw std::runtime_error("wirefit-sim exited " + std::to_string(code));
+  return last_json_line(out);
+}
+
+nlohmann::json status_of(const ServerProcess& server) {
+  const std::string body = testing::http_get(server.http(), "/status");
+  return body.empty() ? nlohmann::json{} : nlohmann::json::parse(body);
+}
+
+nlohmann::json session_of(const nlohmann::json& status, std::uint32_t id) {
+  if (!status.contains("sessions")) return {};
+  for (const auto& s : status["sessions"]) {
+    if (s["session"] == id) return s;
+  }
+  return {};
+}
+
+// 1. The boat learns through the server as it does in process: with a
+// budgeted server (the thesis's fixed thinks per action) the two are the same
+// computation, so the scores agree far inside the 10% the issue allows.
+TEST(ClientServer, BoatLearnsThroughTheServerAsInProcess) {
+  ServerProcess server({"--budgeted", "--think-threads", "1"});
+  const std::vector<std::string> protocol{"boat", "--runs", "2", "--targets", "20", "--seed", "1"};
+  auto local_args = protocol;
+  auto remote_args = protocol;
+  remote_args.insert(remote_args.end(), {"--agent", server.url(), "--session", "40"});
+  const auto local = run_sim(local_args);
+  const auto remote = run_sim(remote_args);
+  const double l = local["median"], r = remote["median"];
+  EXPECT_LE(std::abs(r - l), 0.10 * l) << "in-process " << l << ", through the server " << r;
+  EXPECT_LT(r, 0.5 * static_cast<double>(remote["random"]));
+  for (const auto& run : remote["run_details"]) {
+    EXPECT_TRUE(run["learner"]["remote"].get<bool>());
+    EXPECT_GT(run["learner"]["snapshots_applied"].get<int>(), 1000);
+  }
+}
+
+// 2. Eight robots feed one session while four other sessions learn at once.
+TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
+  ServerProcess server({"--budgeted", "--think-threads", "1"});
+  std::vector<std::unique_ptr<Child>> sims;
+  auto start = [&](int seed, int session) {
+    sims.push_back(std::make_unique<Child>(std::vector<std::string>{
+        WIREFIT_SIM_BIN, "boat", "--targets", "20", "--seed", std::to_string(seed),
+        "--agent", server.url(), "--session", std::to_string(session), "--json"}));
+  };
+  for (int i = 0; i < 8; ++i) start(100 + i, 500);
+  for (int i = 0; i < 4; ++i) start(200 + i, 601 + i);
+  for (std::size_t i = 0; i < sims.size(); ++i) {
+    auto [code, out] = sims[i]->finish(240s);
+    ASSERT_EQ(code, 0);
+    const auto summary = last_json_line(out);
+    const double score = summary["median"], random = summary["random"];
+    std::printf("client %zu: score %.3f (random %.3f)\n", i, score, random);
+    EXPECT_LT(score, 0.5 * random) << "client " << i << " did not learn";
+  }
+  const auto status = status_of(server);
+  const auto fleet = session_of(status, 500);
+  ASSERT_FALSE(fleet.is_null());
+  EXPECT_EQ(fleet["clients"], 8);
+  EXPECT_EQ(fleet["experiences"], 8 * 20 * 199);  // every step but the first of each target
+  for (int s = 601; s <= 604; ++s) {
+    const auto one = session_of(status, static_cast<std::uint32_t>(s));
+    ASSERT_FALSE(one.is_null()) << s;
+    EXPECT_EQ(one["clients"], 1);
+    EXPECT_EQ(one["experiences"], 20 * 199);
+    EXPECT_GE(one["thinks"].get<std::uint64_t>(), 200u * 20 * 199);
+  }
+}
+
+// A robot-like control loop at a fixed period around a remote Client.
+class Loop {
+ public:
+  Loop(Client& client, std::chrono::microseconds period) : client_(client), period_(period) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~Loop() { stop(); }
+  void stop() {
+    running_ = false;
+    if (thread_.joinable()) thread_.join();
+  }
+  std::uint64_t acts() const { return acts_.load(); }
+  std::uint64_t errors() const { return errors_.load(); }
+  std::uint64_t overruns() const { return overruns_.load(); }
+  double worst_lateness_ms() const { return static_cast<double>(worst_ns_.load()) * 1e-6; }
+  void reset_lateness() { worst_ns_ = 0; }
+
+ private:
+  void run() {
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::vector<double> state(7), next(7), action(2);
+    for (double& x : state) x = u(rng);
+    auto due = std::chrono::steady_clock::now();
+    while (running_) {
+      due += period_;
+      std::this_thread::sleep_until(due);
+      const auto late = std::chrono::steady_clock::now() - due;
+      worst_ns_ = std::max<std::int64_t>(worst_ns_.load(), late.count());
+      if (late > period_ / 2) overruns_++;
+      if (client_.act(state, action) != Status::ok || !std::isfinite(action[0])) {
+        errors_++;
+        continue;
+      }
+      acts_++;
+      for (double& x : next) x = u(rng);
+      client_.learn({state, action, next, -std::abs(next[0])});
+      state = next;
+    }
+  }
+  Client& client_;
+  std::chrono::microseconds period_;
+  std::thread thread_;
+  std::atomic<bool> running_{true};
+  std::atomic<std::uint64_t> acts_{0}, errors_{0}, overruns_{0};
+  std::atomic<std::int64_t> worst_ns_{0};
+};
+
+ClientOptions boat_sized(const std::string& url, std::uint32_t session) {
+  ClientOptions o;
+  o.state_size = 7;
+  o.action_size = 2;
+  o.servers = {url};
+  o.session = session;
+  o.parameters.replay_capacity = 5000;
+  o.parameters.divergence.enabled = false;
+  o.server_timeout = std::chrono::milliseconds(500);
+  return o;
+}
+
+// 3. SIGKILL the server mid-run: the loop keeps its period and keeps acting;
+// a restart on the same data directory restores the experiences and the
+// snapshot, and learning continues.
+TEST(ClientServer, ServerKilledMidRunRestoresAndLearningContinues) {
+  const std::string data = testing::temp_dir("kill");
+  auto server = std::make_unique<ServerProcess>(
+      std::vector<std::string>{"--data-dir", data, "--think-threads", "1", "--publish-ms", "20",
+                               "--persist-ms", "50"});
+  const std::uint16_t port = server->udp();
+  Client client(boat_sized(server->url(), 9));
+  Loop loop(client, 10ms);  // 100 Hz
+  ASSERT_TRUE(testing::eventually(5s, [&] {
+    const auto s = session_of(status_of(*server), 9);
+    return !s.is_null() && s["persisted"].get<std::uint64_t>() >= 100 && client.stats().snapshots_applied > 5;
+  }));
+  std::this_thread::sleep_for(200ms);  // let a persist pass cover the snapshot too
+  const auto before = session_of(status_of(*server), 9);
+  const std::uint64_t persisted = before["persisted"];
+  const std::uint64_t snapshot_before = before["persisted_snapshot_id"];
+  EXPECT_GT(snapshot_before, 0u);
+  server->child().signal(SIGKILL);
+  EXPECT_EQ(server->child().wait(), -SIGKILL);
+  server.reset();
+
+  loop.reset_lateness();
+  const std::uint64_t acts_at_kill = loop.acts();
+  std::this_thread::sleep_for(1s);
+  // The loop kept acting at its period with no server.
+  EXPECT_GE(loop.acts() - acts_at_kill, 80u);
+  EXPECT_EQ(loop.errors(), 0u);
+  EXPECT_LT(loop.worst_lateness_ms(), 50.0);
+  const ClientStats dead = client.stats();
+  EXPECT_FALSE(dead.server_alive);
+
+  server = std::make_unique<ServerProcess>(
+      std::vector<std::string>{"--data-dir", data, "--think-threads", "1", "--publish-ms", "20"}, port);
+  const auto restored = session_of(status_of(*server), 9);
+  ASSERT_FALSE(restored.is_null());
+  EXPECT_GE(restored["restored_experiences"].get<std::uint64_t>(), persisted);
+  EXPECT_GE(restored["experiences"].get<std::uint64_t>(), persisted);
+  EXPECT_GE(restored["restored_snapshot_id"].get<std::uint64_t>(), snapshot_before);
+  // Learning continues: more experiences, more thinking, new weights applied.
+  const std::uint64_t applied = client.stats().snapshots_applied;
+  ASSERT_TRUE(testing::eventually(5s, [&] {
+    const auto s = session_of(status_of(*server), 9);
+    return s["experiences"].get<std::uint64_t>() > restored["experiences"].get<std::uint64_t>() + 50 &&
+           client.stats().snapshots_applied > applied + 5 && client.stats().server_alive;
+  }));
+  EXPECT_GT(client.stats().snapshot_id, restored["restored_snapshot_id"].get<std::uint64_t>());
+  loop.stop();
+  EXPECT_EQ(loop.errors(), 0u);
+  std::filesystem::remove_all(data);
+}
+
+// 4. Damaged datagrams are dropped, counted by reason, and the server keeps serving.
+TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
+  ServerProcess server({"--think-threads", "1", "--max-datagram", "2048"});
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::udp::socket socket(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
+  const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
+  auto send = [&](const std::vector<std::uint8_t>& d) { socket.send_to(asio::buffer(d), to); };
+
+  proto::Hello hello;
+  hello.state_size = 7;
+  hello.action_size = 2;
+  std::vector<std::uint8_t> payload, datagram;
+  proto::encode_hello(hello, payload);
+  proto::Header h;
+  h.type = proto::MessageType::hello;
+  h.session = 77;
+  h.sender = 5;
+  proto::encode_datagram(h, payload, datagram);
+  const std::map<std::string, int> sent{{"checksum_mismatch", 5}, {"truncated", 4}, {"unsupported_version", 3},
+                                        {"unknown_session", 2}, {"oversize", 6}, {"bad_magic", 1},
+                                        {"unknown_type", 2}, {"length_mismatch", 1}};
+  for (int i = 0; i < 5; ++i) {
+    auto d = datagram;
+    d[40 + i] ^= 0x10;  // a flipped bit in the payload
+    send(d);
+  }
+  for (int i = 0; i < 4; ++i) send(std::vector<std::uint8_t>(datagram.begin(), datagram.begin() + 10 + i));
+  for (int i = 0; i < 3; ++i) {
+    proto::Header v = h;
+    v.version = static_cast<std::uint16_t>(2 + i);
+    std::vector<std::uint8_t> d;
+    proto::encode_datagram(v, payload, d);
+    send(d);
+  }
+  for (int i = 0; i < 2; ++i) {  // experiences for a session nobody announced
+    proto::Header e = h;
+    e.type = proto::MessageType::experience_batch;
+    e.session = 999;
+    proto::ExperienceBatchWriter w;
+    std::vector<std::uint8_t> batch, d;
+    w.begin(batch, 7, 2);
+    const std::vector<double> s(7, 0.1), a(2, 0.2);
+    w.add({s, a, s, 0.5});
+    proto::encode_datagram(e, batch, d);
+    send(d);
+  }
+  for (int i = 0; i < 6; ++i) send(std::vector<std::uint8_t>(3000, 0x41));
+  {
+    auto d = datagram;
+    d[0] ^= 1;
+    send(d);
+  }
+  for (int i = 0; i < 2; ++i) {  // a valid CRC over an unknown type
+    auto d = datagram;
+    d[6] = static_cast<std::uint8_t>(9 + i);
+    const std::uint32_t crc = crc32_of(std::span(d).first(d.size() - 4));
+    for (int b = 0; b < 4; ++b) d[d.size() - 4 + b] = static_cast<std::uint8_t>(crc >> (8 * b));
+    send(d);
+  }
+  {
+    auto d = datagram;
+    d.push_back(0);
+    send(d);
+  }
+  std::string metrics;
+  ASSERT_TRUE(testing::eventually(5s, [&] {
+    metrics = testing::http_get(server.http(), "/metrics");
+    return testing::metric(metrics, "wirefit_datagrams_rejected_total{reason=\"length_mismatch\"}") >= 1;
+  })) << metrics;
+  for (const auto& [reason, count] : sent) {
+    EXPECT_EQ(testing::metric(metrics, "wirefit_datagrams_rejected_total{reason=\"" + reason + "\"}"), count)
+        << reason;
+  }
+  EXPECT_EQ(testing::metric(metrics, "wirefit_sessions"), 0);  // nothing damaged created a session
+  // The server still serves: a client's session learns and its weights arrive.
+  Client client(boat_sized(server.url(), 78));
+  Loop loop(client, 2ms);
+  EXPECT_TRUE(testing::eventually(5s, [&] { return client.stats().snapshots_applied >= 3; }));
+  loop.stop();
+  EXPECT_EQ(loop.errors(), 0u);
+}
+
+// 5. Lost, duplicated and reordered chunks, corrupt and wrong-shape snapshots:
+// the client only ever applies a whole snapshot that was sent.
+TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::udp::socket fake(io, asio::ip::udp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+  fake.non_blocking(true);
+  ClientOptions o = boat_sized("udp://127.0.0.1:" + std::to_string(fake.local_endpoint().port()), 3);
+  o.parameters.hidden = 6;
+  o.parameters.wires = 4;
+  Client client(o);
+  // Learn the client's address from its HELLO; answer as a server would.
+  std::array<std::uint8_t, 65536> buffer{};
+  asio::ip::udp::endpoint client_at;
+  ASSERT_TRUE(testing::eventually(3s, [&] {
+    boost::system::error_code ec;
+    const std::size_t n = fake.receive_from(asio::buffer(buffer), client_at, 0, ec);
+    proto::DatagramView d;
+    return !ec && proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok &&
+           d.header.type == proto::MessageType::hello;
+  }));
+  std::uint64_t sequence = 0;
+  auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) {
+    proto::Header h;
+    h.type = type;
+    h.session = 3;
+    h.sender = 42;
+    h.sequence = sequence++;
+    std::vector<std::uint8_t> d;
+    proto::encode_datagram(h, payload, d);
+    fake.send_to(asio::buffer(d), client_at);
+  };
+  proto::Hello answer;
+  answer.state_size = 7;
+  answer.action_size = 2;
+  answer.role = 1;
+  answer.parameters = o.parameters;
+  std::vector<std::uint8_t> payload;
+  proto::encode_hello(answer, payload);
+  send(proto::MessageType::hello, payload);
+
+  LearnerParameters shape = o.parameters;
+  shape.replay_capacity = 1;
+  std::map<std::uint64_t, std::vector<double>> sent;  // id -> weights of every whole, valid snapshot
+  sent[0] = client.snapshot().weights;
+  std::mt19937_64 rng(17);
+  auto make = [&](std::uint64_t id, bool corrupt, bool wrong_shape) {
+    LearnerParameters p = shape;
+    p.seed = id;
+    if (wrong_shape) p.hidden = 7;
+    Snapshot s = Learner(7, 2, p).snapshot();
+    s.snapshot_id = id;
+    std::vector<std::uint8_t> bytes = encode_snapshot(s);
+    if (corrupt) bytes[bytes.size() / 2] ^= 0x04;
+    else if (!wrong_shape) sent[id] = s.weights;
+    return bytes;
+  };
+  std::uint64_t id = 100, corrupt_sent = 0, wrong_sent = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<std::vector<std::uint8_t>> pieces;
+    std::vector<std::vector<std::uint8_t>> encoded;
+    const int kind = trial % 4;  // 0, 1: two valid snapshots mixed; 2: a corrupt one; 3: a wrong shape
+    encoded.push_back(make(id++, kind == 2, kind == 3));
+    if (kind < 2) encoded.push_back(make(id++, false, false));
+    if (kind == 2) ++corrupt_sent;
+    if (kind == 3) ++wrong_sent;
+    for (std::size_t k = 0; k < encoded.size(); ++k) {
+      const auto chunks = proto::split_snapshot(encoded[k], id - encoded.size() + k, 200);
+      for (const auto& c : chunks) {
+        std::vector<std::uint8_t> p;
+        proto::encode_snapshot_chunk(c, p);
+        const double fate = std::uniform_real_distribution<double>(0, 1)(rng);
+        if (kind < 2 && fate < 0.1) continue;  // lost
+        pieces.push_back(p);
+        if (fate > 0.8) pieces.push_back(p);   // duplicated
+      }
+    }
+    std::shuffle(pieces.begin(), pieces.end(), rng);  // reordered and interleaved
+    for (const auto& p : pieces) send(proto::MessageType::snapshot_chunk, p);
+    std::this_thread::sleep_for(15ms);
+    const Snapshot now = client.snapshot();
+    const auto it = sent.find(now.snapshot_id);
+    ASSERT_NE(it, sent.end()) << "applied an id that was never sent whole: " << now.snapshot_id;
+    ASSERT_EQ(now.weights, it->second) << "applied weights differ from snapshot " << now.snapshot_id;
+    std::vector<double> state(7, 0.3), action(2);
+    ASSERT_EQ(client.act(state, action), Status::ok);
+    ASSERT_TRUE(std::isfinite(action[0]) && std::isfinite(action[1]));
+  }
+  const ClientStats s = client.stats();
+  EXPECT_GT(s.snapshots_applied, 5u);
+  EXPECT_EQ(s.snapshots_refused, corrupt_sent + wrong_sent);  // every whole bad one was refused
+  EXPECT_GT(s.snapshots_abandoned, 0u);
+}
+
+}  // namespace
+}  // namespace wirefit

@@ -1,0 +1,196 @@
+#pragma once
+// Helpers of the multi-process tests: start wirefit-server and wirefit-sim
+// as child processes, read the ports a server picked, and fetch its HTTP
+// endpoints. Everything is on 127.0.0.1 and every wait is bounded.
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
+#include <boost/asio.hpp>
+#include <vector>
+
+extern char** environ;
+
+namespace wirefit::testing {
+
+/// A child process with its stdout on a pipe.
+class Child {
+ public:
+  explicit Child(const std::vector<std::string>& argv) {
+    int out[2];
+    if (pipe(out) != 0) throw std::runtime_error("pipe");
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
+    posix_spawn_file_actions_addclose(&actions, out[0]);
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    if (posix_spawn(&pid_, args[0], &actions, nullptr, args.data(), environ) != 0) {
+      throw std::runtime_error("cannot start " + argv[0]);
+    }
+    posix_spawn_file_actions_destroy(&actions);
+    close(out[1]);
+    out_ = out[0];
+  }
+  ~Child() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (out_ >= 0) close(out_);
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  /// Read one line of stdout within `timeout`; nullopt on timeout or EOF.
+  std::optional<std::string> line(std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (true) {
+      if (const auto nl = buffered_.find('\n'); nl != std::string::npos) {
+        std::string l = buffered_.substr(0, nl);
+        buffered_.erase(0, nl + 1);
+        return l;
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return std::nullopt;
+      pollfd p{out_, POLLIN, 0};
+      if (poll(&p, 1, static_cast<int>(left.count())) <= 0) return std::nullopt;
+      char chunk[4096];
+      const ssize_t n = read(out_, chunk, sizeof chunk);
+      if (n <= 0) return std::nullopt;
+      buffered_.append(chunk, static_cast<std::size_t>(n));
+    }
+  }
+
+  /// All remaining stdout and the exit status, waiting at most `timeout` (then SIGKILL, status -1).
+  std::pair<int, std::string> finish(std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    std::string all = buffered_;
+    buffered_.clear();
+    while (true) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+      if (left.count() <= 0) break;
+      pollfd p{out_, POLLIN, 0};
+      if (poll(&p, 1, static_cast<int>(left.count())) <= 0) break;
+      char chunk[4096];
+      const ssize_t n = read(out_, chunk, sizeof chunk);
+      if (n <= 0) break;
+      all.append(chunk, static_cast<std::size_t>(n));
+    }
+    int status = 0;
+    // Stdout closed (or the time is up): wait for the exit until the deadline.
+    while (waitpid(pid_, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() >= until) {
+        kill(pid_, SIGKILL);
+        waitpid(pid_, &status, 0);
+        pid_ = -1;
+        return {-1, all};
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    pid_ = -1;
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, all};
+  }
+
+  void signal(int sig) { if (pid_ > 0) kill(pid_, sig); }
+  /// Wait for exit after a signal; the exit status (or -signal).
+  int wait() {
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int out_ = -1;
+  std::string buffered_;
+};
+
+/// wirefit-server on loopback, with the ports it picked.
+class ServerProcess {
+ public:
+  explicit ServerProcess(std::vector<std::string> extra, std::uint16_t udp_port = 0) {
+    std::vector<std::string> argv{WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:" + std::to_string(udp_port),
+                                  "--http", "127.0.0.1:0", "--log-level", "warn"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    child_ = std::make_unique<Child>(argv);
+    const auto l = child_->line(std::chrono::seconds(10));
+    if (!l || std::sscanf(l->c_str(), "listening udp %hu http %hu", &udp_, &http_) != 2) {
+      throw std::runtime_error("wirefit-server did not start: " + l.value_or("(no output)"));
+    }
+  }
+  std::uint16_t udp() const { return udp_; }
+  std::uint16_t http() const { return http_; }
+  std::string url() const { return "udp://127.0.0.1:" + std::to_string(udp_); }
+  Child& child() { return *child_; }
+
+ private:
+  std::unique_ptr<Child> child_;
+  std::uint16_t udp_ = 0, http_ = 0;
+};
+
+/// GET http://127.0.0.1:port/path; the body ("" on failure).
+inline std::string http_get(std::uint16_t port, const std::string& path) {
+  namespace asio = boost::asio;
+  try {
+    asio::io_context io;
+    asio::ip::tcp::socket s(io);
+    s.connect({asio::ip::make_address("127.0.0.1"), port});
+    const std::string request = "GET " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+    asio::write(s, asio::buffer(request));
+    std::string response;
+    boost::system::error_code ec;
+    char chunk[8192];
+    for (std::size_t n; (n = s.read_some(asio::buffer(chunk), ec)) > 0 || !ec;) response.append(chunk, n);
+    const auto body = response.find("\r\n\r\n");
+    return body == std::string::npos ? "" : response.substr(body + 4);
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+/// The value of one Prometheus sample (`name{labels}` exactly as printed); -1 when absent.
+inline double metric(const std::string& text, const std::string& sample) {
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind(sample + " ", 0) == 0) return std::stod(line.substr(sample.size() + 1));
+  }
+  return -1;
+}
+
+/// Poll `condition` every 10 ms for at most `timeout`.
+inline bool eventually(std::chrono::milliseconds timeout, const std::function<bool()>& condition) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < until) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return condition();
+}
+
+/// A fresh directory under the test's temporary directory.
+inline std::string temp_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("wirefit-" + name + "-" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+}  // namespace wirefit::testing
