@@ -60,3 +60,22 @@ if(WIREFIT_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+
+# Install: headers, the libraries a robot embeds, the daemon, and a CMake
+# package so that a robot project does find_package(wirefit) and links
+# wirefit::client (client/example is such a project).
+install(TARGETS wirefit_common wirefit_proto wirefit_client EXPORT wirefitTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS wirefit-server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY common/include/ proto/include/ client/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES proto/PROTOCOL.md proto/SNAPSHOT.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES deploy/wirefit-server.conf DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/wirefit)
+install(EXPORT wirefitTargets NAMESPACE wirefit:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/wirefitConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/wirefitConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)

@@ -56,3 +56,8 @@ target_compile_definitions(wirefit-integration-tests PRIVATE
   WIREFIT_SERVER_BIN="$<TARGET_FILE:wirefit-server>" WIREFIT_SIM_BIN="$<TARGET_FILE:wirefit-sim>")
 add_dependencies(wirefit-integration-tests wirefit-server wirefit-sim)
 gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+# Install, then build and run an out-of-tree robot project against the package.
+add_test(NAME install.find_package_example
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(install.find_package_example PROPERTIES TIMEOUT 300)

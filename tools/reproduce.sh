@@ -30,6 +30,15 @@ run boat-mirror        boat --runs 20 --mirror 0.5
 run boat-passive       boat --runs 20 --passive-steps 4000
 run cartpole           cartpole --runs 10
 run track1d            track1d --runs 20 --trace
+# The same 20 boat runs through a think server (act-learn-think-C/S over UDP on
+# loopback), thinking the thesis's fixed thinks per action (--budgeted).
+server_out=$(mktemp)
+build/release/server/wirefit-server --listen 127.0.0.1:0 --http "" --budgeted --log-level warn >"$server_out" &
+server_pid=$!
+for _ in $(seq 100); do grep -q "^listening" "$server_out" && break; sleep 0.05; done
+port=$(awk '/^listening/ {print $3}' "$server_out")
+run boat-server        boat --runs 20 --agent "udp://127.0.0.1:$port" --session 1000
+kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"
 }
 
 "$py" tools/plot.py boxes "$out/boat-default" "$figures/boat_boxes_advantage.png" --ymax 2 \
@@ -53,7 +62,7 @@ run track1d            track1d --runs 20 --trace
 import json, sys, statistics as st
 out = sys.argv[1]
 for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phantom-half", "boat-mirror",
-             "boat-passive", "cartpole", "track1d"]:
+             "boat-passive", "cartpole", "track1d", "boat-server"]:
     d = json.load(open(f"{out}/{name}.json"))
     s = d["scores"]
     line = f"{name:18s} median {d['median']:.4f}  baseline {d['baseline']:.4f}  random {d['random']:.4f}"
@@ -67,4 +76,7 @@ for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phant
         line += (f"  balanced 10k: {sum(x['balanced_attempts'] > 0 for x in m)}/{len(m)} runs,"
                  f" held after first: {[round(x['balanced_after_first_fraction'], 2) for x in m if x['balanced_attempts'] > 0]}")
     print(line, f"({d['seconds']:.0f} s)")
+default = json.load(open(f"{out}/boat-default.json"))["scores"]
+server = json.load(open(f"{out}/boat-server.json"))["scores"]
+print("boat through the server: scores", "identical to" if default == server else "DIFFERENT from", "in process")
 PY

@@ -109,12 +109,7 @@ class UdpTransport final : public Transport {
   };
 
   void send(proto::MessageType type, std::span<const std::uint8_t> payload) {
-    proto::Header h;
-    h.type = type;
-    h.session = options_.session;
-    h.sender = id_;
-    h.sequence = sequence_++;
-    proto::encode_datagram(h, payload, datagram_);
+    proto::encode_message(type, options_.session, id_, sequence_++, payload, datagram_);
     for (const Server& server : servers_) {
       boost::system::error_code ec;
       socket_.send_to(asio::buffer(datagram_), server.endpoint, 0, ec);

@@ -353,6 +353,19 @@ class Server::Impl {
     return &s.clients.back();
   }
 
+  // A valid datagram from a client: liveness, and sequence gaps (over all of
+  // its datagrams) estimate the datagrams lost on the way.
+  void heard(Session& s, ClientEntry& c, std::uint64_t sequence) {
+    c.heard_ns = now_ns();
+    if (c.datagrams > 0 && sequence > c.next_sequence) {
+      s.lost.fetch_add(sequence - c.next_sequence, std::memory_order_relaxed);
+    } else if (c.datagrams > 0 && sequence < c.next_sequence) {
+      s.reordered.fetch_add(1, std::memory_order_relaxed);
+    }
+    c.next_sequence = std::max(c.next_sequence, sequence + 1);
+    ++c.datagrams;
+  }
+
   std::int64_t timeout_ns() const {
     return std::chrono::duration_cast<std::chrono::nanoseconds>(options_.client_timeout).count();
   }
@@ -386,7 +399,7 @@ class Server::Impl {
       }
       ClientEntry* c = client_of(*s, d.header.sender);
       if (c == nullptr) return reject(proto::DecodeError::unknown_session);
-      c->heard_ns = now_ns();
+      heard(*s, *c, d.header.sequence);
       send_to(*s, proto::MessageType::hello, hello_payload(*s), c->endpoint);
       return;
     }
@@ -396,7 +409,7 @@ class Server::Impl {
       case proto::MessageType::heartbeat: {
         proto::Heartbeat hb;
         if (const auto e = proto::decode_heartbeat(d.payload, hb); e != proto::DecodeError::ok) return reject(e);
-        if (ClientEntry* c = client_of(*s, d.header.sender)) c->heard_ns = now_ns();
+        if (ClientEntry* c = client_of(*s, d.header.sender)) heard(*s, *c, d.header.sequence);
         return;
       }
       default:
@@ -413,15 +426,7 @@ class Server::Impl {
     }
     ClientEntry* c = client_of(s, d.header.sender);
     if (c == nullptr) return reject(proto::DecodeError::unknown_session);
-    c->heard_ns = now_ns();
-    // Sequence gaps estimate the datagrams lost on the way.
-    if (c->datagrams > 0 && d.header.sequence > c->next_sequence) {
-      s.lost.fetch_add(d.header.sequence - c->next_sequence, std::memory_order_relaxed);
-    } else if (c->datagrams > 0 && d.header.sequence < c->next_sequence) {
-      s.reordered.fetch_add(1, std::memory_order_relaxed);
-    }
-    c->next_sequence = std::max(c->next_sequence, d.header.sequence + 1);
-    ++c->datagrams;
+    heard(s, *c, d.header.sequence);
     s.datagrams.fetch_add(1, std::memory_order_relaxed);
     ExperienceRecord& r = record_for(s);
     for (std::size_t i = 0; i < batch.count(); ++i) {
@@ -464,12 +469,7 @@ class Server::Impl {
 
   void send_to(Session& s, proto::MessageType type, std::span<const std::uint8_t> payload,
                const udp::endpoint& to) {
-    proto::Header h;
-    h.type = type;
-    h.session = s.id;
-    h.sender = server_id_;
-    h.sequence = sequence_++;
-    proto::encode_datagram(h, payload, datagram_);
+    proto::encode_message(type, s.id, server_id_, sequence_++, payload, datagram_);
     boost::system::error_code ec;
     socket_.send_to(asio::buffer(datagram_), to, 0, ec);
     if (ec) {

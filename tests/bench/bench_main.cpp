@@ -9,6 +9,8 @@
 // hydra4x4 = 16 inputs (angle and velocity of 4 joints, pixel error and
 // velocity of 4 image axes, Fig 7.6), 20 hidden, 9 wires, 4 actions.
 #include <benchmark/benchmark.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -22,6 +24,7 @@
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/threaded_learner.hpp"
+#include "transport_bench.hpp"
 
 namespace wirefit {
 namespace {
@@ -185,7 +188,20 @@ int main(int argc, char** argv) {
   app.add_option("--runs", runs, "independent runs; the median is reported")->check(CLI::Range(1, 100));
   app.add_option("--replays", replays, "replays per think-throughput run")->check(CLI::Range(1000, 100000000));
   app.add_option("--acts", acts, "acts timed per latency run")->check(CLI::Range(1000, 100000000));
+  bool transport = false;
+  TransportBenchOptions t;
+  app.add_flag("--transport", transport,
+               "with --json: also the client/server figures on loopback (ingest, propagation, "
+               "act latency with snapshots arriving)");
+  app.add_option("--ingest-rate", t.ingest_rate, "experiences/s offered in the ingest runs")->capture_default_str();
+  app.add_option("--ingest-seconds", t.ingest_seconds, "seconds per ingest run")->capture_default_str();
+  app.add_option("--propagation-samples", t.propagation_samples, "snapshots timed")->capture_default_str();
+  app.add_option("--loop-seconds", t.loop_seconds,
+                 "with --transport: run a 15 Hz loop this long against a busy server")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  t.runs = runs;
+  t.acts = acts;
+  spdlog::set_default_logger(spdlog::stderr_color_mt("wirefit-bench"));  // stdout is the JSON
 
   if (!json) {
     std::vector<char*> rest = {argv[0]};
@@ -218,6 +234,7 @@ int main(int argc, char** argv) {
     out["network"][task->name] = {{"inputs", task->state_size}, {"hidden", task->hidden},
                                   {"wires", 9}, {"actions", task->action_size}};
   }
+  if (transport) out["transport"] = transport_figures(t);
   std::printf("%s\n", out.dump().c_str());
   return 0;
 }

@@ -67,6 +67,18 @@ struct DatagramView {
 void encode_datagram(const Header& header, std::span<const std::uint8_t> payload,
                      std::vector<std::uint8_t>& out);
 
+/// encode_datagram for a message of this version with no flags.
+inline void encode_message(MessageType type, std::uint32_t session, std::uint32_t sender,
+                           std::uint64_t sequence, std::span<const std::uint8_t> payload,
+                           std::vector<std::uint8_t>& out) {
+  Header h;
+  h.type = type;
+  h.session = session;
+  h.sender = sender;
+  h.sequence = sequence;
+  encode_datagram(h, payload, out);
+}
+
 /// Check a datagram in the order of PROTOCOL.md §3 and expose its parts.
 DecodeError decode_datagram(std::span<const std::uint8_t> datagram, DatagramView& out,
                             std::size_t max_size = kMaxDatagram) noexcept;

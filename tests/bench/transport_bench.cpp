@@ -1,0 +1,302 @@
+// Transport figures of act-learn-think-C/S on loopback (docs/BENCHMARKS.md):
+// server ingest, snapshot propagation latency, act latency while snapshots
+// arrive, and a 15 Hz control loop against a busy server.
+#include "transport_bench.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <thread>
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
+#include <boost/asio.hpp>
+#include <vector>
+
+#include "wirefit/client.hpp"
+#include "wirefit/common/learner.hpp"
+#include "wirefit/common/random.hpp"
+#include "wirefit/common/statistics.hpp"
+#include "wirefit/proto/datagram.hpp"
+#include "wirefit/server/server.hpp"
+
+namespace wirefit {
+namespace {
+
+namespace asio = boost::asio;
+using Clock = std::chrono::steady_clock;
+constexpr int kState = 7, kAction = 2;  // the boat's sizes
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+std::uint64_t session_experiences(const server::Server& s) {
+  const auto status = nlohmann::json::parse(s.status());
+  std::uint64_t n = 0;
+  for (const auto& session : status["sessions"]) n += session["experiences"].get<std::uint64_t>();
+  return n;
+}
+
+ClientOptions client_options(std::uint16_t port, std::uint32_t session) {
+  ClientOptions o;
+  o.state_size = kState;
+  o.action_size = kAction;
+  o.parameters.replay_capacity = 100000;
+  o.servers = {"udp://127.0.0.1:" + std::to_string(port)};
+  o.session = session;
+  return o;
+}
+
+server::ServerOptions server_options() {
+  server::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.http = "";
+  so.think_threads = 1;
+  return so;
+}
+
+// Ingest: one client's learn() at a paced rate through its queue and I/O
+// thread to the server; received = what the server accepted.
+nlohmann::json ingest(double rate, double seconds) {
+  server::ServerOptions so = server_options();
+  so.queue_capacity = 1 << 18;
+  server::Server server(so);
+  server.start();
+  ClientOptions o = client_options(server.udp_port(), 1);
+  o.queue_capacity = 1 << 16;
+  o.flush_interval = std::chrono::microseconds(200);
+  Client client(o);
+  client.wait_for_server(std::chrono::seconds(5));
+  Rng rng(5);
+  std::vector<double> s(kState), a(kAction), n(kState);
+  for (auto& v : s) v = rng.uniform(-1, 1);
+  for (auto& v : n) v = rng.uniform(-1, 1);
+  const std::uint64_t total = static_cast<std::uint64_t>(rate * seconds);
+  const auto start = Clock::now();
+  for (std::uint64_t i = 0; i < total; ++i) {
+    if ((i & 1023) == 0) {  // pace in blocks of 1024
+      const auto due = start + std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 * static_cast<double>(i) / rate));
+      while (Clock::now() < due) {
+      }
+    }
+    a[0] = rng.uniform(-1, 1);
+    a[1] = rng.uniform(-1, 1);
+    client.learn({s, a, n, -0.5});
+  }
+  const double sent_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the last datagrams land
+  const std::uint64_t received = session_experiences(server);
+  const ClientStats c = client.stats();
+  server.stop();
+  return {{"offered_per_second", static_cast<double>(total) / sent_seconds},
+          {"received_per_second", static_cast<double>(received) / sent_seconds},
+          {"offered", total}, {"received", received},
+          {"client_queue_dropped", c.queue_dropped}, {"datagrams_sent", c.datagrams_sent},
+          {"send_errors", c.send_errors},
+          {"loss_fraction", 1.0 - static_cast<double>(received) / static_cast<double>(total)}};
+}
+
+// A server stand-in that sends snapshots with the codec the server uses.
+class Publisher {
+ public:
+  explicit Publisher(std::uint32_t session)
+      : socket_(io_, asio::ip::udp::endpoint(asio::ip::make_address("127.0.0.1"), 0)), session_(session) {
+    LearnerParameters p;
+    p.replay_capacity = 1;
+    snapshot_ = Learner(kState, kAction, p).snapshot();
+  }
+  std::uint16_t port() const { return socket_.local_endpoint().port(); }
+  // Wait for the client's HELLO and answer it.
+  bool handshake(const LearnerParameters& parameters) {
+    socket_.non_blocking(true);
+    const auto until = Clock::now() + std::chrono::seconds(5);
+    std::array<std::uint8_t, 65536> buffer{};
+    while (Clock::now() < until) {
+      boost::system::error_code ec;
+      const std::size_t n = socket_.receive_from(asio::buffer(buffer), client_, 0, ec);
+      proto::DatagramView d;
+      if (!ec && proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok &&
+          d.header.type == proto::MessageType::hello) {
+        proto::Hello h;
+        h.state_size = kState;
+        h.action_size = kAction;
+        h.role = 1;
+        h.parameters = parameters;
+        std::vector<std::uint8_t> payload;
+        proto::encode_hello(h, payload);
+        send(proto::MessageType::hello, payload);
+        return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return false;
+  }
+  // Encode, chunk and send the next snapshot; returns its id.
+  std::uint64_t publish() {
+    snapshot_.snapshot_id = ++id_;
+    snapshot_.weights[0] = static_cast<double>(id_) * 1e-9;
+    const std::vector<std::uint8_t> bytes = encode_snapshot(snapshot_);
+    for (const auto& chunk : proto::split_snapshot(bytes, id_, 1400)) {
+      proto::encode_snapshot_chunk(chunk, payload_);
+      send(proto::MessageType::snapshot_chunk, payload_);
+    }
+    return id_;
+  }
+  std::size_t snapshot_bytes() const { return encode_snapshot(snapshot_).size(); }
+
+ private:
+  void send(proto::MessageType type, const std::vector<std::uint8_t>& payload) {
+    proto::encode_message(type, session_, 7, sequence_++, payload, datagram_);
+    socket_.send_to(asio::buffer(datagram_), client_);
+  }
+  asio::io_context io_;
+  asio::ip::udp::socket socket_;
+  asio::ip::udp::endpoint client_;
+  std::uint32_t session_;
+  Snapshot snapshot_;
+  std::uint64_t id_ = 0, sequence_ = 0;
+  std::vector<std::uint8_t> payload_, datagram_;
+};
+
+// Publish to swap: from the start of encoding to the client's weights being
+// ready for its next act (the wait-free swap happens in that act).
+nlohmann::json propagation(int samples) {
+  auto publisher = std::make_unique<Publisher>(2);
+  const ClientOptions o = client_options(publisher->port(), 2);
+  auto client = std::make_unique<Client>(o);
+  if (!publisher->handshake(o.parameters)) return {{"error", "no HELLO from the client"}};
+  std::vector<double> latencies;
+  for (int i = 0; i < samples; ++i) {
+    const auto t0 = Clock::now();
+    const std::uint64_t id = publisher->publish();
+    while (client->stats().snapshot_id < id && Clock::now() - t0 < std::chrono::seconds(1)) {
+    }
+    latencies.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  const ClientStats s = client->stats();
+  return {{"p50_us", percentile(latencies, 0.5)}, {"p99_us", percentile(latencies, 0.99)},
+          {"max_us", percentile(latencies, 1.0)}, {"samples", samples},
+          {"snapshot_bytes", publisher->snapshot_bytes()}, {"applied", s.snapshots_applied}};
+}
+
+// Act latency on a remote client, without and with snapshots arriving at `hz`.
+nlohmann::json act_while_publishing(int acts, double hz) {
+  auto publisher = std::make_unique<Publisher>(3);
+  const ClientOptions o = client_options(publisher->port(), 3);
+  Client client(o);
+  if (!publisher->handshake(o.parameters)) return {{"error", "no HELLO from the client"}};
+  Rng rng(8);
+  std::vector<double> s(kState), a(kAction);
+  // At least `acts` acts and at least 2 s, so that hundreds of snapshots land in between.
+  auto measure = [&] {
+    std::vector<double> ns;
+    ns.reserve(static_cast<std::size_t>(acts));
+    const auto until = Clock::now() + std::chrono::seconds(2);
+    for (int i = 0; i < acts || Clock::now() < until; ++i) {
+      for (auto& v : s) v = rng.uniform(-1, 1);
+      const auto t0 = Clock::now();
+      client.act(s, a);
+      ns.push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+    }
+    return ns;
+  };
+  const auto quiet = measure();
+  std::atomic<bool> running{true};
+  std::atomic<std::uint64_t> published{0};
+  std::thread feeder([&] {
+    auto due = Clock::now();
+    while (running) {
+      due += std::chrono::microseconds(static_cast<std::int64_t>(1e6 / hz));
+      std::this_thread::sleep_until(due);
+      publisher->publish();
+      ++published;
+    }
+  });
+  const std::uint64_t applied_before = client.stats().snapshots_applied;
+  const auto t0 = Clock::now();
+  const auto busy = measure();
+  const double busy_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  running = false;
+  feeder.join();
+  return {{"quiet", {{"p50_ns", percentile(quiet, 0.5)}, {"p99_ns", percentile(quiet, 0.99)}}},
+          {"with_snapshots", {{"p50_ns", percentile(busy, 0.5)}, {"p99_ns", percentile(busy, 0.99)},
+                              {"p999_ns", percentile(busy, 0.999)}}},
+          {"snapshot_hz", hz}, {"acts", acts},
+          {"snapshots_applied_during", client.stats().snapshots_applied - applied_before},
+          {"seconds", busy_seconds}};
+}
+
+// A 15 Hz loop (HyDrA's rate) acting and learning for `seconds` against a
+// server that thinks flat out on its experiences and those of a second,
+// busy client.
+nlohmann::json loop(double seconds, double hz) {
+  server::Server server(server_options());
+  server.start();
+  Client robot(client_options(server.udp_port(), 4));
+  Client load(client_options(server.udp_port(), 5));
+  robot.wait_for_server(std::chrono::seconds(5));
+  std::atomic<bool> running{true};
+  std::thread loader([&] {  // ~20,000 experiences/s of background load
+    Rng rng(2);
+    std::vector<double> s(kState), a(kAction), n(kState);
+    while (running) {
+      for (int i = 0; i < 200; ++i) {
+        for (auto& v : s) v = rng.uniform(-1, 1);
+        for (auto& v : n) v = rng.uniform(-1, 1);
+        load.learn({s, a, n, -0.1});
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  Rng rng(4);
+  std::vector<double> s(kState), a(kAction), n(kState);
+  for (auto& v : s) v = rng.uniform(-1, 1);
+  const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / hz));
+  std::vector<double> lateness_ms, act_us;
+  std::uint64_t overruns = 0, errors = 0;
+  const auto start = Clock::now();
+  auto due = start;
+  while (Clock::now() - start < std::chrono::duration<double>(seconds)) {
+    due += period;
+    std::this_thread::sleep_until(due);
+    const auto woke = Clock::now();
+    lateness_ms.push_back(std::chrono::duration<double, std::milli>(woke - due).count());
+    if (robot.act(s, a) != Status::ok) ++errors;
+    for (auto& v : n) v = rng.uniform(-1, 1);
+    robot.learn({s, a, n, -0.2});
+    s = n;
+    const auto done = Clock::now();
+    act_us.push_back(std::chrono::duration<double, std::micro>(done - woke).count());
+    if (done - due > period) ++overruns;
+  }
+  running = false;
+  loader.join();
+  const ClientStats r = robot.stats();
+  const auto status = nlohmann::json::parse(server.status());
+  server.stop();
+  return {{"hz", hz}, {"seconds", seconds}, {"periods", lateness_ms.size()},
+          {"lateness_ms", {{"p50", percentile(lateness_ms, 0.5)}, {"p99", percentile(lateness_ms, 0.99)},
+                           {"max", percentile(lateness_ms, 1.0)}}},
+          {"step_us", {{"p50", percentile(act_us, 0.5)}, {"p99", percentile(act_us, 0.99)}}},
+          {"overruns", overruns}, {"act_errors", errors},
+          {"snapshots_applied", r.snapshots_applied}, {"server_thinks", status["sessions"][0]["thinks"]}};
+}
+
+}  // namespace
+
+nlohmann::json transport_figures(const TransportBenchOptions& o) {
+  nlohmann::json out;
+  std::vector<nlohmann::json> ingests;
+  for (int r = 0; r < o.runs; ++r) ingests.push_back(ingest(o.ingest_rate, o.ingest_seconds));
+  std::vector<double> received;
+  for (const auto& i : ingests) received.push_back(i["received_per_second"]);
+  out["ingest"] = {{"received_per_second_median", median(received)}, {"runs", ingests}};
+  out["propagation"] = propagation(o.propagation_samples);
+  out["act_with_snapshots"] = act_while_publishing(o.acts, 100.0);
+  if (o.loop_seconds > 0) out["loop"] = loop(o.loop_seconds, 15.0);
+  return out;
+}
+
+}  // namespace wirefit

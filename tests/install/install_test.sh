@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# cmake --install, then build client/example out of tree against the
+# installed package (find_package(wirefit), wirefit::client) and run it;
+# the config file ships too and the daemon accepts it.
+set -euo pipefail
+build=$1
+source=$2
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+cmake --install "$build" --prefix "$dir/prefix" >/dev/null
+cmake -S "$source/client/example" -B "$dir/example" -G Ninja -DCMAKE_PREFIX_PATH="$dir/prefix" >/dev/null
+cmake --build "$dir/example" >/dev/null
+# The example exits 3 unless it holds its targets better than doing nothing would.
+"$dir/example/robot_loop" 4000 || { echo "FAIL: the example did not learn"; exit 1; }
+[ -x "$dir/prefix/bin/wirefit-server" ] || { echo "FAIL: wirefit-server not installed"; exit 1; }
+conf="$dir/prefix/etc/wirefit/wirefit-server.conf"
+[ -s "$conf" ] || { echo "FAIL: config not installed"; exit 1; }
+# The shipped config parses (with a writable data directory and free ports).
+sed -e "s|/var/lib/wirefit|$dir/data|" -e 's|127.0.0.1:7700|127.0.0.1:0|' -e 's|127.0.0.1:7780|127.0.0.1:0|' \
+  "$conf" > "$dir/test.conf"
+"$dir/prefix/bin/wirefit-server" --config "$dir/test.conf" >"$dir/server.out" 2>"$dir/server.err" &
+pid=$!
+for _ in $(seq 100); do grep -q "^listening" "$dir/server.out" && break; sleep 0.05; done
+grep -q "^listening udp [0-9]* http [0-9]*" "$dir/server.out" || { cat "$dir/server.err"; echo "FAIL: server did not start"; exit 1; }
+kill -TERM $pid
+wait $pid || { echo "FAIL: SIGTERM did not stop the server cleanly"; exit 1; }
+echo "install: ok"
