@@ -45,7 +45,8 @@ gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60)
 
 # The act client on its own, and the server's experience log.
 add_executable(wirefit-client-tests client/client_test.cpp server/experience_log_test.cpp)
-target_link_libraries(wirefit-client-tests PRIVATE wirefit::client wirefit::server GTest::gtest_main wirefit_options)
+target_link_libraries(wirefit-client-tests PRIVATE wirefit::client wirefit::server GTest::gtest_main
+                      nlohmann_json::nlohmann_json wirefit_options)
 gtest_discover_tests(wirefit-client-tests DISCOVERY_TIMEOUT 60)
 
 # Multi-process client/server tests: real wirefit-server and wirefit-sim processes on loopback.

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <atomic>
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
 #include <boost/asio.hpp>
@@ -286,7 +287,13 @@ class Server::Impl {
     for (const auto& entry : std::filesystem::directory_iterator(options_.data_dir)) {
       const std::string name = entry.path().filename().string();
       if (!entry.is_directory() || name.rfind("session-", 0) != 0) continue;
-      const std::uint32_t id = static_cast<std::uint32_t>(std::stoul(name.substr(8)));
+      std::uint32_t id = 0;
+      const char* digits = name.c_str() + 8;
+      const auto [end, ec] = std::from_chars(digits, name.c_str() + name.size(), id);
+      if (ec != std::errc() || *end != '\0') {
+        spdlog::warn("{}: not a session directory; ignored", entry.path().string());
+        continue;
+      }
       std::ifstream f(entry.path() / "session.hello", std::ios::binary);
       const std::vector<std::uint8_t> payload((std::istreambuf_iterator<char>(f)), {});
       proto::Hello hello;

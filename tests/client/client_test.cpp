@@ -9,6 +9,10 @@
 
 #include "wirefit/client.hpp"
 #include "wirefit/common/learner.hpp"
+#include "wirefit/server/server.hpp"
+
+#include <nlohmann/json.hpp>
+#include <thread>
 
 namespace wirefit {
 namespace {
@@ -166,6 +170,41 @@ TEST(Client, StartsFromASavedSnapshot) {
   wrong.initial_snapshot = path;
   EXPECT_THROW(Client{wrong}, std::runtime_error);
   std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace wirefit
+
+namespace wirefit {
+namespace {
+
+// The server shares its think threads fairly: two sessions with the same
+// load get about the same number of replays.
+TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
+  server::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.http = "";
+  so.think_threads = 1;
+  server::Server server(so);
+  server.start();
+  std::vector<std::unique_ptr<Client>> clients;
+  for (std::uint32_t session : {21u, 22u}) {
+    ClientOptions o = options(3, 1);
+    o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+    o.session = session;
+    clients.push_back(std::make_unique<Client>(o));
+    ASSERT_TRUE(clients.back()->wait_for_server(std::chrono::seconds(5)));
+    const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+    for (int i = 0; i < 200; ++i) ASSERT_EQ(clients.back()->learn({s, a, s, -0.1}), Status::ok);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  const auto status = nlohmann::json::parse(server.status());
+  server.stop();
+  ASSERT_EQ(status["sessions"].size(), 2u);
+  const double a = status["sessions"][0]["thinks"], b = status["sessions"][1]["thinks"];
+  EXPECT_GT(a, 10000);
+  EXPECT_GT(b, 10000);
+  EXPECT_LT(std::max(a, b) / std::min(a, b), 1.5) << a << " vs " << b;
 }
 
 }  // namespace
