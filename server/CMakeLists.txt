@@ -1,7 +1,9 @@
 wirefit_add_library(server
+  src/core.cpp
   src/experience_log.cpp
   src/http.cpp
   src/server.cpp
+  src/udp_listener.cpp
 )
 target_link_libraries(wirefit_server
   PUBLIC wirefit::common wirefit::proto

@@ -1,0 +1,493 @@
+#include "core.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "wirefit/common/divergence.hpp"
+#include "wirefit/common/experience_queue.hpp"
+#include "wirefit/common/learner.hpp"
+#include "wirefit/common/sanity.hpp"
+#include "wirefit/server/experience_log.hpp"
+
+namespace wirefit::server {
+
+/// One learning session: a learner and its replay buffer, fed by any number of clients.
+struct Session {
+  Session(std::uint32_t session_id, const proto::Hello& h, std::size_t queue_capacity)
+      : id(session_id),
+        hello(h),
+        state_size(static_cast<int>(h.state_size)),
+        action_size(static_cast<int>(h.action_size)),
+        learner(state_size, action_size, h.parameters),
+        monitor(h.parameters.divergence),
+        queue(state_size, action_size, queue_capacity),
+        scratch(state_size, action_size),
+        greedy(static_cast<std::size_t>(action_size)),
+        incoming(state_size, action_size) {
+    hello.role = 1;
+  }
+
+  const std::uint32_t id;
+  proto::Hello hello;  // as the server answers it
+  const int state_size, action_size;
+
+  // Think side: guarded by `mutex`.
+  std::mutex mutex;
+  Learner learner;
+  DivergenceMonitor monitor;
+  ExperienceQueue queue;       // producer: holder of io_mutex; consumer: holder of mutex
+  ExperienceRecord scratch;
+  std::vector<double> greedy;
+  std::uint64_t budget = 0;    // replays allowed (budgeted mode)
+  std::uint64_t replays_at_publish = ~0ULL;
+  std::uint64_t resets_at_publish = 0;
+
+  // Ingest side: guarded by `io_mutex`.
+  std::mutex io_mutex;
+  ExperienceRecord incoming;
+  std::unique_ptr<ExperienceLog> log;
+  std::uint64_t next_index = 0;     // index of the next accepted experience
+  std::uint64_t last_snapshot_id = 0;
+  std::vector<std::uint8_t> encoded;
+  bool warned = false;
+
+  // Counters, readable from any thread.
+  std::atomic<std::uint64_t> accepted{0};       // experiences that passed the checks
+  std::array<std::atomic<std::uint64_t>, status_count> rejected{};
+  std::atomic<std::uint64_t> stored{0}, replays{0}, resets{0}, published{0}, persisted{0}, restored{0},
+      torn_bytes{0}, restored_snapshot{0}, persisted_snapshot{0}, snapshot_id{0};
+  std::atomic<bool> publish_due{false};
+};
+
+Core::Core(const ServerOptions& o) : options_(o) {
+  slots_.resize(o.max_sessions);
+  think_threads_ = o.think_threads;
+  if (think_threads_ == 0) {
+    think_threads_ = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) - 1);
+  }
+  if (!o.data_dir.empty()) restore_all();
+}
+
+Core::~Core() {
+  stop();
+  // Before the sessions go: their logs flush in their destructors.
+}
+
+void Core::start(Delivery& delivery) {
+  if (running_.exchange(true)) return;
+  delivery_ = &delivery;
+  for (int t = 0; t < think_threads_; ++t) {
+    thinkers_.emplace_back([this, t] { think_loop(t); });
+    // §5.2: thinking runs below ingest so that the transport is never starved.
+    sched_param param{};
+    pthread_setschedparam(thinkers_.back().native_handle(), SCHED_IDLE, &param);
+  }
+  if (!options_.data_dir.empty()) {
+    persister_ = std::thread([this] {
+      std::unique_lock lock(persist_mutex_);
+      while (running_.load()) {
+        persist_wake_.wait_for(lock, options_.persist_interval);
+        if (!running_.load()) break;
+        for (std::size_t i = 0; i < session_count_.load(std::memory_order_acquire); ++i) persist(*slots_[i]);
+      }
+    });
+  }
+}
+
+void Core::stop() {
+  if (!running_.exchange(false)) return;
+  wake_.notify_all();
+  for (auto& t : thinkers_) t.join();
+  thinkers_.clear();
+  {
+    std::lock_guard lock(persist_mutex_);
+    persist_wake_.notify_all();
+  }
+  if (persister_.joinable()) persister_.join();
+  // Flush and write the final snapshot of every session.
+  for (std::size_t i = 0; i < session_count_.load(); ++i) persist(*slots_[i]);
+  if (!options_.data_dir.empty()) spdlog::info("{} session(s) saved", session_count_.load());
+}
+
+// ---- sessions -----------------------------------------------------------
+
+Session* Core::find(std::uint32_t id) const {
+  std::lock_guard lock(index_mutex_);
+  const auto it = index_.find(id);
+  return it == index_.end() ? nullptr : it->second;
+}
+
+std::string Core::session_dir(std::uint32_t id) const {
+  return options_.data_dir + "/session-" + std::to_string(id);
+}
+
+namespace {
+
+void write_hello(const std::string& dir, const proto::Hello& hello) {
+  std::vector<std::uint8_t> payload;
+  proto::encode_hello(hello, payload);
+  const std::string path = dir + "/session.hello", tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(reinterpret_cast<const char*>(payload.data()), static_cast<std::streamsize>(payload.size()));
+    if (!f) throw std::runtime_error("cannot write " + tmp);
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace
+
+// Called with index_mutex_ held (or before any thread runs).
+Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
+  if (session_count_.load() >= slots_.size()) return nullptr;
+  hello.parameters.replay_capacity = std::min(hello.parameters.replay_capacity, options_.max_replay_capacity);
+  auto session = std::make_unique<Session>(id, hello, options_.queue_capacity);
+  Session& s = *session;
+  if (!options_.data_dir.empty()) {
+    const std::string dir = session_dir(id);
+    std::filesystem::create_directories(dir);
+    if (!from_disk) write_hello(dir, hello);
+    Snapshot snap;
+    const bool have_snapshot = load_snapshot(dir + "/snapshot.bin", snap) == SnapshotError::ok;
+    LogRestore restore;
+    s.log = std::make_unique<ExperienceLog>(
+        dir, s.state_size, s.action_size, hello.parameters.replay_capacity, restore,
+        [&s](std::uint64_t, const ExperienceView& e) { s.learner.replay().add(e); });
+    s.next_index = restore.next_index;
+    if (have_snapshot) {
+      snap.experiences = std::max(snap.experiences, restore.next_index);
+      if (s.learner.restore(snap) != SnapshotError::ok) {
+        spdlog::warn("session {}: snapshot in {} is of another shape; starting from fresh weights", id, dir);
+      } else {
+        s.last_snapshot_id = snap.snapshot_id;
+        s.restored_snapshot.store(snap.snapshot_id);
+        s.persisted_snapshot.store(snap.snapshot_id);
+      }
+    } else {
+      Snapshot counts = s.learner.snapshot();
+      counts.experiences = restore.next_index;
+      s.learner.restore(counts);
+    }
+    s.restored.store(restore.records);
+    s.persisted.store(restore.next_index);
+    s.torn_bytes.store(restore.torn_bytes);
+    if (restore.records > 0 || have_snapshot) {
+      spdlog::info("session {}: restored {} experiences (next index {}) and snapshot {}", id, restore.records,
+                   restore.next_index, have_snapshot ? std::to_string(snap.snapshot_id) : "none");
+    }
+    if (restore.torn) {
+      spdlog::warn("session {}: cut {} bytes of a torn or damaged record off the experience log", id,
+                   restore.torn_bytes);
+    }
+  }
+  s.accepted.store(s.next_index);
+  s.stored.store(s.learner.counters().experiences_stored);
+  s.replays.store(s.learner.counters().replays);
+  s.resets.store(s.learner.counters().divergence_resets);
+  s.snapshot_id.store(s.last_snapshot_id);
+  if (options_.budgeted) s.budget = s.learner.counters().replays;
+  Session* raw = session.get();
+  const std::size_t slot = session_count_.load();
+  slots_[slot] = std::move(session);
+  index_[id] = raw;
+  session_count_.store(slot + 1, std::memory_order_release);
+  if (!from_disk) spdlog::info("session {}: created ({} states, {} actions)", id, s.state_size, s.action_size);
+  return raw;
+}
+
+void Core::restore_all() {
+  std::filesystem::create_directories(options_.data_dir);
+  for (const auto& entry : std::filesystem::directory_iterator(options_.data_dir)) {
+    const std::string name = entry.path().filename().string();
+    if (!entry.is_directory() || name.rfind("session-", 0) != 0) continue;
+    std::uint32_t id = 0;
+    const auto [end, ec] = std::from_chars(name.c_str() + 8, name.c_str() + name.size(), id);
+    if (ec != std::errc() || *end != '\0') {
+      spdlog::warn("{}: not a session directory; ignored", entry.path().string());
+      continue;
+    }
+    std::ifstream f(entry.path() / "session.hello", std::ios::binary);
+    const std::vector<std::uint8_t> payload((std::istreambuf_iterator<char>(f)), {});
+    proto::Hello hello;
+    if (proto::decode_hello(payload, hello) != proto::DecodeError::ok) {
+      spdlog::error("{}: no usable session.hello; session not restored", entry.path().string());
+      continue;
+    }
+    try {
+      std::lock_guard lock(index_mutex_);
+      if (create(id, hello, true) == nullptr) spdlog::error("session {}: too many sessions to restore", id);
+    } catch (const std::exception& e) {
+      spdlog::error("session {}: not restored: {}", id, e.what());
+    }
+  }
+}
+
+Core::Open Core::open(std::uint32_t id, const proto::Hello& hello) {
+  std::lock_guard lock(index_mutex_);
+  const auto it = index_.find(id);
+  if (it == index_.end()) {
+    try {
+      return create(id, hello, false) != nullptr ? Open::created : Open::full;
+    } catch (const std::exception& e) {
+      spdlog::error("session {}: cannot create: {}", id, e.what());
+      return Open::failed;
+    }
+  }
+  Session& s = *it->second;
+  if (hello.state_size != s.hello.state_size || hello.action_size != s.hello.action_size ||
+      hello.parameter_digest != s.hello.parameter_digest) {
+    // PROTOCOL.md §4: another shape or parameters for a known session is refused.
+    if (!s.warned) spdlog::warn("session {}: a client announced another shape or other parameters; refused", id);
+    s.warned = true;
+    return Open::wrong_shape;
+  }
+  return Open::known;
+}
+
+bool Core::answer(std::uint32_t id, proto::Hello& out) const {
+  const Session* s = find(id);
+  if (s == nullptr) return false;
+  out = s->hello;
+  return true;
+}
+
+std::vector<std::uint32_t> Core::sessions() const {
+  std::vector<std::uint32_t> ids;
+  for (std::size_t i = 0; i < session_count_.load(std::memory_order_acquire); ++i) ids.push_back(slots_[i]->id);
+  return ids;
+}
+
+std::uint64_t Core::latest_snapshot(std::uint32_t id) const {
+  const Session* s = find(id);
+  return s == nullptr ? 0 : s->snapshot_id.load();
+}
+
+proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchView& batch, std::uint64_t& accepted) {
+  accepted = 0;
+  Session* found = find(id);
+  if (found == nullptr) return proto::DecodeError::unknown_session;
+  Session& s = *found;
+  if (batch.state_size() != s.state_size || batch.action_size() != s.action_size) {
+    return proto::DecodeError::wrong_shape;
+  }
+  {
+    std::lock_guard lock(s.io_mutex);
+    ExperienceRecord& r = s.incoming;
+    for (std::size_t i = 0; i < batch.count(); ++i) {
+      std::uint8_t flags = 0;
+      batch.read(i, r.state.data(), r.action.data(), r.next_state.data(), r.reward, flags);
+      r.terminal = (flags & proto::kTerminal) != 0;
+      r.invalid = (flags & proto::kInvalid) != 0;
+      r.irrelevant = (flags & proto::kIrrelevant) != 0;
+      const ExperienceView e = r.view();
+      // Checked again here (sizes, finiteness; §6.7.1): nothing bad reaches a learner or a log.
+      if (const Status st = check_experience(e, s.state_size, s.action_size, SanityLimits{}); st != Status::ok) {
+        s.rejected[static_cast<std::size_t>(st)].fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      if (s.log) s.log->append(s.next_index, e);
+      ++s.next_index;
+      s.queue.push(e);
+      ++accepted;
+    }
+  }
+  s.accepted.fetch_add(accepted, std::memory_order_relaxed);
+  wake_.notify_one();
+  return proto::DecodeError::ok;
+}
+
+// Flush the log and write the snapshot file.
+void Core::persist(Session& s) {
+  if (!s.log) return;
+  std::uint64_t snapshot_id = 0;
+  {
+    std::lock_guard lock(s.io_mutex);
+    s.log->flush();
+    s.persisted.store(s.next_index - (s.log->appended() - s.log->flushed()));
+    snapshot_id = s.last_snapshot_id;
+  }
+  Snapshot snap;
+  {
+    std::lock_guard lock(s.mutex);
+    snap = s.learner.snapshot();
+  }
+  snap.snapshot_id = snapshot_id;
+  if (save_snapshot(session_dir(s.id) + "/snapshot.bin", snap) != SnapshotError::ok) {
+    spdlog::error("session {}: cannot write its snapshot", s.id);
+  } else {
+    s.persisted_snapshot.store(snap.snapshot_id);
+  }
+}
+
+// ---- publishing -------------------------------------------------------------
+
+void Core::publish(std::uint32_t id, Delivery& delivery) {
+  Session* found = find(id);
+  if (found == nullptr) return;
+  Session& s = *found;
+  s.publish_due.store(false, std::memory_order_relaxed);
+  Snapshot snap;
+  bool complete = false;
+  {
+    std::lock_guard lock(s.mutex);
+    const LearnerCounters& c = s.learner.counters();
+    if (c.replays == s.replays_at_publish && c.divergence_resets == s.resets_at_publish) return;
+    s.replays_at_publish = c.replays;
+    s.resets_at_publish = c.divergence_resets;
+    snap = s.learner.snapshot();
+    // Everything ingested so far is stored (and, budgeted, thought about):
+    // this snapshot can acknowledge every client's experiences.
+    complete = s.queue.size() == 0 && (!options_.budgeted || c.replays >= s.budget);
+  }
+  std::lock_guard lock(s.io_mutex);
+  // PROTOCOL.md §6: ids increase for as long as the data directory lives.
+  s.last_snapshot_id = std::max(s.last_snapshot_id + 1, snap.replays);
+  snap.snapshot_id = s.last_snapshot_id;
+  s.snapshot_id.store(snap.snapshot_id, std::memory_order_relaxed);
+  s.encoded = encode_snapshot(snap);
+  delivery.deliver(s.id, snap.snapshot_id, s.encoded, complete);
+  s.published.fetch_add(1, std::memory_order_relaxed);
+}
+
+void Core::publish_all(Delivery& delivery) {
+  for (const std::uint32_t id : sessions()) publish(id, delivery);
+}
+
+// ---- thinking -----------------------------------------------------------------
+
+void Core::think_loop(int thread) {
+  std::size_t start = static_cast<std::size_t>(thread);
+  while (running_.load(std::memory_order_acquire)) {
+    bool worked = false;
+    const std::size_t n = session_count_.load(std::memory_order_acquire);
+    for (std::size_t k = 0; k < n; ++k) {
+      Session& s = *slots_[(start + k) % n];
+      std::unique_lock lock(s.mutex, std::try_to_lock);
+      if (lock.owns_lock()) worked = think_once(s) || worked;
+    }
+    ++start;
+    if (!worked) {
+      std::unique_lock lock(wake_mutex_);
+      wake_.wait_for(lock, std::chrono::microseconds(500));
+    }
+  }
+}
+
+// One fair share of a session: store what arrived, then one batch of replays.
+bool Core::think_once(Session& s) {
+  bool worked = false;
+  const bool budgeted = options_.budgeted;
+  const auto thinks = static_cast<std::uint64_t>(s.learner.parameters().thinks);
+  while (s.queue.pop(s.scratch)) {
+    worked = true;
+    // §7.6.2 on the server: the value of the greedy action in each state the
+    // clients acted in; a sustained run above the threshold resets the weights.
+    ActResult r;
+    if (s.learner.greedy(s.scratch.state, s.greedy, &r) == Status::ok && s.monitor.observe(r.value)) {
+      s.learner.reset_weights();
+      s.resets.store(s.learner.counters().divergence_resets, std::memory_order_relaxed);
+      spdlog::warn("session {}: divergence detected; weights reset (experiences kept)", s.id);
+    }
+    const Status st = s.learner.learn(s.scratch.view());
+    if (st == Status::ok) {
+      if (budgeted) s.budget += thinks;
+    } else {
+      s.rejected[static_cast<std::size_t>(st)].fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  int batch = options_.think_batch;
+  if (budgeted) {
+    const std::uint64_t done = s.learner.counters().replays;
+    batch = s.budget > done ? static_cast<int>(std::min<std::uint64_t>(s.budget - done, batch)) : 0;
+  }
+  if (batch > 0 && s.learner.think(batch) > 0) worked = true;
+  const LearnerCounters& c = s.learner.counters();
+  s.stored.store(c.experiences_stored, std::memory_order_relaxed);
+  s.replays.store(c.replays, std::memory_order_relaxed);
+  if (budgeted && worked && c.replays >= s.budget && !s.publish_due.exchange(true)) {
+    delivery_->publish_soon(s.id);  // the budget is met: publish now rather than at the next interval
+  }
+  return worked;
+}
+
+// ---- reporting ------------------------------------------------------------------
+
+void Core::write_metrics(std::ostream& m) const {
+  auto family = [&m](const char* name, const char* type, const char* help) {
+    m << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+  };
+  const std::size_t n = session_count_.load(std::memory_order_acquire);
+  family("wirefit_sessions", "gauge", "sessions");
+  m << "wirefit_sessions " << n << '\n';
+  struct PerSession {
+    const char* name;
+    const char* type;
+    const char* help;
+    std::atomic<std::uint64_t> Session::*field;
+  };
+  static const PerSession per_session[] = {
+      {"wirefit_session_experiences_total", "counter", "experiences accepted", &Session::accepted},
+      {"wirefit_session_stored_total", "counter", "experiences stored in the replay buffer", &Session::stored},
+      {"wirefit_session_thinks_total", "counter", "experience replays", &Session::replays},
+      {"wirefit_session_snapshots_total", "counter", "snapshots published", &Session::published},
+      {"wirefit_session_divergence_resets_total", "counter", "weight resets after divergence", &Session::resets},
+      {"wirefit_session_persisted_experiences", "gauge", "experiences on disk", &Session::persisted},
+  };
+  for (const auto& f : per_session) {
+    family(f.name, f.type, f.help);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Session& s = *slots_[i];
+      m << f.name << "{session=\"" << s.id << "\"} " << (s.*f.field).load() << '\n';
+    }
+  }
+  family("wirefit_session_queue_dropped_total", "counter", "experiences dropped from a full queue");
+  for (std::size_t i = 0; i < n; ++i) {
+    m << "wirefit_session_queue_dropped_total{session=\"" << slots_[i]->id << "\"} " << slots_[i]->queue.dropped()
+      << '\n';
+  }
+  family("wirefit_session_experiences_rejected_total", "counter", "experiences refused, by reason");
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int r = 1; r < status_count; ++r) {
+      if (const auto v = slots_[i]->rejected[static_cast<std::size_t>(r)].load()) {
+        m << "wirefit_session_experiences_rejected_total{session=\"" << slots_[i]->id << "\",reason=\""
+          << to_string(static_cast<Status>(r)) << "\"} " << v << '\n';
+      }
+    }
+  }
+}
+
+nlohmann::json Core::status() const {
+  nlohmann::json sessions = nlohmann::json::array();
+  const std::size_t n = session_count_.load(std::memory_order_acquire);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Session& s = *slots_[i];
+    nlohmann::json rejected = nlohmann::json::object();
+    for (int r = 1; r < status_count; ++r) {
+      if (const auto v = s.rejected[static_cast<std::size_t>(r)].load()) {
+        rejected[std::string(to_string(static_cast<Status>(r)))] = v;
+      }
+    }
+    sessions.push_back({{"session", s.id}, {"state_size", s.state_size}, {"action_size", s.action_size},
+                        {"hidden", s.hello.parameters.hidden}, {"wires", s.hello.parameters.wires},
+                        {"parameter_digest", s.hello.parameter_digest},
+                        {"experiences", s.accepted.load()}, {"stored", s.stored.load()},
+                        {"thinks", s.replays.load()}, {"snapshot_id", s.snapshot_id.load()},
+                        {"snapshots", s.published.load()}, {"divergence_resets", s.resets.load()},
+                        {"queue_dropped", s.queue.dropped()}, {"rejected", rejected},
+                        {"persisted", s.persisted.load()}, {"restored_experiences", s.restored.load()},
+                        {"restored_snapshot_id", s.restored_snapshot.load()},
+                        {"persisted_snapshot_id", s.persisted_snapshot.load()},
+                        {"torn_bytes", s.torn_bytes.load()}});
+  }
+  return sessions;
+}
+
+}  // namespace wirefit::server

@@ -1,0 +1,105 @@
+#pragma once
+// The transport-independent think server: sessions (a learner, its replay
+// buffer, queue and experience log each), the think threads that share them,
+// persistence and the session counters. A transport (UDP today; DDS next)
+// feeds it through `open` and `ingest` and delivers what it publishes
+// through `Delivery`; per-client state (addresses, sequence numbers,
+// acknowledgements) is the transport's.
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <span>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "wirefit/proto/datagram.hpp"
+#include "wirefit/server/server.hpp"
+
+namespace wirefit::server {
+
+struct Session;
+
+/// What a transport does with what the core publishes.
+class Delivery {
+ public:
+  virtual ~Delivery() = default;
+  /// A new snapshot of `session` (SNAPSHOT.md bytes). `complete`: it covers
+  /// every experience ingested so far (and, budgeted, thought about all of
+  /// them), so the transport may acknowledge its clients' experiences.
+  /// Called on the thread that called Core::publish.
+  virtual void deliver(std::uint32_t session, std::uint64_t snapshot_id,
+                       std::span<const std::uint8_t> snapshot, bool complete) = 0;
+  /// Thinking met the budget of `session`: call Core::publish for it soon on
+  /// the delivering thread. Called from a think thread; must not block.
+  virtual void publish_soon(std::uint32_t session) = 0;
+};
+
+class Core {
+ public:
+  /// Restores every session in `options.data_dir`. Throws std::runtime_error
+  /// when the data directory cannot be used.
+  explicit Core(const ServerOptions& options);
+  ~Core();
+
+  /// Start the think threads and the persistence thread; `delivery` outlives them.
+  void start(Delivery& delivery);
+  /// Stop thinking, flush every log and write every snapshot. Idempotent.
+  void stop();
+
+  enum class Open : std::uint8_t { known, created, wrong_shape, full, failed };
+  /// A client HELLO for `session`: create the session with its parameters,
+  /// or check it against the session's (PROTOCOL.md §4).
+  Open open(std::uint32_t session, const proto::Hello& hello);
+  /// The HELLO a server answers for a known session; false if unknown.
+  bool answer(std::uint32_t session, proto::Hello& out) const;
+  /// Check, log and queue a batch for the thinkers. `accepted` is how many
+  /// experiences passed the checks (refusals are counted by Status).
+  /// Returns unknown_session or wrong_shape when the batch cannot be used.
+  /// Experiences of one session come from one thread at a time.
+  proto::DecodeError ingest(std::uint32_t session, const proto::ExperienceBatchView& batch,
+                            std::uint64_t& accepted);
+  /// Publish `session`'s weights through `delivery` if they changed.
+  void publish(std::uint32_t session, Delivery& delivery);
+  void publish_all(Delivery& delivery);
+  /// Sessions and their ids, for heartbeats.
+  std::vector<std::uint32_t> sessions() const;
+  std::uint64_t latest_snapshot(std::uint32_t session) const;
+
+  void write_metrics(std::ostream& out) const;
+  /// One JSON object per session.
+  nlohmann::json status() const;
+  int think_threads() const noexcept { return think_threads_; }
+
+ private:
+  Session* find(std::uint32_t id) const;
+  Session* create(std::uint32_t id, proto::Hello hello, bool from_disk);
+  void restore_all();
+  void persist(Session& s);
+  void think_loop(int thread);
+  bool think_once(Session& s);
+  std::string session_dir(std::uint32_t id) const;
+
+  ServerOptions options_;
+  int think_threads_ = 1;
+  Delivery* delivery_ = nullptr;
+  std::vector<std::unique_ptr<Session>> slots_;   // fixed size; filled in order, never removed
+  std::atomic<std::size_t> session_count_{0};
+  mutable std::mutex index_mutex_;                // guards index_ and session creation
+  std::map<std::uint32_t, Session*> index_;
+  std::vector<std::thread> thinkers_;
+  std::thread persister_;
+  std::atomic<bool> running_{false};
+  std::mutex wake_mutex_;
+  std::condition_variable wake_;
+  std::mutex persist_mutex_;
+  std::condition_variable persist_wake_;
+};
+
+}  // namespace wirefit::server

@@ -1,0 +1,359 @@
+#include "udp_listener.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <random>
+#include <thread>
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
+#include <boost/asio.hpp>
+#include <vector>
+
+#include "wirefit/proto/endpoint.hpp"
+
+namespace wirefit::server {
+
+namespace asio = boost::asio;
+using asio::ip::udp;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::int64_t now_ns() { return Clock::now().time_since_epoch().count(); }
+
+struct ClientEntry {
+  udp::endpoint endpoint;
+  std::uint32_t sender = 0;
+  std::int64_t heard_ns = 0;
+  std::uint64_t next_sequence = 0;
+  std::uint64_t datagrams = 0;
+  std::uint64_t experiences = 0;      // accepted from this client
+  std::uint64_t acked = 0;            // of those, how many acked_snapshot was trained on
+  std::uint64_t acked_snapshot = 0;
+};
+
+/// This transport's view of one session, readable from the HTTP thread.
+struct SessionLink {
+  std::vector<ClientEntry> clients;  // I/O thread
+  std::atomic<std::uint64_t> client_count{0}, datagrams{0}, lost{0}, reordered{0};
+};
+
+}  // namespace
+
+class UdpListener::Impl {
+ public:
+  Impl(const ServerOptions& o, Core& core)
+      : options_(o), core_(core), socket_(io_), publish_timer_(io_), heartbeat_timer_(io_) {
+    while (id_ == 0) id_ = o.server_id != 0 ? o.server_id : std::random_device{}();
+    proto::Endpoint e;
+    std::string_view l = o.listen;
+    if (l.substr(0, 6) == "udp://") l.remove_prefix(6);
+    proto::parse_host_port(l, e);
+    boost::system::error_code ec;
+    const auto address = asio::ip::make_address(e.host == "localhost" ? "127.0.0.1" : e.host, ec);
+    if (ec) throw std::runtime_error("--listen: '" + e.host + "' is not an IP address");
+    socket_.open(address.is_v6() ? udp::v6() : udp::v4());
+    socket_.set_option(asio::socket_base::receive_buffer_size(1 << 23));
+    socket_.bind(udp::endpoint(address, e.port), ec);
+    if (ec) throw std::runtime_error("cannot bind udp://" + o.listen + ": " + ec.message());
+    socket_.non_blocking(true);
+    port_ = socket_.local_endpoint().port();
+  }
+
+  void start() {
+    receive();
+    on_publish_timer({});
+    on_heartbeat_timer({});
+    thread_ = std::thread([this] { io_.run(); });
+  }
+
+  void stop() {
+    if (!thread_.joinable()) return;
+    asio::post(io_, [this] { io_.stop(); });
+    thread_.join();
+  }
+
+  std::uint16_t port() const noexcept { return port_; }
+  std::uint32_t id() const noexcept { return id_; }
+
+  // Delivery (I/O thread): the snapshot's chunks to every live client, then
+  // the acknowledgement when it covers everything ingested.
+  void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
+               bool complete) {
+    SessionLink& link = link_of(session);
+    const auto chunks = proto::split_snapshot(snapshot, snapshot_id, options_.chunk_bytes);
+    const std::int64_t now = now_ns();
+    for (ClientEntry& c : link.clients) {
+      if (now - c.heard_ns > timeout_ns()) continue;
+      for (const auto& chunk : chunks) {
+        proto::encode_snapshot_chunk(chunk, payload_);
+        send_to(session, proto::MessageType::snapshot_chunk, payload_, c.endpoint);
+      }
+      if (complete) {
+        c.acked = c.experiences;
+        c.acked_snapshot = snapshot_id;
+        send_heartbeat(session, c);
+      }
+    }
+  }
+
+  void publish_soon(std::uint32_t session) {
+    asio::post(io_, [this, session] { core_.publish(session, *owner_); });
+  }
+
+  void set_owner(Delivery* owner) { owner_ = owner; }
+
+  void write_metrics(std::ostream& m) const {
+    auto family = [&m](const char* name, const char* type, const char* help) {
+      m << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+    };
+    family("wirefit_datagrams_received_total", "counter", "UDP datagrams received");
+    m << "wirefit_datagrams_received_total " << received_.load() << '\n';
+    family("wirefit_datagrams_rejected_total", "counter", "datagrams dropped, by reason (PROTOCOL.md)");
+    for (int i = 1; i < proto::decode_error_count; ++i) {
+      m << "wirefit_datagrams_rejected_total{reason=\"" << proto::to_string(static_cast<proto::DecodeError>(i))
+        << "\"} " << rejected_[static_cast<std::size_t>(i)].load() << '\n';
+    }
+    family("wirefit_datagrams_sent_total", "counter", "datagrams sent");
+    m << "wirefit_datagrams_sent_total " << sent_.load() << '\n';
+    family("wirefit_send_errors_total", "counter", "datagrams the socket refused");
+    m << "wirefit_send_errors_total " << send_errors_.load() << '\n';
+    family("wirefit_sessions_refused_total", "counter", "sessions not created (limit reached or failure)");
+    m << "wirefit_sessions_refused_total " << sessions_refused_.load() << '\n';
+    std::lock_guard lock(links_mutex_);
+    struct Field {
+      const char* name;
+      const char* type;
+      const char* help;
+      std::atomic<std::uint64_t> SessionLink::*field;
+    };
+    static const Field fields[] = {
+        {"wirefit_session_clients", "gauge", "clients known", &SessionLink::client_count},
+        {"wirefit_session_datagrams_total", "counter", "experience datagrams accepted", &SessionLink::datagrams},
+        {"wirefit_session_datagrams_lost_total", "counter", "datagrams missing from the clients' sequences",
+         &SessionLink::lost},
+    };
+    for (const auto& f : fields) {
+      family(f.name, f.type, f.help);
+      for (const auto& [id, link] : links_) m << f.name << "{session=\"" << id << "\"} " << ((*link).*f.field).load() << '\n';
+    }
+  }
+
+  nlohmann::json status() const {
+    nlohmann::json rejected = nlohmann::json::object();
+    for (int i = 1; i < proto::decode_error_count; ++i) {
+      rejected[std::string(proto::to_string(static_cast<proto::DecodeError>(i)))] =
+          rejected_[static_cast<std::size_t>(i)].load();
+    }
+    return {{"server_id", id_}, {"udp_port", port_}, {"datagrams_received", received_.load()},
+            {"datagrams_rejected", rejected}, {"experiences_received", experiences_.load()}};
+  }
+
+  void decorate(nlohmann::json& sessions) const {
+    std::lock_guard lock(links_mutex_);
+    for (auto& s : sessions) {
+      const auto it = links_.find(s["session"].get<std::uint32_t>());
+      const bool known = it != links_.end();
+      s["clients"] = known ? it->second->client_count.load() : 0;
+      s["datagrams"] = known ? it->second->datagrams.load() : 0;
+      s["datagrams_lost"] = known ? it->second->lost.load() : 0;
+    }
+  }
+
+ private:
+  SessionLink& link_of(std::uint32_t session) {
+    std::lock_guard lock(links_mutex_);
+    auto& link = links_[session];
+    if (!link) link = std::make_unique<SessionLink>();
+    return *link;
+  }
+
+  std::int64_t timeout_ns() const {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(options_.client_timeout).count();
+  }
+
+  void receive() {
+    socket_.async_receive_from(asio::buffer(buffer_), from_,
+                               [this](const boost::system::error_code& ec, std::size_t n) {
+                                 if (ec == asio::error::operation_aborted) return;
+                                 if (!ec) {
+                                   handle(std::span(buffer_.data(), n));
+                                 } else if (ec == asio::error::message_size) {
+                                   reject(proto::DecodeError::oversize);
+                                 }
+                                 receive();
+                               });
+  }
+
+  void reject(proto::DecodeError e) { rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed); }
+
+  ClientEntry* client_of(SessionLink& link, std::uint32_t sender) {
+    for (ClientEntry& c : link.clients) {
+      if (c.sender == sender && c.endpoint == from_) return &c;
+    }
+    if (link.clients.size() >= options_.max_clients_per_session) {
+      // Replace the client heard from least recently if it has gone quiet.
+      auto oldest = std::min_element(link.clients.begin(), link.clients.end(),
+                                     [](const auto& a, const auto& b) { return a.heard_ns < b.heard_ns; });
+      if (now_ns() - oldest->heard_ns < timeout_ns()) return nullptr;
+      *oldest = ClientEntry{from_, sender};
+      return &*oldest;
+    }
+    link.clients.push_back(ClientEntry{from_, sender});
+    link.client_count.store(link.clients.size());
+    return &link.clients.back();
+  }
+
+  // A valid datagram from a client: liveness, and sequence gaps (over all of
+  // its datagrams) estimate the datagrams lost on the way.
+  static void heard(SessionLink& link, ClientEntry& c, std::uint64_t sequence) {
+    c.heard_ns = now_ns();
+    if (c.datagrams > 0 && sequence > c.next_sequence) {
+      link.lost.fetch_add(sequence - c.next_sequence, std::memory_order_relaxed);
+    } else if (c.datagrams > 0 && sequence < c.next_sequence) {
+      link.reordered.fetch_add(1, std::memory_order_relaxed);
+    }
+    c.next_sequence = std::max(c.next_sequence, sequence + 1);
+    ++c.datagrams;
+  }
+
+  void handle(std::span<const std::uint8_t> bytes) {
+    received_.fetch_add(1, std::memory_order_relaxed);
+    proto::DatagramView d;
+    if (const auto e = proto::decode_datagram(bytes, d, options_.max_datagram); e != proto::DecodeError::ok) {
+      return reject(e);
+    }
+    const std::uint32_t session = d.header.session;
+    switch (d.header.type) {
+      case proto::MessageType::hello: {
+        proto::Hello hello;
+        if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) return reject(e);
+        if (hello.role != 0) return reject(proto::DecodeError::malformed);
+        switch (core_.open(session, hello)) {
+          case Core::Open::known:
+          case Core::Open::created: break;
+          case Core::Open::wrong_shape: return reject(proto::DecodeError::wrong_shape);
+          case Core::Open::full:
+          case Core::Open::failed:
+            sessions_refused_.fetch_add(1, std::memory_order_relaxed);
+            return reject(proto::DecodeError::unknown_session);
+        }
+        SessionLink& link = link_of(session);
+        ClientEntry* c = client_of(link, d.header.sender);
+        if (c == nullptr) return reject(proto::DecodeError::unknown_session);
+        heard(link, *c, d.header.sequence);
+        proto::Hello answer;
+        core_.answer(session, answer);
+        proto::encode_hello(answer, payload_);
+        send_to(session, proto::MessageType::hello, payload_, c->endpoint);
+        return;
+      }
+      case proto::MessageType::experience_batch: {
+        proto::ExperienceBatchView batch;
+        if (const auto e = batch.decode(d.payload); e != proto::DecodeError::ok) return reject(e);
+        std::uint64_t accepted = 0;
+        if (const auto e = core_.ingest(session, batch, accepted); e != proto::DecodeError::ok) return reject(e);
+        SessionLink& link = link_of(session);
+        ClientEntry* c = client_of(link, d.header.sender);
+        if (c != nullptr) {
+          heard(link, *c, d.header.sequence);
+          c->experiences += accepted;
+        }
+        link.datagrams.fetch_add(1, std::memory_order_relaxed);
+        experiences_.fetch_add(batch.count(), std::memory_order_relaxed);
+        return;
+      }
+      case proto::MessageType::heartbeat: {
+        proto::Heartbeat hb;
+        if (const auto e = proto::decode_heartbeat(d.payload, hb); e != proto::DecodeError::ok) return reject(e);
+        proto::Hello known;
+        if (!core_.answer(session, known)) return reject(proto::DecodeError::unknown_session);
+        SessionLink& link = link_of(session);
+        if (ClientEntry* c = client_of(link, d.header.sender)) heard(link, *c, d.header.sequence);
+        return;
+      }
+      case proto::MessageType::snapshot_chunk:
+        unexpected_.fetch_add(1, std::memory_order_relaxed);  // servers do not take snapshots
+        return;
+    }
+  }
+
+  void send_to(std::uint32_t session, proto::MessageType type, std::span<const std::uint8_t> payload,
+               const udp::endpoint& to) {
+    proto::encode_message(type, session, id_, sequence_++, payload, datagram_);
+    boost::system::error_code ec;
+    socket_.send_to(asio::buffer(datagram_), to, 0, ec);
+    if (ec) {
+      send_errors_.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      sent_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+
+  // PROTOCOL.md §4: to a client, a HEARTBEAT acknowledges how many of its
+  // experiences the snapshot `snapshot_id` was trained on.
+  void send_heartbeat(std::uint32_t session, const ClientEntry& c) {
+    const proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), c.acked, c.acked_snapshot};
+    proto::encode_heartbeat(hb, payload_);
+    send_to(session, proto::MessageType::heartbeat, payload_, c.endpoint);
+  }
+
+  void on_publish_timer(const boost::system::error_code& ec) {
+    if (ec) return;
+    core_.publish_all(*owner_);
+    publish_timer_.expires_after(options_.publish_interval);
+    publish_timer_.async_wait([this](const boost::system::error_code& e) { on_publish_timer(e); });
+  }
+
+  void on_heartbeat_timer(const boost::system::error_code& ec) {
+    if (ec) return;
+    const std::int64_t now = now_ns();
+    for (const std::uint32_t session : core_.sessions()) {
+      for (const ClientEntry& c : link_of(session).clients) {
+        if (now - c.heard_ns <= timeout_ns()) send_heartbeat(session, c);
+      }
+    }
+    heartbeat_timer_.expires_after(options_.heartbeat_interval);
+    heartbeat_timer_.async_wait([this](const boost::system::error_code& e) { on_heartbeat_timer(e); });
+  }
+
+  ServerOptions options_;
+  Core& core_;
+  Delivery* owner_ = nullptr;
+  std::uint32_t id_ = 0;
+  std::uint16_t port_ = 0;
+  asio::io_context io_;
+  udp::socket socket_;
+  asio::steady_timer publish_timer_, heartbeat_timer_;
+  std::thread thread_;
+  mutable std::mutex links_mutex_;  // guards the map (not the client lists, which are I/O-thread-only)
+  std::map<std::uint32_t, std::unique_ptr<SessionLink>> links_;
+  std::array<std::uint8_t, 65536> buffer_{};
+  udp::endpoint from_;
+  std::vector<std::uint8_t> payload_, datagram_;
+  std::uint64_t sequence_ = 0;
+  std::atomic<std::uint64_t> received_{0}, experiences_{0}, sent_{0}, send_errors_{0}, unexpected_{0},
+      sessions_refused_{0};
+  std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
+};
+
+UdpListener::UdpListener(const ServerOptions& options, Core& core)
+    : impl_(std::make_unique<Impl>(options, core)) {
+  impl_->set_owner(this);
+}
+UdpListener::~UdpListener() { stop(); }
+void UdpListener::start() { impl_->start(); }
+void UdpListener::stop() { impl_->stop(); }
+std::uint16_t UdpListener::port() const noexcept { return impl_->port(); }
+std::uint32_t UdpListener::sender_id() const noexcept { return impl_->id(); }
+void UdpListener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
+                          bool complete) {
+  impl_->deliver(session, snapshot_id, snapshot, complete);
+}
+void UdpListener::publish_soon(std::uint32_t session) { impl_->publish_soon(session); }
+void UdpListener::write_metrics(std::ostream& out) const { impl_->write_metrics(out); }
+nlohmann::json UdpListener::status() const { return impl_->status(); }
+void UdpListener::decorate(nlohmann::json& sessions) const { impl_->decorate(sessions); }
+
+}  // namespace wirefit::server
