@@ -58,7 +58,10 @@ target_compile_definitions(wirefit-integration-tests PRIVATE
 add_dependencies(wirefit-integration-tests wirefit-server wirefit-sim)
 gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
-# Install, then build and run an out-of-tree robot project against the package.
-add_test(NAME install.find_package_example
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
-set_tests_properties(install.find_package_example PROPERTIES TIMEOUT 300)
+# Install, then build and run an out-of-tree robot project against the package
+# (not in sanitizer builds: the installed libraries would need the sanitizer runtime).
+if(NOT WIREFIT_SANITIZE)
+  add_test(NAME install.find_package_example
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+  set_tests_properties(install.find_package_example PROPERTIES TIMEOUT 300)
+endif()

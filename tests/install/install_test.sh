@@ -7,9 +7,12 @@ build=$1
 source=$2
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
-cmake --install "$build" --prefix "$dir/prefix" >/dev/null
-cmake -S "$source/client/example" -B "$dir/example" -G Ninja -DCMAKE_PREFIX_PATH="$dir/prefix" >/dev/null
-cmake --build "$dir/example" >/dev/null
+quiet() {  # run, showing the output only if it fails
+  "$@" >"$dir/log" 2>&1 || { cat "$dir/log"; echo "FAIL: $*"; exit 1; }
+}
+quiet cmake --install "$build" --prefix "$dir/prefix"
+quiet cmake -S "$source/client/example" -B "$dir/example" -G Ninja -DCMAKE_PREFIX_PATH="$dir/prefix"
+quiet cmake --build "$dir/example"
 # The example exits 3 unless it holds its targets better than doing nothing would.
 "$dir/example/robot_loop" 4000 || { echo "FAIL: the example did not learn"; exit 1; }
 [ -x "$dir/prefix/bin/wirefit-server" ] || { echo "FAIL: wirefit-server not installed"; exit 1; }
