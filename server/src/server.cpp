@@ -49,6 +49,7 @@ std::string ServerOptions::validate() const {
 class Server::Impl {
  public:
   explicit Impl(const ServerOptions& o) : options_(validated(o)), core_(options_), udp_(options_, core_) {
+    spdlog::default_logger_raw();  // create the logger registry before any of our threads logs
     if (!o.http.empty()) {
       proto::Endpoint h;
       proto::parse_host_port(o.http, h);
