@@ -272,6 +272,7 @@ TEST(ClientServer, ServerKilledMidRunRestoresAndLearningContinues) {
   EXPECT_LT(loop.worst_lateness_ms(), 50.0);
   const ClientStats dead = client.stats();
   EXPECT_FALSE(dead.server_alive);
+  EXPECT_GE(dead.weights_age_seconds, 0.9);  // still acting on the last good weights, and saying how old they are
 
   server = std::make_unique<ServerProcess>(
       std::vector<std::string>{"--data-dir", data, "--think-threads", "1", "--publish-ms", "20"}, port);
