@@ -35,7 +35,7 @@ gtest_discover_tests(wirefit-sim-tests DISCOVERY_TIMEOUT 60)
 # Command-line contracts of the programs (exit codes, JSON keys).
 add_test(NAME cli.sim_and_inspect
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh
-                 $<TARGET_FILE:wirefit-sim> $<TARGET_FILE:wirefit-inspect>)
+                 $<TARGET_FILE:wirefit-sim> $<TARGET_FILE:wirefit-inspect> $<TARGET_FILE:wirefit-server>)
 set_tests_properties(cli.sim_and_inspect PROPERTIES TIMEOUT 300)
 
 # The wire format and snapshot reassembly.

@@ -5,6 +5,7 @@
 set -euo pipefail
 sim=$1
 inspect=$2
+server=${3:-}
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
@@ -106,4 +107,23 @@ expect_code 2 "$sim" cartpole --phantom 0.5
 grep -q "phantom" "$dir/err" || fail "--phantom on cartpole not explained"
 expect_code 2 "$sim" boat --mirror 2
 expect_code 2 "$sim" boat --trace
+# wirefit-server: bad options exit 2 naming the problem; unusable sockets or data directory exit 1.
+if [ -n "$server" ]; then
+  expect_code 2 "$server" --listen nonsense
+  grep -q "listen" "$dir/err" || fail "bad --listen not explained: $(cat "$dir/err")"
+  expect_code 2 "$server" --listen 127.0.0.1:0 --http 127.0.0.1:99999
+  expect_code 2 "$server" --listen 127.0.0.1:0 --dds 0/robots
+  expect_code 2 "$server" --listen 127.0.0.1:0 --chunk-bytes 10
+  expect_code 1 "$server" --listen 10.255.255.1:0 --http ""   # not an address of this machine
+  touch "$dir/file"
+  expect_code 1 "$server" --listen 127.0.0.1:0 --http "" --data-dir "$dir/file/sub"
+  # A port already taken: the second server cannot bind it.
+  "$server" --listen 127.0.0.1:0 --http "" >"$dir/first" 2>/dev/null &
+  first=$!
+  for _ in $(seq 100); do grep -q "^listening" "$dir/first" && break; sleep 0.05; done
+  port=$(awk '/^listening/ {print $3}' "$dir/first")
+  expect_code 1 "$server" --listen "127.0.0.1:$port" --http ""
+  grep -q "cannot bind" "$dir/err" || fail "a taken port not explained: $(cat "$dir/err")"
+  kill -TERM $first; wait $first || fail "SIGTERM should stop the server with status 0"
+fi
 echo "cli: 1 passed, 0 failed"
