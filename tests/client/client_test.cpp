@@ -209,3 +209,55 @@ TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
 
 }  // namespace
 }  // namespace wirefit
+
+namespace wirefit {
+namespace {
+
+std::uint64_t session_field(const server::Server& s, const char* field) {
+  const auto status = nlohmann::json::parse(s.status());
+  return status["sessions"].empty() ? 0 : status["sessions"][0][field].get<std::uint64_t>();
+}
+
+// A flood far beyond what the server stores: every experience the server
+// accepted is either stored or counted as dropped from its bounded queue,
+// and everything the client was given is sent or counted as dropped.
+TEST(Server, AFloodIsBoundedAndEveryExperienceIsAccountedFor) {
+  server::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.http = "";
+  so.think_threads = 1;
+  so.queue_capacity = 32;  // tiny, so that the flood overruns it
+  server::Server server(so);
+  server.start();
+  ClientOptions o = options(3, 1);
+  o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+  o.queue_capacity = 1024;
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
+  const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  constexpr int kFlood = 200000;
+  for (int i = 0; i < kFlood; ++i) ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+  // Settle: the client has sent what it kept, the server has stored or dropped what it accepted.
+  std::uint64_t accepted = 0, stored = 0, dropped = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    accepted = session_field(server, "experiences");
+    stored = session_field(server, "stored");
+    dropped = session_field(server, "queue_dropped");
+  } while (stored + dropped != accepted && std::chrono::steady_clock::now() < until);
+  const ClientStats c = client.stats();
+  server.stop();
+  EXPECT_EQ(c.learned, static_cast<std::uint64_t>(kFlood));
+  EXPECT_EQ(c.experiences_sent + c.queue_dropped, c.learned);  // the client's account
+  EXPECT_LE(accepted, c.experiences_sent);
+  EXPECT_GT(accepted, 0u);
+  EXPECT_EQ(stored + dropped, accepted);                        // the server's account
+  std::printf("flood: client dropped %llu, sent %llu; server accepted %llu, stored %llu, dropped %llu\n",
+              static_cast<unsigned long long>(c.queue_dropped), static_cast<unsigned long long>(c.experiences_sent),
+              static_cast<unsigned long long>(accepted), static_cast<unsigned long long>(stored),
+              static_cast<unsigned long long>(dropped));
+}
+
+}  // namespace
+}  // namespace wirefit
