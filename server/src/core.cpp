@@ -1,5 +1,7 @@
 #include "core.hpp"
 
+#include "prometheus.hpp"
+
 #include <pthread.h>
 #include <sched.h>
 #include <spdlog/spdlog.h>
@@ -421,19 +423,16 @@ bool Core::think_once(Session& s) {
 // ---- reporting ------------------------------------------------------------------
 
 void Core::write_metrics(std::ostream& m) const {
-  auto family = [&m](const char* name, const char* type, const char* help) {
-    m << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
-  };
   const std::size_t n = session_count_.load(std::memory_order_acquire);
-  family("wirefit_sessions", "gauge", "sessions");
+  prometheus::family(m, "wirefit_sessions", "gauge", "sessions");
   m << "wirefit_sessions " << n << '\n';
-  struct PerSession {
+  struct Field {
     const char* name;
     const char* type;
     const char* help;
     std::atomic<std::uint64_t> Session::*field;
   };
-  static const PerSession per_session[] = {
+  static const Field fields[] = {
       {"wirefit_session_experiences_total", "counter", "experiences accepted", &Session::accepted},
       {"wirefit_session_stored_total", "counter", "experiences stored in the replay buffer", &Session::stored},
       {"wirefit_session_thinks_total", "counter", "experience replays", &Session::replays},
@@ -441,19 +440,15 @@ void Core::write_metrics(std::ostream& m) const {
       {"wirefit_session_divergence_resets_total", "counter", "weight resets after divergence", &Session::resets},
       {"wirefit_session_persisted_experiences", "gauge", "experiences on disk", &Session::persisted},
   };
-  for (const auto& f : per_session) {
-    family(f.name, f.type, f.help);
-    for (std::size_t i = 0; i < n; ++i) {
-      const Session& s = *slots_[i];
-      m << f.name << "{session=\"" << s.id << "\"} " << (s.*f.field).load() << '\n';
-    }
+  const auto id = [this](std::size_t i) { return slots_[i]->id; };
+  for (const auto& f : fields) {
+    prometheus::per_session(m, f.name, f.type, f.help, n, id,
+                            [&](std::size_t i) { return ((*slots_[i]).*f.field).load(); });
   }
-  family("wirefit_session_queue_dropped_total", "counter", "experiences dropped from a full queue");
-  for (std::size_t i = 0; i < n; ++i) {
-    m << "wirefit_session_queue_dropped_total{session=\"" << slots_[i]->id << "\"} " << slots_[i]->queue.dropped()
-      << '\n';
-  }
-  family("wirefit_session_experiences_rejected_total", "counter", "experiences refused, by reason");
+  prometheus::per_session(m, "wirefit_session_queue_dropped_total", "counter",
+                          "experiences dropped from a full queue", n, id,
+                          [this](std::size_t i) { return slots_[i]->queue.dropped(); });
+  prometheus::family(m, "wirefit_session_experiences_rejected_total", "counter", "experiences refused, by reason");
   for (std::size_t i = 0; i < n; ++i) {
     for (int r = 1; r < status_count; ++r) {
       if (const auto v = slots_[i]->rejected[static_cast<std::size_t>(r)].load()) {

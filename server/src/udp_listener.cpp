@@ -10,6 +10,7 @@
 #include <boost/asio.hpp>
 #include <vector>
 
+#include "prometheus.hpp"
 #include "wirefit/proto/endpoint.hpp"
 
 namespace wirefit::server {
@@ -105,39 +106,31 @@ class UdpListener::Impl {
   void set_owner(Delivery* owner) { owner_ = owner; }
 
   void write_metrics(std::ostream& m) const {
-    auto family = [&m](const char* name, const char* type, const char* help) {
-      m << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
-    };
-    family("wirefit_datagrams_received_total", "counter", "UDP datagrams received");
+    using prometheus::family;
+    family(m, "wirefit_datagrams_received_total", "counter", "UDP datagrams received");
     m << "wirefit_datagrams_received_total " << received_.load() << '\n';
-    family("wirefit_datagrams_rejected_total", "counter", "datagrams dropped, by reason (PROTOCOL.md)");
+    family(m, "wirefit_datagrams_rejected_total", "counter", "datagrams dropped, by reason (PROTOCOL.md)");
     for (int i = 1; i < proto::decode_error_count; ++i) {
       m << "wirefit_datagrams_rejected_total{reason=\"" << proto::to_string(static_cast<proto::DecodeError>(i))
         << "\"} " << rejected_[static_cast<std::size_t>(i)].load() << '\n';
     }
-    family("wirefit_datagrams_sent_total", "counter", "datagrams sent");
+    family(m, "wirefit_datagrams_sent_total", "counter", "datagrams sent");
     m << "wirefit_datagrams_sent_total " << sent_.load() << '\n';
-    family("wirefit_send_errors_total", "counter", "datagrams the socket refused");
+    family(m, "wirefit_send_errors_total", "counter", "datagrams the socket refused");
     m << "wirefit_send_errors_total " << send_errors_.load() << '\n';
-    family("wirefit_sessions_refused_total", "counter", "sessions not created (limit reached or failure)");
+    family(m, "wirefit_sessions_refused_total", "counter", "sessions not created (limit reached or failure)");
     m << "wirefit_sessions_refused_total " << sessions_refused_.load() << '\n';
     std::lock_guard lock(links_mutex_);
-    struct Field {
-      const char* name;
-      const char* type;
-      const char* help;
-      std::atomic<std::uint64_t> SessionLink::*field;
-    };
-    static const Field fields[] = {
-        {"wirefit_session_clients", "gauge", "clients known", &SessionLink::client_count},
-        {"wirefit_session_datagrams_total", "counter", "experience datagrams accepted", &SessionLink::datagrams},
-        {"wirefit_session_datagrams_lost_total", "counter", "datagrams missing from the clients' sequences",
-         &SessionLink::lost},
-    };
-    for (const auto& f : fields) {
-      family(f.name, f.type, f.help);
-      for (const auto& [id, link] : links_) m << f.name << "{session=\"" << id << "\"} " << ((*link).*f.field).load() << '\n';
-    }
+    std::vector<std::pair<std::uint32_t, const SessionLink*>> links;
+    for (const auto& [id, link] : links_) links.emplace_back(id, link.get());
+    const auto id = [&](std::size_t i) { return links[i].first; };
+    prometheus::per_session(m, "wirefit_session_clients", "gauge", "clients known", links.size(), id,
+                            [&](std::size_t i) { return links[i].second->client_count.load(); });
+    prometheus::per_session(m, "wirefit_session_datagrams_total", "counter", "experience datagrams accepted",
+                            links.size(), id, [&](std::size_t i) { return links[i].second->datagrams.load(); });
+    prometheus::per_session(m, "wirefit_session_datagrams_lost_total", "counter",
+                            "datagrams missing from the clients' sequences", links.size(), id,
+                            [&](std::size_t i) { return links[i].second->lost.load(); });
   }
 
   nlohmann::json status() const {
