@@ -265,6 +265,7 @@ int main(int argc, char** argv) {
                        {"metrics", metrics_json(record.result)},
                        {"steps", record.result.steps}, {"irrelevant", record.result.irrelevant},
                        {"terminal", record.result.terminal}, {"invalid", record.result.invalid},
+                       {"series", record.result.series},
                        {"learner", counters_json(record.counters)}});
   }
 
