@@ -17,6 +17,10 @@
 /// experiences to every one of them over UDP and applies the weight
 /// snapshots that the server it follows pushes back. Either way `act` keeps
 /// working on the last good weights whatever the network does.
+///
+/// Threads: `act`, `learn`, `learn_vetoed` and `reset_filter` belong to one
+/// thread (the control loop); `stats`, `snapshot` and the `wait_for_*` calls
+/// may be made from any thread.
 
 #include <array>
 #include <atomic>
