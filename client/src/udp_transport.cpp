@@ -95,6 +95,7 @@ class UdpTransport final : public Transport {
     s.snapshots_abandoned = abandoned_.load(std::memory_order_relaxed) + abandoned_before_.load(std::memory_order_relaxed);
     s.server_switches = switches_.load(std::memory_order_relaxed);
     s.server_restarts = restarts_.load(std::memory_order_relaxed);
+    s.followed_server = followed_index_.load(std::memory_order_relaxed);
     const std::int64_t heard = followed_heard_ns_.load(std::memory_order_relaxed);
     s.server_alive = heard > 0 && now_ns() - heard <
         std::chrono::duration_cast<std::chrono::nanoseconds>(options_.server_timeout).count();
@@ -176,6 +177,7 @@ class UdpTransport final : public Transport {
 
   void follow(int index) {
     followed_ = index;
+    followed_index_.store(index, std::memory_order_relaxed);
     abandoned_before_.fetch_add(assembler_.counters().abandoned, std::memory_order_relaxed);
     assembler_ = proto::SnapshotAssembler{};  // ids of another server are not comparable
     abandoned_.store(0);
@@ -229,7 +231,10 @@ class UdpTransport final : public Transport {
                             hello.parameter_digest == ours.parameter_digest;
         if (!server.compatible) {
           reject(proto::DecodeError::wrong_shape);
-          if (followed_ == index) followed_ = -1;
+          if (followed_ == index) {
+            followed_ = -1;
+            followed_index_.store(-1, std::memory_order_relaxed);
+          }
           return;
         }
         break;
@@ -295,6 +300,7 @@ class UdpTransport final : public Transport {
   std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},
       ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0};
   std::atomic<std::int64_t> followed_heard_ns_{0};
+  std::atomic<int> followed_index_{-1};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
 };
 

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <map>
@@ -301,6 +302,39 @@ TEST(ClientServer, ServerKilledMidRunRestoresAndLearningContinues) {
   loop.stop();
   EXPECT_EQ(loop.errors(), 0u);
   std::filesystem::remove_all(data);
+}
+
+// Two think servers: experiences fan out to both; the client follows one
+// server's weights and, when that one dies, fails over to the other.
+TEST(ClientServer, ExperiencesFanOutAndTheClientFailsOverToAnotherServer) {
+  std::array<std::unique_ptr<ServerProcess>, 2> servers;
+  for (auto& s : servers) {
+    s = std::make_unique<ServerProcess>(std::vector<std::string>{"--think-threads", "1", "--publish-ms", "20"});
+  }
+  ClientOptions o = boat_sized(servers[0]->url(), 31);
+  o.servers.push_back(servers[1]->url());
+  Client client(o);
+  Loop loop(client, 5ms);
+  ASSERT_TRUE(testing::eventually(5s, [&] {
+    const auto a = session_of(status_of(*servers[0]), 31), b = session_of(status_of(*servers[1]), 31);
+    return !a.is_null() && !b.is_null() && a["experiences"].get<std::uint64_t>() > 50 &&
+           b["experiences"].get<std::uint64_t>() > 50 && client.stats().snapshots_applied > 3;
+  })) << "both servers get the experiences";
+  const int followed = client.stats().followed_server;
+  ASSERT_TRUE(followed == 0 || followed == 1);
+  EXPECT_EQ(client.stats().server_switches, 0u);
+  auto& dying = servers[static_cast<std::size_t>(followed)];
+  dying->child().signal(SIGKILL);
+  dying->child().wait();
+  dying.reset();
+  const std::uint64_t applied = client.stats().snapshots_applied;
+  ASSERT_TRUE(testing::eventually(5s, [&] {
+    const ClientStats s = client.stats();
+    return s.followed_server == 1 - followed && s.server_alive && s.snapshots_applied > applied + 5;
+  })) << "the client follows the other server's weights";
+  EXPECT_EQ(client.stats().server_switches, 1u);
+  loop.stop();
+  EXPECT_EQ(loop.errors(), 0u);
 }
 
 // 4. Damaged datagrams are dropped, counted by reason, and the server keeps serving.

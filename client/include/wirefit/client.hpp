@@ -108,6 +108,7 @@ struct ClientStats {
   std::uint64_t snapshot_id = 0;           ///< id of the weights acted on (0: initial)
   double weights_age_seconds = 0.0;        ///< since those weights were applied (or the client started)
   bool server_alive = false;               ///< the followed server spoke within server_timeout
+  int followed_server = -1;                ///< index in ClientOptions::servers of the server followed (-1: none yet)
   // The learner's counts (remote: as of the applied snapshot).
   std::uint64_t stored = 0;             ///< experiences in the learner's replay history
   std::uint64_t replays = 0;
