@@ -181,15 +181,16 @@ void append_experience_record(std::vector<std::uint8_t>& out, std::size_t state_
   for (std::size_t i = 0; i < state_size; ++i) w.f64(i < e.next_state.size() ? e.next_state[i] : 0.0);
 }
 
-bool read_experience_record(std::span<const std::uint8_t> record, std::size_t state_size,
-                            std::size_t action_size, double* state, double* action,
-                            double* next_state, double& reward, std::uint8_t& flags) noexcept {
+bool read_experience_record(std::span<const std::uint8_t> record, ExperienceRecord& out) noexcept {
   ByteReader r(record);
-  flags = r.u8();
-  reward = r.f64();
-  for (std::size_t k = 0; k < state_size; ++k) state[k] = r.f64();
-  for (std::size_t k = 0; k < action_size; ++k) action[k] = r.f64();
-  for (std::size_t k = 0; k < state_size; ++k) next_state[k] = r.f64();
+  const std::uint8_t flags = r.u8();
+  out.reward = r.f64();
+  for (double& v : out.state) v = r.f64();
+  for (double& v : out.action) v = r.f64();
+  for (double& v : out.next_state) v = r.f64();
+  out.terminal = (flags & kTerminal) != 0;
+  out.invalid = (flags & kInvalid) != 0;
+  out.irrelevant = (flags & kIrrelevant) != 0;
   return r.ok() && (flags & ~(kTerminal | kInvalid | kIrrelevant)) == 0;
 }
 
@@ -219,11 +220,9 @@ DecodeError ExperienceBatchView::decode(std::span<const std::uint8_t> p) noexcep
   return DecodeError::ok;
 }
 
-void ExperienceBatchView::read(std::size_t i, double* state, double* action, double* next_state,
-                               double& reward, std::uint8_t& flags) const noexcept {
+void ExperienceBatchView::read(std::size_t i, ExperienceRecord& out) const noexcept {
   const std::size_t record = experience_record_size(state_, action_);
-  read_experience_record(payload_.subspan(kBatchHeaderSize + i * record, record), state_, action_,
-                         state, action, next_state, reward, flags);
+  read_experience_record(payload_.subspan(kBatchHeaderSize + i * record, record), out);
 }
 
 void encode_snapshot_chunk(const SnapshotChunk& c, std::vector<std::uint8_t>& out) {

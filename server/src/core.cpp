@@ -284,11 +284,7 @@ proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchVi
     std::lock_guard lock(s.io_mutex);
     ExperienceRecord& r = s.incoming;
     for (std::size_t i = 0; i < batch.count(); ++i) {
-      std::uint8_t flags = 0;
-      batch.read(i, r.state.data(), r.action.data(), r.next_state.data(), r.reward, flags);
-      r.terminal = (flags & proto::kTerminal) != 0;
-      r.invalid = (flags & proto::kInvalid) != 0;
-      r.irrelevant = (flags & proto::kIrrelevant) != 0;
+      batch.read(i, r);
       const ExperienceView e = r.view();
       // Checked again here (sizes, finiteness; §6.7.1): nothing bad reaches a learner or a log.
       if (const Status st = check_experience(e, s.state_size, s.action_size, SanityLimits{}); st != Status::ok) {

@@ -59,8 +59,7 @@ void ExperienceLog::read_file(const std::string& path, bool current, LogRestore&
   }
   const std::size_t size = record_size(state_size_, action_size_);
   const std::size_t body = size - 12;
-  std::vector<double> state(static_cast<std::size_t>(state_size_)),
-      action(static_cast<std::size_t>(action_size_)), next(static_cast<std::size_t>(state_size_));
+  ExperienceRecord e(state_size_, action_size_);
   std::size_t good = kHeaderSize;
   std::uint64_t records = 0;
   for (std::size_t at = kHeaderSize; at + size <= bytes.size(); at += size) {
@@ -69,16 +68,8 @@ void ExperienceLog::read_file(const std::string& path, bool current, LogRestore&
     if (crc.u32() != crc32_of(record.first(size - 4))) break;
     ByteReader r(record);
     const std::uint64_t index = r.u64();
-    double reward = 0.0;
-    std::uint8_t flags = 0;
-    if (!proto::read_experience_record(record.subspan(8, body), static_cast<std::size_t>(state_size_),
-                                       static_cast<std::size_t>(action_size_), state.data(),
-                                       action.data(), next.data(), reward, flags)) {
-      break;
-    }
-    const ExperienceView e{state, action, next, reward, (flags & proto::kTerminal) != 0,
-                           (flags & proto::kInvalid) != 0, (flags & proto::kIrrelevant) != 0};
-    visit(index, e);
+    if (!proto::read_experience_record(record.subspan(8, body), e)) break;
+    visit(index, e.view());
     restore.next_index = std::max(restore.next_index, index + 1);
     ++restore.records;
     ++records;

@@ -194,19 +194,17 @@ TEST(Messages, ExperienceBatchRoundTripAndBounds) {
   ExperienceBatchView v;
   ASSERT_EQ(v.decode(p), DecodeError::ok);
   ASSERT_EQ(v.count(), 2);
-  std::vector<double> s(3), a(1), n(3);
-  double r = 0.0;
-  std::uint8_t flags = 0;
-  v.read(0, s.data(), a.data(), n.data(), r, flags);
-  EXPECT_EQ(s, s1);
-  EXPECT_EQ(a, a1);
-  EXPECT_EQ(n, n1);
-  EXPECT_EQ(r, -0.25);
-  EXPECT_EQ(flags, 0);
-  v.read(1, s.data(), a.data(), n.data(), r, flags);
-  EXPECT_EQ(s, s2);
-  EXPECT_EQ(flags, kTerminal | kIrrelevant);
-  EXPECT_EQ(n, (std::vector<double>{0.0, 0.0, 0.0}));
+  wirefit::ExperienceRecord e(3, 1);
+  v.read(0, e);
+  EXPECT_EQ(e.state, s1);
+  EXPECT_EQ(e.action, a1);
+  EXPECT_EQ(e.next_state, n1);
+  EXPECT_EQ(e.reward, -0.25);
+  EXPECT_FALSE(e.terminal || e.invalid || e.irrelevant);  // flags 0
+  v.read(1, e);
+  EXPECT_EQ(e.state, s2);
+  EXPECT_TRUE(e.terminal && !e.invalid && e.irrelevant);  // flags kTerminal | kIrrelevant
+  EXPECT_EQ(e.next_state, (std::vector<double>{0.0, 0.0, 0.0}));
   // Every truncation, one extra byte, unknown flags, zero sizes or count.
   for (std::size_t k = 0; k < p.size(); ++k) EXPECT_EQ(v.decode(std::span(p).first(k)), DecodeError::malformed) << k;
   auto longer = p;

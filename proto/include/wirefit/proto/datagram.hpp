@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "wirefit/common/experience.hpp"
+#include "wirefit/common/experience_queue.hpp"
 #include "wirefit/common/parameters.hpp"
 
 namespace wirefit::proto {
@@ -114,11 +115,9 @@ inline constexpr std::size_t kBatchHeaderSize = 6;
 /// may be empty and is written as zeros.
 void append_experience_record(std::vector<std::uint8_t>& out, std::size_t state_size,
                               std::size_t action_size, const ExperienceView& e);
-/// Read a record of `experience_record_size(state_size, action_size)` bytes
-/// (buffers sized state, action, state). Returns false if a flag bit is unknown.
-bool read_experience_record(std::span<const std::uint8_t> record, std::size_t state_size,
-                            std::size_t action_size, double* state, double* action,
-                            double* next_state, double& reward, std::uint8_t& flags) noexcept;
+/// Read a record of `experience_record_size(S, A)` bytes into `out` (sized
+/// for S and A), flags included. Returns false if it is short or a flag bit is unknown.
+bool read_experience_record(std::span<const std::uint8_t> record, ExperienceRecord& out) noexcept;
 
 /// Builds an EXPERIENCE_BATCH payload in a caller-owned buffer.
 class ExperienceBatchWriter {
@@ -142,9 +141,8 @@ class ExperienceBatchView {
   std::uint16_t state_size() const noexcept { return state_; }
   std::uint16_t action_size() const noexcept { return action_; }
   std::uint16_t count() const noexcept { return count_; }
-  /// Copy experience i out (buffers sized state, action, state).
-  void read(std::size_t i, double* state, double* action, double* next_state, double& reward,
-            std::uint8_t& flags) const noexcept;
+  /// Copy experience i into `out` (sized for this batch's state and action sizes).
+  void read(std::size_t i, ExperienceRecord& out) const noexcept;
 
  private:
   std::span<const std::uint8_t> payload_;
