@@ -20,9 +20,7 @@ using Clock = std::chrono::steady_clock;
 
 std::string ServerOptions::validate() const {
   proto::Endpoint e;
-  std::string_view l = listen;
-  if (l.substr(0, 6) == "udp://") l.remove_prefix(6);
-  if (std::string p = proto::parse_host_port(l, e); !p.empty()) return "--listen: " + p;
+  if (std::string p = proto::parse_udp_address(listen, e); !p.empty()) return "--listen: " + p;
   if (!http.empty()) {
     if (std::string p = proto::parse_host_port(http, e); !p.empty()) return "--http: " + p;
   }
@@ -53,7 +51,7 @@ class Server::Impl {
     if (!o.http.empty()) {
       proto::Endpoint h;
       proto::parse_host_port(o.http, h);
-      http_ = std::make_unique<HttpServer>(h.host == "localhost" ? "127.0.0.1" : h.host, h.port,
+      http_ = std::make_unique<HttpServer>(h.host, h.port,
                                            [this](const std::string& target, std::string& type,
                                                   std::string& body) { return route(target, type, body); });
     }

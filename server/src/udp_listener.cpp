@@ -48,11 +48,9 @@ class UdpListener::Impl {
       : options_(o), core_(core), socket_(io_), publish_timer_(io_), heartbeat_timer_(io_) {
     while (id_ == 0) id_ = o.server_id != 0 ? o.server_id : std::random_device{}();
     proto::Endpoint e;
-    std::string_view l = o.listen;
-    if (l.substr(0, 6) == "udp://") l.remove_prefix(6);
-    proto::parse_host_port(l, e);
+    proto::parse_udp_address(o.listen, e);  // checked by ServerOptions::validate
     boost::system::error_code ec;
-    const auto address = asio::ip::make_address(e.host == "localhost" ? "127.0.0.1" : e.host, ec);
+    const auto address = asio::ip::make_address(e.host, ec);
     if (ec) throw std::runtime_error("--listen: '" + e.host + "' is not an IP address");
     socket_.open(address.is_v6() ? udp::v6() : udp::v4());
     socket_.set_option(asio::socket_base::receive_buffer_size(1 << 23));
