@@ -267,11 +267,6 @@ std::vector<std::uint32_t> Core::sessions() const {
   return ids;
 }
 
-std::uint64_t Core::latest_snapshot(std::uint32_t id) const {
-  const Session* s = find(id);
-  return s == nullptr ? 0 : s->snapshot_id.load();
-}
-
 proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchView& batch, std::uint64_t& accepted) {
   accepted = 0;
   Session* found = find(id);

@@ -70,7 +70,6 @@ class Core {
   void publish_all(Delivery& delivery);
   /// Sessions and their ids, for heartbeats.
   std::vector<std::uint32_t> sessions() const;
-  std::uint64_t latest_snapshot(std::uint32_t session) const;
 
   void write_metrics(std::ostream& out) const;
   /// One JSON object per session.

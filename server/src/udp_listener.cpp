@@ -116,6 +116,8 @@ class UdpListener::Impl {
     m << "wirefit_datagrams_sent_total " << sent_.load() << '\n';
     family(m, "wirefit_send_errors_total", "counter", "datagrams the socket refused");
     m << "wirefit_send_errors_total " << send_errors_.load() << '\n';
+    family(m, "wirefit_datagrams_unexpected_total", "counter", "valid datagrams of a type servers do not take");
+    m << "wirefit_datagrams_unexpected_total " << unexpected_.load() << '\n';
     family(m, "wirefit_sessions_refused_total", "counter", "sessions not created (limit reached or failure)");
     m << "wirefit_sessions_refused_total " << sessions_refused_.load() << '\n';
     std::lock_guard lock(links_mutex_);
@@ -129,6 +131,9 @@ class UdpListener::Impl {
     prometheus::per_session(m, "wirefit_session_datagrams_lost_total", "counter",
                             "datagrams missing from the clients' sequences", links.size(), id,
                             [&](std::size_t i) { return links[i].second->lost.load(); });
+    prometheus::per_session(m, "wirefit_session_datagrams_reordered_total", "counter",
+                            "datagrams that arrived after a later one of the same client", links.size(), id,
+                            [&](std::size_t i) { return links[i].second->reordered.load(); });
   }
 
   nlohmann::json status() const {
@@ -138,7 +143,8 @@ class UdpListener::Impl {
           rejected_[static_cast<std::size_t>(i)].load();
     }
     return {{"server_id", id_}, {"udp_port", port_}, {"datagrams_received", received_.load()},
-            {"datagrams_rejected", rejected}, {"experiences_received", experiences_.load()}};
+            {"datagrams_rejected", rejected}, {"datagrams_unexpected", unexpected_.load()},
+            {"experiences_received", experiences_.load()}};
   }
 
   void decorate(nlohmann::json& sessions) const {
@@ -149,6 +155,7 @@ class UdpListener::Impl {
       s["clients"] = known ? it->second->client_count.load() : 0;
       s["datagrams"] = known ? it->second->datagrams.load() : 0;
       s["datagrams_lost"] = known ? it->second->lost.load() : 0;
+      s["datagrams_reordered"] = known ? it->second->reordered.load() : 0;
     }
   }
 
