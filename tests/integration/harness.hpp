@@ -66,32 +66,17 @@ class Child {
         buffered_.erase(0, nl + 1);
         return l;
       }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
-      if (left.count() <= 0) return std::nullopt;
-      pollfd p{out_, POLLIN, 0};
-      if (poll(&p, 1, static_cast<int>(left.count())) <= 0) return std::nullopt;
-      char chunk[4096];
-      const ssize_t n = read(out_, chunk, sizeof chunk);
-      if (n <= 0) return std::nullopt;
-      buffered_.append(chunk, static_cast<std::size_t>(n));
+      if (!read_more(until)) return std::nullopt;
     }
   }
 
   /// All remaining stdout and the exit status, waiting at most `timeout` (then SIGKILL, status -1).
   std::pair<int, std::string> finish(std::chrono::milliseconds timeout) {
     const auto until = std::chrono::steady_clock::now() + timeout;
-    std::string all = buffered_;
-    buffered_.clear();
-    while (true) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
-      if (left.count() <= 0) break;
-      pollfd p{out_, POLLIN, 0};
-      if (poll(&p, 1, static_cast<int>(left.count())) <= 0) break;
-      char chunk[4096];
-      const ssize_t n = read(out_, chunk, sizeof chunk);
-      if (n <= 0) break;
-      all.append(chunk, static_cast<std::size_t>(n));
+    while (read_more(until)) {
     }
+    std::string all = std::move(buffered_);
+    buffered_.clear();
     int status = 0;
     // Stdout closed (or the time is up): wait for the exit until the deadline.
     while (waitpid(pid_, &status, WNOHANG) == 0) {
@@ -117,6 +102,19 @@ class Child {
   }
 
  private:
+  // Append what stdout has before `until`; false on timeout or EOF.
+  bool read_more(std::chrono::steady_clock::time_point until) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return false;
+    pollfd p{out_, POLLIN, 0};
+    if (poll(&p, 1, static_cast<int>(left.count())) <= 0) return false;
+    char chunk[4096];
+    const ssize_t n = read(out_, chunk, sizeof chunk);
+    if (n <= 0) return false;
+    buffered_.append(chunk, static_cast<std::size_t>(n));
+    return true;
+  }
+
   pid_t pid_ = -1;
   int out_ = -1;
   std::string buffered_;
