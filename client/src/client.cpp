@@ -133,10 +133,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
     if (const std::string problem = actor_.set_limits(o.state_limits); !problem.empty()) {
       throw std::invalid_argument(problem);
     }
-    if (applied_.state_size != static_cast<std::uint32_t>(o.state_size) ||
-        applied_.action_size != static_cast<std::uint32_t>(o.action_size) ||
-        applied_.hidden != static_cast<std::uint32_t>(o.parameters.hidden) ||
-        applied_.wires != static_cast<std::uint32_t>(o.parameters.wires)) {
+    if (!same_shape(applied_, o.state_size, o.action_size, o.parameters)) {
       throw std::runtime_error("snapshot '" + o.initial_snapshot + "' is not of this client's shape");
     }
     mailbox_.publish(applied_.weights);
@@ -240,10 +237,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
   SnapshotError offer_snapshot(std::span<const std::uint8_t> bytes) override {
     SnapshotError e = decode_snapshot(bytes, incoming_);
     if (e == SnapshotError::ok &&
-        (incoming_.state_size != static_cast<std::uint32_t>(state_size_) ||
-         incoming_.action_size != static_cast<std::uint32_t>(action_size_) ||
-         incoming_.hidden != static_cast<std::uint32_t>(hello_.parameters.hidden) ||
-         incoming_.wires != static_cast<std::uint32_t>(hello_.parameters.wires) ||
+        (!same_shape(incoming_, state_size_, action_size_, hello_.parameters) ||
          incoming_.weights.size() != mailbox_.back().parameters().size())) {
       e = SnapshotError::wrong_shape;
     }

@@ -241,13 +241,16 @@ Snapshot Learner::snapshot() const {
   return s;
 }
 
+bool same_shape(const Snapshot& s, int state_size, int action_size,
+                const LearnerParameters& parameters) noexcept {
+  return s.state_size == static_cast<std::uint32_t>(state_size) &&
+         s.action_size == static_cast<std::uint32_t>(action_size) &&
+         s.hidden == static_cast<std::uint32_t>(parameters.hidden) &&
+         s.wires == static_cast<std::uint32_t>(parameters.wires);
+}
+
 SnapshotError Learner::restore(const Snapshot& s) noexcept {
-  if (s.state_size != static_cast<std::uint32_t>(state_size_) ||
-      s.action_size != static_cast<std::uint32_t>(action_size_) ||
-      s.hidden != static_cast<std::uint32_t>(parameters_.hidden) ||
-      s.wires != static_cast<std::uint32_t>(parameters_.wires)) {
-    return SnapshotError::wrong_shape;
-  }
+  if (!same_shape(s, state_size_, action_size_, parameters_)) return SnapshotError::wrong_shape;
   if (s.weights.size() != network_.parameters().size()) return SnapshotError::malformed;
   std::copy(s.weights.begin(), s.weights.end(), network_.parameters().begin());
   counters_.experiences_stored = s.experiences;

@@ -61,6 +61,11 @@ LearnerParameters parameters_of(const Snapshot& snapshot);
 /// Construct the network shape a learner with these sizes uses.
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters);
 
+/// True when `snapshot` has the shape (sizes, hidden units, wires) of a
+/// learner with these sizes and parameters.
+bool same_shape(const Snapshot& snapshot, int state_size, int action_size,
+                const LearnerParameters& parameters) noexcept;
+
 /// The single-threaded learner. Configuration (construction, limits,
 /// restore) may allocate and throw; act, learn and think do neither.
 class Learner {
