@@ -105,7 +105,6 @@ class LocalBackend final : public Client::Backend {
 };
 
 // ---- remote: act here, think on servers --------------------------------------
-constexpr std::uint64_t kActorStream = 0x452821e638d01377ULL;  // as ThreadedLearner: same exploration
 
 /// The initial weights: exactly those a Learner with these parameters starts from.
 Snapshot initial_weights(const ClientOptions& o) {
@@ -127,7 +126,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
         applied_(o.initial_snapshot.empty() ? initial_weights(o) : load_initial(o)),
         mailbox_(make_network(o)),
         actor_(o.state_size, o.action_size, client_side(o.parameters),
-               o.parameters.seed ^ kActorStream),
+               split_actor_seed(o.parameters)),
         queue_(o.state_size, o.action_size, std::max<std::size_t>(1, o.queue_capacity)),
         start_(std::chrono::steady_clock::now()) {
     if (const std::string problem = actor_.set_limits(o.state_limits); !problem.empty()) {

@@ -9,7 +9,6 @@
 namespace wirefit {
 namespace {
 
-constexpr std::uint64_t kActorStream = 0x452821e638d01377ULL;
 constexpr auto kIdlePoll = std::chrono::microseconds(200);
 
 }  // namespace
@@ -27,7 +26,7 @@ ThreadedLearner::ThreadedLearner(int state_size, int action_size,
       }()),
       learner_(std::make_unique<Learner>(state_size, action_size, parameters)),
       mailbox_(learner_->network()),
-      actor_(state_size, action_size, parameters, parameters.seed ^ kActorStream),
+      actor_(state_size, action_size, parameters, split_actor_seed(parameters)),
       queue_(state_size, action_size, options.queue_capacity),
       scratch_(state_size, action_size) {}
 

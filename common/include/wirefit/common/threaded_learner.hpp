@@ -51,6 +51,13 @@ struct ThreadedOptions {
   bool low_priority = true;            ///< run the think thread at idle priority (SCHED_IDLE)
 };
 
+/// The seed of the act side's exploration when acting and learning are
+/// split (ThreadedLearner, and a remote wirefit::Client, which must explore
+/// exactly as the in-process learner does).
+constexpr std::uint64_t split_actor_seed(const LearnerParameters& parameters) noexcept {
+  return parameters.seed ^ 0x452821e638d01377ULL;
+}
+
 /// Counters of a threaded learner, readable from any thread.
 struct ThreadedCounters {
   std::uint64_t acts = 0;
