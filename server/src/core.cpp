@@ -58,7 +58,6 @@ struct Session {
   std::unique_ptr<ExperienceLog> log;
   std::uint64_t next_index = 0;     // index of the next accepted experience
   std::uint64_t last_snapshot_id = 0;
-  std::vector<std::uint8_t> encoded;
   bool warned = false;
 
   // Counters, readable from any thread.
@@ -345,8 +344,7 @@ void Core::publish(std::uint32_t id, Delivery& delivery) {
   s.last_snapshot_id = std::max(s.last_snapshot_id + 1, snap.replays);
   snap.snapshot_id = s.last_snapshot_id;
   s.snapshot_id.store(snap.snapshot_id, std::memory_order_relaxed);
-  s.encoded = encode_snapshot(snap);
-  delivery.deliver(s.id, snap.snapshot_id, s.encoded, complete);
+  delivery.deliver(s.id, snap.snapshot_id, encode_snapshot(snap), complete);
   s.published.fetch_add(1, std::memory_order_relaxed);
 }
 
