@@ -28,6 +28,8 @@ run boat-phantom-only  boat --runs 20 --phantom 1
 run boat-phantom-half  boat --runs 20 --phantom 0.5
 run boat-mirror        boat --runs 20 --mirror 0.5
 run boat-passive       boat --runs 20 --passive-steps 4000
+# The hand-coded controller under the learner's 10% exploration for all 40 targets.
+run boat-teacher       boat --runs 20 --passive-steps 8000
 run cartpole           cartpole --runs 10
 run track1d            track1d --runs 20 --trace
 # The same 20 boat runs through a think server (act-learn-think-C/S over UDP on
@@ -62,7 +64,7 @@ kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"
 import json, sys, statistics as st
 out = sys.argv[1]
 for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phantom-half", "boat-mirror",
-             "boat-passive", "cartpole", "track1d", "boat-server"]:
+             "boat-passive", "boat-teacher", "cartpole", "track1d", "boat-server"]:
     d = json.load(open(f"{out}/{name}.json"))
     s = d["scores"]
     line = f"{name:18s} median {d['median']:.4f}  baseline {d['baseline']:.4f}  random {d['random']:.4f}"
@@ -71,6 +73,10 @@ for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phant
         after = [r["metrics"].get("score_after_passive") for r in d["run_details"]]
         if after[0] is not None:
             line += f"  after passive: median {st.median(after):.4f}"
+        # What the learner maximises: the mean Eq 3.8 reward per step over the scored targets.
+        reward = lambda runs: st.median(r["metrics"]["scored_reward"] for r in runs)
+        line += (f"  reward/step: learner {reward(d['run_details']):.3f}"
+                 f" baseline {reward(r['baseline'] for r in d['run_details']):.3f}")
     if d["task"] == "cartpole":
         m = [r["metrics"] for r in d["run_details"]]
         line += (f"  balanced 10k: {sum(x['balanced_attempts'] > 0 for x in m)}/{len(m)} runs,"

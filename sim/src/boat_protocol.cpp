@@ -10,9 +10,19 @@ RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol
   RunResult run;
   run.series.assign(static_cast<std::size_t>(protocol.targets), 0.0);
   const long steps = static_cast<long>(protocol.targets) * protocol.steps_per_target;
+  // What the learner optimises, over the scored targets: Eq 3.8's reward and the thrust it spends.
+  double scored_reward = 0.0, scored_energy = 0.0;
+  long scored_steps = 0;
   for (long step = 0; step < steps; ++step) {
     const StepResult result = loop.step();
-    run.series[static_cast<std::size_t>(task.last_target())] += task.last_distance();
+    const int target = task.last_target();
+    run.series[static_cast<std::size_t>(target)] += task.last_distance();
+    if (target + 1 >= protocol.score_from && target + 1 <= protocol.score_to) {
+      const BoatState& b = task.physical();
+      scored_reward += result.reward;
+      scored_energy += b.last_a * b.last_a + b.last_b * b.last_b;
+      ++scored_steps;
+    }
     if (trace) trace(task.last_target(), task.physical());
     if (result.irrelevant && progress) progress(task.last_target() + 1, protocol.targets);
   }
@@ -20,6 +30,8 @@ RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol
   loop.account(run);
   run.score = mean_of(run.series, static_cast<std::size_t>(protocol.score_from - 1),
                       static_cast<std::size_t>(protocol.score_to));
+  const double n = scored_steps > 0 ? static_cast<double>(scored_steps) : 1.0;
+  run.metrics = {{"scored_reward", scored_reward / n}, {"scored_thrust_energy", scored_energy / n}};
   return run;
 }
 

@@ -126,6 +126,9 @@ int main(int argc, char** argv) {
                  "consecutive divergent acts that reset the weights")->capture_default_str();
   bool no_divergence = false;
   app.add_flag("--no-divergence-reset", no_divergence, "never reset diverged weights");
+  bool raw_reward = false;
+  app.add_flag("--no-reward-transform", raw_reward,
+               "learn from the raw reward instead of (1 - gamma) tanh(reward) (Eq 3.6)");
   app.add_option("--init-scale", p.init_scale, "initial weights uniform in +-scale/sqrt(fan-in)")
       ->capture_default_str();
   app.add_option("--phantom", o.phantom,
@@ -179,6 +182,7 @@ int main(int argc, char** argv) {
   if (session == 0) session = static_cast<std::uint32_t>(seed);
   p.exploration.probability = exploration;
   if (no_divergence) p.divergence.enabled = false;
+  if (raw_reward) p.reward_transform = false;
   o.boat.score_to = o.boat.targets;
   o.boat.score_from = std::max(1, o.boat.targets - 4);
   std::string problem = p.validate();
@@ -258,10 +262,14 @@ int main(int argc, char** argv) {
     const std::uint64_t run_seed = seed + static_cast<std::uint64_t>(i);
     scores.push_back(record.result.score);
     std::unique_ptr<Controller> baseline = spec->baseline();
-    baseline_scores.push_back(spec->run(*baseline, references, run_seed).score);
+    const RunResult baseline_run = spec->run(*baseline, references, run_seed);
+    baseline_scores.push_back(baseline_run.score);
     RandomController random(run_seed);
-    random_scores.push_back(spec->run(random, references, run_seed).score);
+    const RunResult random_run = spec->run(random, references, run_seed);
+    random_scores.push_back(random_run.score);
     details.push_back({{"seed", run_seed}, {"score", record.result.score},
+                       {"baseline", {{"score", baseline_run.score}, {"metrics", metrics_json(baseline_run)}}},
+                       {"random", {{"score", random_run.score}, {"metrics", metrics_json(random_run)}}},
                        {"metrics", metrics_json(record.result)},
                        {"steps", record.result.steps}, {"irrelevant", record.result.irrelevant},
                        {"terminal", record.result.terminal}, {"invalid", record.result.invalid},
@@ -289,7 +297,8 @@ int main(int argc, char** argv) {
                       {"hidden", p.hidden}, {"wires", p.wires}, {"thinks", p.thinks},
                       {"smoothing", p.smoothing}, {"exploration", exploration},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
-                      {"passive_steps", o.passive_steps}}},
+                      {"passive_steps", o.passive_steps},
+                      {"reward_transform", p.reward_transform}}},
   };
 
   if (!out_dir.empty()) {

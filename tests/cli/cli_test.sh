@@ -28,6 +28,18 @@ PY
 json_has "$dir/sim.json" task score_name lower_is_better scores median baseline random
 for f in summary.json run_0.csv run_1.csv run_0.wfs run_1.wfs; do [ -s "$dir/run/$f" ] || fail "missing $f"; done
 [ "$(wc -l <"$dir/run/run_0.csv")" -eq 5 ] || fail "run_0.csv should have a header and 4 targets"
+python3 - "$dir/sim.json" <<'PY'
+import json, sys
+doc = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+assert doc["parameters"]["reward_transform"] is True, doc["parameters"]
+for run in doc["run_details"]:
+    for who in (run, run["baseline"], run["random"]):
+        m = who["metrics"]
+        assert m["scored_reward"] < 0 and m["scored_thrust_energy"] >= 0, m
+    assert run["baseline"]["score"] < run["random"]["score"], run
+PY
+"$sim" boat --runs 1 --targets 2 --steps-per-target 20 --thinks 5 --no-reward-transform --json >"$dir/raw.json"
+python3 -c 'import json,sys; d=json.loads(open(sys.argv[1]).read().splitlines()[-1]); assert d["parameters"]["reward_transform"] is False' "$dir/raw.json"
 
 # Every task runs, with the contract keys, an output directory and traces.
 "$sim" cartpole --runs 2 --attempts 5 --step-budget 400 --thinks 5 --mirror 0.5 --out "$dir/cart" --trace --json >"$dir/cart.json"

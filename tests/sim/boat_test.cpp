@@ -86,6 +86,46 @@ TEST(BoatProtocol, BaselineBeatsRandomAndBookkeepingAddsUp) {
   EXPECT_GT(r.score, 0.9);
 }
 
+// The protocol's reward metrics against hand-computed values. A boat that
+// never fires stays where it is, so every target is exactly one unit away:
+// score 1, reward -0.5 per step (Eq 3.8), no thrust.
+class ConstantThrust final : public Controller {
+ public:
+  ConstantThrust(double a, double b) : a_(a), b_(b) {}
+  void act(const Task&, std::span<double> action) override {
+    action[0] = a_;
+    action[1] = b_;
+  }
+
+ private:
+  double a_, b_;
+};
+
+double metric(const RunResult& r, const std::string& name) {
+  for (const auto& [n, v] : r.metrics) {
+    if (n == name) return v;
+  }
+  ADD_FAILURE() << "no metric " << name;
+  return 0.0;
+}
+
+TEST(BoatProtocol, RewardMetricsOfStillAndSpinningBoats) {
+  BoatProtocol protocol;
+  ConstantThrust still(0.0, 0.0);
+  const RunResult r = run_boat_protocol(still, protocol, 3);
+  EXPECT_DOUBLE_EQ(r.score, 1.0);
+  EXPECT_NEAR(metric(r, "scored_reward"), -0.5, 1e-12);
+  EXPECT_DOUBLE_EQ(metric(r, "scored_thrust_energy"), 0.0);
+  // Opposite full thrusts spin the boat on the spot (no surge, Eq 3.7): the
+  // distance stays 1 and every scored step pays -0.5 - 0.5 (1 + 1) = -1.5;
+  // the change penalty is paid only on the very first step, which is not scored.
+  ConstantThrust spin(1.0, -1.0);
+  const RunResult s = run_boat_protocol(spin, protocol, 3);
+  EXPECT_NEAR(s.score, 1.0, 1e-12);
+  EXPECT_NEAR(metric(s, "scored_reward"), -1.5, 1e-12);
+  EXPECT_DOUBLE_EQ(metric(s, "scored_thrust_energy"), 2.0);
+}
+
 // Smoke test of learning on the boat with the thesis defaults, shortened to
 // 20 targets: the learner must beat the random controller by a wide margin.
 TEST(BoatProtocol, LearnerImprovesOnRandom) {

@@ -26,7 +26,9 @@ struct BoatProtocol {
 using BoatTrace = std::function<void(int target, const BoatState&)>;
 
 /// RunResult::series holds the mean distance per target; the score is the
-/// mean over the scored targets.
+/// mean over the scored targets. Metrics: `scored_reward`, the mean Eq 3.8
+/// reward per step over the scored targets (what a learner maximises), and
+/// `scored_thrust_energy`, the mean A^2 + B^2 over the same steps.
 RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol,
                           std::uint64_t seed, const Progress& progress = {},
                           const BoatTrace& trace = {});

@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# Reproduce the parameter sweeps quoted in docs/RESULTS.md (boat and cart-pole).
+#   tools/sweeps.sh [boat|cartpole|all] [RESULTS_DIR]   (default: all, results/sweeps/)
+# Needs a release build. About 10 minutes for the boat, 15 for the cart-pole, on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+sim=build/release/sim/wirefit-sim
+which=${1:-all}
+out=${2:-results/sweeps}
+py=/usr/bin/python3
+[ -x "$py" ] || py=python3
+mkdir -p "$out"
+
+sweep() {  # task, runs, name, then wirefit-sim arguments
+  local task=$1 runs=$2 name=$3; shift 3
+  "$sim" "$task" --runs "$runs" --json "$@" | tail -1 >"$out/$task-$name.json"
+  "$py" - "$out/$task-$name.json" "$name" "$*" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+runs = d["run_details"]
+if d["task"] == "boat":
+    detail = f"runs <= 0.5: {sum(s <= 0.5 for s in d['scores'])}/{len(runs)}"
+else:
+    longest = [int(max(r["series"])) for r in runs]
+    balanced = sum(r["metrics"]["balanced_attempts"] > 0 for r in runs)
+    detail = f"longest attempt {min(longest)}-{max(longest)}  runs that balanced: {balanced}/{len(runs)}"
+print(f"{d['task']:8s} {sys.argv[2]:28s} median {d['median']:8.3f}  {detail}   [{sys.argv[3]}]", flush=True)
+PY
+}
+
+if [ "$which" = boat ] || [ "$which" = all ]; then
+  sweep boat 20 defaults
+  sweep boat 20 alpha-0.15 --alpha 0.15
+  sweep boat 20 alpha-0.4 --alpha 0.4
+  sweep boat 20 c-0.1 --smoothing 0.1
+  sweep boat 20 wires-16 --wires 16
+  sweep boat 20 hidden-20 --hidden 20
+  sweep boat 20 thinks-400 --thinks 400
+  sweep boat 20 gamma-0.85-k-0.15 --gamma 0.85 --k 0.15
+  sweep boat 20 init-0.1 --init-scale 0.1
+  sweep boat 20 init-0.25 --init-scale 0.25
+  sweep boat 20 init-1.0 --init-scale 1.0
+  sweep boat 20 divergence-0.3 --divergence-threshold 0.3
+  sweep boat 20 window-10 --divergence-window 10
+  sweep boat 20 window-100 --divergence-window 100
+  sweep boat 20 no-reset --no-divergence-reset
+  sweep boat 20 exploration-0.02 --exploration 0.02
+fi
+
+if [ "$which" = cartpole ] || [ "$which" = all ]; then
+  sweep cartpole 4 defaults
+  sweep cartpole 4 exploration-0.02 --exploration 0.02
+  sweep cartpole 4 gamma-0.9 --gamma 0.9
+  sweep cartpole 4 gamma-0.9-k-0.3 --gamma 0.9 --k 0.3
+  sweep cartpole 4 gamma-0.95 --gamma 0.95
+  sweep cartpole 4 gamma-0.95-e-0.02 --gamma 0.95 --exploration 0.02
+  sweep cartpole 4 gamma-0.95-k-0.3 --gamma 0.95 --k 0.3
+  sweep cartpole 10 gamma-0.95-k-0.3-10runs --gamma 0.95 --k 0.3
+  sweep cartpole 4 gamma-0.95-k-0.3-e-0.05 --gamma 0.95 --k 0.3 --exploration 0.05
+  sweep cartpole 4 gamma-0.95-k-0.4 --gamma 0.95 --k 0.4
+  sweep cartpole 4 gamma-0.95-k-0.05-e-0.02 --gamma 0.95 --k 0.05 --exploration 0.02
+  sweep cartpole 4 gamma-0.97 --gamma 0.97
+  sweep cartpole 4 gamma-0.99 --gamma 0.99
+  sweep cartpole 4 q-learning --k 1
+  sweep cartpole 4 hidden-20 --hidden 20
+  sweep cartpole 4 alpha-0.1 --alpha 0.1
+  sweep cartpole 4 thinks-50 --thinks 50
+  sweep cartpole 4 track-4.8 --track-length 4.8
+  sweep cartpole 4 track-4.8-gamma-0.95 --track-length 4.8 --gamma 0.95
+  sweep cartpole 4 track-4.8-gamma-0.95-k-0.3 --track-length 4.8 --gamma 0.95 --k 0.3
+  sweep cartpole 4 track-4.8-gamma-0.95-long --track-length 4.8 --gamma 0.95 --attempts 1000 --step-budget 500000
+  sweep cartpole 4 gamma-0.95-long --gamma 0.95 --attempts 1000 --step-budget 500000
+  sweep cartpole 4 raw-reward --no-reward-transform
+  sweep cartpole 4 raw-reward-gamma-0.95 --no-reward-transform --gamma 0.95
+  sweep cartpole 4 raw-reward-gamma-0.98 --no-reward-transform --gamma 0.98
+  sweep cartpole 4 raw-reward-gamma-0.99 --no-reward-transform --gamma 0.99
+fi
