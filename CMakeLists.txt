@@ -48,6 +48,11 @@ function(wirefit_add_library name)
   target_link_libraries(wirefit_${name} PRIVATE $<BUILD_INTERFACE:wirefit_options>)
 endfunction()
 
+# Command-line parsing shared by the programs (exit statuses for bad options).
+add_library(wirefit_command_line INTERFACE)
+target_include_directories(wirefit_command_line INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(wirefit_command_line INTERFACE CLI11::CLI11)
+
 add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(client)

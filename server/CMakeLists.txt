@@ -11,5 +11,5 @@ target_link_libraries(wirefit_server
 target_include_directories(wirefit_server PRIVATE src)
 
 add_executable(wirefit-server src/main.cpp)
-target_link_libraries(wirefit-server PRIVATE wirefit::server CLI11::CLI11 spdlog::spdlog
+target_link_libraries(wirefit-server PRIVATE wirefit::server wirefit_command_line spdlog::spdlog
                       $<BUILD_INTERFACE:wirefit_options>)

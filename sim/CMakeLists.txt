@@ -2,7 +2,9 @@ wirefit_add_library(sim
   src/boat.cpp
   src/boat_protocol.cpp
   src/cartpole.cpp
+  src/behaviours.cpp
   src/controllers.cpp
+  src/delayed_task.cpp
   src/protocol.cpp
   src/suite.cpp
   src/track1d.cpp
@@ -10,6 +12,6 @@ wirefit_add_library(sim
 target_link_libraries(wirefit_sim PUBLIC wirefit::common wirefit::client)
 
 add_executable(wirefit-sim src/main.cpp)
-target_link_libraries(wirefit-sim PRIVATE wirefit::sim CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(wirefit-sim PRIVATE wirefit::sim wirefit_command_line nlohmann_json::nlohmann_json
                       wirefit_options)
 install(TARGETS wirefit-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

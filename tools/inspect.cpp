@@ -11,7 +11,6 @@
 //                                                            components, the rest 0 (CSV; Fig 3.14)
 // Every command takes --json. Exit status: 0 ok, 1 bad arguments, 2 unreadable
 // or invalid snapshot, 3 a state or action the network cannot take.
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -19,12 +18,14 @@
 #include <string>
 #include <vector>
 
+#include "wirefit/command_line.hpp"
 #include "wirefit/common/learner.hpp"
 
 namespace {
 
 using wirefit::Status;
 
+constexpr int kBadArguments = 1;
 constexpr int kBadSnapshot = 2;
 constexpr int kBadInput = 3;
 
@@ -86,7 +87,7 @@ int main(int argc, char** argv) {
   auto* surface = app.add_subcommand("surface", "Q over a grid of the first two action components (CSV)");
   add_common(surface, true);
   surface->add_option("--steps", steps, "grid points per action component")->check(CLI::Range(2, 10000));
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = wirefit::parse_command_line(app, argc, argv, kBadArguments)) return *status;
 
   wirefit::Snapshot snapshot;
   if (const auto e = wirefit::load_snapshot(path, snapshot); e != wirefit::SnapshotError::ok) {
@@ -133,7 +134,7 @@ int main(int argc, char** argv) {
     if (q->parsed()) action = parse_vector(action_text);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "wirefit-inspect: bad vector: %s\n", e.what());
-    return 1;
+    return kBadArguments;
   }
 
   const int actions = learner->action_size();
@@ -206,7 +207,7 @@ int main(int argc, char** argv) {
   if (component < 0 || component >= static_cast<int>(state.size())) {
     std::fprintf(stderr, "wirefit-inspect: --component %d is outside the state (size %zu)\n",
                  component, state.size());
-    return 1;
+    return kBadArguments;
   }
   nlohmann::json rows = nlohmann::json::array();
   if (!json) {

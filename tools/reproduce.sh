@@ -2,7 +2,7 @@
 # Reproduce every figure and number in docs/RESULTS.md.
 #   tools/reproduce.sh [--plots-only] [RESULTS_DIR]   (default: results/; figures go to docs/figures/)
 # Needs a release build (cmake --preset release && cmake --build --preset release).
-# About 15 minutes on 2 cores.
+# About 17 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sim=build/release/sim/wirefit-sim
@@ -32,6 +32,17 @@ run boat-passive       boat --runs 20 --passive-steps 4000
 run boat-teacher       boat --runs 20 --passive-steps 8000
 run cartpole           cartpole --runs 10
 run track1d            track1d --runs 20 --trace
+# Delays and vetoes (framework for the robot plants).
+run track1d-delay-s1        track1d --runs 20 --sensing-delay 1
+run track1d-delay-s1-bare   track1d --runs 20 --sensing-delay 1 --no-pending-commands
+run track1d-delay-a1        track1d --runs 20 --actuation-delay 1
+run track1d-delay-a1-bare   track1d --runs 20 --actuation-delay 1 --no-pending-commands
+run track1d-delay-s2a1      track1d --runs 20 --sensing-delay 2 --actuation-delay 1
+run track1d-delay-s2a1-bare track1d --runs 20 --sensing-delay 2 --actuation-delay 1 --no-pending-commands
+run boat-delay-s1           boat --runs 20 --sensing-delay 1
+run boat-delay-s1-bare      boat --runs 20 --sensing-delay 1 --no-pending-commands
+run track1d-veto            track1d --runs 20 --limit 0.5
+run track1d-veto-eq51       track1d --runs 20 --limit 0.5 --veto-learns-executed-only
 # The same 20 boat runs through a think server (act-learn-think-C/S over UDP on
 # loopback), thinking the thesis's fixed thinks per action (--budgeted).
 server_out=$(mktemp)
@@ -64,7 +75,10 @@ kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"
 import json, sys, statistics as st
 out = sys.argv[1]
 for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phantom-half", "boat-mirror",
-             "boat-passive", "boat-teacher", "cartpole", "track1d", "boat-server"]:
+             "boat-passive", "boat-teacher", "cartpole", "track1d", "boat-server",
+             "track1d-delay-s1", "track1d-delay-s1-bare", "track1d-delay-a1", "track1d-delay-a1-bare",
+             "track1d-delay-s2a1", "track1d-delay-s2a1-bare", "boat-delay-s1", "boat-delay-s1-bare",
+             "track1d-veto", "track1d-veto-eq51"]:
     d = json.load(open(f"{out}/{name}.json"))
     s = d["scores"]
     line = f"{name:18s} median {d['median']:.4f}  baseline {d['baseline']:.4f}  random {d['random']:.4f}"
@@ -81,6 +95,8 @@ for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phant
         m = [r["metrics"] for r in d["run_details"]]
         line += (f"  balanced 10k: {sum(x['balanced_attempts'] > 0 for x in m)}/{len(m)} runs,"
                  f" held after first: {[round(x['balanced_after_first_fraction'], 2) for x in m if x['balanced_attempts'] > 0]}")
+    if "veto" in name:
+        line += f"  vetoed per run: median {st.median(r['vetoed'] for r in d['run_details']):.0f}"
     print(line, f"({d['seconds']:.0f} s)")
 default = json.load(open(f"{out}/boat-default.json"))["scores"]
 server = json.load(open(f"{out}/boat-server.json"))["scores"]

@@ -6,7 +6,6 @@
 // the option's long name as the key; see deploy/wirefit-server.conf).
 // Exit status: 0 after a graceful stop (SIGINT/SIGTERM), 2 bad options,
 // 1 the sockets or the data directory could not be used.
-#include <CLI/CLI.hpp>
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
 #include <boost/asio.hpp>
 #include <csignal>
@@ -14,6 +13,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "wirefit/command_line.hpp"
 #include "wirefit/server/server.hpp"
 
 int main(int argc, char** argv) {
@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   app.add_option("--max-datagram", o.max_datagram, "larger datagrams are refused as oversize")->capture_default_str();
   std::string level = "info";
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = wirefit::parse_command_line(app, argc, argv, 2)) return *status;
   if (app.count("--dds") > 0) {
     std::fprintf(stderr, "wirefit-server: the DDS transport is not available in this build (available: udp)\n");
     return 2;

@@ -98,7 +98,8 @@ void boat_mirror(MutableExperience& e) noexcept {
     v[1] = -v[1];  // target y'
     v[3] = -v[3];  // sway
     v[4] = -v[4];  // yaw rate
-    std::swap(v[5], v[6]);  // previous left and right thrust
+    // Previous left and right thrust, then any pending commands (DelayedTask), in pairs.
+    for (std::size_t i = 5; i + 1 < v.size(); i += 2) std::swap(v[i], v[i + 1]);
   }
   std::swap(e.action[0], e.action[1]);
 }

@@ -4,7 +4,8 @@ namespace wirefit::sim {
 
 RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol,
                             std::uint64_t seed, const Progress& progress, const BoatTrace& trace) {
-  BoatTask task(protocol.steps_per_target);
+  BoatTask plant(protocol.steps_per_target);
+  DelayedTask task(plant, protocol.delays);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
   RunResult run;
@@ -14,17 +15,19 @@ RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol
   double scored_reward = 0.0, scored_energy = 0.0;
   long scored_steps = 0;
   for (long step = 0; step < steps; ++step) {
-    const StepResult result = loop.step();
-    const int target = task.last_target();
-    run.series[static_cast<std::size_t>(target)] += task.last_distance();
+    const StepResult result = loop.step();  // the reward as the learner receives it
+    const int target = plant.last_target();
+    run.series[static_cast<std::size_t>(target)] += plant.last_distance();
     if (target + 1 >= protocol.score_from && target + 1 <= protocol.score_to) {
-      const BoatState& b = task.physical();
+      const BoatState& b = plant.physical();
       scored_reward += result.reward;
       scored_energy += b.last_a * b.last_a + b.last_b * b.last_b;
       ++scored_steps;
     }
-    if (trace) trace(task.last_target(), task.physical());
-    if (result.irrelevant && progress) progress(task.last_target() + 1, protocol.targets);
+    if (trace) trace(target, plant.physical());
+    if ((step + 1) % protocol.steps_per_target == 0 && progress) {
+      progress(static_cast<int>((step + 1) / protocol.steps_per_target), protocol.targets);
+    }
   }
   for (double& s : run.series) s /= protocol.steps_per_target;
   loop.account(run);

@@ -82,7 +82,8 @@ void CartPoleBaseline::act(const Task& task, std::span<double> action) {
 RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& protocol,
                                 std::uint64_t seed, const Progress& progress,
                                 const Trace& trace) {
-  CartPoleTask task(protocol.track_length);
+  CartPoleTask plant(protocol.track_length);
+  DelayedTask task(plant, protocol.delays);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
   RunResult run;
@@ -94,13 +95,16 @@ RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& 
     bool ended = false;  // the pole fell or the attempt reached max_steps
     while (!ended && spent < protocol.step_budget) {
       const StepResult r = loop.step();
-      ++steps;
-      ++spent;
-      if (trace) {
-        const CartPoleState& c = task.physical();
-        const std::array<double, 6> row{static_cast<double>(run.series.size() + 1), c.x, c.x_dot,
-                                        c.theta, c.theta_dot, task.last_force()};
-        trace(row);
+      // With a sensing delay the fall is seen late; the steps after it do not count.
+      if (task.plant_stepped()) {
+        ++steps;
+        ++spent;
+        if (trace) {
+          const CartPoleState& c = plant.physical();
+          const std::array<double, 6> row{static_cast<double>(run.series.size() + 1), c.x, c.x_dot,
+                                          c.theta, c.theta_dot, plant.last_force()};
+          trace(row);
+        }
       }
       ended = r.terminal || steps == protocol.max_steps;
     }
@@ -114,7 +118,8 @@ RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& 
         ++balanced_after_first;
       }
     }
-    task.begin_attempt();
+    plant.begin_attempt();
+    task.restart();
     if (progress) progress(static_cast<int>(run.series.size()), protocol.attempts);
   }
   loop.account(run);

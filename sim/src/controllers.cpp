@@ -56,4 +56,18 @@ void LearnerController::observe(std::span<const double> state, std::span<const d
   if (client_->learn(e) == Status::ok) client_->wait_for_weights();
 }
 
+void LearnerController::observe_vetoed(std::span<const double> state,
+                                       std::span<const double> proposed,
+                                       std::span<const double> actual,
+                                       std::span<const double> next_state, const StepResult& result,
+                                       double proposed_reward, bool state_valid) {
+  if (executed_only_ || !state_valid || result.irrelevant) {  // invalid ones: refused and counted
+    observe(state, actual, next_state, result, state_valid);
+    return;
+  }
+  const VetoedExperience v{state,         proposed,        actual, next_state,
+                           result.reward, proposed_reward, result.terminal};
+  if (client_->learn_vetoed(v) == Status::ok) client_->wait_for_weights();
+}
+
 }  // namespace wirefit::sim

@@ -8,7 +8,6 @@
 // cores. --json prints one summary object as the last line of stdout.
 #include <unistd.h>
 
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -21,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "wirefit/command_line.hpp"
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/sim/controllers.hpp"
 #include "wirefit/sim/suite.hpp"
@@ -77,7 +77,7 @@ nlohmann::json counters_json(const ClientStats& c) {
   for (std::size_t i = 0; i < c.rejected.size(); ++i) {
     if (c.rejected[i] != 0) rejected[std::string(to_string(static_cast<Status>(i)))] = c.rejected[i];
   }
-  return {{"acts", c.acts}, {"learned", c.learned}, {"rejected", rejected},
+  return {{"acts", c.acts}, {"learned", c.learned}, {"rejected", rejected}, {"vetoes", c.vetoes},
           {"queue_dropped", c.queue_dropped}, {"stored", c.stored}, {"replays", c.replays},
           {"divergence_resets", c.divergence_resets}, {"remote", c.remote},
           {"experiences_sent", c.experiences_sent}, {"snapshots_applied", c.snapshots_applied},
@@ -139,6 +139,18 @@ int main(int argc, char** argv) {
   app.add_option("--passive-steps", o.passive_steps,
                  "the hand-coded controller drives this many steps while the learner learns (2.4.2)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--sensing-delay", o.delays.sensing,
+                 "steps by which the learner's (and every controller's) sensing lags the plant")
+      ->check(CLI::Range(0, Delays::kMax))->capture_default_str();
+  app.add_option("--actuation-delay", o.delays.actuation,
+                 "steps by which a command lags before it reaches the plant")
+      ->check(CLI::Range(0, Delays::kMax))->capture_default_str();
+  bool veto_executed_only = false;
+  app.add_flag("--veto-learns-executed-only", veto_executed_only,
+               "learn only the executed action of a vetoed step (Eq 5.1), not also the proposed one (Eq 5.4)");
+  bool no_pending = false;
+  app.add_flag("--no-pending-commands", no_pending,
+               "with delays: leave the commands still in the pipelines out of the state");
   auto* boat = app.add_option_group("boat");
   boat->add_option("--targets", o.boat.targets, "boat: targets per run")->check(CLI::Range(1, 100000));
   boat->add_option("--steps-per-target", o.boat.steps_per_target, "boat: steps per target")
@@ -157,7 +169,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100000000))->capture_default_str();
   track->add_option("--block", o.track.block, "track1d: steps per reported block")
       ->check(CLI::Range(1, 100000000))->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  track->add_option("--limit", o.track.limit,
+                    "track1d: a safety system vetoes actions that would move the object beyond "
+                    "+-LIMIT and holds it still (5.4); 0: no limit")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  if (const auto status = parse_command_line(app, argc, argv, kUsageError)) return *status;
 
   const TaskSpec* spec = find_task(task_name);
   if (spec == nullptr) {
@@ -183,6 +199,7 @@ int main(int argc, char** argv) {
   p.exploration.probability = exploration;
   if (no_divergence) p.divergence.enabled = false;
   if (raw_reward) p.reward_transform = false;
+  if (no_pending) o.delays.pending_commands_in_state = false;
   o.boat.score_to = o.boat.targets;
   o.boat.score_from = std::max(1, o.boat.targets - 4);
   std::string problem = p.validate();
@@ -208,8 +225,10 @@ int main(int argc, char** argv) {
       run_parameters.seed = seed + static_cast<std::uint64_t>(i);
       Agent run_agent = where;
       run_agent.session = session + static_cast<std::uint32_t>(i);
-      LearnerController learner(spec->state_size(), spec->action_size(), run_parameters,
+      LearnerController learner(spec->state_size() + o.delays.extra_state(spec->action_size()),
+                                spec->action_size(), run_parameters,
                                 spec->transforms(o), run_agent);
+      if (veto_executed_only) learner.learn_executed_only();
       std::unique_ptr<Controller> teacher = spec->baseline();
       PassiveThenActive controller(*teacher, learner, o.passive_steps, exploration,
                                    run_parameters.seed ^ 0x5eedULL);
@@ -273,6 +292,7 @@ int main(int argc, char** argv) {
                        {"metrics", metrics_json(record.result)},
                        {"steps", record.result.steps}, {"irrelevant", record.result.irrelevant},
                        {"terminal", record.result.terminal}, {"invalid", record.result.invalid},
+                       {"vetoed", record.result.vetoed},
                        {"series", record.result.series},
                        {"learner", counters_json(record.counters)}});
   }
@@ -298,7 +318,10 @@ int main(int argc, char** argv) {
                       {"smoothing", p.smoothing}, {"exploration", exploration},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
                       {"passive_steps", o.passive_steps},
-                      {"reward_transform", p.reward_transform}}},
+                      {"reward_transform", p.reward_transform},
+                      {"sensing_delay", o.delays.sensing}, {"actuation_delay", o.delays.actuation},
+                      {"pending_commands_in_state", o.delays.pending_commands_in_state},
+                      {"veto_learns_executed_only", veto_executed_only}}},
   };
 
   if (!out_dir.empty()) {

@@ -41,6 +41,7 @@ class BoatSpec final : public TaskSpec {
                 const Progress& progress, const Trace& trace) const override {
     BoatProtocol p = o.boat;
     p.realtime = o.realtime;
+    p.delays = o.delays;
     BoatTrace boat_trace;
     if (trace) {
       boat_trace = [&trace](int target, const BoatState& b) {
@@ -85,6 +86,7 @@ class CartPoleSpec final : public TaskSpec {
                 const Progress& progress, const Trace& trace) const override {
     CartPoleProtocol p = o.cartpole;
     p.realtime = o.realtime;
+    p.delays = o.delays;
     return run_cartpole_protocol(c, p, seed, progress, trace);
   }
   RandomlyApplied::Function mirror() const noexcept override { return &cartpole_mirror; }
@@ -119,6 +121,7 @@ class TrackSpec final : public TaskSpec {
                 const Progress& progress, const Trace& trace) const override {
     TrackProtocol p = o.track;
     p.realtime = o.realtime;
+    p.delays = o.delays;
     RunResult r = run_track_protocol(c, p, seed, progress, trace);
     add_after_passive(r, o, p.block, 1);
     return r;
@@ -155,6 +158,7 @@ std::string TaskSpec::check(const SimOptions& o) const {
     return "--phantom needs a task with a target (boat)";
   }
   if (auto e = probability_problem("--mirror", o.mirror); !e.empty()) return e;
+  if (auto e = o.delays.validate(); !e.empty()) return e;
   return check_task(o);
 }
 
@@ -188,6 +192,16 @@ void PassiveThenActive::observe(std::span<const double> state, std::span<const d
   // Off-policy: the learner learns from the action actually taken, whoever chose it.
   learner_.observe(state, action, next_state, result, state_valid);
   teacher_.observe(state, action, next_state, result, state_valid);
+  ++steps_;
+}
+
+void PassiveThenActive::observe_vetoed(std::span<const double> state,
+                                       std::span<const double> proposed,
+                                       std::span<const double> actual,
+                                       std::span<const double> next_state, const StepResult& result,
+                                       double proposed_reward, bool state_valid) {
+  learner_.observe_vetoed(state, proposed, actual, next_state, result, proposed_reward, state_valid);
+  teacher_.observe_vetoed(state, proposed, actual, next_state, result, proposed_reward, state_valid);
   ++steps_;
 }
 

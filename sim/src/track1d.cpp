@@ -46,6 +46,20 @@ StepResult TrackTask::step(std::span<const double> action) {
   return r;
 }
 
+bool TrackTask::veto(std::span<const double> proposed, std::span<double> actual) {
+  if (limit_ <= 0.0) return false;
+  const double next = track_step(position_, std::clamp(proposed[0], -1.0, 1.0), kPeriod);
+  if (std::abs(next) <= limit_ || std::abs(next) <= std::abs(position_)) return false;
+  actual[0] = 0.0;  // §5.4, as on the Nomad: the safety system holds still instead
+  return true;
+}
+
+double TrackTask::vetoed_reward(std::span<const double> proposed, const StepResult& executed) const {
+  (void)executed;
+  // Eq 5.4: the error the step actually left, with the velocity the proposed action asked for.
+  return track_reward(target_ - position_, 0.2 * std::clamp(proposed[0], -1.0, 1.0));
+}
+
 void track_mirror(MutableExperience& e) noexcept { negate_experience(e); }
 
 void TrackBaseline::act(const Task& task, std::span<double> action) {
@@ -55,7 +69,8 @@ void TrackBaseline::act(const Task& task, std::span<double> action) {
 RunResult run_track_protocol(Controller& controller, const TrackProtocol& protocol,
                              std::uint64_t seed, const Progress& progress,
                              const Trace& trace) {
-  TrackTask task(protocol.min_hold, protocol.max_hold);
+  TrackTask plant(protocol.min_hold, protocol.max_hold, protocol.limit);
+  DelayedTask task(plant, protocol.delays);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
   RunResult run;
@@ -65,12 +80,12 @@ RunResult run_track_protocol(Controller& controller, const TrackProtocol& protoc
     loop.step();
     if (trace) {
       // The target the step was scored against (before any jump) and the position after it.
-      const std::array<double, 4> row{static_cast<double>(step + 1), task.last_target(),
-                                      task.position(), task.velocity()};
+      const std::array<double, 4> row{static_cast<double>(step + 1), plant.last_target(),
+                                      plant.position(), plant.velocity()};
       trace(row);
     }
     const auto b = static_cast<std::size_t>(step / protocol.block);
-    run.series[b] += task.last_error();
+    run.series[b] += plant.last_error();
     if ((step + 1) % protocol.block == 0 && progress) progress(static_cast<int>(b) + 1, blocks);
   }
   if (protocol.steps % protocol.block != 0 && progress) progress(blocks, blocks);

@@ -39,6 +39,18 @@ for run in doc["run_details"]:
     assert run["baseline"]["score"] < run["random"]["score"], run
 PY
 "$sim" boat --runs 1 --targets 2 --steps-per-target 20 --thinks 5 --no-reward-transform --json >"$dir/raw.json"
+# Delays and a vetoing safety system (§5.4) are counted in the summary.
+"$sim" track1d --runs 1 --steps 300 --thinks 5 --limit 0.3 --sensing-delay 1 --actuation-delay 1 --json >"$dir/veto.json"
+python3 - "$dir/veto.json" <<'PY'
+import json, sys
+d = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+assert d["parameters"]["sensing_delay"] == 1 and d["parameters"]["actuation_delay"] == 1, d["parameters"]
+assert d["parameters"]["pending_commands_in_state"] is True
+run = d["run_details"][0]
+assert run["vetoed"] > 0 and 0 < run["learner"]["vetoes"] <= run["vetoed"], run
+assert run["invalid"] == 1, run  # the step before the first reading arrived
+PY
+"$sim" boat --runs 1 --targets 2 --steps-per-target 20 --thinks 5 --sensing-delay 2 --mirror 0.5 --no-pending-commands >/dev/null
 python3 -c 'import json,sys; d=json.loads(open(sys.argv[1]).read().splitlines()[-1]); assert d["parameters"]["reward_transform"] is False' "$dir/raw.json"
 
 # Every task runs, with the contract keys, an output directory and traces.
@@ -119,10 +131,18 @@ expect_code 2 "$sim" cartpole --phantom 0.5
 grep -q "phantom" "$dir/err" || fail "--phantom on cartpole not explained"
 expect_code 2 "$sim" boat --mirror 2
 expect_code 2 "$sim" boat --trace
+expect_code 2 "$sim" boat --sensing-delay -1
+expect_code 2 "$sim" boat --actuation-delay 1001
+expect_code 2 "$sim" track1d --limit -0.5
+expect_code 2 "$sim" boat --runs 0                       # CLI11's range checks exit 2 as well
+expect_code 2 "$sim" boat --no-such-option
+expect_code 0 "$sim" --help
+expect_code 1 "$inspect" info                            # missing snapshot argument
 # wirefit-server: bad options exit 2 naming the problem; unusable sockets or data directory exit 1.
 if [ -n "$server" ]; then
   expect_code 2 "$server" --listen nonsense
   grep -q "listen" "$dir/err" || fail "bad --listen not explained: $(cat "$dir/err")"
+  expect_code 2 "$server" --queue abc                  # a value CLI11 cannot convert
   expect_code 2 "$server" --listen 127.0.0.1:0 --http 127.0.0.1:99999
   expect_code 2 "$server" --listen 127.0.0.1:0 --dds 0/robots
   expect_code 2 "$server" --listen 127.0.0.1:0 --chunk-bytes 10

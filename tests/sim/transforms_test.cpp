@@ -118,6 +118,17 @@ TEST(Mirror, BoatMirrorMatchesTheMirroredPlant) {
   EXPECT_NEAR(e.reward, expected.reward, 1e-12);
 }
 
+// Behind a DelayedTask the boat's state carries pending (A, B) commands after
+// the previous thrusts; mirroring swaps every pair.
+TEST(Mirror, BoatMirrorSwapsPendingCommandsToo) {
+  std::vector<double> s{1, 2, 3, 4, 5, 0.1, 0.2, 0.3, 0.4}, n = s, u{0.6, 0.7};
+  MutableExperience e{s, u, n, -0.5, false};
+  boat_mirror(e);
+  EXPECT_EQ(s, (std::vector<double>{1, -2, 3, -4, -5, 0.2, 0.1, 0.4, 0.3}));
+  EXPECT_EQ(n, s);
+  EXPECT_EQ(u, (std::vector<double>{0.7, 0.6}));
+}
+
 TEST(Mirror, CartPoleMirrorMatchesTheMirroredPlant) {
   const CartPoleState s{0.2, -0.3, 0.05, 0.4};
   const CartPoleState n = cartpole_step(s, 3.0);

@@ -100,7 +100,8 @@ class BoatPhantomTargets final : public ReplayTransform {
 
 /// Mirror a boat experience in its own heading axis: the sideways components
 /// (target y', sway, yaw rate) change sign and the left and right thrusts
-/// swap. The reward (Eq 3.8) is unchanged.
+/// swap, in the previous thrusts and in any pending commands appended by
+/// DelayedTask. The reward (Eq 3.8) is unchanged.
 void boat_mirror(MutableExperience& experience) noexcept;
 
 }  // namespace wirefit::sim

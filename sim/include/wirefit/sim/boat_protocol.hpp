@@ -20,6 +20,7 @@ struct BoatProtocol {
   int score_from = 36;  ///< first scored target, 1-based
   int score_to = 40;    ///< last scored target, 1-based
   bool realtime = false;  ///< step at the task's control period instead of as fast as possible
+  Delays delays;          ///< sensing and actuation delays; scores use the true distance
 };
 
 /// Called after every step with the boat's state (for trajectories).

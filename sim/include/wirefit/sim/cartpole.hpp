@@ -99,6 +99,7 @@ struct CartPoleProtocol {
   long step_budget = 200000;
   double track_length = 2.4;
   bool realtime = false;
+  Delays delays;  ///< sensing and actuation delays; an attempt counts the plant's steps
 };
 RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& protocol,
                                 std::uint64_t seed, const Progress& progress = {},

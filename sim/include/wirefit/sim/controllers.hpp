@@ -47,9 +47,19 @@ class LearnerController final : public Controller {
   void observe(std::span<const double> state, std::span<const double> action,
                std::span<const double> next_state, const StepResult& result,
                bool state_valid) override;
+  /// Learns Eq 5.1 and Eq 5.4 (§5.4) through `Client::learn_vetoed`, or
+  /// Eq 5.1 alone after `learn_executed_only()`; an invalid state or an
+  /// irrelevant transition learns nothing (counted).
+  void observe_vetoed(std::span<const double> state, std::span<const double> proposed,
+                      std::span<const double> actual, std::span<const double> next_state,
+                      const StepResult& result, double proposed_reward, bool state_valid) override;
   Client& client() noexcept { return *client_; }
+  /// For comparison (§5.4): learn only the executed action of a vetoed step,
+  /// which lets the refused action's value rise unchecked.
+  void learn_executed_only() noexcept { executed_only_ = true; }
 
  private:
+  bool executed_only_ = false;
   std::unique_ptr<ReplayTransform> transform_;  // outlives the think thread
   std::unique_ptr<Client> client_;
 };

@@ -13,6 +13,8 @@
 #include <vector>
 
 #include "wirefit/common/statistics.hpp"
+#include "wirefit/sim/behaviours.hpp"
+#include "wirefit/sim/delayed_task.hpp"
 #include "wirefit/sim/task.hpp"
 
 namespace wirefit::sim {
@@ -27,6 +29,7 @@ struct RunResult {
   std::uint64_t invalid = 0;    ///< steps whose state was flagged invalid
   std::uint64_t irrelevant = 0; ///< transitions flagged irrelevant
   std::uint64_t terminal = 0;   ///< transitions into a terminating state
+  std::uint64_t vetoed = 0;     ///< steps whose proposed action the plant vetoed (§5.4)
 };
 
 /// Called as a protocol advances with (units done, units in all), where a unit
@@ -36,28 +39,24 @@ using Progress = std::function<void(int, int)>;
 using Trace = std::function<void(std::span<const double> row)>;
 
 /// The loop of Fig 3.7 for one task and one controller, paced at the task's
-/// control period when `realtime`.
+/// control period when `realtime`: a `BehaviourLoop` with one behaviour. A
+/// step the plant vetoes executes the plant's actual action and is observed
+/// with `Controller::observe_vetoed`.
 class ControlLoop {
  public:
   ControlLoop(Task& task, Controller& controller, bool realtime);
+  ControlLoop(const ControlLoop&) = delete;
+  ControlLoop& operator=(const ControlLoop&) = delete;
 
   /// One control step; the controller observes the transition it caused.
   StepResult step();
 
-  /// The state the last step started from, and the action it applied.
-  const std::vector<double>& last_state() const noexcept { return state_; }
-  const std::vector<double>& last_action() const noexcept { return action_; }
-  /// Fill the bookkeeping fields of `run` (steps, invalid, irrelevant, terminal).
+  /// Fill the bookkeeping fields of `run` (steps, invalid, irrelevant, terminal, vetoed).
   void account(RunResult& run) const noexcept;
 
  private:
-  Task& task_;
-  Controller& controller_;
-  bool realtime_;
-  std::chrono::steady_clock::duration period_;
-  std::chrono::steady_clock::time_point start_;
-  std::vector<double> state_, action_;
-  std::uint64_t steps_ = 0, invalid_ = 0, irrelevant_ = 0, terminal_ = 0;
+  SingleBehaviour plant_;
+  BehaviourLoop loop_;
 };
 
 }  // namespace wirefit::sim

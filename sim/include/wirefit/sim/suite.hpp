@@ -26,6 +26,7 @@ struct SimOptions {
   double phantom = 0.0;    ///< boat: chance that a replay uses a phantom target (1 = only phantoms)
   double mirror = 0.0;     ///< chance that a replay is mirrored (tasks with a symmetry)
   long passive_steps = 0;  ///< the baseline drives this many steps while the learner learns (§2.4.2)
+  Delays delays;           ///< sensing and actuation delays of every task's plant
 };
 
 class TaskSpec {
@@ -87,6 +88,9 @@ class PassiveThenActive final : public Controller {
   void observe(std::span<const double> state, std::span<const double> action,
                std::span<const double> next_state, const StepResult& result,
                bool state_valid) override;
+  void observe_vetoed(std::span<const double> state, std::span<const double> proposed,
+                      std::span<const double> actual, std::span<const double> next_state,
+                      const StepResult& result, double proposed_reward, bool state_valid) override;
   bool passive() const noexcept { return steps_ < passive_steps_; }
 
  private:

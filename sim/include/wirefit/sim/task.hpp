@@ -3,7 +3,8 @@
 /// The plant/task interface of the simulation suite. It knows nothing of the
 /// learner: a task is reset with a seed, observed (state and validity),
 /// stepped with an action in [-1, 1]^n at its control period, and reports
-/// reward, termination and irrelevant transitions (§5.1).
+/// reward, termination and irrelevant transitions (§5.1). A plant may veto
+/// actions (§5.4); `DelayedTask` adds sensing and actuation delays.
 
 #include <cstdint>
 #include <span>
@@ -34,6 +35,21 @@ class Task {
   virtual bool state_valid() const noexcept { return true; }
   /// Apply an action (each component in [-1, 1]) for one control period.
   virtual StepResult step(std::span<const double> action) = 0;
+
+  /// The plant's safety system (§5.4), asked before every step: return true
+  /// to refuse `proposed` and execute `actual` (fill it) instead. Default:
+  /// nothing is ever vetoed.
+  virtual bool veto(std::span<const double> proposed, std::span<double> actual) {
+    (void)proposed, (void)actual;
+    return false;
+  }
+  /// Eq 5.4: the reward r(x_t, u_proposed, x_{t+1}) that a vetoed action
+  /// deserves, given the step that executed the actual action instead.
+  /// Default: the executed step's reward.
+  virtual double vetoed_reward(std::span<const double> proposed, const StepResult& executed) const {
+    (void)proposed;
+    return executed.reward;
+  }
 };
 
 /// Something that chooses actions and may learn: the learner, a hand-coded
@@ -48,6 +64,16 @@ class Controller {
                        std::span<const double> next_state, const StepResult& result,
                        bool state_valid) {
     (void)state, (void)action, (void)next_state, (void)result, (void)state_valid;
+  }
+  /// Observe a step whose proposed action the plant vetoed (§5.4): `actual`
+  /// was executed and earned `result.reward`; `proposed_reward` is what the
+  /// proposed action deserves (Eq 5.4). Default: observe the executed step
+  /// alone (Eq 5.1).
+  virtual void observe_vetoed(std::span<const double> state, std::span<const double> proposed,
+                              std::span<const double> actual, std::span<const double> next_state,
+                              const StepResult& result, double proposed_reward, bool state_valid) {
+    (void)proposed, (void)proposed_reward;
+    observe(state, actual, next_state, result, state_valid);
   }
 };
 

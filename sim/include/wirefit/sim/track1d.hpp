@@ -27,7 +27,10 @@ class TrackTask final : public Task {
   static constexpr int kStateSize = 2;
   static constexpr double kPeriod = 0.5;   ///< control period, s
   /// Targets are uniform in [-1, 1] and hold for a uniform number of steps in [min_hold, max_hold].
-  TrackTask(int min_hold = 20, int max_hold = 60) : min_hold_(min_hold), max_hold_(max_hold) {}
+  /// With `limit` > 0 a safety system vetoes any action that would move the
+  /// object beyond +-limit (further out than it is) and holds it still instead.
+  TrackTask(int min_hold = 20, int max_hold = 60, double limit = 0.0)
+      : min_hold_(min_hold), max_hold_(max_hold), limit_(limit) {}
 
   std::string_view name() const noexcept override { return "track1d"; }
   int state_size() const noexcept override { return kStateSize; }
@@ -36,6 +39,10 @@ class TrackTask final : public Task {
   void reset(std::uint64_t seed) override;
   std::span<const double> state() const noexcept override { return observation_; }
   StepResult step(std::span<const double> action) override;
+  bool veto(std::span<const double> proposed, std::span<double> actual) override;
+  /// Eq 5.4: -0.9 |error after the held step| - 0.1 |0.2 u_proposed|, below the
+  /// held step's reward whenever the proposed action moves (Eq 5.5).
+  double vetoed_reward(std::span<const double> proposed, const StepResult& executed) const override;
 
   double position() const noexcept { return position_; }
   /// dp/dt over the last step (0.2 u, u after saturation).
@@ -50,6 +57,7 @@ class TrackTask final : public Task {
   void new_target();
   void observe() noexcept;
   int min_hold_, max_hold_;
+  double limit_;
   double position_ = 0.0, velocity_ = 0.0, target_ = 0.0, last_error_ = 0.0, last_target_ = 0.0;
   int hold_ = 0;
   std::array<double, kStateSize> observation_{};
@@ -72,7 +80,11 @@ struct TrackProtocol {
   int block = 200;
   int scored_blocks = 5;
   int min_hold = 20, max_hold = 60;
+  /// Travel limit: when positive, a safety system vetoes every action that
+  /// would move the object beyond +-limit and holds it still instead (§5.4).
+  double limit = 0.0;
   bool realtime = false;
+  Delays delays;  ///< sensing and actuation delays; scores use the true error
 };
 RunResult run_track_protocol(Controller& controller, const TrackProtocol& protocol,
                              std::uint64_t seed, const Progress& progress = {},

@@ -1,0 +1,108 @@
+#pragma once
+/// @file
+/// Sensing and actuation delays around any task. A real robot sees the world
+/// late (image acquisition and processing, §7.2) and its motors obey late;
+/// the thesis's learner compensates by predicting (the abstract; "Elimination
+/// of delays", §7.5). `DelayedTask` puts a plant behind both pipelines
+/// without the plant knowing.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "wirefit/sim/task.hpp"
+
+namespace wirefit::sim {
+
+/// Delays in control periods.
+struct Delays {
+  int sensing = 0;    ///< what the robot senses (state, validity, reward, flags) is this many steps old
+  int actuation = 0;  ///< a command reaches the plant this many steps after it was given
+  /// Append to the state the commands whose effect the delivered observation
+  /// cannot show yet (the last sensing + actuation ones, oldest first), so
+  /// that the delayed state stays Markov. The thesis's states carry the last
+  /// command for the same reason (the previous thrusts, §3.4; the joint
+  /// velocity, Fig 7.6).
+  bool pending_commands_in_state = true;
+  static constexpr int kMax = 1000;
+  /// Empty when usable; otherwise what is wrong.
+  std::string validate() const;
+  /// State components added for a plant with `action_size` actions.
+  int extra_state(int action_size) const noexcept {
+    return pending_commands_in_state ? (sensing + actuation) * action_size : 0;
+  }
+};
+
+/// A task seen through the delays. Sensing: everything the plant reports for
+/// a step (observation, validity, reward, irrelevant and terminal flags) is
+/// delivered `sensing` steps later, in order; the first `sensing` steps after
+/// a (re)start deliver the starting observation marked invalid, so nothing is
+/// learned from them (§5.1). When the plant terminates it is not stepped
+/// again; the robot learns of the end `sensing` steps later, and the
+/// commands given meanwhile go nowhere. Actuation: the plant receives the
+/// command given `actuation` steps before, and rest (all zeros) while the
+/// pipeline fills. With both delays 0 the task is the plant, exactly.
+/// The state is the delivered observation, then (by default) the pending
+/// commands: rest (zeros) after a (re)start.
+///
+/// Safety vetoes (§5.4) are the plant's and judge the command when it is
+/// given. Not copyable; holds a reference to the plant, which must outlive it.
+class DelayedTask final : public Task {
+ public:
+  /// Throws std::invalid_argument when `delays` is unusable.
+  DelayedTask(Task& plant, Delays delays);
+  DelayedTask(const DelayedTask&) = delete;
+  DelayedTask& operator=(const DelayedTask&) = delete;
+
+  std::string_view name() const noexcept override { return plant_.name(); }
+  /// The plant's, plus `Delays::extra_state`.
+  int state_size() const noexcept override {
+    return plant_.state_size() + delays_.extra_state(plant_.action_size());
+  }
+  int action_size() const noexcept override { return plant_.action_size(); }
+  double control_period() const noexcept override { return plant_.control_period(); }
+  /// Resets the plant, then `restart()`.
+  void reset(std::uint64_t seed) override;
+  std::span<const double> state() const noexcept override;
+  bool state_valid() const noexcept override;
+  StepResult step(std::span<const double> action) override;
+  bool veto(std::span<const double> proposed, std::span<double> actual) override {
+    return plant_.veto(proposed, actual);
+  }
+  double vetoed_reward(std::span<const double> proposed, const StepResult& executed) const override {
+    return plant_.vetoed_reward(proposed, executed);
+  }
+
+  /// Empty both pipelines and start sensing the plant as it is now. Call it
+  /// after starting a new episode on the plant directly.
+  void restart();
+  /// Whether the last `step` advanced the plant (false once it has terminated).
+  bool plant_stepped() const noexcept { return plant_stepped_; }
+  const Delays& delays() const noexcept { return delays_; }
+
+ private:
+  struct Sensed {
+    std::vector<double> state;
+    bool valid = false;
+    StepResult result;
+  };
+  void sense_into(Sensed& s, const StepResult& result) const;
+  void compose_state() noexcept;
+
+  Task& plant_;
+  Delays delays_;
+  // Ring buffers, allocated once: `in_flight_` holds up to sensing + 1
+  // entries (oldest at in_head_), `commands_` exactly `actuation` commands.
+  std::vector<Sensed> in_flight_;
+  std::size_t in_head_ = 0, in_count_ = 0;
+  Sensed current_;
+  std::vector<double> commands_;
+  std::size_t command_head_ = 0;
+  std::vector<double> applied_;
+  std::vector<double> history_;  // the last sensing + actuation commands, a ring (oldest at history_head_)
+  std::size_t history_head_ = 0;
+  std::vector<double> state_;    // current_.state then the pending commands
+  bool finished_ = false, plant_stepped_ = false;
+};
+
+}  // namespace wirefit::sim

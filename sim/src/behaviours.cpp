@@ -1,0 +1,89 @@
+#include "wirefit/sim/behaviours.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace wirefit::sim {
+
+void BehaviourView::reset(std::uint64_t) {
+  throw std::logic_error("a behaviour view cannot reset its plant; reset the plant");
+}
+
+StepResult BehaviourView::step(std::span<const double>) {
+  throw std::logic_error("a behaviour view cannot step its plant; step the BehaviourLoop");
+}
+
+BehaviourLoop::BehaviourLoop(BehaviourPlant& plant, std::vector<Controller*> controllers,
+                             Arbiter arbiter, bool realtime)
+    : plant_(plant),
+      controllers_(std::move(controllers)),
+      arbiter_(std::move(arbiter)),
+      realtime_(realtime),
+      period_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+          std::chrono::duration<double>(plant.control_period()))),
+      start_(std::chrono::steady_clock::now()) {
+  const int n = plant_.behaviour_count();
+  if (n < 1) throw std::invalid_argument("a plant needs at least one behaviour");
+  if (static_cast<int>(controllers_.size()) != n) {
+    throw std::invalid_argument("the plant has " + std::to_string(n) + " behaviours but " +
+                                std::to_string(controllers_.size()) + " controllers were given");
+  }
+  for (int b = 0; b < n; ++b) {
+    if (controllers_[static_cast<std::size_t>(b)] == nullptr) {
+      throw std::invalid_argument("behaviour " + std::to_string(b) + " has no controller");
+    }
+    views_.push_back(std::make_unique<BehaviourView>(plant_, b));
+    states_.emplace_back(static_cast<std::size_t>(plant_.state_size(b)));
+  }
+  const auto count = static_cast<std::size_t>(n);
+  valid_.assign(count, 0);
+  results_.assign(count, StepResult{});
+  counts_.driven.assign(count, 0);
+  counts_.invalid.assign(count, 0);
+  counts_.irrelevant.assign(count, 0);
+  counts_.terminal.assign(count, 0);
+  action_.assign(static_cast<std::size_t>(plant_.action_size()), 0.0);
+  actual_ = action_;
+}
+
+int BehaviourLoop::step() {
+  if (realtime_) std::this_thread::sleep_until(start_ + static_cast<long>(counts_.steps) * period_);
+  const int driver = arbiter_ ? arbiter_(plant_) : 0;
+  if (driver < 0 || driver >= plant_.behaviour_count()) {
+    throw std::out_of_range("the arbiter chose behaviour " + std::to_string(driver) + " of " +
+                            std::to_string(plant_.behaviour_count()));
+  }
+  // Fig 3.7: measure (every behaviour), act (the driver), apply for one period, measure again.
+  const std::size_t n = controllers_.size(), d = static_cast<std::size_t>(driver);
+  for (std::size_t b = 0; b < n; ++b) {
+    const auto s = plant_.state(static_cast<int>(b));
+    states_[b].assign(s.begin(), s.end());
+    valid_[b] = plant_.state_valid(static_cast<int>(b)) ? 1 : 0;
+  }
+  controllers_[d]->act(*views_[d], action_);
+  // §5.4: the plant's safety system may refuse the proposed action.
+  actual_ = action_;
+  const bool vetoed = plant_.veto(action_, actual_);
+  plant_.step(vetoed ? actual_ : action_, results_);
+  ++counts_.steps;
+  ++counts_.driven[d];
+  if (vetoed) ++counts_.vetoed;
+  // Every behaviour learns from the step, whoever drove it (§6.6).
+  for (std::size_t b = 0; b < n; ++b) {
+    const StepResult& r = results_[b];
+    if (valid_[b] == 0) ++counts_.invalid[b];
+    if (r.irrelevant) ++counts_.irrelevant[b];
+    if (r.terminal) ++counts_.terminal[b];
+    const auto next = plant_.state(static_cast<int>(b));
+    if (vetoed && b == d) {
+      controllers_[b]->observe_vetoed(states_[b], action_, actual_, next, r,
+                                      plant_.vetoed_reward(driver, action_, r), valid_[b] != 0);
+    } else {
+      controllers_[b]->observe(states_[b], vetoed ? actual_ : action_, next, r, valid_[b] != 0);
+    }
+  }
+  return driver;
+}
+
+}  // namespace wirefit::sim
