@@ -25,76 +25,93 @@ const Delays& checked(const Delays& d) {
 
 }  // namespace
 
-DelayedTask::DelayedTask(Task& plant, Delays delays)
+DelayedPlant::DelayedPlant(BehaviourPlant& plant, Delays delays)
     : plant_(plant),
       delays_(checked(delays)),
+      behaviours_(static_cast<std::size_t>(plant.behaviour_count())),
       in_flight_(static_cast<std::size_t>(delays.sensing) + 1),
+      stepped_(behaviours_),
       commands_(static_cast<std::size_t>(delays.actuation * plant.action_size()), 0.0),
       applied_(static_cast<std::size_t>(plant.action_size()), 0.0),
-      history_(static_cast<std::size_t>(delays.extra_state(plant.action_size())), 0.0),
-      state_(static_cast<std::size_t>(plant.state_size() + delays.extra_state(plant.action_size())),
-             0.0) {
-  const auto n = static_cast<std::size_t>(plant.state_size());
-  for (Sensed& s : in_flight_) s.state.assign(n, 0.0);
-  current_.state.assign(n, 0.0);
+      history_(static_cast<std::size_t>(delays.extra_state(plant.action_size())), 0.0) {
+  auto shape = [this](Sensed& s) {
+    s.states.resize(behaviours_);
+    for (std::size_t b = 0; b < behaviours_; ++b) {
+      s.states[b].assign(static_cast<std::size_t>(plant_.state_size(static_cast<int>(b))), 0.0);
+    }
+    s.valid.assign(behaviours_, 0);
+    s.results.assign(behaviours_, StepResult{});
+  };
+  for (Sensed& s : in_flight_) shape(s);
+  shape(current_);
+  for (std::size_t b = 0; b < behaviours_; ++b) {
+    states_.emplace_back(static_cast<std::size_t>(state_size(static_cast<int>(b))), 0.0);
+  }
   restart();
 }
 
-void DelayedTask::reset(std::uint64_t seed) {
+void DelayedPlant::reset(std::uint64_t seed) {
   plant_.reset(seed);
   restart();
 }
 
-void DelayedTask::sense_into(Sensed& s, const StepResult& result) const {
-  const auto observed = plant_.state();
-  std::copy(observed.begin(), observed.end(), s.state.begin());
-  s.valid = plant_.state_valid();
-  s.result = result;
+void DelayedPlant::sense_into(Sensed& s) const {
+  for (std::size_t b = 0; b < behaviours_; ++b) {
+    const auto observed = plant_.state(static_cast<int>(b));
+    std::copy(observed.begin(), observed.end(), s.states[b].begin());
+    s.valid[b] = plant_.state_valid(static_cast<int>(b)) ? 1 : 0;
+  }
 }
 
-void DelayedTask::compose_state() noexcept {
-  std::copy(current_.state.begin(), current_.state.end(), state_.begin());
-  // The ring from its oldest entry on.
+void DelayedPlant::compose_states() noexcept {
+  // The history ring from its oldest entry on, after each behaviour's observation.
   const auto split = static_cast<std::ptrdiff_t>(history_head_ * applied_.size());
-  auto out = state_.begin() + static_cast<std::ptrdiff_t>(current_.state.size());
-  out = std::copy(history_.begin() + split, history_.end(), out);
-  std::copy(history_.begin(), history_.begin() + split, out);
+  for (std::size_t b = 0; b < behaviours_; ++b) {
+    const auto& observed = current_.states[b];
+    auto out = std::copy(observed.begin(), observed.end(), states_[b].begin());
+    out = std::copy(history_.begin() + split, history_.end(), out);
+    std::copy(history_.begin(), history_.begin() + split, out);
+  }
 }
 
-void DelayedTask::restart() {
+void DelayedPlant::restart() {
   finished_ = false;
   plant_stepped_ = false;
   std::fill(commands_.begin(), commands_.end(), 0.0);  // rest while the actuation pipeline fills
   command_head_ = 0;
   std::fill(history_.begin(), history_.end(), 0.0);
   history_head_ = 0;
-  sense_into(current_, StepResult{});
+  sense_into(current_);
+  std::fill(current_.results.begin(), current_.results.end(), StepResult{});
   in_head_ = 0;
   in_count_ = 0;
-  if (delays_.sensing == 0) {
-    compose_state();
-    return;
+  if (delays_.sensing > 0) {
+    // Nothing has been sensed yet: the robot sees the starting observations,
+    // invalid, until the real ones arrive `sensing` steps from now.
+    std::fill(current_.valid.begin(), current_.valid.end(), 0);
+    for (int i = 0; i < delays_.sensing; ++i) {
+      Sensed& s = in_flight_[in_count_++];
+      sense_into(s);
+      std::fill(s.results.begin(), s.results.end(), StepResult{});
+      if (i + 1 < delays_.sensing) std::fill(s.valid.begin(), s.valid.end(), 0);  // only the last is real
+    }
   }
-  // Nothing has been sensed yet: the robot sees the starting observation,
-  // invalid, until the real one arrives `sensing` steps from now.
-  current_.valid = false;
-  for (int i = 0; i < delays_.sensing; ++i) {
-    Sensed& s = in_flight_[in_count_++];
-    sense_into(s, StepResult{});
-    s.valid = s.valid && i == delays_.sensing - 1;  // only the last one is a real reading
-  }
-  compose_state();
+  compose_states();
 }
 
-std::span<const double> DelayedTask::state() const noexcept { return state_; }
+std::span<const double> DelayedPlant::state(int b) const noexcept {
+  return states_[static_cast<std::size_t>(b)];
+}
 
-bool DelayedTask::state_valid() const noexcept { return current_.valid; }
+bool DelayedPlant::state_valid(int b) const noexcept {
+  return current_.valid[static_cast<std::size_t>(b)] != 0;
+}
 
-StepResult DelayedTask::step(std::span<const double> action) {
+void DelayedPlant::step(std::span<const double> action, std::span<StepResult> results) {
   // Actuation: the plant gets the command given `actuation` steps ago.
   std::span<const double> applied = action;
+  const std::size_t a = applied_.size();
   if (delays_.actuation > 0) {
-    const auto a = static_cast<std::size_t>(plant_.action_size());
     double* slot = commands_.data() + command_head_ * a;
     std::copy_n(slot, a, applied_.begin());
     std::copy_n(action.begin(), a, slot);
@@ -102,15 +119,16 @@ StepResult DelayedTask::step(std::span<const double> action) {
     applied = applied_;
   }
   if (!history_.empty()) {
-    const std::size_t a = applied_.size(), slots = history_.size() / a;
     std::copy_n(action.begin(), a, history_.begin() + static_cast<std::ptrdiff_t>(history_head_ * a));
-    history_head_ = (history_head_ + 1) % slots;
+    history_head_ = (history_head_ + 1) % (history_.size() / a);
   }
   plant_stepped_ = !finished_;
   if (plant_stepped_) {
-    const StepResult result = plant_.step(applied);
-    finished_ = result.terminal;
-    sense_into(in_flight_[(in_head_ + in_count_) % in_flight_.size()], result);
+    plant_.step(applied, stepped_);
+    finished_ = std::all_of(stepped_.begin(), stepped_.end(), [](const StepResult& r) { return r.terminal; });
+    Sensed& s = in_flight_[(in_head_ + in_count_) % in_flight_.size()];
+    sense_into(s);
+    std::copy(stepped_.begin(), stepped_.end(), s.results.begin());
     ++in_count_;
   }
   // Sensing: deliver the oldest reading in flight.
@@ -118,11 +136,11 @@ StepResult DelayedTask::step(std::span<const double> action) {
     std::swap(current_, in_flight_[in_head_]);
     in_head_ = (in_head_ + 1) % in_flight_.size();
     --in_count_;
-  } else {
-    current_.result = StepResult{0.0, true, false};  // the end was delivered already
+  } else {  // the end was delivered already
+    std::fill(current_.results.begin(), current_.results.end(), StepResult{0.0, true, false});
   }
-  compose_state();
-  return current_.result;
+  compose_states();
+  std::copy(current_.results.begin(), current_.results.end(), results.begin());
 }
 
 }  // namespace wirefit::sim

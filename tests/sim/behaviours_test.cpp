@@ -13,6 +13,7 @@
 
 #include "wirefit/common/random.hpp"
 #include "wirefit/sim/controllers.hpp"
+#include "wirefit/sim/delayed_task.hpp"
 #include "wirefit/sim/track1d.hpp"
 
 namespace wirefit::sim {
@@ -183,6 +184,46 @@ TEST(BehaviourLoop, BadConfigurationsAreRefused) {
   EXPECT_EQ(view.name(), "track-b");
   const std::vector<double> u{0.0};
   EXPECT_THROW(view.step(u), std::logic_error);
+}
+
+// Delays apply to every behaviour's sensing alike, and the pending commands
+// (the actuators are shared) follow each behaviour's observation.
+TEST(DelayedPlant, DelaysEveryBehavioursReadingAndSharesThePendingCommands) {
+  TwoTargets plant, reference;
+  Delays d;
+  d.sensing = 1;
+  DelayedPlant delayed(plant, d);
+  delayed.reset(8);
+  reference.reset(8);
+  ASSERT_EQ(delayed.state_size(0), 3);
+  ASSERT_EQ(delayed.state_size(1), 3);
+  EXPECT_FALSE(delayed.state_valid(0));
+  EXPECT_FALSE(delayed.state_valid(1));
+  std::vector<StepResult> results(2), expected(2);
+  const std::vector<double> u{0.5};
+  for (int t = 1; t <= 5; ++t) {
+    std::vector<std::vector<double>> before{{reference.state(0).begin(), reference.state(0).end()},
+                                            {reference.state(1).begin(), reference.state(1).end()}};
+    const bool b_valid = reference.state_valid(1);
+    const std::vector<StepResult> previous = expected;
+    reference.step(u, expected);
+    delayed.step(u, results);
+    for (int b = 0; b < 2; ++b) {
+      const auto s = delayed.state(b);
+      EXPECT_EQ(s[0], before[static_cast<std::size_t>(b)][0]) << t;  // one step old
+      EXPECT_EQ(s[1], before[static_cast<std::size_t>(b)][1]) << t;
+      EXPECT_EQ(s[2], 0.5) << t;                                     // the command not yet seen
+      EXPECT_EQ(results[static_cast<std::size_t>(b)].reward,
+                t == 1 ? 0.0 : previous[static_cast<std::size_t>(b)].reward);
+    }
+    EXPECT_TRUE(delayed.state_valid(0));
+    EXPECT_EQ(delayed.state_valid(1), b_valid);
+  }
+  Recorder a(0.1), b(0.0);
+  BehaviourLoop loop(delayed, {&a, &b});
+  for (int i = 0; i < 3; ++i) loop.step();
+  EXPECT_EQ(a.observed, 3);
+  EXPECT_EQ(b.observed, 3);
 }
 
 // Learning from other behaviours (§6.6): a hand-coded controller tracks A for

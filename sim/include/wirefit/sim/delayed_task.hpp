@@ -3,13 +3,14 @@
 /// Sensing and actuation delays around any task. A real robot sees the world
 /// late (image acquisition and processing, §7.2) and its motors obey late;
 /// the thesis's learner compensates by predicting (the abstract; "Elimination
-/// of delays", §7.5). `DelayedTask` puts a plant behind both pipelines
-/// without the plant knowing.
+/// of delays", §7.5). `DelayedPlant` puts a plant behind both pipelines
+/// without the plant knowing; `DelayedTask` does it for a single task.
 
 #include <cstddef>
 #include <string>
 #include <vector>
 
+#include "wirefit/sim/behaviours.hpp"
 #include "wirefit/sim/task.hpp"
 
 namespace wirefit::sim {
@@ -33,44 +34,48 @@ struct Delays {
   }
 };
 
-/// A task seen through the delays. Sensing: everything the plant reports for
-/// a step (observation, validity, reward, irrelevant and terminal flags) is
-/// delivered `sensing` steps later, in order; the first `sensing` steps after
-/// a (re)start deliver the starting observation marked invalid, so nothing is
-/// learned from them (§5.1). When the plant terminates it is not stepped
-/// again; the robot learns of the end `sensing` steps later, and the
+/// A plant seen through the delays. Sensing: everything the plant reports
+/// for a step (each behaviour's observation, validity, reward, irrelevant
+/// and terminal flags) is delivered `sensing` steps later, in order; the
+/// first `sensing` steps after a (re)start deliver the starting observations
+/// marked invalid, so nothing is learned from them (§5.1). When the plant
+/// terminates (every behaviour reports terminal on one step) it is not
+/// stepped again; the robot learns of the end `sensing` steps later, and the
 /// commands given meanwhile go nowhere. Actuation: the plant receives the
 /// command given `actuation` steps before, and rest (all zeros) while the
-/// pipeline fills. With both delays 0 the task is the plant, exactly.
-/// The state is the delivered observation, then (by default) the pending
-/// commands: rest (zeros) after a (re)start.
+/// pipeline fills. With both delays 0 the plant is unchanged, exactly. Each
+/// behaviour's state is its delivered observation, then (by default) the
+/// pending commands, which the behaviours share: rest (zeros) after a
+/// (re)start.
 ///
 /// Safety vetoes (§5.4) are the plant's and judge the command when it is
 /// given. Not copyable; holds a reference to the plant, which must outlive it.
-class DelayedTask final : public Task {
+class DelayedPlant final : public BehaviourPlant {
  public:
   /// Throws std::invalid_argument when `delays` is unusable.
-  DelayedTask(Task& plant, Delays delays);
-  DelayedTask(const DelayedTask&) = delete;
-  DelayedTask& operator=(const DelayedTask&) = delete;
+  DelayedPlant(BehaviourPlant& plant, Delays delays);
+  DelayedPlant(const DelayedPlant&) = delete;
+  DelayedPlant& operator=(const DelayedPlant&) = delete;
 
   std::string_view name() const noexcept override { return plant_.name(); }
+  int behaviour_count() const noexcept override { return plant_.behaviour_count(); }
+  std::string_view behaviour_name(int b) const noexcept override { return plant_.behaviour_name(b); }
   /// The plant's, plus `Delays::extra_state`.
-  int state_size() const noexcept override {
-    return plant_.state_size() + delays_.extra_state(plant_.action_size());
+  int state_size(int b) const noexcept override {
+    return plant_.state_size(b) + delays_.extra_state(plant_.action_size());
   }
   int action_size() const noexcept override { return plant_.action_size(); }
   double control_period() const noexcept override { return plant_.control_period(); }
   /// Resets the plant, then `restart()`.
   void reset(std::uint64_t seed) override;
-  std::span<const double> state() const noexcept override;
-  bool state_valid() const noexcept override;
-  StepResult step(std::span<const double> action) override;
+  std::span<const double> state(int b) const noexcept override;
+  bool state_valid(int b) const noexcept override;
+  void step(std::span<const double> action, std::span<StepResult> results) override;
   bool veto(std::span<const double> proposed, std::span<double> actual) override {
     return plant_.veto(proposed, actual);
   }
-  double vetoed_reward(std::span<const double> proposed, const StepResult& executed) const override {
-    return plant_.vetoed_reward(proposed, executed);
+  double vetoed_reward(int b, std::span<const double> proposed, const StepResult& executed) const override {
+    return plant_.vetoed_reward(b, proposed, executed);
   }
 
   /// Empty both pipelines and start sensing the plant as it is now. Call it
@@ -81,28 +86,68 @@ class DelayedTask final : public Task {
   const Delays& delays() const noexcept { return delays_; }
 
  private:
-  struct Sensed {
-    std::vector<double> state;
-    bool valid = false;
-    StepResult result;
+  struct Sensed {  // one reading of every behaviour
+    std::vector<std::vector<double>> states;
+    std::vector<char> valid;
+    std::vector<StepResult> results;
   };
-  void sense_into(Sensed& s, const StepResult& result) const;
-  void compose_state() noexcept;
+  void sense_into(Sensed& s) const;
+  void compose_states() noexcept;
 
-  Task& plant_;
+  BehaviourPlant& plant_;
   Delays delays_;
+  std::size_t behaviours_;
   // Ring buffers, allocated once: `in_flight_` holds up to sensing + 1
-  // entries (oldest at in_head_), `commands_` exactly `actuation` commands.
+  // readings (oldest at in_head_), `commands_` exactly `actuation` commands,
+  // `history_` the last sensing + actuation commands (oldest at history_head_).
   std::vector<Sensed> in_flight_;
   std::size_t in_head_ = 0, in_count_ = 0;
   Sensed current_;
+  std::vector<StepResult> stepped_;
   std::vector<double> commands_;
   std::size_t command_head_ = 0;
   std::vector<double> applied_;
-  std::vector<double> history_;  // the last sensing + actuation commands, a ring (oldest at history_head_)
+  std::vector<double> history_;
   std::size_t history_head_ = 0;
-  std::vector<double> state_;    // current_.state then the pending commands
+  std::vector<std::vector<double>> states_;  // each behaviour's observation, then the pending commands
   bool finished_ = false, plant_stepped_ = false;
+};
+
+/// One task through the delays: a `DelayedPlant` over the task as a plant
+/// with one behaviour, seen as a task again.
+class DelayedTask final : public Task {
+ public:
+  /// Throws std::invalid_argument when `delays` is unusable.
+  DelayedTask(Task& plant, Delays delays) : single_(plant), delayed_(single_, delays) {}
+  DelayedTask(const DelayedTask&) = delete;
+  DelayedTask& operator=(const DelayedTask&) = delete;
+
+  std::string_view name() const noexcept override { return delayed_.name(); }
+  int state_size() const noexcept override { return delayed_.state_size(0); }
+  int action_size() const noexcept override { return delayed_.action_size(); }
+  double control_period() const noexcept override { return delayed_.control_period(); }
+  void reset(std::uint64_t seed) override { delayed_.reset(seed); }
+  std::span<const double> state() const noexcept override { return delayed_.state(0); }
+  bool state_valid() const noexcept override { return delayed_.state_valid(0); }
+  StepResult step(std::span<const double> action) override {
+    delayed_.step(action, std::span<StepResult>(&result_, 1));
+    return result_;
+  }
+  bool veto(std::span<const double> proposed, std::span<double> actual) override {
+    return delayed_.veto(proposed, actual);
+  }
+  double vetoed_reward(std::span<const double> proposed, const StepResult& executed) const override {
+    return delayed_.vetoed_reward(0, proposed, executed);
+  }
+  /// As `DelayedPlant::restart`.
+  void restart() { delayed_.restart(); }
+  bool plant_stepped() const noexcept { return delayed_.plant_stepped(); }
+  const Delays& delays() const noexcept { return delayed_.delays(); }
+
+ private:
+  SingleBehaviour single_;
+  DelayedPlant delayed_;
+  StepResult result_;
 };
 
 }  // namespace wirefit::sim
