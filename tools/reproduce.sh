@@ -2,7 +2,7 @@
 # Reproduce every figure and number in docs/RESULTS.md.
 #   tools/reproduce.sh [--plots-only] [RESULTS_DIR]   (default: results/; figures go to docs/figures/)
 # Needs a release build (cmake --preset release && cmake --build --preset release).
-# About 17 minutes on 2 cores.
+# About 25 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sim=build/release/sim/wirefit-sim
@@ -31,6 +31,10 @@ run boat-passive       boat --runs 20 --passive-steps 4000
 # The hand-coded controller under the learner's 10% exploration for all 40 targets.
 run boat-teacher       boat --runs 20 --passive-steps 8000
 run cartpole           cartpole --runs 10
+# The best cart-pole setting of tools/sweeps.sh: Barto et al.'s +-2.4 m track, gamma 0.95, k 0.3, c 0.1.
+run cartpole-best      cartpole --runs 10 --track-length 4.8 --gamma 0.95 --k 0.3 --smoothing 0.1
+# Its run that balanced (seed 2), for 1,000,000 steps: does it hold?
+run cartpole-held      cartpole --runs 1 --seed 2 --track-length 4.8 --gamma 0.95 --k 0.3 --smoothing 0.1 --step-budget 1000000
 run track1d            track1d --runs 20 --trace
 # Delays and vetoes (framework for the robot plants).
 run track1d-delay-s1        track1d --runs 20 --sensing-delay 1
@@ -67,6 +71,10 @@ kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"
 "$py" tools/plot.py surface "$out/boat-default/run_0.wfs" "$figures/boat_surface.png" --inspect "$inspect" \
   --state 0.5,0.5,0,0,0,0,0 --title "boat, learned action values, target ahead-left (0.5, 0.5)"
 "$py" tools/plot.py attempts "$out/cartpole" "$figures/cartpole_attempts.png"
+"$py" tools/plot.py attempts "$out/cartpole-best" "$figures/cartpole_attempts_best.png" \
+  --title "cart-pole, 4.8 m track, gamma 0.95, k 0.3, c 0.1, 10 runs"
+"$py" tools/plot.py attempts "$out/cartpole-held" "$figures/cartpole_attempts_held.png" \
+  --title "cart-pole, the run that balanced (seed 2), 1,000,000 steps"
 "$py" tools/plot.py trace "$out/track1d" "$figures/track1d_trace.png" --run 0 --steps 500
 "$py" tools/plot.py boxes "$out/track1d" "$figures/track1d_boxes.png" \
   --title "track1d: mean |error| per 200 steps, 20 runs"
@@ -75,7 +83,7 @@ kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"
 import json, sys, statistics as st
 out = sys.argv[1]
 for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phantom-half", "boat-mirror",
-             "boat-passive", "boat-teacher", "cartpole", "track1d", "boat-server",
+             "boat-passive", "boat-teacher", "cartpole", "cartpole-best", "cartpole-held", "track1d", "boat-server",
              "track1d-delay-s1", "track1d-delay-s1-bare", "track1d-delay-a1", "track1d-delay-a1-bare",
              "track1d-delay-s2a1", "track1d-delay-s2a1-bare", "boat-delay-s1", "boat-delay-s1-bare",
              "track1d-veto", "track1d-veto-eq51"]:

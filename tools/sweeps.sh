@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce the parameter sweeps quoted in docs/RESULTS.md (boat and cart-pole).
 #   tools/sweeps.sh [boat|cartpole|all] [RESULTS_DIR]   (default: all, results/sweeps/)
-# Needs a release build. About 10 minutes for the boat, 15 for the cart-pole, on 2 cores.
+# Needs a release build. About 10 minutes for the boat, 30 for the cart-pole, on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sim=build/release/sim/wirefit-sim
@@ -70,6 +70,16 @@ if [ "$which" = cartpole ] || [ "$which" = all ]; then
   sweep cartpole 4 track-4.8-gamma-0.95-k-0.3 --track-length 4.8 --gamma 0.95 --k 0.3
   sweep cartpole 4 track-4.8-gamma-0.95-long --track-length 4.8 --gamma 0.95 --attempts 1000 --step-budget 500000
   sweep cartpole 4 gamma-0.95-long --gamma 0.95 --attempts 1000 --step-budget 500000
+  sweep cartpole 4 track-4.8-gamma-0.95-k-0.3-e-0.02 --track-length 4.8 --gamma 0.95 --k 0.3 --exploration 0.02
+  sweep cartpole 4 track-4.8-gamma-0.95-thinks-400 --track-length 4.8 --gamma 0.95 --thinks 400
+  sweep cartpole 4 track-4.8-gamma-0.97-k-0.3 --track-length 4.8 --gamma 0.97 --k 0.3
+  sweep cartpole 4 track-4.8-gamma-0.95-k-0.3-a-0.4 --track-length 4.8 --gamma 0.95 --k 0.3 --alpha 0.4
+  sweep cartpole 4 gamma-0.95-k-0.3-wires-16 --gamma 0.95 --k 0.3 --wires 16
+  sweep cartpole 4 c-0.1 --smoothing 0.1
+  sweep cartpole 4 gamma-0.95-k-0.3-c-0.1 --gamma 0.95 --k 0.3 --smoothing 0.1
+  sweep cartpole 10 gamma-0.95-k-0.3-c-0.1-10runs --gamma 0.95 --k 0.3 --smoothing 0.1
+  sweep cartpole 4 gamma-0.95-k-0.3-c-0.3 --gamma 0.95 --k 0.3 --smoothing 0.3
+  sweep cartpole 4 track-4.8-gamma-0.95-k-0.3-c-0.1 --track-length 4.8 --gamma 0.95 --k 0.3 --smoothing 0.1
   sweep cartpole 4 raw-reward --no-reward-transform
   sweep cartpole 4 raw-reward-gamma-0.95 --no-reward-transform --gamma 0.95
   sweep cartpole 4 raw-reward-gamma-0.98 --no-reward-transform --gamma 0.98

@@ -2,7 +2,8 @@
 //
 //   wirefit-sim TASK [--seed N] [--runs N] [--agent local|udp://H:P[,…]] [--session ID]
 //               [--realtime] [--out DIR] [--json]
-//               [--k --gamma --alpha --hidden --wires --thinks --smoothing] [task options]
+//               [--k --gamma --alpha --hidden --wires --thinks --smoothing …]
+//               [--sensing-delay N] [--actuation-delay N] [task options]
 //
 // Runs are independent seeds (seed, seed+1, …) spread over the machine's
 // cores. --json prints one summary object as the last line of stdout.
