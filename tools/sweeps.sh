@@ -45,6 +45,10 @@ if [ "$which" = boat ] || [ "$which" = all ]; then
   sweep boat 20 window-100 --divergence-window 100
   sweep boat 20 no-reset --no-divergence-reset
   sweep boat 20 exploration-0.02 --exploration 0.02
+  sweep boat 20 c-0.05 --smoothing 0.05
+  sweep boat 20 c-0.2 --smoothing 0.2
+  sweep boat 20 c-0.5 --smoothing 0.5
+  sweep boat 20 c-0.1-hidden-20 --smoothing 0.1 --hidden 20
 fi
 
 if [ "$which" = cartpole ] || [ "$which" = all ]; then
