@@ -6,11 +6,13 @@ namespace wirefit::sim {
 namespace {
 
 /// Score of the first `count` whole units after the passive phase, given
-/// `steps_per_unit` (0 when units have no fixed length).
+/// `steps_per_unit` (0 when units have no fixed length). Nothing when the
+/// passive phase covers the whole run.
 void add_after_passive(RunResult& run, const SimOptions& options, long steps_per_unit,
                        std::size_t count) {
   if (options.passive_steps <= 0 || steps_per_unit <= 0) return;
   const auto first = static_cast<std::size_t>((options.passive_steps + steps_per_unit - 1) / steps_per_unit);
+  if (first >= run.series.size()) return;
   run.metrics.emplace_back("score_after_passive", mean_of(run.series, first, first + count));
   run.metrics.emplace_back("first_active_unit", static_cast<double>(first + 1));
 }

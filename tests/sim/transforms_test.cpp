@@ -247,5 +247,21 @@ TEST(Suite, PassiveThenActiveBoatLearnsFromTheBaseline) {
   EXPECT_EQ(learner.client().stats().learned, 25u * 200 - 25);
 }
 
+// A passive phase as long as the run leaves nothing to score after it.
+TEST(Suite, NoScoreAfterAPassivePhaseThatCoversTheRun) {
+  SimOptions o;
+  o.boat.targets = 3;
+  o.boat.score_from = 1;
+  o.boat.score_to = 3;
+  o.passive_steps = 3 * 200;
+  const TaskSpec* boat = find_task("boat");
+  auto teacher = boat->baseline();
+  RandomController learner(1);
+  PassiveThenActive c(*teacher, learner, o.passive_steps, 0.0, 1);
+  const RunResult r = boat->run(c, o, 1);
+  for (const auto& [name, value] : r.metrics) EXPECT_NE(name, "score_after_passive") << value;
+  EXPECT_LT(r.score, 0.25);  // the teacher drove every target
+}
+
 }  // namespace
 }  // namespace wirefit::sim
