@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <vector>
 
@@ -259,6 +260,8 @@ TEST(BehaviourLoop, ABehaviourLearnsFromStepsAnotherBehaviourDrove) {
   LearnerController fresh(2, 1, p);  // the same learner meeting B only when it must drive
   const double unprepared = error_while_b_drives(fresh, false);
   EXPECT_LT(learned, unprepared) << "watching A's steps did not help B";
+  std::printf("mean |B - p| while B drives: %.3f after watching, %.3f without, %.3f random\n", learned,
+              unprepared, chance);
 }
 
 }  // namespace
