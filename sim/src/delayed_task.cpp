@@ -31,9 +31,10 @@ DelayedPlant::DelayedPlant(BehaviourPlant& plant, Delays delays)
       behaviours_(static_cast<std::size_t>(plant.behaviour_count())),
       in_flight_(static_cast<std::size_t>(delays.sensing) + 1),
       stepped_(behaviours_),
-      commands_(static_cast<std::size_t>(delays.actuation * plant.action_size()), 0.0),
-      applied_(static_cast<std::size_t>(plant.action_size()), 0.0),
-      history_(static_cast<std::size_t>(delays.extra_state(plant.action_size())), 0.0) {
+      commands_(static_cast<std::size_t>(std::max(delays.actuation * plant.action_size(),
+                                                  delays.extra_state(plant.action_size()))),
+                0.0),
+      applied_(static_cast<std::size_t>(plant.action_size()), 0.0) {
   auto shape = [this](Sensed& s) {
     s.states.resize(behaviours_);
     for (std::size_t b = 0; b < behaviours_; ++b) {
@@ -64,13 +65,16 @@ void DelayedPlant::sense_into(Sensed& s) const {
 }
 
 void DelayedPlant::compose_states() noexcept {
-  // The history ring from its oldest entry on, after each behaviour's observation.
-  const auto split = static_cast<std::ptrdiff_t>(history_head_ * applied_.size());
+  // Each behaviour's observation, then (when they are in the state) the
+  // pending commands: the whole command ring from its oldest entry on.
+  const bool pending = delays_.extra_state(plant_.action_size()) > 0;
+  const auto split = static_cast<std::ptrdiff_t>(command_head_ * applied_.size());
   for (std::size_t b = 0; b < behaviours_; ++b) {
     const auto& observed = current_.states[b];
     auto out = std::copy(observed.begin(), observed.end(), states_[b].begin());
-    out = std::copy(history_.begin() + split, history_.end(), out);
-    std::copy(history_.begin(), history_.begin() + split, out);
+    if (!pending) continue;
+    out = std::copy(commands_.begin() + split, commands_.end(), out);
+    std::copy(commands_.begin(), commands_.begin() + split, out);
   }
 }
 
@@ -79,8 +83,6 @@ void DelayedPlant::restart() {
   plant_stepped_ = false;
   std::fill(commands_.begin(), commands_.end(), 0.0);  // rest while the actuation pipeline fills
   command_head_ = 0;
-  std::fill(history_.begin(), history_.end(), 0.0);
-  history_head_ = 0;
   sense_into(current_);
   std::fill(current_.results.begin(), current_.results.end(), StepResult{});
   in_head_ = 0;
@@ -108,19 +110,19 @@ bool DelayedPlant::state_valid(int b) const noexcept {
 }
 
 void DelayedPlant::step(std::span<const double> action, std::span<StepResult> results) {
-  // Actuation: the plant gets the command given `actuation` steps ago.
+  // Actuation: the plant gets the command given `actuation` steps ago, the
+  // actuation-th most recent in the ring; then this one replaces the oldest.
   std::span<const double> applied = action;
   const std::size_t a = applied_.size();
-  if (delays_.actuation > 0) {
-    double* slot = commands_.data() + command_head_ * a;
-    std::copy_n(slot, a, applied_.begin());
-    std::copy_n(action.begin(), a, slot);
-    command_head_ = (command_head_ + 1) % static_cast<std::size_t>(delays_.actuation);
-    applied = applied_;
-  }
-  if (!history_.empty()) {
-    std::copy_n(action.begin(), a, history_.begin() + static_cast<std::ptrdiff_t>(history_head_ * a));
-    history_head_ = (history_head_ + 1) % (history_.size() / a);
+  if (!commands_.empty()) {
+    const std::size_t slots = commands_.size() / a, m = static_cast<std::size_t>(delays_.actuation);
+    if (m > 0) {
+      std::copy_n(commands_.begin() + static_cast<std::ptrdiff_t>(((command_head_ + slots - m) % slots) * a), a,
+                  applied_.begin());
+      applied = applied_;
+    }
+    std::copy_n(action.begin(), a, commands_.begin() + static_cast<std::ptrdiff_t>(command_head_ * a));
+    command_head_ = (command_head_ + 1) % slots;
   }
   plant_stepped_ = !finished_;
   if (plant_stepped_) {

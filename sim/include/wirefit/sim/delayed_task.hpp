@@ -98,8 +98,9 @@ class DelayedPlant final : public BehaviourPlant {
   Delays delays_;
   std::size_t behaviours_;
   // Ring buffers, allocated once: `in_flight_` holds up to sensing + 1
-  // readings (oldest at in_head_), `commands_` exactly `actuation` commands,
-  // `history_` the last sensing + actuation commands (oldest at history_head_).
+  // readings (oldest at in_head_); `commands_` the last commands given
+  // (oldest at command_head_): `actuation` of them, or sensing + actuation
+  // when the pending ones go into the state.
   std::vector<Sensed> in_flight_;
   std::size_t in_head_ = 0, in_count_ = 0;
   Sensed current_;
@@ -107,8 +108,6 @@ class DelayedPlant final : public BehaviourPlant {
   std::vector<double> commands_;
   std::size_t command_head_ = 0;
   std::vector<double> applied_;
-  std::vector<double> history_;
-  std::size_t history_head_ = 0;
   std::vector<std::vector<double>> states_;  // each behaviour's observation, then the pending commands
   bool finished_ = false, plant_stepped_ = false;
 };
