@@ -33,7 +33,7 @@ BehaviourLoop::BehaviourLoop(BehaviourPlant& plant, std::vector<Controller*> con
     if (controllers_[static_cast<std::size_t>(b)] == nullptr) {
       throw std::invalid_argument("behaviour " + std::to_string(b) + " has no controller");
     }
-    views_.push_back(std::make_unique<BehaviourView>(plant_, b));
+    views_.emplace_back(plant_, b);
     states_.emplace_back(static_cast<std::size_t>(plant_.state_size(b)));
   }
   const auto count = static_cast<std::size_t>(n);
@@ -61,7 +61,7 @@ int BehaviourLoop::step() {
     states_[b].assign(s.begin(), s.end());
     valid_[b] = plant_.state_valid(static_cast<int>(b)) ? 1 : 0;
   }
-  controllers_[d]->act(*views_[d], action_);
+  controllers_[d]->act(views_[d], action_);
   // §5.4: the plant's safety system may refuse the proposed action.
   actual_ = action_;
   const bool vetoed = plant_.veto(action_, actual_);

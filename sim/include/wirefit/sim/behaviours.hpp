@@ -13,7 +13,6 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
-#include <memory>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -138,7 +137,7 @@ class BehaviourLoop {
  private:
   BehaviourPlant& plant_;
   std::vector<Controller*> controllers_;
-  std::vector<std::unique_ptr<BehaviourView>> views_;
+  std::vector<BehaviourView> views_;
   Arbiter arbiter_;
   bool realtime_;
   std::chrono::steady_clock::duration period_;
