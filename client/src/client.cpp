@@ -90,6 +90,7 @@ class LocalBackend final : public Client::Backend {
     s.rejected = c.rejected;
     s.queue_dropped = c.queue_dropped;
     s.stored = c.stored;
+    s.replay_overwritten = c.replay_overwritten;
     s.replays = c.replays;
     s.divergence_resets = c.divergence_resets;
     s.snapshots_applied = c.swapped_in;

@@ -86,6 +86,7 @@ void ThreadedLearner::drain_queue() {
       }
     }
   }
+  overwritten_.store(learner_->replay().overwritten(), std::memory_order_relaxed);
 }
 
 void ThreadedLearner::think_loop() {
@@ -163,6 +164,7 @@ Status ThreadedLearner::preload(const ExperienceView& experience) {
   std::lock_guard lock(learner_mutex_);
   const Status s = learner_->learn(experience);
   if (s == Status::ok) stored_.fetch_add(1, std::memory_order_relaxed);
+  overwritten_.store(learner_->replay().overwritten(), std::memory_order_relaxed);
   return s;
 }
 
@@ -180,6 +182,7 @@ ThreadedCounters ThreadedLearner::counters() const noexcept {
   }
   c.queue_dropped = queue_.dropped();
   c.stored = stored_.load(std::memory_order_relaxed);
+  c.replay_overwritten = overwritten_.load(std::memory_order_relaxed);
   c.replays = replays_.load(std::memory_order_relaxed);
   c.published = mailbox_.published();
   c.swapped_in = mailbox_.taken();

@@ -63,7 +63,7 @@ struct Session {
   // Counters, readable from any thread.
   std::atomic<std::uint64_t> accepted{0};       // experiences that passed the checks
   std::array<std::atomic<std::uint64_t>, status_count> rejected{};
-  std::atomic<std::uint64_t> stored{0}, replays{0}, resets{0}, published{0}, persisted{0}, restored{0},
+  std::atomic<std::uint64_t> stored{0}, overwritten{0}, replays{0}, resets{0}, published{0}, persisted{0}, restored{0},
       torn_bytes{0}, restored_snapshot{0}, persisted_snapshot{0}, snapshot_id{0};
   std::atomic<bool> publish_due{false};
 };
@@ -191,6 +191,7 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
   }
   s.accepted.store(s.next_index);
   s.stored.store(s.learner.counters().experiences_stored);
+  s.overwritten.store(s.learner.replay().overwritten());
   s.replays.store(s.learner.counters().replays);
   s.resets.store(s.learner.counters().divergence_resets);
   s.snapshot_id.store(s.last_snapshot_id);
@@ -402,6 +403,7 @@ bool Core::think_once(Session& s) {
   if (batch > 0 && s.learner.think(batch) > 0) worked = true;
   const LearnerCounters& c = s.learner.counters();
   s.stored.store(c.experiences_stored, std::memory_order_relaxed);
+  s.overwritten.store(s.learner.replay().overwritten(), std::memory_order_relaxed);
   s.replays.store(c.replays, std::memory_order_relaxed);
   if (budgeted && worked && c.replays >= s.budget && !s.publish_due.exchange(true)) {
     delivery_->publish_soon(s.id);  // the budget is met: publish now rather than at the next interval
@@ -424,6 +426,8 @@ void Core::write_metrics(std::ostream& m) const {
   static const Field fields[] = {
       {"wirefit_session_experiences_total", "counter", "experiences accepted", &Session::accepted},
       {"wirefit_session_stored_total", "counter", "experiences stored in the replay buffer", &Session::stored},
+      {"wirefit_session_replay_overwritten_total", "counter",
+       "stored experiences overwritten, oldest first, by a full replay buffer", &Session::overwritten},
       {"wirefit_session_thinks_total", "counter", "experience replays", &Session::replays},
       {"wirefit_session_snapshots_total", "counter", "snapshots published", &Session::published},
       {"wirefit_session_divergence_resets_total", "counter", "weight resets after divergence", &Session::resets},
@@ -463,6 +467,7 @@ nlohmann::json Core::status() const {
                         {"hidden", s.hello.parameters.hidden}, {"wires", s.hello.parameters.wires},
                         {"parameter_digest", s.hello.parameter_digest},
                         {"experiences", s.accepted.load()}, {"stored", s.stored.load()},
+                        {"replay_overwritten", s.overwritten.load()},
                         {"thinks", s.replays.load()}, {"snapshot_id", s.snapshot_id.load()},
                         {"snapshots", s.published.load()}, {"divergence_resets", s.resets.load()},
                         {"queue_dropped", s.queue.dropped()}, {"rejected", rejected},

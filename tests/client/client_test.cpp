@@ -232,6 +232,7 @@ TEST(Server, AFloodIsBoundedAndEveryExperienceIsAccountedFor) {
   ClientOptions o = options(3, 1);
   o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
   o.queue_capacity = 1024;
+  o.parameters.replay_capacity = 16;
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
   const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
@@ -246,8 +247,12 @@ TEST(Server, AFloodIsBoundedAndEveryExperienceIsAccountedFor) {
     stored = session_field(server, "stored");
     dropped = session_field(server, "queue_dropped");
   } while (stored + dropped != accepted && std::chrono::steady_clock::now() < until);
+  // The session's replay buffer keeps 16; the rest were overwritten, and counted.
+  const std::uint64_t overwritten = session_field(server, "replay_overwritten");
   const ClientStats c = client.stats();
   server.stop();
+  EXPECT_GT(stored, 16u);
+  EXPECT_EQ(overwritten, stored - 16u);
   EXPECT_EQ(c.learned, static_cast<std::uint64_t>(kFlood));
   EXPECT_EQ(c.experiences_sent + c.queue_dropped, c.learned);  // the client's account
   EXPECT_LE(accepted, c.experiences_sent);

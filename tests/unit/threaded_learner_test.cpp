@@ -89,6 +89,25 @@ TEST(ThreadedLearner, ZeroThinksPerExperienceNeverThinks) {
   EXPECT_EQ(l.counters().published, 0u);
 }
 
+// A full replay buffer overwrites its oldest experiences and says how many.
+TEST(ThreadedLearner, FullReplayBufferCountsOverwrittenExperiences) {
+  ThreadedOptions o;
+  o.thinks_per_experience = 1;
+  o.low_priority = false;
+  LearnerParameters p;
+  p.replay_capacity = 4;
+  ThreadedLearner l(2, 1, p, o);
+  l.start();
+  const std::vector<double> s = {0.1, -0.1}, a = {0.3};
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_EQ(l.learn({s, a, s, -0.1}), Status::ok);
+    ASSERT_TRUE(l.wait_until_thought());
+  }
+  l.stop();
+  EXPECT_EQ(l.counters().stored, 10u);
+  EXPECT_EQ(l.counters().replay_overwritten, 6u);
+}
+
 // A producer far faster than the think thread fills the queue: the oldest are
 // dropped and every experience is accounted for.
 TEST(ThreadedLearner, FullQueueDropsOldestAndCounts) {

@@ -111,6 +111,7 @@ struct ClientStats {
   int followed_server = -1;                ///< index in ClientOptions::servers of the server followed (-1: none yet)
   // The learner's counts (remote: as of the applied snapshot).
   std::uint64_t stored = 0;             ///< experiences in the learner's replay history
+  std::uint64_t replay_overwritten = 0; ///< local: stored experiences overwritten, oldest first, by a full replay buffer (a server reports its own)
   std::uint64_t replays = 0;
   std::uint64_t divergence_resets = 0;
 };

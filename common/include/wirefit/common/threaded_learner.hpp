@@ -65,6 +65,7 @@ struct ThreadedCounters {
   std::array<std::uint64_t, status_count> rejected{};
   std::uint64_t queue_dropped = 0;     ///< dropped because the queue was full
   std::uint64_t stored = 0;            ///< in the replay buffer (think side)
+  std::uint64_t replay_overwritten = 0;  ///< oldest overwritten because the replay buffer was full
   std::uint64_t replays = 0;
   std::uint64_t published = 0;         ///< weight sets published by the think thread
   std::uint64_t swapped_in = 0;        ///< weight sets taken by the act thread
@@ -142,6 +143,7 @@ class ThreadedLearner final : public ExperienceSink {
   std::atomic<std::uint64_t> budget_{0};     // replays allowed so far
   std::atomic<std::uint64_t> replays_{0};
   std::atomic<std::uint64_t> stored_{0};
+  std::atomic<std::uint64_t> overwritten_{0};
   std::atomic<std::uint64_t> published_{0};
   std::atomic<std::uint64_t> acts_{0};
   std::atomic<std::uint64_t> learned_{0};
