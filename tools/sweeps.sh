@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce the parameter sweeps quoted in docs/RESULTS.md (boat and cart-pole).
 #   tools/sweeps.sh [boat|cartpole|all] [RESULTS_DIR]   (default: all, results/sweeps/)
-# Needs a release build. About 10 minutes for the boat, 30 for the cart-pole, on 2 cores.
+# Needs a release build. About 20 minutes for the boat, 30 for the cart-pole, on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sim=build/release/sim/wirefit-sim
@@ -19,7 +19,10 @@ import json, sys
 d = json.load(open(sys.argv[1]))
 runs = d["run_details"]
 if d["task"] == "boat":
-    detail = f"runs <= 0.5: {sum(s <= 0.5 for s in d['scores'])}/{len(runs)}"
+    every = sorted(x for r in runs for x in r["series"])  # every (run, target) score, as §4.4's boxes
+    middle = (every[(len(every) - 1) // 2] + every[len(every) // 2]) / 2
+    detail = (f"runs <= 0.5: {sum(s <= 0.5 for s in d['scores'])}/{len(runs)}"
+              f"  all targets' median {middle:.3f}")
 else:
     longest = [int(max(r["series"])) for r in runs]
     balanced = sum(r["metrics"]["balanced_attempts"] > 0 for r in runs)
@@ -49,6 +52,19 @@ if [ "$which" = boat ] || [ "$which" = all ]; then
   sweep boat 20 c-0.2 --smoothing 0.2
   sweep boat 20 c-0.5 --smoothing 0.5
   sweep boat 20 c-0.1-hidden-20 --smoothing 0.1 --hidden 20
+  sweep boat 20 derivatives-top --derivatives finite-difference-top
+  sweep boat 20 derivatives-all --derivatives finite-difference
+  for capacity in 200 400 600 800 1000 1200 1500 2000 4000; do
+    sweep boat 20 "replay-$capacity" --replay-capacity "$capacity"
+  done
+  # 40 seeds: is a setting's gain more than the luck of 20 seeds?
+  sweep boat 40 defaults-40
+  for capacity in 600 800 1000; do
+    sweep boat 40 "replay-$capacity-40" --replay-capacity "$capacity"
+  done
+  sweep boat 40 replay-1000-c-0.1-40 --replay-capacity 1000 --smoothing 0.1
+  sweep boat 40 replay-800-init-0.25-40 --replay-capacity 800 --init-scale 0.25
+  sweep boat 40 replay-2000-init-0.25-40 --replay-capacity 2000 --init-scale 0.25
 fi
 
 if [ "$which" = cartpole ] || [ "$which" = all ]; then

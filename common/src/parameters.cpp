@@ -12,6 +12,15 @@ std::string range_message(const char* name, double value, const char* range) {
 
 }  // namespace
 
+const char* derivative_mode_name(DerivativeMode mode) noexcept {
+  switch (mode) {
+    case DerivativeMode::approximate: return "approximate";
+    case DerivativeMode::finite_difference_top: return "finite-difference-top";
+    case DerivativeMode::finite_difference_all: return "finite-difference";
+  }
+  return "unknown";
+}
+
 std::string LearnerParameters::validate() const {
   if (!(advantage_k > 0.0 && advantage_k <= 1.0)) return range_message("k", advantage_k, "(0, 1]");
   if (!(gamma >= 0.0 && gamma < 1.0)) return range_message("gamma", gamma, "[0, 1)");

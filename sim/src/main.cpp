@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -79,7 +80,8 @@ nlohmann::json counters_json(const ClientStats& c) {
     if (c.rejected[i] != 0) rejected[std::string(to_string(static_cast<Status>(i)))] = c.rejected[i];
   }
   return {{"acts", c.acts}, {"learned", c.learned}, {"rejected", rejected}, {"vetoes", c.vetoes},
-          {"queue_dropped", c.queue_dropped}, {"stored", c.stored}, {"replays", c.replays},
+          {"queue_dropped", c.queue_dropped}, {"stored", c.stored},
+          {"replay_overwritten", c.replay_overwritten}, {"replays", c.replays},
           {"divergence_resets", c.divergence_resets}, {"remote", c.remote},
           {"experiences_sent", c.experiences_sent}, {"snapshots_applied", c.snapshots_applied},
           {"snapshots_refused", c.snapshots_refused}, {"weight_wait_timeouts", c.weight_wait_timeouts}};
@@ -130,6 +132,19 @@ int main(int argc, char** argv) {
   bool raw_reward = false;
   app.add_flag("--no-reward-transform", raw_reward,
                "learn from the raw reward instead of (1 - gamma) tanh(reward) (Eq 3.6)");
+  std::map<std::string, DerivativeMode> derivative_modes;
+  for (auto m : {DerivativeMode::approximate, DerivativeMode::finite_difference_top,
+                 DerivativeMode::finite_difference_all}) {
+    derivative_modes.emplace(derivative_mode_name(m), m);
+  }
+  std::string derivatives = derivative_mode_name(p.derivatives);
+  app.add_option("--derivatives", derivatives,
+                 "wire-fitter derivatives (4.4.8): approximate (Eq 3.4, 3.5), finite-difference-top "
+                 "(central differences for the top wire), finite-difference (for every wire)")
+      ->check(CLI::IsMember(derivative_modes))->capture_default_str();
+  app.add_option("--replay-capacity", p.replay_capacity,
+                 "experiences the replay buffer keeps; the oldest are overwritten")
+      ->check(CLI::Range(1U, 100000000U))->capture_default_str();
   app.add_option("--init-scale", p.init_scale, "initial weights uniform in +-scale/sqrt(fan-in)")
       ->capture_default_str();
   app.add_option("--phantom", o.phantom,
@@ -200,6 +215,7 @@ int main(int argc, char** argv) {
   p.exploration.probability = exploration;
   if (no_divergence) p.divergence.enabled = false;
   if (raw_reward) p.reward_transform = false;
+  p.derivatives = derivative_modes.at(derivatives);
   if (no_pending) o.delays.pending_commands_in_state = false;
   o.boat.score_to = o.boat.targets;
   o.boat.score_from = std::max(1, o.boat.targets - 4);
@@ -317,6 +333,9 @@ int main(int argc, char** argv) {
       {"parameters", {{"k", p.advantage_k}, {"gamma", p.gamma}, {"alpha", p.alpha},
                       {"hidden", p.hidden}, {"wires", p.wires}, {"thinks", p.thinks},
                       {"smoothing", p.smoothing}, {"exploration", exploration},
+                      {"derivatives", derivative_mode_name(p.derivatives)},
+                      {"replay_capacity", p.replay_capacity}, {"init_scale", p.init_scale},
+                      {"divergence_reset", p.divergence.enabled},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
                       {"passive_steps", o.passive_steps},
                       {"reward_transform", p.reward_transform},

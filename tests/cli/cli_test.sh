@@ -39,6 +39,17 @@ for run in doc["run_details"]:
     assert run["baseline"]["score"] < run["random"]["score"], run
 PY
 "$sim" boat --runs 1 --targets 2 --steps-per-target 20 --thinks 5 --no-reward-transform --json >"$dir/raw.json"
+# The derivative method (§4.4.8) and a small replay buffer, whose overwritten experiences are counted.
+"$sim" boat --runs 1 --targets 3 --steps-per-target 20 --thinks 5 --derivatives finite-difference-top \
+  --replay-capacity 25 --json >"$dir/small.json"
+python3 - "$dir/small.json" <<'PY'
+import json, sys
+d = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+p = d["parameters"]
+assert p["derivatives"] == "finite-difference-top" and p["replay_capacity"] == 25, p
+learner = d["run_details"][0]["learner"]
+assert learner["stored"] == 57 and learner["replay_overwritten"] == 57 - 25, learner  # 60 steps, 3 new targets
+PY
 # Delays and a vetoing safety system (§5.4) are counted in the summary.
 "$sim" track1d --runs 1 --steps 300 --thinks 5 --limit 0.3 --sensing-delay 1 --actuation-delay 1 --json >"$dir/veto.json"
 python3 - "$dir/veto.json" <<'PY'
@@ -135,6 +146,8 @@ expect_code 2 "$sim" boat --sensing-delay -1
 expect_code 2 "$sim" boat --actuation-delay 1001
 expect_code 2 "$sim" track1d --limit -0.5
 expect_code 2 "$sim" boat --runs 0                       # CLI11's range checks exit 2 as well
+expect_code 2 "$sim" boat --replay-capacity 0
+expect_code 2 "$sim" boat --derivatives exact
 expect_code 2 "$sim" boat --no-such-option
 expect_code 0 "$sim" --help
 expect_code 1 "$inspect" info                            # missing snapshot argument

@@ -16,6 +16,10 @@ enum class DerivativeMode : std::uint8_t {
   finite_difference_all = 2,    ///< central differences for every wire
 };
 
+/// Stable name of a derivative mode, as command lines and JSON spell it:
+/// "approximate", "finite-difference-top" or "finite-difference".
+const char* derivative_mode_name(DerivativeMode mode) noexcept;
+
 /// How exploration perturbs the greedy action in `act`.
 enum class ExplorationKind : std::uint8_t {
   none = 0,
