@@ -13,13 +13,31 @@ std::string Delays::validate() const {
     return "actuation delay " + std::to_string(actuation) + " is outside [0, " + std::to_string(kMax) +
            "] steps";
   }
+  for (const SensorDelay& f : faster) {
+    if (f.delay < 0 || f.delay >= sensing) {
+      return "a faster sensor's delay " + std::to_string(f.delay) + " is outside [0, " +
+             std::to_string(sensing) + ") steps (the sensing delay)";
+    }
+    if (f.behaviour < 0 || f.first < 0 || f.count < 1) {
+      return "a faster sensor needs a behaviour >= 0, a first component >= 0 and a count >= 1";
+    }
+  }
   return {};
 }
 
 namespace {
 
-const Delays& checked(const Delays& d) {
+const Delays& checked(const Delays& d, const BehaviourPlant& plant) {
   if (const std::string problem = d.validate(); !problem.empty()) throw std::invalid_argument(problem);
+  for (const SensorDelay& f : d.faster) {
+    if (f.behaviour >= plant.behaviour_count() ||
+        f.first + f.count > plant.state_size(f.behaviour)) {
+      throw std::invalid_argument("a faster sensor's components " + std::to_string(f.first) + ".." +
+                                  std::to_string(f.first + f.count - 1) + " of behaviour " +
+                                  std::to_string(f.behaviour) + " are not in " + std::string(plant.name()) +
+                                  "'s observation");
+    }
+  }
   return d;
 }
 
@@ -27,7 +45,7 @@ const Delays& checked(const Delays& d) {
 
 DelayedPlant::DelayedPlant(BehaviourPlant& plant, Delays delays)
     : plant_(plant),
-      delays_(checked(delays)),
+      delays_(checked(delays, plant)),
       behaviours_(static_cast<std::size_t>(plant.behaviour_count())),
       in_flight_(static_cast<std::size_t>(delays.sensing) + 1),
       stepped_(behaviours_),
@@ -64,6 +82,15 @@ void DelayedPlant::sense_into(Sensed& s) const {
   }
 }
 
+const DelayedPlant::Sensed& DelayedPlant::reading(int age) const noexcept {
+  // in_flight_ holds the in_count_ readings newer than current_, the newest
+  // last. The newest is `idle_steps_` old: a plant that has ended stays as
+  // it was, so every later reading would equal it.
+  const auto a = static_cast<std::size_t>(std::max(0, age - idle_steps_));
+  if (a >= in_count_) return current_;
+  return in_flight_[(in_head_ + in_count_ - 1 - a) % in_flight_.size()];
+}
+
 void DelayedPlant::compose_states() noexcept {
   // Each behaviour's observation, then (when they are in the state) the
   // pending commands: the whole command ring from its oldest entry on.
@@ -72,6 +99,11 @@ void DelayedPlant::compose_states() noexcept {
   for (std::size_t b = 0; b < behaviours_; ++b) {
     const auto& observed = current_.states[b];
     auto out = std::copy(observed.begin(), observed.end(), states_[b].begin());
+    for (const SensorDelay& f : delays_.faster) {
+      if (static_cast<std::size_t>(f.behaviour) != b) continue;
+      const auto& fresh = reading(f.delay).states[b];
+      std::copy_n(fresh.begin() + f.first, f.count, states_[b].begin() + f.first);
+    }
     if (!pending) continue;
     out = std::copy(commands_.begin() + split, commands_.end(), out);
     std::copy(commands_.begin(), commands_.begin() + split, out);
@@ -81,6 +113,7 @@ void DelayedPlant::compose_states() noexcept {
 void DelayedPlant::restart() {
   finished_ = false;
   plant_stepped_ = false;
+  idle_steps_ = 0;
   std::fill(commands_.begin(), commands_.end(), 0.0);  // rest while the actuation pipeline fills
   command_head_ = 0;
   sense_into(current_);
@@ -125,6 +158,7 @@ void DelayedPlant::step(std::span<const double> action, std::span<StepResult> re
     command_head_ = (command_head_ + 1) % slots;
   }
   plant_stepped_ = !finished_;
+  idle_steps_ = plant_stepped_ ? 0 : idle_steps_ + 1;
   if (plant_stepped_) {
     plant_.step(applied, stepped_);
     finished_ = std::all_of(stepped_.begin(), stepped_.end(), [](const StepResult& r) { return r.terminal; });

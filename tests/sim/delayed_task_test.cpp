@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -166,6 +167,34 @@ TEST(DelayedTask, PendingCommandsFollowTheObservationOldestFirst) {
   EXPECT_EQ(plant.applied, (std::vector<double>{0.0, 0.5, 0.7}));
 }
 
+// A camera three steps late beside an encoder one step late (or not late):
+// each component is read at its own sensor's delay; validity, reward and the
+// flags follow the slow sensor.
+TEST(DelayedTask, AFasterSensorsComponentsAreReadAtItsOwnDelay) {
+  for (const int fast : {0, 1}) {
+    RecordingPlant plant;
+    plant.terminal_at = 7;
+    Delays d;
+    d.sensing = 3;
+    d.pending_commands_in_state = false;
+    d.faster = {SensorDelay{0, 1, 1, fast}};
+    DelayedTask task(plant, d);
+    task.reset(1);
+    EXPECT_EQ(task.state()[1], 0.0);  // only the starting observation exists
+    EXPECT_FALSE(task.state_valid());
+    for (int t = 1; t <= 12; ++t) {
+      const StepResult r = task.step(command(0.0));
+      // The plant as each sensor saw it; after its end (step 7) it stays as it was.
+      const int slow = std::clamp(t - 3, 0, 7), quick = std::clamp(t - fast, 0, 7);
+      EXPECT_EQ(task.state()[0], slow) << fast << " " << t;
+      EXPECT_EQ(task.state()[1], 10.0 * quick) << fast << " " << t;
+      EXPECT_EQ(task.state_valid(), t >= 3 && slow % 2 == 0) << fast << " " << t;
+      EXPECT_EQ(r.reward, t <= 10 ? slow : 0.0) << fast << " " << t;
+      EXPECT_EQ(r.terminal, t >= 10) << fast << " " << t;  // terminated at 7, sensed at 10
+    }
+  }
+}
+
 TEST(DelayedTask, BadDelaysAreRefusedWithTheReason) {
   RecordingPlant plant;
   Delays d;
@@ -176,6 +205,24 @@ TEST(DelayedTask, BadDelaysAreRefusedWithTheReason) {
   d.actuation = Delays::kMax + 1;
   EXPECT_NE(d.validate().find("actuation delay"), std::string::npos);
   EXPECT_THROW(DelayedTask(plant, d), std::invalid_argument);
+  // A faster sensor must be faster than the sensing delay and within the observation.
+  d.actuation = 0;
+  d.sensing = 2;
+  d.faster = {SensorDelay{0, 0, 1, 2}};
+  EXPECT_NE(d.validate().find("faster sensor's delay 2"), std::string::npos);
+  EXPECT_THROW(DelayedTask(plant, d), std::invalid_argument);
+  d.faster = {SensorDelay{0, 1, 2, 1}};  // components 1..2 of a 2-component observation
+  EXPECT_TRUE(d.validate().empty());
+  try {
+    DelayedTask task(plant, d);
+    ADD_FAILURE() << "components outside the observation were accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("components 1..2 of behaviour 0"), std::string::npos) << e.what();
+  }
+  d.faster = {SensorDelay{1, 0, 1, 1}};  // one behaviour only
+  EXPECT_THROW(DelayedTask(plant, d), std::invalid_argument);
+  d.faster = {SensorDelay{0, 0, 0, 1}};
+  EXPECT_NE(d.validate().find("count >= 1"), std::string::npos);
 }
 
 // A controller that proposes 3 (vetoed) and 1 (allowed) in turn and records

@@ -15,6 +15,16 @@
 
 namespace wirefit::sim {
 
+/// A sensor faster than the rest: components [first, first + count) of
+/// behaviour `behaviour`'s observation are `delay` steps old, fewer than
+/// `Delays::sensing` (joint encoders beside a camera, §7.2).
+struct SensorDelay {
+  int behaviour = 0;
+  int first = 0;
+  int count = 1;
+  int delay = 0;
+};
+
 /// Delays in control periods.
 struct Delays {
   int sensing = 0;    ///< what the robot senses (state, validity, reward, flags) is this many steps old
@@ -25,8 +35,13 @@ struct Delays {
   /// command for the same reason (the previous thrusts, §3.4; the joint
   /// velocity, Fig 7.6).
   bool pending_commands_in_state = true;
+  /// State components read from faster sensors. Validity, reward and the
+  /// flags still arrive `sensing` steps late: they come from the slowest
+  /// sensor (the camera, on the thesis's robots).
+  std::vector<SensorDelay> faster;
   static constexpr int kMax = 1000;
-  /// Empty when usable; otherwise what is wrong.
+  /// Empty when usable; otherwise what is wrong. `faster` is checked against
+  /// the plant's shape where one is given (`DelayedPlant` does).
   std::string validate() const;
   /// State components added for a plant with `action_size` actions.
   int extra_state(int action_size) const noexcept {
@@ -46,7 +61,8 @@ struct Delays {
 /// pipeline fills. With both delays 0 the plant is unchanged, exactly. Each
 /// behaviour's state is its delivered observation, then (by default) the
 /// pending commands, which the behaviours share: rest (zeros) after a
-/// (re)start.
+/// (re)start. Components of a faster sensor (`Delays::faster`) come from the
+/// reading their own delay old (the starting observation until one exists).
 ///
 /// Safety vetoes (§5.4) are the plant's and judge the command when it is
 /// given. Not copyable; holds a reference to the plant, which must outlive it.
@@ -92,6 +108,8 @@ class DelayedPlant final : public BehaviourPlant {
     std::vector<StepResult> results;
   };
   void sense_into(Sensed& s) const;
+  /// The reading `age` steps old: in flight, or the delivered one when none is newer.
+  const Sensed& reading(int age) const noexcept;
   void compose_states() noexcept;
 
   BehaviourPlant& plant_;
@@ -110,6 +128,7 @@ class DelayedPlant final : public BehaviourPlant {
   std::vector<double> applied_;
   std::vector<std::vector<double>> states_;  // each behaviour's observation, then the pending commands
   bool finished_ = false, plant_stepped_ = false;
+  int idle_steps_ = 0;  // steps since the plant last stepped (after its end)
 };
 
 /// One task through the delays: a `DelayedPlant` over the task as a plant
