@@ -30,6 +30,9 @@ run boat-mirror        boat --runs 20 --mirror 0.5
 run boat-passive       boat --runs 20 --passive-steps 4000
 # The hand-coded controller under the learner's 10% exploration for all 40 targets.
 run boat-teacher       boat --runs 20 --passive-steps 8000
+# Gentler hand-coded controllers under the same exploration: what Eq 3.8 pays for gentleness.
+run boat-teacher-l0.2   boat --runs 20 --passive-steps 8000 --baseline-thrust-limit 0.2 --baseline-gain 0.5
+run boat-teacher-l0.1   boat --runs 20 --passive-steps 8000 --baseline-thrust-limit 0.1
 run cartpole           cartpole --runs 10
 # The best cart-pole setting of tools/sweeps.sh: Barto et al.'s +-2.4 m track, gamma 0.95, k 0.3, c 0.1.
 run cartpole-best      cartpole --runs 10 --track-length 4.8 --gamma 0.95 --k 0.3 --smoothing 0.1
@@ -83,7 +86,7 @@ kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"
 import json, sys, statistics as st
 out = sys.argv[1]
 for name in ["boat-default", "boat-q-learning", "boat-phantom-only", "boat-phantom-half", "boat-mirror",
-             "boat-passive", "boat-teacher", "cartpole", "cartpole-best", "cartpole-held", "track1d", "boat-server",
+             "boat-passive", "boat-teacher", "boat-teacher-l0.2", "boat-teacher-l0.1", "cartpole", "cartpole-best", "cartpole-held", "track1d", "boat-server",
              "track1d-delay-s1", "track1d-delay-s1-bare", "track1d-delay-a1", "track1d-delay-a1-bare",
              "track1d-delay-s2a1", "track1d-delay-s2a1-bare", "boat-delay-s1", "boat-delay-s1-bare",
              "track1d-veto", "track1d-veto-eq51"]:

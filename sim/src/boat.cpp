@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <numbers>
 
 namespace wirefit::sim {
@@ -104,12 +105,22 @@ void boat_mirror(MutableExperience& e) noexcept {
   std::swap(e.action[0], e.action[1]);
 }
 
+BoatBaseline::BoatBaseline(double gain, double limit) : gain_(gain), limit_(limit) {
+  if (!(gain > 0.0 && std::isfinite(gain))) {
+    throw std::invalid_argument("the boat baseline's gain must be a finite number above 0");
+  }
+  if (!(limit > 0.0 && limit <= 1.0)) {
+    throw std::invalid_argument("the boat baseline's thrust limit must be in (0, 1]");
+  }
+}
+
 void BoatBaseline::act(const Task& task, std::span<double> action) {
   const auto s = task.state();
   const double bearing = std::atan2(s[1], s[0]);
   const double distance = std::hypot(s[0], s[1]);
-  const double turn = std::clamp(1.5 * bearing - 4.0 * s[4], -0.5, 0.5);
-  const double forward = std::clamp(0.6 * distance * std::cos(bearing) - 2.0 * s[2], -0.5, 0.5);
+  const double turn = std::clamp(gain_ * (1.5 * bearing - 4.0 * s[4]), -limit_, limit_);
+  const double forward =
+      std::clamp(gain_ * (0.6 * distance * std::cos(bearing) - 2.0 * s[2]), -limit_, limit_);
   action[0] = std::clamp(forward + turn, -1.0, 1.0);
   action[1] = std::clamp(forward - turn, -1.0, 1.0);
 }

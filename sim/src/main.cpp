@@ -171,6 +171,12 @@ int main(int argc, char** argv) {
   boat->add_option("--targets", o.boat.targets, "boat: targets per run")->check(CLI::Range(1, 100000));
   boat->add_option("--steps-per-target", o.boat.steps_per_target, "boat: steps per target")
       ->check(CLI::Range(1, 1000000));
+  boat->add_option("--baseline-gain", o.boat.baseline_gain,
+                   "boat: scale of the hand-coded controller's gains (also as --passive-steps teacher)")
+      ->capture_default_str();
+  boat->add_option("--baseline-thrust-limit", o.boat.baseline_limit,
+                   "boat: bound of the hand-coded controller's forward and turning commands, in (0, 1]")
+      ->capture_default_str();
   auto* cart = app.add_option_group("cartpole");
   cart->add_option("--attempts", o.cartpole.attempts, "cartpole: attempts per run")
       ->check(CLI::Range(1, 1000000))->capture_default_str();
@@ -246,7 +252,7 @@ int main(int argc, char** argv) {
                                 spec->action_size(), run_parameters,
                                 spec->transforms(o), run_agent);
       if (veto_executed_only) learner.learn_executed_only();
-      std::unique_ptr<Controller> teacher = spec->baseline();
+      std::unique_ptr<Controller> teacher = spec->baseline(o);
       PassiveThenActive controller(*teacher, learner, o.passive_steps, exploration,
                                    run_parameters.seed ^ 0x5eedULL);
       std::ofstream trace_file;
@@ -297,7 +303,7 @@ int main(int argc, char** argv) {
     const auto& record = records[static_cast<std::size_t>(i)];
     const std::uint64_t run_seed = seed + static_cast<std::uint64_t>(i);
     scores.push_back(record.result.score);
-    std::unique_ptr<Controller> baseline = spec->baseline();
+    std::unique_ptr<Controller> baseline = spec->baseline(o);
     const RunResult baseline_run = spec->run(*baseline, references, run_seed);
     baseline_scores.push_back(baseline_run.score);
     RandomController random(run_seed);
@@ -338,6 +344,8 @@ int main(int argc, char** argv) {
                       {"divergence_reset", p.divergence.enabled},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
                       {"passive_steps", o.passive_steps},
+                      {"boat_baseline_gain", o.boat.baseline_gain},
+                      {"boat_baseline_thrust_limit", o.boat.baseline_limit},
                       {"reward_transform", p.reward_transform},
                       {"sensing_delay", o.delays.sensing}, {"actuation_delay", o.delays.actuation},
                       {"pending_commands_in_state", o.delays.pending_commands_in_state},

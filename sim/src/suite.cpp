@@ -1,6 +1,7 @@
 #include "wirefit/sim/suite.hpp"
 
 #include <array>
+#include <stdexcept>
 
 namespace wirefit::sim {
 namespace {
@@ -38,7 +39,9 @@ class BoatSpec final : public TaskSpec {
   bool lower_is_better() const noexcept override { return true; }
   int units(const SimOptions& o) const noexcept override { return o.boat.targets; }
   std::string unit_name() const override { return "targets"; }
-  std::unique_ptr<Controller> baseline() const override { return std::make_unique<BoatBaseline>(); }
+  std::unique_ptr<Controller> baseline(const SimOptions& o) const override {
+    return std::make_unique<BoatBaseline>(o.boat.baseline_gain, o.boat.baseline_limit);
+  }
   RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
     BoatProtocol p = o.boat;
@@ -62,7 +65,14 @@ class BoatSpec final : public TaskSpec {
   }
 
  protected:
-  std::string check_task(const SimOptions&) const override { return {}; }
+  std::string check_task(const SimOptions& o) const override {
+    try {
+      BoatBaseline(o.boat.baseline_gain, o.boat.baseline_limit);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return {};
+  }
 };
 
 class CartPoleSpec final : public TaskSpec {
@@ -81,7 +91,7 @@ class CartPoleSpec final : public TaskSpec {
   bool lower_is_better() const noexcept override { return false; }
   int units(const SimOptions& o) const noexcept override { return o.cartpole.attempts; }
   std::string unit_name() const override { return "attempts"; }
-  std::unique_ptr<Controller> baseline() const override {
+  std::unique_ptr<Controller> baseline(const SimOptions&) const override {
     return std::make_unique<CartPoleBaseline>();
   }
   RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
@@ -118,7 +128,9 @@ class TrackSpec final : public TaskSpec {
     return (o.track.steps + o.track.block - 1) / o.track.block;
   }
   std::string unit_name() const override { return "blocks"; }
-  std::unique_ptr<Controller> baseline() const override { return std::make_unique<TrackBaseline>(); }
+  std::unique_ptr<Controller> baseline(const SimOptions&) const override {
+    return std::make_unique<TrackBaseline>();
+  }
   RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
     TrackProtocol p = o.track;

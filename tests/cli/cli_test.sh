@@ -47,6 +47,7 @@ import json, sys
 d = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
 p = d["parameters"]
 assert p["derivatives"] == "finite-difference-top" and p["replay_capacity"] == 25, p
+assert p["boat_baseline_gain"] == 1.0 and p["boat_baseline_thrust_limit"] == 0.5, p
 learner = d["run_details"][0]["learner"]
 assert learner["stored"] == 57 and learner["replay_overwritten"] == 57 - 25, learner  # 60 steps, 3 new targets
 PY
@@ -148,6 +149,8 @@ expect_code 2 "$sim" track1d --limit -0.5
 expect_code 2 "$sim" boat --runs 0                       # CLI11's range checks exit 2 as well
 expect_code 2 "$sim" boat --replay-capacity 0
 expect_code 2 "$sim" boat --derivatives exact
+expect_code 2 "$sim" boat --baseline-thrust-limit 0
+expect_code 2 "$sim" boat --baseline-gain -1
 expect_code 2 "$sim" boat --no-such-option
 expect_code 0 "$sim" --help
 expect_code 1 "$inspect" info                            # missing snapshot argument

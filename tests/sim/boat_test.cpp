@@ -4,8 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
+#include <vector>
 
 #include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/controllers.hpp"
@@ -142,6 +145,38 @@ TEST(BoatProtocol, LearnerImprovesOnRandom) {
   EXPECT_LT(l.score, 0.8);
   EXPECT_LT(l.score, 0.5 * r.score);
   EXPECT_EQ(learner.client().stats().rejected[static_cast<int>(Status::irrelevant)], 20u);
+}
+
+// The hand-coded controller's gain scale and thrust limit, by hand on the
+// first state of a run (target one unit off at bearing b, boat at rest):
+// turn = g 1.5 b and forward = g 0.6 cos b, each bounded by the limit.
+TEST(BoatBaseline, GainAndThrustLimitShapeItsCommands) {
+  BoatTask task;
+  task.reset(3);
+  const double bearing = std::atan2(task.state()[1], task.state()[0]);
+  ASSERT_GT(std::abs(bearing), 0.2);  // so that the limit below binds on the turn
+  std::vector<double> action(2);
+  BoatBaseline(0.2, 1.0).act(task, action);
+  EXPECT_DOUBLE_EQ(action[0], 0.2 * 0.6 * std::cos(bearing) + 0.2 * 1.5 * bearing);
+  EXPECT_DOUBLE_EQ(action[1], 0.2 * 0.6 * std::cos(bearing) - 0.2 * 1.5 * bearing);
+  BoatBaseline(1.0, 0.1).act(task, action);
+  const double forward = std::clamp(0.6 * std::cos(bearing), -0.1, 0.1);
+  const double turn = std::copysign(0.1, bearing);
+  EXPECT_DOUBLE_EQ(action[0], forward + turn);
+  EXPECT_DOUBLE_EQ(action[1], forward - turn);
+  EXPECT_THROW(BoatBaseline(0.0, 0.5), std::invalid_argument);
+  EXPECT_THROW(BoatBaseline(1.0, 0.0), std::invalid_argument);
+  EXPECT_THROW(BoatBaseline(1.0, 1.5), std::invalid_argument);
+  EXPECT_THROW(BoatBaseline(NAN, 0.5), std::invalid_argument);
+  // On the protocol a gentler controller spends less thrust and holds station less tightly.
+  BoatProtocol protocol;
+  protocol.targets = 10;
+  protocol.score_from = 1;
+  protocol.score_to = 10;
+  BoatBaseline sharp, gentle(1.0, 0.1);
+  const RunResult a = run_boat_protocol(sharp, protocol, 2), b = run_boat_protocol(gentle, protocol, 2);
+  EXPECT_LT(metric(b, "scored_thrust_energy"), metric(a, "scored_thrust_energy"));
+  EXPECT_GT(b.score, a.score);
 }
 
 }  // namespace

@@ -72,9 +72,17 @@ class BoatTask final : public Task {
 
 /// The hand-coded baseline: turn toward the target with yaw-rate damping,
 /// drive forward in proportion to the along-heading distance with surge damping.
+/// `gain` scales every gain and `limit` bounds the forward and the turning
+/// command (each thruster gets forward ± turn); smaller values make a gentler
+/// controller, for comparing what Eq 3.8 pays for gentleness.
 class BoatBaseline final : public Controller {
  public:
+  /// Throws std::invalid_argument unless gain > 0 and 0 < limit <= 1.
+  explicit BoatBaseline(double gain = 1.0, double limit = 0.5);
   void act(const Task& task, std::span<double> action) override;
+
+ private:
+  double gain_, limit_;
 };
 
 /// Move the target of a boat experience by (dx, dy) in the body frame of its

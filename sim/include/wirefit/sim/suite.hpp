@@ -44,7 +44,8 @@ class TaskSpec {
   /// Progress units (targets, attempts, blocks) of one run, and their name.
   virtual int units(const SimOptions& options) const noexcept = 0;
   virtual std::string unit_name() const = 0;
-  virtual std::unique_ptr<Controller> baseline() const = 0;
+  /// The hand-coded controller, as the options tune it.
+  virtual std::unique_ptr<Controller> baseline(const SimOptions& options) const = 0;
   /// Columns of the per-step trace (trajectory) rows `run` emits.
   virtual std::string trace_columns() const = 0;
   virtual RunResult run(Controller& controller, const SimOptions& options, std::uint64_t seed,
