@@ -43,7 +43,7 @@ const Delays& checked(const Delays& d, const BehaviourPlant& plant) {
 
 }  // namespace
 
-DelayedPlant::DelayedPlant(BehaviourPlant& plant, Delays delays)
+DelayedPlant::DelayedPlant(BehaviourPlant& plant, const Delays& delays)
     : plant_(plant),
       delays_(checked(delays, plant)),
       behaviours_(static_cast<std::size_t>(plant.behaviour_count())),

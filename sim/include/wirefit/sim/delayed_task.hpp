@@ -69,7 +69,7 @@ struct Delays {
 class DelayedPlant final : public BehaviourPlant {
  public:
   /// Throws std::invalid_argument when `delays` is unusable.
-  DelayedPlant(BehaviourPlant& plant, Delays delays);
+  DelayedPlant(BehaviourPlant& plant, const Delays& delays);
   DelayedPlant(const DelayedPlant&) = delete;
   DelayedPlant& operator=(const DelayedPlant&) = delete;
 
@@ -136,7 +136,7 @@ class DelayedPlant final : public BehaviourPlant {
 class DelayedTask final : public Task {
  public:
   /// Throws std::invalid_argument when `delays` is unusable.
-  DelayedTask(Task& plant, Delays delays) : single_(plant), delayed_(single_, delays) {}
+  DelayedTask(Task& plant, const Delays& delays) : single_(plant), delayed_(single_, delays) {}
   DelayedTask(const DelayedTask&) = delete;
   DelayedTask& operator=(const DelayedTask&) = delete;
 
