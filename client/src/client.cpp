@@ -1,6 +1,7 @@
 #include "wirefit/client.hpp"
 
 #include <algorithm>
+#include <array>
 #include <condition_variable>
 #include <mutex>
 #include <random>
@@ -34,6 +35,13 @@ class Client::Backend {
   virtual Status act(std::span<const double> state, std::span<double> action,
                      ActResult* result) noexcept = 0;
   virtual Status learn(const ExperienceView& experience) noexcept = 0;
+  /// Learn checked experiences that belong together (a vetoed step's two).
+  virtual Status learn_all(std::span<const ExperienceView> experiences) noexcept {
+    for (const ExperienceView& e : experiences) {
+      if (const Status s = learn(e); s != Status::ok) return s;
+    }
+    return Status::ok;
+  }
   /// The checks `learn` makes, without learning or counting.
   virtual Status check(const ExperienceView& experience) const noexcept = 0;
   virtual bool wait_for_weights(std::chrono::milliseconds timeout) = 0;
@@ -78,6 +86,9 @@ class LocalBackend final : public Client::Backend {
     return learner_.act(state, action, result);
   }
   Status learn(const ExperienceView& e) noexcept override { return learner_.learn(e); }
+  Status learn_all(std::span<const ExperienceView> experiences) noexcept override {
+    return learner_.learn_all(experiences);  // queued together: the same run gives the same numbers
+  }
   Status check(const ExperienceView& e) const noexcept override {
     return check_experience(e, learner_.state_size(), learner_.action_size(), learner_.actor().limits());
   }
@@ -367,8 +378,8 @@ Status Client::learn_vetoed(const VetoedExperience& v) noexcept {
   // Check both first so that a refusal learns neither (the refused one is counted).
   if (backend_->check(actual) != Status::ok) return learn(actual);
   if (backend_->check(proposed) != Status::ok) return learn(proposed);
-  if (const Status s = learn(actual); s != Status::ok) return s;
-  const Status s = learn(proposed);
+  const std::array<ExperienceView, 2> both{actual, proposed};
+  const Status s = backend_->learn_all(both);
   if (s == Status::ok) vetoes_.fetch_add(1, std::memory_order_relaxed);
   return s;
 }

@@ -19,16 +19,37 @@ ExperienceQueue::ExperienceQueue(int state_size, int action_size, std::size_t ca
   for (std::size_t i = 0; i < capacity_ * stride_; ++i) words_[i].store(0, std::memory_order_relaxed);
 }
 
-void ExperienceQueue::push(const ExperienceView& e) noexcept {
-  const std::uint64_t w = write_.load(std::memory_order_relaxed);
+void ExperienceQueue::make_room(std::uint64_t w, std::size_t count) noexcept {
   std::uint64_t r = read_.load(std::memory_order_acquire);
-  if (w - r >= capacity_) {
-    // Full: drop the oldest. If the consumer took it meanwhile the CAS fails
-    // and there is room anyway.
+  while (w + count - r > capacity_) {
+    // Full: drop the oldest. If the consumer took it meanwhile the CAS fails,
+    // reloads r, and there may be room anyway.
     if (read_.compare_exchange_strong(r, r + 1, std::memory_order_acq_rel)) {
       dropped_.fetch_add(1, std::memory_order_relaxed);
+      ++r;
     }
   }
+}
+
+void ExperienceQueue::push(const ExperienceView& e) noexcept {
+  const std::uint64_t w = write_.load(std::memory_order_relaxed);
+  make_room(w, 1);
+  write_slot(w, e);
+  write_.store(w + 1, std::memory_order_release);
+}
+
+void ExperienceQueue::push_all(std::span<const ExperienceView> batch) noexcept {
+  if (batch.size() > capacity_) {
+    for (const ExperienceView& e : batch) push(e);
+    return;
+  }
+  const std::uint64_t w = write_.load(std::memory_order_relaxed);
+  make_room(w, batch.size());
+  for (std::size_t i = 0; i < batch.size(); ++i) write_slot(w + i, batch[i]);
+  write_.store(w + batch.size(), std::memory_order_release);  // published together
+}
+
+void ExperienceQueue::write_slot(std::uint64_t w, const ExperienceView& e) noexcept {
   std::atomic<std::uint64_t>* slot = &words_[(w % capacity_) * stride_];
   auto put = [&slot](double v) { (slot++)->store(std::bit_cast<std::uint64_t>(v), std::memory_order_relaxed); };
   for (int i = 0; i < state_size_; ++i) put(e.state[i]);
@@ -38,7 +59,6 @@ void ExperienceQueue::push(const ExperienceView& e) noexcept {
   slot->store((e.terminal ? kTerminal : 0) | (e.invalid ? kInvalid : 0) |
                   (e.irrelevant ? kIrrelevant : 0),
               std::memory_order_relaxed);
-  write_.store(w + 1, std::memory_order_release);
 }
 
 bool ExperienceQueue::pop(ExperienceRecord& out) noexcept {

@@ -73,6 +73,19 @@ Status ThreadedLearner::learn(const ExperienceView& experience) noexcept {
   return Status::ok;
 }
 
+Status ThreadedLearner::learn_all(std::span<const ExperienceView> experiences) noexcept {
+  for (const ExperienceView& e : experiences) {
+    const Status s = check_experience(e, state_size_, action_size_, actor_.limits());
+    if (s != Status::ok) {
+      rejected_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
+      return s;
+    }
+  }
+  queue_.push_all(experiences);
+  learned_.fetch_add(experiences.size(), std::memory_order_relaxed);
+  return Status::ok;
+}
+
 void ThreadedLearner::submit(const ExperienceView& experience) noexcept { queue_.push(experience); }
 
 void ThreadedLearner::drain_queue() {

@@ -335,6 +335,13 @@ TEST(Track1dLimit, TheLearnerLearnsBothExperiencesOfEveryVeto) {
   EXPECT_LE(s.vetoes, run.vetoed);  // a veto on an irrelevant step learns nothing
   EXPECT_EQ(s.learned, run.steps - run.irrelevant + s.vetoes);
   EXPECT_EQ(s.rejected[static_cast<int>(Status::irrelevant)], run.irrelevant);
+  // A vetoed step's two experiences reach the think thread together, so the
+  // same seed learns the same, whatever the threads' timing.
+  LearnerController again(TrackTask::kStateSize, 1, p);
+  const RunResult rerun = run_track_protocol(again, protocol, 5);
+  EXPECT_EQ(rerun.score, run.score);
+  EXPECT_EQ(rerun.vetoed, run.vetoed);
+  EXPECT_EQ(again.client().stats().vetoes, s.vetoes);
 }
 
 // The learner copes with a delay when the pending commands are in its state:

@@ -41,6 +41,12 @@ class ExperienceQueue {
   /// caller checks). Wait-free, allocation-free.
   void push(const ExperienceView& experience) noexcept;
 
+  /// Producer: copy in several at once; the consumer sees all of them or
+  /// none (a vetoed step's two experiences, Eq 5.1 and 5.4, arrive together,
+  /// so the think thread's work does not depend on timing). Drops the oldest
+  /// when full; a batch larger than the queue is pushed one by one.
+  void push_all(std::span<const ExperienceView> batch) noexcept;
+
   /// Consumer: move the oldest experience into `out`; false when empty.
   /// Lock-free, allocation-free.
   bool pop(ExperienceRecord& out) noexcept;
@@ -55,6 +61,9 @@ class ExperienceQueue {
   }
 
  private:
+  void make_room(std::uint64_t write, std::size_t count) noexcept;
+  void write_slot(std::uint64_t index, const ExperienceView& experience) noexcept;
+
   int state_size_;
   int action_size_;
   std::size_t stride_;

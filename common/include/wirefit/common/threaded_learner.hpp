@@ -93,6 +93,11 @@ class ThreadedLearner final : public ExperienceSink {
   /// Check and queue an experience. Real-time safe; never waits. Refusals are
   /// counted by reason; a full queue drops its oldest (counted).
   Status learn(const ExperienceView& experience) noexcept;
+  /// Check several experiences and queue all of them together, or, when one
+  /// is refused, none (that one is counted; its status is returned). The
+  /// think thread takes them in one go, so what it learns does not depend on
+  /// timing. Real-time safe.
+  Status learn_all(std::span<const ExperienceView> experiences) noexcept;
   /// Queue an already checked experience for the think thread. Real-time safe.
   void submit(const ExperienceView& experience) noexcept override;
 
