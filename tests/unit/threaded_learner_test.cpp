@@ -26,7 +26,10 @@ TEST(ThreadedLearner, ThinksInTheBackgroundAndPublishesWeights) {
     ASSERT_EQ(l.learn({s, a, n, -0.1}), Status::ok);
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (l.counters().swapped_in == 0 && std::chrono::steady_clock::now() < deadline) {
+  // Until every experience is stored and a weight set thought from them is in use
+  // (the think thread may publish before it has drained the whole queue).
+  while ((l.counters().stored < 50 || l.counters().swapped_in == 0) &&
+         std::chrono::steady_clock::now() < deadline) {
     ASSERT_EQ(l.act(s, a), Status::ok);
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
