@@ -13,6 +13,7 @@ option(WIREFIT_NATIVE "Optimise for this machine's CPU (-march=native); off for 
 option(WIREFIT_BUILD_TESTS "Build the tests" ON)
 option(WIREFIT_BUILD_BENCHMARKS "Build wirefit-bench" ON)
 option(WIREFIT_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(WIREFIT_TSAN "Build with the thread sanitizer" OFF)
 
 include(GNUInstallDirs)
 
@@ -34,6 +35,10 @@ endif()
 if(WIREFIT_SANITIZE)
   target_compile_options(wirefit_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(wirefit_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(WIREFIT_TSAN)
+  target_compile_options(wirefit_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(wirefit_options INTERFACE -fsanitize=thread)
 endif()
 
 # One library per folder: wirefit_<name>, exported as wirefit::<name>, its
