@@ -63,14 +63,7 @@ Status ThreadedLearner::act(std::span<const double> state, std::span<double> act
 }
 
 Status ThreadedLearner::learn(const ExperienceView& experience) noexcept {
-  const Status s = check_experience(experience, state_size_, action_size_, actor_.limits());
-  if (s != Status::ok) {
-    rejected_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
-    return s;
-  }
-  submit(experience);
-  learned_.fetch_add(1, std::memory_order_relaxed);
-  return Status::ok;
+  return learn_all(std::span<const ExperienceView>(&experience, 1));
 }
 
 Status ThreadedLearner::learn_all(std::span<const ExperienceView> experiences) noexcept {

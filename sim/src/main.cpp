@@ -171,10 +171,10 @@ int main(int argc, char** argv) {
   boat->add_option("--targets", o.boat.targets, "boat: targets per run")->check(CLI::Range(1, 100000));
   boat->add_option("--steps-per-target", o.boat.steps_per_target, "boat: steps per target")
       ->check(CLI::Range(1, 1000000));
-  boat->add_option("--baseline-gain", o.boat.baseline_gain,
+  boat->add_option("--baseline-gain", o.boat_baseline_gain,
                    "boat: scale of the hand-coded controller's gains (also as --passive-steps teacher)")
       ->capture_default_str();
-  boat->add_option("--baseline-thrust-limit", o.boat.baseline_limit,
+  boat->add_option("--baseline-thrust-limit", o.boat_baseline_limit,
                    "boat: bound of the hand-coded controller's forward and turning commands, in (0, 1]")
       ->capture_default_str();
   auto* cart = app.add_option_group("cartpole");
@@ -344,8 +344,8 @@ int main(int argc, char** argv) {
                       {"divergence_reset", p.divergence.enabled},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
                       {"passive_steps", o.passive_steps},
-                      {"boat_baseline_gain", o.boat.baseline_gain},
-                      {"boat_baseline_thrust_limit", o.boat.baseline_limit},
+                      {"boat_baseline_gain", o.boat_baseline_gain},
+                      {"boat_baseline_thrust_limit", o.boat_baseline_limit},
                       {"reward_transform", p.reward_transform},
                       {"sensing_delay", o.delays.sensing}, {"actuation_delay", o.delays.actuation},
                       {"pending_commands_in_state", o.delays.pending_commands_in_state},

@@ -40,7 +40,7 @@ class BoatSpec final : public TaskSpec {
   int units(const SimOptions& o) const noexcept override { return o.boat.targets; }
   std::string unit_name() const override { return "targets"; }
   std::unique_ptr<Controller> baseline(const SimOptions& o) const override {
-    return std::make_unique<BoatBaseline>(o.boat.baseline_gain, o.boat.baseline_limit);
+    return std::make_unique<BoatBaseline>(o.boat_baseline_gain, o.boat_baseline_limit);
   }
   RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
@@ -67,7 +67,7 @@ class BoatSpec final : public TaskSpec {
  protected:
   std::string check_task(const SimOptions& o) const override {
     try {
-      BoatBaseline(o.boat.baseline_gain, o.boat.baseline_limit);
+      baseline(o);
     } catch (const std::invalid_argument& e) {
       return e.what();
     }

@@ -232,7 +232,7 @@ TEST(Suite, PassiveThenActiveBoatLearnsFromTheBaseline) {
   LearnerParameters p;
   p.seed = 4;
   LearnerController learner(BoatTask::kStateSize, 2, p);
-  auto teacher = boat->baseline(SimOptions{});
+  auto teacher = boat->baseline(o);
   PassiveThenActive c(*teacher, learner, o.passive_steps, p.exploration.probability, 4);
   const RunResult r = boat->run(c, o, 4);
   double after = -1.0, first_active = 0.0;
@@ -255,7 +255,7 @@ TEST(Suite, NoScoreAfterAPassivePhaseThatCoversTheRun) {
   o.boat.score_to = 3;
   o.passive_steps = 3 * 200;
   const TaskSpec* boat = find_task("boat");
-  auto teacher = boat->baseline(SimOptions{});
+  auto teacher = boat->baseline(o);
   RandomController learner(1);
   PassiveThenActive c(*teacher, learner, o.passive_steps, 0.0, 1);
   const RunResult r = boat->run(c, o, 1);

@@ -21,8 +21,6 @@ struct BoatProtocol {
   int score_to = 40;    ///< last scored target, 1-based
   bool realtime = false;  ///< step at the task's control period instead of as fast as possible
   Delays delays;          ///< sensing and actuation delays; scores use the true distance
-  double baseline_gain = 1.0;   ///< the hand-coded controller's gain scale (BoatBaseline)
-  double baseline_limit = 0.5;  ///< the hand-coded controller's thrust limit (BoatBaseline)
 };
 
 /// Called after every step with the boat's state (for trajectories).

@@ -24,6 +24,8 @@ struct SimOptions {
   CartPoleProtocol cartpole;
   TrackProtocol track;
   double phantom = 0.0;    ///< boat: chance that a replay uses a phantom target (1 = only phantoms)
+  double boat_baseline_gain = 1.0;   ///< boat: the hand-coded controller's gain scale (BoatBaseline)
+  double boat_baseline_limit = 0.5;  ///< boat: the hand-coded controller's thrust limit (BoatBaseline)
   double mirror = 0.0;     ///< chance that a replay is mirrored (tasks with a symmetry)
   long passive_steps = 0;  ///< the baseline drives this many steps while the learner learns (§2.4.2)
   Delays delays;           ///< sensing and actuation delays of every task's plant
