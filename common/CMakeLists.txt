@@ -9,6 +9,7 @@ wirefit_add_library(common
   src/replay_buffer.cpp
   src/sanity.cpp
   src/snapshot.cpp
+  src/think_engine.cpp
   src/threaded_learner.cpp
   src/wire_fitter.cpp
 )

@@ -2,8 +2,6 @@
 
 #include "prometheus.hpp"
 
-#include <pthread.h>
-#include <sched.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -13,26 +11,30 @@
 #include <fstream>
 #include <stdexcept>
 
-#include "wirefit/common/divergence.hpp"
-#include "wirefit/common/experience_queue.hpp"
-#include "wirefit/common/learner.hpp"
+#include "wirefit/common/think_engine.hpp"
 #include "wirefit/common/sanity.hpp"
 #include "wirefit/server/experience_log.hpp"
 
 namespace wirefit::server {
 
-/// One learning session: a learner and its replay buffer, fed by any number of clients.
+/// The think engine of a session: what an in-process learner runs, with the
+/// server's thinking options.
+ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h) {
+  ThinkOptions t;
+  t.think_batch = o.think_batch;
+  t.thinks_per_experience = o.budgeted ? h.parameters.thinks : ThinkOptions::unlimited;
+  return t;
+}
+
+/// One learning session: a think engine (learner, replay buffer, queue,
+/// divergence watch), fed by any number of clients.
 struct Session {
-  Session(std::uint32_t session_id, const proto::Hello& h, std::size_t queue_capacity)
+  Session(std::uint32_t session_id, const proto::Hello& h, const ServerOptions& o)
       : id(session_id),
         hello(h),
         state_size(static_cast<int>(h.state_size)),
         action_size(static_cast<int>(h.action_size)),
-        learner(state_size, action_size, h.parameters),
-        monitor(h.parameters.divergence),
-        queue(state_size, action_size, queue_capacity),
-        scratch(state_size, action_size),
-        greedy(static_cast<std::size_t>(action_size)),
+        engine(state_size, action_size, h.parameters, session_think_options(o, h), o.queue_capacity),
         incoming(state_size, action_size) {
     hello.role = 1;
   }
@@ -41,14 +43,9 @@ struct Session {
   proto::Hello hello;  // as the server answers it
   const int state_size, action_size;
 
-  // Think side: guarded by `mutex`.
+  // Think side: guarded by `mutex` (the engine's producer side by `io_mutex`).
   std::mutex mutex;
-  Learner learner;
-  DivergenceMonitor monitor;
-  ExperienceQueue queue;       // producer: holder of io_mutex; consumer: holder of mutex
-  ExperienceRecord scratch;
-  std::vector<double> greedy;
-  std::uint64_t budget = 0;    // replays allowed (budgeted mode)
+  ThinkEngine engine;
   std::uint64_t replays_at_publish = ~0ULL;
   std::uint64_t resets_at_publish = 0;
 
@@ -60,12 +57,17 @@ struct Session {
   std::uint64_t last_snapshot_id = 0;
   bool warned = false;
 
-  // Counters, readable from any thread.
-  std::atomic<std::uint64_t> accepted{0};       // experiences that passed the checks
-  std::array<std::atomic<std::uint64_t>, status_count> rejected{};
-  std::atomic<std::uint64_t> stored{0}, overwritten{0}, replays{0}, resets{0}, published{0}, persisted{0}, restored{0},
+  // Counters, readable from any thread (the think side's are the engine's).
+  std::atomic<std::uint64_t> accepted{0};       // experiences that passed the ingest checks
+  std::array<std::atomic<std::uint64_t>, status_count> rejected{};  // refused at ingest
+  std::atomic<std::uint64_t> published{0}, persisted{0}, restored{0},
       torn_bytes{0}, restored_snapshot{0}, persisted_snapshot{0}, snapshot_id{0};
   std::atomic<bool> publish_due{false};
+
+  /// Refusals at ingest and by the learner, by Status.
+  std::uint64_t refused(std::size_t reason) const noexcept {
+    return rejected[reason].load() + engine.counters().refused[reason];
+  }
 };
 
 Core::Core(const ServerOptions& o) : options_(o) {
@@ -87,9 +89,9 @@ void Core::start(Delivery& delivery) {
   delivery_ = &delivery;
   for (int t = 0; t < think_threads_; ++t) {
     thinkers_.emplace_back([this, t] { think_loop(t); });
-    // §5.2: thinking runs below ingest so that the transport is never starved.
-    sched_param param{};
-    pthread_setschedparam(thinkers_.back().native_handle(), SCHED_IDLE, &param);
+    // §5.2: idle priority keeps thinking below ingest and everything else on
+    // the machine; normal (the default) suits a dedicated think server.
+    if (options_.think_priority != ThinkPriority::normal) set_think_priority(thinkers_.back(), options_.think_priority);
   }
   if (!options_.data_dir.empty()) {
     persister_ = std::thread([this] {
@@ -150,7 +152,7 @@ void write_hello(const std::string& dir, const proto::Hello& hello) {
 Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
   if (session_count_.load() >= slots_.size()) return nullptr;
   hello.parameters.replay_capacity = std::min(hello.parameters.replay_capacity, options_.max_replay_capacity);
-  auto session = std::make_unique<Session>(id, hello, options_.queue_capacity);
+  auto session = std::make_unique<Session>(id, hello, options_);
   Session& s = *session;
   if (!options_.data_dir.empty()) {
     const std::string dir = session_dir(id);
@@ -161,11 +163,11 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
     LogRestore restore;
     s.log = std::make_unique<ExperienceLog>(
         dir, s.state_size, s.action_size, hello.parameters.replay_capacity, restore,
-        [&s](std::uint64_t, const ExperienceView& e) { s.learner.replay().add(e); });
+        [&s](std::uint64_t, const ExperienceView& e) { s.engine.learner().replay().add(e); });
     s.next_index = restore.next_index;
     if (have_snapshot) {
       snap.experiences = std::max(snap.experiences, restore.next_index);
-      if (s.learner.restore(snap) != SnapshotError::ok) {
+      if (s.engine.learner().restore(snap) != SnapshotError::ok) {
         spdlog::warn("session {}: snapshot in {} is of another shape; starting from fresh weights", id, dir);
       } else {
         s.last_snapshot_id = snap.snapshot_id;
@@ -173,9 +175,9 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
         s.persisted_snapshot.store(snap.snapshot_id);
       }
     } else {
-      Snapshot counts = s.learner.snapshot();
+      Snapshot counts = s.engine.learner().snapshot();
       counts.experiences = restore.next_index;
-      s.learner.restore(counts);
+      s.engine.learner().restore(counts);
     }
     s.restored.store(restore.records);
     s.persisted.store(restore.next_index);
@@ -190,12 +192,8 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
     }
   }
   s.accepted.store(s.next_index);
-  s.stored.store(s.learner.counters().experiences_stored);
-  s.overwritten.store(s.learner.replay().overwritten());
-  s.replays.store(s.learner.counters().replays);
-  s.resets.store(s.learner.counters().divergence_resets);
   s.snapshot_id.store(s.last_snapshot_id);
-  if (options_.budgeted) s.budget = s.learner.counters().replays;
+  s.engine.settle_budget();  // what was thought about before is not owed again
   Session* raw = session.get();
   const std::size_t slot = session_count_.load();
   slots_[slot] = std::move(session);
@@ -288,7 +286,7 @@ proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchVi
       }
       if (s.log) s.log->append(s.next_index, e);
       ++s.next_index;
-      s.queue.push(e);
+      s.engine.submit(e);
       ++accepted;
     }
   }
@@ -310,7 +308,7 @@ void Core::persist(Session& s) {
   Snapshot snap;
   {
     std::lock_guard lock(s.mutex);
-    snap = s.learner.snapshot();
+    snap = s.engine.learner().snapshot();
   }
   snap.snapshot_id = snapshot_id;
   if (save_snapshot(session_dir(s.id) + "/snapshot.bin", snap) != SnapshotError::ok) {
@@ -331,14 +329,15 @@ void Core::publish(std::uint32_t id, Delivery& delivery) {
   bool complete = false;
   {
     std::lock_guard lock(s.mutex);
-    const LearnerCounters& c = s.learner.counters();
+    const LearnerCounters& c = s.engine.learner().counters();
     if (c.replays == s.replays_at_publish && c.divergence_resets == s.resets_at_publish) return;
     s.replays_at_publish = c.replays;
     s.resets_at_publish = c.divergence_resets;
-    snap = s.learner.snapshot();
+    snap = s.engine.learner().snapshot();
+    s.engine.published();
     // Everything ingested so far is stored (and, budgeted, thought about):
     // this snapshot can acknowledge every client's experiences.
-    complete = s.queue.size() == 0 && (!options_.budgeted || c.replays >= s.budget);
+    complete = s.engine.idle();
   }
   std::lock_guard lock(s.io_mutex);
   // PROTOCOL.md §6: ids increase for as long as the data directory lives.
@@ -373,42 +372,13 @@ void Core::think_loop(int thread) {
   }
 }
 
-// One fair share of a session: store what arrived, then one batch of replays.
+// One fair share of a session: one round of its engine.
 bool Core::think_once(Session& s) {
-  bool worked = false;
-  const bool budgeted = options_.budgeted;
-  const auto thinks = static_cast<std::uint64_t>(s.learner.parameters().thinks);
-  while (s.queue.pop(s.scratch)) {
-    worked = true;
-    // §7.6.2 on the server: the value of the greedy action in each state the
-    // clients acted in; a sustained run above the threshold resets the weights.
-    ActResult r;
-    if (s.learner.greedy(s.scratch.state, s.greedy, &r) == Status::ok && s.monitor.observe(r.value)) {
-      s.learner.reset_weights();
-      s.resets.store(s.learner.counters().divergence_resets, std::memory_order_relaxed);
-      spdlog::warn("session {}: divergence detected; weights reset (experiences kept)", s.id);
-    }
-    const Status st = s.learner.learn(s.scratch.view());
-    if (st == Status::ok) {
-      if (budgeted) s.budget += thinks;
-    } else {
-      s.rejected[static_cast<std::size_t>(st)].fetch_add(1, std::memory_order_relaxed);
-    }
-  }
-  int batch = options_.think_batch;
-  if (budgeted) {
-    const std::uint64_t done = s.learner.counters().replays;
-    batch = s.budget > done ? static_cast<int>(std::min<std::uint64_t>(s.budget - done, batch)) : 0;
-  }
-  if (batch > 0 && s.learner.think(batch) > 0) worked = true;
-  const LearnerCounters& c = s.learner.counters();
-  s.stored.store(c.experiences_stored, std::memory_order_relaxed);
-  s.overwritten.store(s.learner.replay().overwritten(), std::memory_order_relaxed);
-  s.replays.store(c.replays, std::memory_order_relaxed);
-  if (budgeted && worked && c.replays >= s.budget && !s.publish_due.exchange(true)) {
+  const ThinkEngine::Round round = s.engine.step();
+  if (options_.budgeted && round.publish_due && s.engine.idle() && !s.publish_due.exchange(true)) {
     delivery_->publish_soon(s.id);  // the budget is met: publish now rather than at the next interval
   }
-  return worked;
+  return round.worked;
 }
 
 // ---- reporting ------------------------------------------------------------------
@@ -425,12 +395,7 @@ void Core::write_metrics(std::ostream& m) const {
   };
   static const Field fields[] = {
       {"wirefit_session_experiences_total", "counter", "experiences accepted", &Session::accepted},
-      {"wirefit_session_stored_total", "counter", "experiences stored in the replay buffer", &Session::stored},
-      {"wirefit_session_replay_overwritten_total", "counter",
-       "stored experiences overwritten, oldest first, by a full replay buffer", &Session::overwritten},
-      {"wirefit_session_thinks_total", "counter", "experience replays", &Session::replays},
       {"wirefit_session_snapshots_total", "counter", "snapshots published", &Session::published},
-      {"wirefit_session_divergence_resets_total", "counter", "weight resets after divergence", &Session::resets},
       {"wirefit_session_persisted_experiences", "gauge", "experiences on disk", &Session::persisted},
   };
   const auto id = [this](std::size_t i) { return slots_[i]->id; };
@@ -438,13 +403,28 @@ void Core::write_metrics(std::ostream& m) const {
     prometheus::per_session(m, f.name, f.type, f.help, n, id,
                             [&](std::size_t i) { return ((*slots_[i]).*f.field).load(); });
   }
-  prometheus::per_session(m, "wirefit_session_queue_dropped_total", "counter",
-                          "experiences dropped from a full queue", n, id,
-                          [this](std::size_t i) { return slots_[i]->queue.dropped(); });
+  struct EngineField {
+    const char* name;
+    const char* help;
+    std::uint64_t ThinkCounters::*field;
+  };
+  static const EngineField engine_fields[] = {
+      {"wirefit_session_stored_total", "experiences stored in the replay buffer", &ThinkCounters::stored},
+      {"wirefit_session_replay_overwritten_total",
+       "stored experiences overwritten, oldest first, by a full replay buffer", &ThinkCounters::replay_overwritten},
+      {"wirefit_session_thinks_total", "experience replays", &ThinkCounters::replays},
+      {"wirefit_session_divergence_resets_total", "weight resets after divergence",
+       &ThinkCounters::divergence_resets},
+      {"wirefit_session_queue_dropped_total", "experiences dropped from a full queue", &ThinkCounters::queue_dropped},
+  };
+  for (const auto& f : engine_fields) {
+    prometheus::per_session(m, f.name, "counter", f.help, n, id,
+                            [&](std::size_t i) { return slots_[i]->engine.counters().*f.field; });
+  }
   prometheus::family(m, "wirefit_session_experiences_rejected_total", "counter", "experiences refused, by reason");
   for (std::size_t i = 0; i < n; ++i) {
     for (int r = 1; r < status_count; ++r) {
-      if (const auto v = slots_[i]->rejected[static_cast<std::size_t>(r)].load()) {
+      if (const auto v = slots_[i]->refused(static_cast<std::size_t>(r))) {
         m << "wirefit_session_experiences_rejected_total{session=\"" << slots_[i]->id << "\",reason=\""
           << to_string(static_cast<Status>(r)) << "\"} " << v << '\n';
       }
@@ -457,20 +437,21 @@ nlohmann::json Core::status() const {
   const std::size_t n = session_count_.load(std::memory_order_acquire);
   for (std::size_t i = 0; i < n; ++i) {
     const Session& s = *slots_[i];
+    const ThinkCounters c = s.engine.counters();
     nlohmann::json rejected = nlohmann::json::object();
     for (int r = 1; r < status_count; ++r) {
-      if (const auto v = s.rejected[static_cast<std::size_t>(r)].load()) {
+      if (const auto v = s.refused(static_cast<std::size_t>(r))) {
         rejected[std::string(to_string(static_cast<Status>(r)))] = v;
       }
     }
     sessions.push_back({{"session", s.id}, {"state_size", s.state_size}, {"action_size", s.action_size},
                         {"hidden", s.hello.parameters.hidden}, {"wires", s.hello.parameters.wires},
                         {"parameter_digest", s.hello.parameter_digest},
-                        {"experiences", s.accepted.load()}, {"stored", s.stored.load()},
-                        {"replay_overwritten", s.overwritten.load()},
-                        {"thinks", s.replays.load()}, {"snapshot_id", s.snapshot_id.load()},
-                        {"snapshots", s.published.load()}, {"divergence_resets", s.resets.load()},
-                        {"queue_dropped", s.queue.dropped()}, {"rejected", rejected},
+                        {"experiences", s.accepted.load()}, {"stored", c.stored},
+                        {"replay_overwritten", c.replay_overwritten},
+                        {"thinks", c.replays}, {"snapshot_id", s.snapshot_id.load()},
+                        {"snapshots", s.published.load()}, {"divergence_resets", c.divergence_resets},
+                        {"queue_dropped", c.queue_dropped}, {"rejected", rejected},
                         {"persisted", s.persisted.load()}, {"restored_experiences", s.restored.load()},
                         {"restored_snapshot_id", s.restored_snapshot.load()},
                         {"persisted_snapshot_id", s.persisted_snapshot.load()},

@@ -9,6 +9,7 @@
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
 #include <boost/asio.hpp>
 #include <csignal>
+#include <map>
 #include <cstdio>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -29,6 +30,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--think-batch", o.think_batch, "replays per session per turn")->capture_default_str();
   app.add_flag("--budgeted", o.budgeted, "think exactly `thinks` replays per experience (simulations)");
+  std::map<std::string, wirefit::ThinkPriority> priorities{{"normal", wirefit::ThinkPriority::normal},
+                                                           {"idle", wirefit::ThinkPriority::idle}};
+  app.add_option("--think-priority", o.think_priority,
+                 "normal (a dedicated think server, lockstep simulations) or idle (think only on cycles "
+                 "nothing else on the machine wants)")
+      ->transform(CLI::CheckedTransformer(priorities, CLI::ignore_case))->default_str("normal");
   int publish_ms = static_cast<int>(o.publish_interval.count());
   int persist_ms = static_cast<int>(o.persist_interval.count());
   int client_timeout_ms = static_cast<int>(o.client_timeout.count());

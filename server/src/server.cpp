@@ -63,9 +63,10 @@ class Server::Impl {
     core_.start(udp_);
     udp_.start();
     if (http_) http_->start();
-    spdlog::info("wirefit-server {:08x} listening on udp port {}{}, {} think thread(s){}", udp_.sender_id(),
-                 udp_.port(), http_ ? ", http port " + std::to_string(http_->port()) : std::string(),
-                 core_.think_threads(), options_.budgeted ? ", budgeted thinking" : "");
+    spdlog::info("wirefit-server {:08x} listening on udp port {}{}, {} think thread(s) at {} priority{}",
+                 udp_.sender_id(), udp_.port(),
+                 http_ ? ", http port " + std::to_string(http_->port()) : std::string(), core_.think_threads(),
+                 think_priority_name(options_.think_priority), options_.budgeted ? ", budgeted thinking" : "");
   }
 
   void stop() {
@@ -95,6 +96,7 @@ class Server::Impl {
     j["uptime_seconds"] = std::chrono::duration<double>(Clock::now() - started_).count();
     j["think_threads"] = core_.think_threads();
     j["budgeted"] = options_.budgeted;
+    j["think_priority"] = think_priority_name(options_.think_priority);
     j["data_dir"] = options_.data_dir;
     j["thinks"] = thinks;
     j["sessions"] = sessions;

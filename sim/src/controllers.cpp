@@ -6,6 +6,15 @@
 #include "wirefit/proto/endpoint.hpp"
 
 namespace wirefit::sim {
+namespace {
+
+// Lockstep: how long a step may wait for the learner's weights before it
+// goes on without them (counted as weight_wait_timeouts). Far above any
+// step's thinking on a loaded machine, so that only a lost datagram or a
+// dead server ends a wait.
+constexpr std::chrono::seconds kLockstepWait{10};
+
+}  // namespace
 
 std::string parse_agent(const std::string& text, Agent& out) {
   out.servers.clear();
@@ -53,7 +62,7 @@ void LearnerController::observe(std::span<const double> state, std::span<const d
                                 bool state_valid) {
   const ExperienceView e{state, action, next_state, result.reward, result.terminal,
                          !state_valid, result.irrelevant};
-  if (client_->learn(e) == Status::ok) client_->wait_for_weights();
+  if (client_->learn(e) == Status::ok) client_->wait_for_weights(kLockstepWait);
 }
 
 void LearnerController::observe_vetoed(std::span<const double> state,
@@ -67,7 +76,7 @@ void LearnerController::observe_vetoed(std::span<const double> state,
   }
   const VetoedExperience v{state,         proposed,        actual, next_state,
                            result.reward, proposed_reward, result.terminal};
-  if (client_->learn_vetoed(v) == Status::ok) client_->wait_for_weights();
+  if (client_->learn_vetoed(v) == Status::ok) client_->wait_for_weights(kLockstepWait);
 }
 
 }  // namespace wirefit::sim

@@ -94,7 +94,7 @@ TEST(Allocation, LearnerActLearnThinkAllocateNothing) {
 
 TEST(Allocation, ThreadedActAndLearnAllocateNothing) {
   ThreadedOptions o;
-  o.low_priority = false;
+  o.priority = ThinkPriority::normal;
   ThreadedLearner l(16, 4, {}, o);
   l.start();
   std::vector<double> s(16, 0.1), n(16, 0.2), a(4);

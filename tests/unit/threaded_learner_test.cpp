@@ -16,7 +16,7 @@ TEST(ThreadedLearner, ThinksInTheBackgroundAndPublishesWeights) {
   LearnerParameters p;
   ThreadedOptions o;
   o.publish_every = 100;
-  o.low_priority = false;
+  o.priority = ThinkPriority::normal;
   ThreadedLearner l(2, 1, p, o);
   l.start();
   const std::vector<double> s = {0.1, -0.1}, n = {0.2, 0.0};
@@ -58,7 +58,7 @@ TEST(ThreadedLearner, RefusalsAreCountedOnTheActSide) {
 TEST(ThreadedLearner, BudgetedThinkingMatchesThinksPerExperience) {
   ThreadedOptions o;
   o.thinks_per_experience = 30;
-  o.low_priority = false;
+  o.priority = ThinkPriority::normal;
   ThreadedLearner l(2, 1, {}, o);
   l.start();
   const std::vector<double> s = {0.1, -0.1}, a = {0.3};
@@ -77,7 +77,7 @@ TEST(ThreadedLearner, ZeroThinksPerExperienceNeverThinks) {
   ThreadedOptions o;
   o.thinks_per_experience = 0;
   o.publish_every = 0;  // taken as 1
-  o.low_priority = false;
+  o.priority = ThinkPriority::normal;
   ThreadedLearner l(2, 1, {}, o);
   l.start();
   const std::vector<double> s = {0.1, -0.1}, a = {0.3};
@@ -96,7 +96,7 @@ TEST(ThreadedLearner, ZeroThinksPerExperienceNeverThinks) {
 TEST(ThreadedLearner, FullReplayBufferCountsOverwrittenExperiences) {
   ThreadedOptions o;
   o.thinks_per_experience = 1;
-  o.low_priority = false;
+  o.priority = ThinkPriority::normal;
   LearnerParameters p;
   p.replay_capacity = 4;
   ThreadedLearner l(2, 1, p, o);
@@ -127,7 +127,7 @@ TEST(ThreadedLearner, FullQueueDropsOldestAndCounts) {
 // straight into the buffer and are learned from before the learner acts.
 TEST(ThreadedLearner, PreloadedExperiencesAreLearnedFrom) {
   ThreadedOptions o;
-  o.low_priority = false;
+  o.priority = ThinkPriority::normal;
   ThreadedLearner l(2, 1, {}, o);
   const std::vector<double> s = {0.1, -0.1}, a = {0.3}, bad = {std::nan(""), 0.0};
   for (int i = 0; i < 20; ++i) ASSERT_EQ(l.preload({s, a, s, -0.1}), Status::ok);

@@ -22,6 +22,7 @@
 #include "wirefit/common/actor.hpp"
 #include "wirefit/common/experience_queue.hpp"
 #include "wirefit/common/learner.hpp"
+#include "wirefit/common/think_engine.hpp"
 #include "wirefit/common/weight_mailbox.hpp"
 
 namespace wirefit {
@@ -35,20 +36,14 @@ class ExperienceSink {
   virtual void submit(const ExperienceView& experience) noexcept = 0;
 };
 
-/// Options of the think thread.
-struct ThreadedOptions {
+/// Options of the think thread: how its engine thinks (ThinkOptions), plus
+/// the queue and the thread's priority.
+struct ThreadedOptions : ThinkOptions {
+  static constexpr int unlimited_thinks = unlimited;
   std::size_t queue_capacity = 4096;   ///< experiences waiting for the think thread
-  int think_batch = 20;                ///< replays between checks of the queue
-  int publish_every = 200;             ///< replays between weight publications (at least 1)
-  /// Replays allowed per stored experience; `unlimited_thinks` (the
-  /// default) thinks as fast as the thread runs, 0 never thinks. The
-  /// simulator sets it to `thinks` so that results match the thesis's fixed
-  /// thinks per action.
-  int thinks_per_experience = unlimited_thinks;
-  static constexpr int unlimited_thinks = -1;
-  /// True when thinking is limited to a budget per stored experience.
-  bool budgeted() const noexcept { return thinks_per_experience >= 0; }
-  bool low_priority = true;            ///< run the think thread at idle priority (SCHED_IDLE)
+  /// `idle` for a robot's spare cycles (the default); a lockstep run thinks
+  /// on the calling thread in `wait_until_thought` whatever this is.
+  ThinkPriority priority = ThinkPriority::idle;
 };
 
 /// The seed of the act side's exploration when acting and learning are
@@ -58,18 +53,14 @@ constexpr std::uint64_t split_actor_seed(const LearnerParameters& parameters) no
   return parameters.seed ^ 0x452821e638d01377ULL;
 }
 
-/// Counters of a threaded learner, readable from any thread.
-struct ThreadedCounters {
+/// Counters of a threaded learner, readable from any thread: the think
+/// engine's (stored, replays, resets, queue drops, …) and the act side's.
+struct ThreadedCounters : ThinkCounters {
   std::uint64_t acts = 0;
   std::uint64_t learned = 0;           ///< experiences accepted by `learn`
-  std::array<std::uint64_t, status_count> rejected{};
-  std::uint64_t queue_dropped = 0;     ///< dropped because the queue was full
-  std::uint64_t stored = 0;            ///< in the replay buffer (think side)
-  std::uint64_t replay_overwritten = 0;  ///< oldest overwritten because the replay buffer was full
-  std::uint64_t replays = 0;
-  std::uint64_t published = 0;         ///< weight sets published by the think thread
+  std::array<std::uint64_t, status_count> rejected{};  ///< refused by `learn`, by Status
+  std::uint64_t published = 0;         ///< weight sets published by the think side
   std::uint64_t swapped_in = 0;        ///< weight sets taken by the act thread
-  std::uint64_t divergence_resets = 0;
 };
 
 /// The local think thread is itself an ExperienceSink: `learn` checks, then
@@ -88,6 +79,8 @@ class ThreadedLearner final : public ExperienceSink {
   void stop();
 
   /// Act on the newest published weights. Real-time safe; never waits.
+  /// Divergence (§7.6.2) is watched by the think side, on the states acted
+  /// in, as a think server does.
   Status act(std::span<const double> state, std::span<double> action,
              ActResult* result = nullptr) noexcept;
   /// Check and queue an experience. Real-time safe; never waits. Refusals are
@@ -101,10 +94,12 @@ class ThreadedLearner final : public ExperienceSink {
   /// Queue an already checked experience for the think thread. Real-time safe.
   void submit(const ExperienceView& experience) noexcept override;
 
-  /// Block until the think thread has done every replay its budget allows
-  /// (when budgeted) and published the result. For simulations
-  /// that want the thesis's fixed thinks per action; never call it in a
-  /// real-time loop. Returns false if the thread is not running.
+  /// Lockstep (budgeted): do every replay the budget allows on the calling
+  /// thread (or wait while the think thread finishes a round), and publish
+  /// the result, so that the next `act` uses weights that have thought
+  /// about everything learned so far, whatever the scheduling. For
+  /// simulations that want the thesis's fixed thinks per action; never call
+  /// it in a real-time loop. Returns false if the thread is not running.
   bool wait_until_thought();
 
   /// Snapshot of the think side's learner (takes the think lock briefly).
@@ -124,35 +119,22 @@ class ThreadedLearner final : public ExperienceSink {
 
  private:
   void think_loop();
-  void drain_queue();
+  void publish_locked() noexcept;  // with learner_mutex_ held
 
   int state_size_;
   int action_size_;
-  LearnerParameters parameters_;
   ThreadedOptions options_;
-  std::mutex learner_mutex_;      // guards learner_ (think thread vs snapshot/restore)
-  std::unique_ptr<Learner> learner_;
+  std::mutex learner_mutex_;      // guards the engine's consumer side
+  ThinkEngine engine_;
   WeightMailbox mailbox_;
   Actor actor_;                   // act-thread-owned
-  ExperienceQueue queue_;
-  ExperienceRecord scratch_;      // think-thread-owned
 
   std::thread thread_;
   std::atomic<bool> running_{false};
-  std::atomic<bool> reset_requested_{false};
   std::mutex wake_mutex_;
   std::condition_variable wake_;
-  std::condition_variable thought_;
-  std::uint64_t unpublished_replays_ = 0;     // think-thread-owned
-  std::atomic<std::uint64_t> unpublished_{0};  // replays not yet in the mailbox
-  std::atomic<std::uint64_t> budget_{0};     // replays allowed so far
-  std::atomic<std::uint64_t> replays_{0};
-  std::atomic<std::uint64_t> stored_{0};
-  std::atomic<std::uint64_t> overwritten_{0};
-  std::atomic<std::uint64_t> published_{0};
   std::atomic<std::uint64_t> acts_{0};
   std::atomic<std::uint64_t> learned_{0};
-  std::atomic<std::uint64_t> resets_{0};
   std::array<std::atomic<std::uint64_t>, status_count> rejected_{};
 };
 

@@ -6,7 +6,7 @@
 /// back. Many sessions at once; many clients (a fleet) per session.
 ///
 /// Threads: one I/O thread owns the UDP socket, the sessions' client lists
-/// and the experience logs; think threads (low priority) share the sessions
+/// and the experience logs; think threads share the sessions
 /// fairly, one batch of replays per session per pass; an HTTP thread serves
 /// /metrics and /status.
 
@@ -14,6 +14,8 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+
+#include "wirefit/common/think_engine.hpp"
 
 namespace wirefit::server {
 
@@ -27,6 +29,10 @@ struct ServerOptions {
   /// fixed thinks per action; for simulations), publishing as soon as that
   /// budget is met, instead of as fast as the cores allow.
   bool budgeted = false;
+  /// Scheduling of the think threads: `normal` (the default) for a
+  /// dedicated think server or a lockstep simulation; `idle` (SCHED_IDLE)
+  /// to think only on cycles nothing else on the machine wants.
+  ThinkPriority think_priority = ThinkPriority::normal;
   std::chrono::milliseconds publish_interval{50};   ///< snapshots to every client of a session
   std::chrono::milliseconds heartbeat_interval{250};
   std::chrono::milliseconds persist_interval{200};  ///< log flush and snapshot file

@@ -1,0 +1,137 @@
+#pragma once
+/// @file
+/// The think side of act-learn-think (§5.2-5.3, Figs 5.5 and 5.6), one
+/// engine for every place that thinks: the in-process think thread
+/// (`ThreadedLearner`) and each session of a think server run this same
+/// code, so "the same scores through a server as in process" holds by
+/// construction.
+///
+/// One round (`step`) is: drain the experience queue; for each experience,
+/// watch for divergence on the state it was acted in (§7.6.2), store it
+/// (Fig 3.7 step i) and add its thinks to the budget; then replay one batch
+/// (Figs 3.8, 3.9) within the budget; then say whether the weights are due
+/// to be published. What the engine learns depends only on the order of the
+/// experiences it is given and on how many replays its budget allows, never
+/// on which thread runs a round or when.
+///
+/// Threads: the producer (`submit`, `submit_all`) and the consumer (every
+/// other call) may be different threads; each side must be called by one
+/// thread at a time (callers lock). `counters` may be read from any thread.
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <thread>
+#include <vector>
+
+#include "wirefit/common/divergence.hpp"
+#include "wirefit/common/experience_queue.hpp"
+#include "wirefit/common/learner.hpp"
+
+namespace wirefit {
+
+/// The scheduling priority of a thread that thinks. `idle` (SCHED_IDLE)
+/// takes only a robot's spare cycles, so acting and I/O are never delayed by
+/// thinking (§5.2); `normal` shares the processor fairly, as a lockstep run
+/// or a dedicated think server wants, since an idle thinker gets almost no
+/// time while any other process runs.
+enum class ThinkPriority : std::uint8_t { idle, normal };
+/// "idle" or "normal".
+std::string_view think_priority_name(ThinkPriority priority) noexcept;
+/// Parse "idle" or "normal"; false (and `out` unchanged) otherwise.
+bool parse_think_priority(std::string_view text, ThinkPriority& out) noexcept;
+/// Give `thread` this priority; false if the system refused.
+bool set_think_priority(std::thread& thread, ThinkPriority priority) noexcept;
+
+/// How an engine thinks.
+struct ThinkOptions {
+  int think_batch = 20;       ///< replays per round, between checks of the queue
+  int publish_every = 200;    ///< replays between weight publications (at least 1)
+  /// Replays allowed per stored experience; `unlimited` thinks as fast as
+  /// the engine is stepped, 0 never thinks. Lockstep simulations set it to
+  /// `thinks` (the thesis's fixed thinks per action).
+  int thinks_per_experience = unlimited;
+  static constexpr int unlimited = -1;
+  bool budgeted() const noexcept { return thinks_per_experience >= 0; }
+};
+
+/// The think side's counts: one record for the in-process learner and for
+/// every server session.
+struct ThinkCounters {
+  std::uint64_t stored = 0;              ///< experiences stored in the replay buffer
+  std::uint64_t replay_overwritten = 0;  ///< oldest overwritten because the buffer was full
+  std::array<std::uint64_t, status_count> refused{};  ///< refused by the learner's checks, by Status
+  std::uint64_t queue_dropped = 0;       ///< dropped because the queue was full
+  std::uint64_t replays = 0;             ///< experiences trained on
+  std::uint64_t budget = 0;              ///< replays allowed so far (budgeted)
+  std::uint64_t divergence_resets = 0;   ///< weight resets after detected divergence (§7.6.2)
+};
+
+class ThinkEngine {
+ public:
+  /// Throws std::invalid_argument on bad sizes or parameters.
+  ThinkEngine(int state_size, int action_size, const LearnerParameters& parameters,
+              const ThinkOptions& options, std::size_t queue_capacity);
+
+  // ---- producer side (real-time safe) -----------------------------------
+  /// Queue a checked experience; a full queue drops its oldest (counted).
+  void submit(const ExperienceView& experience) noexcept { queue_.push(experience); }
+  /// Queue experiences that belong together; a round takes all or none.
+  void submit_all(std::span<const ExperienceView> experiences) noexcept {
+    queue_.push_all(experiences);
+  }
+
+  // ---- consumer side ----------------------------------------------------
+  struct Round {
+    bool worked = false;       ///< stored, reset or replayed something
+    bool publish_due = false;  ///< publish the weights now (then call `published`)
+  };
+  /// One round: drain, divergence, store, budget, one batch of replays.
+  Round step() noexcept;
+  /// Step until nothing is queued and (budgeted) the budget is spent.
+  /// Returns whether the weights are due to be published.
+  bool run_until_idle() noexcept;
+  /// The weights were published; restarts the publication count.
+  void published() noexcept { since_publish_ = 0; }
+  /// Nothing queued and, when budgeted, every allowed replay done: the
+  /// weights cover everything submitted so far.
+  bool idle() const noexcept;
+  /// Store an experience directly, bypassing the queue and the budget
+  /// (passive learning, §2.4.2, and restoring a server's log).
+  Status preload(const ExperienceView& experience) noexcept;
+  /// Load weights and counters from a snapshot (Learner::restore); replays
+  /// still owed under the budget stay owed.
+  SnapshotError restore(const Snapshot& snapshot) noexcept;
+  /// Count the replays already done as budgeted (a server session restored
+  /// from disk owes nothing for experiences thought about before).
+  void settle_budget() noexcept;
+  /// Fresh weights, experiences kept (§7.6.2); publication due.
+  void reset_weights() noexcept;
+
+  Learner& learner() noexcept { return learner_; }
+  const Learner& learner() const noexcept { return learner_; }
+  const ThinkOptions& options() const noexcept { return options_; }
+  std::size_t queued() const noexcept { return queue_.size(); }
+  /// Readable from any thread.
+  ThinkCounters counters() const noexcept;
+
+ private:
+  void publish_counts() noexcept;
+
+  ThinkOptions options_;
+  Learner learner_;
+  DivergenceMonitor monitor_;
+  ExperienceQueue queue_;
+  ExperienceRecord scratch_;
+  std::vector<double> greedy_;
+  std::uint64_t budget_ = 0;
+  std::uint64_t since_publish_ = 0;
+  bool reset_pending_ = false;
+  // Mirrors of the consumer's counts for other threads.
+  std::atomic<std::uint64_t> stored_{0}, overwritten_{0}, replays_{0}, budget_seen_{0}, resets_{0};
+  std::array<std::atomic<std::uint64_t>, status_count> refused_{};
+};
+
+}  // namespace wirefit

@@ -1,0 +1,149 @@
+#include "wirefit/common/think_engine.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
+
+namespace wirefit {
+
+std::string_view think_priority_name(ThinkPriority priority) noexcept {
+  return priority == ThinkPriority::idle ? "idle" : "normal";
+}
+
+bool parse_think_priority(std::string_view text, ThinkPriority& out) noexcept {
+  if (text == "idle") {
+    out = ThinkPriority::idle;
+  } else if (text == "normal") {
+    out = ThinkPriority::normal;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+bool set_think_priority(std::thread& thread, ThinkPriority priority) noexcept {
+  sched_param param{};
+  param.sched_priority = 0;
+  return pthread_setschedparam(thread.native_handle(),
+                               priority == ThinkPriority::idle ? SCHED_IDLE : SCHED_OTHER, &param) == 0;
+}
+
+ThinkEngine::ThinkEngine(int state_size, int action_size, const LearnerParameters& parameters,
+                         const ThinkOptions& options, std::size_t queue_capacity)
+    : options_([&options] {
+        ThinkOptions o = options;
+        o.think_batch = std::max(1, o.think_batch);
+        o.publish_every = std::max(1, o.publish_every);
+        return o;
+      }()),
+      learner_(state_size, action_size, parameters),
+      monitor_(parameters.divergence),
+      queue_(state_size, action_size, std::max<std::size_t>(1, queue_capacity)),
+      scratch_(state_size, action_size),
+      greedy_(static_cast<std::size_t>(action_size)) {
+  publish_counts();
+}
+
+ThinkEngine::Round ThinkEngine::step() noexcept {
+  Round round;
+  while (queue_.pop(scratch_)) {
+    round.worked = true;
+    // §7.6.2: the value of the greedy action in each state acted in; a
+    // sustained run above the threshold resets the weights, keeping the
+    // experiences. Watched here rather than at act time so that it happens
+    // at the same point of the learning whichever thread acts.
+    ActResult acted;
+    if (learner_.greedy(scratch_.state, greedy_, &acted) == Status::ok && monitor_.observe(acted.value)) {
+      reset_weights();
+    }
+    const Status s = learner_.learn(scratch_.view());  // Fig 3.7 step i
+    if (s == Status::ok) {
+      if (options_.budgeted()) budget_ += static_cast<std::uint64_t>(options_.thinks_per_experience);
+    } else {
+      refused_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  int batch = options_.think_batch;
+  if (options_.budgeted()) {
+    const std::uint64_t done = learner_.counters().replays;
+    batch = budget_ > done ? static_cast<int>(std::min<std::uint64_t>(budget_ - done, batch)) : 0;
+  }
+  const int replayed = batch > 0 ? learner_.think(batch) : 0;  // Figs 3.8, 3.9
+  if (replayed > 0) {
+    round.worked = true;
+    since_publish_ += static_cast<std::uint64_t>(replayed);
+  }
+  const bool budget_met = options_.budgeted() && learner_.counters().replays >= budget_;
+  round.publish_due = reset_pending_ || since_publish_ >= static_cast<std::uint64_t>(options_.publish_every) ||
+                      (budget_met && since_publish_ > 0);
+  if (round.publish_due) reset_pending_ = false;
+  publish_counts();
+  return round;
+}
+
+bool ThinkEngine::run_until_idle() noexcept {
+  bool due = false;
+  do {
+    due = step().publish_due || due;
+  } while (!idle());
+  return due;
+}
+
+bool ThinkEngine::idle() const noexcept {
+  return queue_.size() == 0 && (!options_.budgeted() || learner_.counters().replays >= budget_);
+}
+
+Status ThinkEngine::preload(const ExperienceView& experience) noexcept {
+  const Status s = learner_.learn(experience);
+  if (s != Status::ok) refused_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
+  publish_counts();
+  return s;
+}
+
+SnapshotError ThinkEngine::restore(const Snapshot& snapshot) noexcept {
+  const std::uint64_t done = learner_.counters().replays;
+  const std::uint64_t owed = budget_ > done ? budget_ - done : 0;
+  const SnapshotError e = learner_.restore(snapshot);
+  if (e == SnapshotError::ok) {
+    budget_ = learner_.counters().replays + owed;
+    reset_pending_ = true;  // publish the restored weights
+  }
+  publish_counts();
+  return e;
+}
+
+void ThinkEngine::settle_budget() noexcept {
+  budget_ = learner_.counters().replays;
+  publish_counts();
+}
+
+void ThinkEngine::reset_weights() noexcept {
+  learner_.reset_weights();
+  monitor_.reset();
+  reset_pending_ = true;  // publish the fresh weights at once
+  publish_counts();
+}
+
+void ThinkEngine::publish_counts() noexcept {
+  const LearnerCounters& c = learner_.counters();
+  stored_.store(c.experiences_stored, std::memory_order_relaxed);
+  overwritten_.store(learner_.replay().overwritten(), std::memory_order_relaxed);
+  replays_.store(c.replays, std::memory_order_relaxed);
+  budget_seen_.store(budget_, std::memory_order_relaxed);
+  resets_.store(c.divergence_resets, std::memory_order_relaxed);
+}
+
+ThinkCounters ThinkEngine::counters() const noexcept {
+  ThinkCounters c;
+  c.stored = stored_.load(std::memory_order_relaxed);
+  c.replay_overwritten = overwritten_.load(std::memory_order_relaxed);
+  for (std::size_t i = 0; i < c.refused.size(); ++i) c.refused[i] = refused_[i].load(std::memory_order_relaxed);
+  c.queue_dropped = queue_.dropped();
+  c.replays = replays_.load(std::memory_order_relaxed);
+  c.budget = budget_seen_.load(std::memory_order_relaxed);
+  c.divergence_resets = resets_.load(std::memory_order_relaxed);
+  return c;
+}
+
+}  // namespace wirefit
