@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Reproduce the parameter sweeps quoted in docs/RESULTS.md (boat and cart-pole).
-#   tools/sweeps.sh [boat|cartpole|all] [RESULTS_DIR]   (default: all, results/sweeps/)
+#   tools/sweeps.sh [boat|cartpole|ablation|all] [RESULTS_DIR]   (default: all, results/sweeps/)
+# `ablation` is the table of the learner's open choices (RESULTS.md, "Ablations"):
+# each setting on seeds 1-40 and 101-120, about 8 minutes on 2 cores.
 # Needs a release build. About 20 minutes for the boat, 30 for the cart-pole, on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -104,4 +106,49 @@ if [ "$which" = cartpole ] || [ "$which" = all ]; then
   sweep cartpole 4 raw-reward-gamma-0.95 --no-reward-transform --gamma 0.95
   sweep cartpole 4 raw-reward-gamma-0.98 --no-reward-transform --gamma 0.98
   sweep cartpole 4 raw-reward-gamma-0.99 --no-reward-transform --gamma 0.99
+fi
+
+# The learner's open choices, one at a time against the defaults: seeds 1-40
+# (the acceptance protocol) and 101-120 (fresh seeds).
+ablate() {  # name, then wirefit-sim arguments
+  local name=$1; shift
+  "$sim" boat --runs 40 --seed 1 --json "$@" | tail -1 >"$out/ablation-$name-1.json"
+  "$sim" boat --runs 20 --seed 101 --json "$@" | tail -1 >"$out/ablation-$name-101.json"
+  "$py" - "$out/ablation-$name-1.json" "$out/ablation-$name-101.json" "$name" "$*" <<'PY'
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+def row(d):
+    s = d["scores"]
+    return f"median {d['median']:.3f}  {sum(x <= 0.5 for x in s):2d}/{len(s)} <= 0.5  worst {max(s):7.3f}"
+print(f"{sys.argv[3]:24s} seeds 1-40: {row(a)}   seeds 101-120: {row(b)}   [{sys.argv[4]}]", flush=True)
+PY
+}
+
+if [ "$which" = ablation ] || [ "$which" = all ]; then
+  ablate defaults
+  ablate unbounded --wire-bound 0
+  ablate bound-0.999 --wire-bound 0.999
+  ablate bound-0.99 --wire-bound 0.99
+  ablate bound-0.95 --wire-bound 0.95
+  ablate bound-0.85 --wire-bound 0.85
+  ablate bound-0.8 --wire-bound 0.8
+  ablate bound-0.7 --wire-bound 0.7
+  ablate explicit --boat-integration explicit
+  ablate explicit-unbounded --boat-integration explicit --wire-bound 0
+  ablate world-momentum --boat-integration world-momentum
+  ablate train-newest --train-newest
+  ablate rate-counts-bias --rate-counts-bias
+  ablate no-reset --no-divergence-reset
+  ablate init-0.25 --init-scale 0.25
+  ablate init-1.0 --init-scale 1.0
+  ablate q-learning --k 1
+  # Fresh seeds for the bound chosen on the ones above.
+  for b in 0.9 0.999 0; do
+    "$sim" boat --runs 40 --seed 201 --json --wire-bound "$b" | tail -1 >"$out/ablation-fresh-bound-$b.json"
+    "$py" - "$out/ablation-fresh-bound-$b.json" "$b" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1])); s = d["scores"]
+print(f"bound {sys.argv[2]:6s} seeds 201-240: median {d['median']:.3f}  {sum(x <= 0.5 for x in s)}/40 <= 0.5  worst {max(s):.3f}", flush=True)
+PY
+  done
 fi

@@ -40,6 +40,9 @@ LearnerParameters parameters_of(const Snapshot& s) {
   p.reward_transform = s.reward_transform != 0;
   p.derivatives = static_cast<DerivativeMode>(s.derivatives);
   p.fast_tanh = s.fast_tanh != 0;
+  p.wire_bound = s.wire_bound;
+  p.train_newest = s.train_newest != 0;
+  p.rate_counts_bias = s.rate_counts_bias != 0;
   p.seed = s.seed;
   return p;
 }
@@ -141,7 +144,13 @@ void Learner::train_one(const double* state, const double* action, const double*
                                         parameters_.advantage_k);
   wire_fit_update(fitter(), workspace_.outputs.data(), action, q_new, parameters_.derivatives,
                   new_wires_.data());
-  network_.backpropagate(state, new_wires_.data(), parameters_.alpha, workspace_);
+  if (const double bound = parameters_.wire_bound; bound > 0.0) {
+    // Bounded targets: a tanh output cannot reach |y| >= 1, and a target
+    // beyond its reach would drive it into saturation.
+    for (double& w : new_wires_) w = std::clamp(w, -bound, bound);
+  }
+  network_.backpropagate(state, new_wires_.data(), parameters_.alpha, workspace_,
+                         parameters_.rate_counts_bias);
   ++counters_.replays;
 }
 
@@ -180,8 +189,19 @@ Status Learner::train(const ExperienceView& experience) noexcept {
 
 Status Learner::learn_and_think(const ExperienceView& experience) noexcept {
   const Status s = learn(experience);
-  if (s == Status::ok) think(parameters_.thinks);
+  if (s == Status::ok) {
+    train_newest(experience);
+    think(parameters_.thinks);
+  }
   return s;
+}
+
+void Learner::train_newest(const ExperienceView& experience) noexcept {
+  // Fig 3.8 step a: "either the last experience recorded, or a randomly chosen experience".
+  if (!parameters_.train_newest) return;
+  train_one(experience.state.data(), experience.action.data(),
+            experience.terminal ? nullptr : experience.next_state.data(), experience.reward,
+            experience.terminal);
 }
 
 Status Learner::learn_act(const ExperienceView& experience, std::span<double> next_action,
@@ -232,6 +252,9 @@ Snapshot Learner::snapshot() const {
   s.reward_transform = parameters_.reward_transform ? 1 : 0;
   s.derivatives = static_cast<std::uint8_t>(parameters_.derivatives);
   s.fast_tanh = parameters_.fast_tanh ? 1 : 0;
+  s.wire_bound = parameters_.wire_bound;
+  s.train_newest = parameters_.train_newest ? 1 : 0;
+  s.rate_counts_bias = parameters_.rate_counts_bias ? 1 : 0;
   s.seed = parameters_.seed;
   s.snapshot_id = counters_.replays;
   s.experiences = counters_.experiences_stored;

@@ -78,7 +78,7 @@ void Network::compute_deltas(const double* target, NetworkWorkspace& ws) const n
 }
 
 void Network::backpropagate(const double* x, const double* target, double alpha,
-                            NetworkWorkspace& ws) noexcept {
+                            NetworkWorkspace& ws, bool count_bias) noexcept {
   compute_deltas(target, ws);
   Blocks p = blocks_of(parameters_.data(), shape_, b1_, w2_, b2_);
   ConstVectorMap input(x, shape_.inputs);
@@ -87,8 +87,9 @@ void Network::backpropagate(const double* x, const double* target, double alpha,
   ConstVectorMap d1(ws.hidden_delta.data(), shape_.hidden);
 
   // §4.4.3: learning rate per layer is alpha / sqrt(fan-in).
-  const double rate_hidden = alpha / std::sqrt(static_cast<double>(shape_.inputs));
-  const double rate_output = alpha / std::sqrt(static_cast<double>(shape_.hidden));
+  const int bias = count_bias ? 1 : 0;
+  const double rate_hidden = alpha / std::sqrt(static_cast<double>(shape_.inputs + bias));
+  const double rate_output = alpha / std::sqrt(static_cast<double>(shape_.hidden + bias));
   p.w2.noalias() -= (rate_output * d2) * h.transpose();
   p.b2 -= rate_output * d2;
   p.w1.noalias() -= (rate_hidden * d1) * input.transpose();

@@ -35,6 +35,7 @@ std::string LearnerParameters::validate() const {
   if (!(init_scale >= 0.0 && std::isfinite(init_scale))) {
     return range_message("init_scale", init_scale, "[0, inf)");
   }
+  if (!(wire_bound >= 0.0 && wire_bound <= 1.0)) return range_message("wire_bound", wire_bound, "[0, 1]");
   if (replay_capacity < 1) return "replay_capacity must be at least 1";
   if (!(exploration.probability >= 0.0 && exploration.probability <= 1.0)) {
     return range_message("exploration probability", exploration.probability, "[0, 1]");

@@ -17,7 +17,8 @@ namespace {
 // proto/SNAPSHOT.md: magic, version, body length, then the body, then CRC-32.
 constexpr std::array<std::uint8_t, 8> kMagic = {'W', 'F', 'N', 'N', 'S', 'N', 'A', 'P'};
 constexpr std::size_t kHeaderSize = 16;
-constexpr std::size_t kFixedBodySize = 112;
+constexpr std::size_t kFixedBodySizeV1 = 112;
+constexpr std::size_t kFixedBodySize = 128;  // version 2: wire bound, two flags, six reserved bytes
 constexpr std::size_t kCrcSize = 4;
 // Bounds a decoder accepts; far above any network the learner can train in real time.
 constexpr std::uint32_t kMaxDimension = 1u << 16;
@@ -71,6 +72,10 @@ std::vector<std::uint8_t> encode_snapshot(const Snapshot& s) {
   w.u64(s.experiences);
   w.u64(s.replays);
   w.u64(s.divergence_resets);
+  w.f64(s.wire_bound);
+  w.u8(s.train_newest);
+  w.u8(s.rate_counts_bias);
+  for (int i = 0; i < 6; ++i) w.u8(0);  // reserved
   w.u64(s.weights.size());
   for (double v : s.weights) w.f64(v);
   w.u32(crc32_of(out));
@@ -84,7 +89,8 @@ SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out
   ByteReader header(bytes.subspan(kMagic.size(), kHeaderSize - kMagic.size()));
   const std::uint32_t version = header.u32();
   const std::uint64_t body_length = header.u32();
-  if (version != snapshot_format_version) return SnapshotError::unsupported_version;
+  if (version != 1 && version != snapshot_format_version) return SnapshotError::unsupported_version;
+  const std::size_t fixed = version == 1 ? kFixedBodySizeV1 : kFixedBodySize;
   const std::uint64_t total = kHeaderSize + body_length + kCrcSize;
   if (bytes.size() < total) return SnapshotError::truncated;
   if (bytes.size() > total) return SnapshotError::length_mismatch;
@@ -92,7 +98,7 @@ SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out
   if (crc32_of(bytes.first(total - kCrcSize)) != crc_reader.u32()) {
     return SnapshotError::checksum_mismatch;
   }
-  if (body_length < kFixedBodySize) return SnapshotError::malformed;
+  if (body_length < fixed) return SnapshotError::malformed;
 
   Snapshot s;
   ByteReader r(bytes.subspan(kHeaderSize, body_length));
@@ -115,19 +121,27 @@ SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out
   s.experiences = r.u64();
   s.replays = r.u64();
   s.divergence_resets = r.u64();
+  bool reserved_zero = true;
+  if (version >= 2) {
+    s.wire_bound = r.f64();
+    s.train_newest = r.u8();
+    s.rate_counts_bias = r.u8();
+    for (int i = 0; i < 6; ++i) reserved_zero = r.u8() == 0 && reserved_zero;
+  }
   const std::uint64_t count = r.u64();
 
   for (std::uint32_t d : {s.state_size, s.action_size, s.hidden, s.wires}) {
     if (d == 0 || d > kMaxDimension) return SnapshotError::malformed;
   }
   if (count > kMaxWeights || count != s.expected_weight_count() ||
-      body_length != kFixedBodySize + 8 * count) {
+      body_length != fixed + 8 * count) {
     return SnapshotError::malformed;
   }
   for (double v : {s.advantage_k, s.gamma, s.alpha, s.smoothing, s.epsilon}) {
     if (!std::isfinite(v)) return SnapshotError::malformed;
   }
-  if (s.derivatives > 2 || s.reward_transform > 1 || s.fast_tanh > 1) {
+  if (s.derivatives > 2 || s.reward_transform > 1 || s.fast_tanh > 1 || s.train_newest > 1 ||
+      s.rate_counts_bias > 1 || !reserved_zero || !(s.wire_bound >= 0.0 && s.wire_bound <= 1.0)) {
     return SnapshotError::malformed;
   }
   s.weights.resize(count);

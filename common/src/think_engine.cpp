@@ -59,7 +59,13 @@ ThinkEngine::Round ThinkEngine::step() noexcept {
     }
     const Status s = learner_.learn(scratch_.view());  // Fig 3.7 step i
     if (s == Status::ok) {
-      if (options_.budgeted()) budget_ += static_cast<std::uint64_t>(options_.thinks_per_experience);
+      const std::uint64_t before = learner_.counters().replays;
+      learner_.train_newest(scratch_.view());
+      since_publish_ += learner_.counters().replays - before;
+      if (options_.budgeted()) {
+        budget_ += static_cast<std::uint64_t>(options_.thinks_per_experience) +
+                   (learner_.counters().replays - before);  // the newest's training is not a replay owed
+      }
     } else {
       refused_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
     }

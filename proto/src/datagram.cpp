@@ -87,9 +87,12 @@ void write_parameters(ByteWriter& w, const LearnerParameters& p) {
   w.u8(p.divergence.enabled ? 1 : 0);
   w.f64(p.divergence.threshold);
   w.u32(static_cast<std::uint32_t>(p.divergence.window));
+  w.f64(p.wire_bound);
+  w.u8(p.train_newest ? 1 : 0);
+  w.u8(p.rate_counts_bias ? 1 : 0);
 }
 
-constexpr std::size_t kParameterBlock = 4 + 4 + 6 * 8 + 4 + 4 + 4 + 8 + 4;
+constexpr std::size_t kParameterBlock = 4 + 4 + 6 * 8 + 4 + 4 + 4 + 8 + 4 + 8 + 2;
 
 }  // namespace
 
@@ -136,11 +139,13 @@ DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
                      divergence = r.u8();
   q.divergence.threshold = r.f64();
   q.divergence.window = static_cast<int>(r.u32());
+  q.wire_bound = r.f64();
+  const std::uint8_t train_newest = r.u8(), rate_counts_bias = r.u8();
   h.parameter_digest = r.u32();
   if (h.parameter_digest != crc32_of(p.subspan(17, kParameterBlock))) return DecodeError::malformed;
   if (h.role > 1 || h.state_size == 0 || h.action_size == 0 || h.state_size > 0xffff ||
       h.action_size > 0xffff || reward_transform > 1 || derivatives > 2 || fast_tanh > 1 ||
-      divergence > 1 || q.hidden <= 0 || q.wires <= 0 || q.thinks < 0 ||
+      divergence > 1 || train_newest > 1 || rate_counts_bias > 1 || q.hidden <= 0 || q.wires <= 0 || q.thinks < 0 ||
       q.divergence.window <= 0) {
     return DecodeError::malformed;
   }
@@ -148,6 +153,8 @@ DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
   q.derivatives = static_cast<DerivativeMode>(derivatives);
   q.fast_tanh = fast_tanh == 1;
   q.divergence.enabled = divergence == 1;
+  q.train_newest = train_newest == 1;
+  q.rate_counts_bias = rate_counts_bias == 1;
   try {
     if (!q.validate().empty()) return DecodeError::malformed;
   } catch (...) {

@@ -7,21 +7,71 @@
 
 namespace wirefit::sim {
 
-BoatState boat_step(const BoatState& s, double a, double b) noexcept {
+const char* boat_integration_name(BoatIntegration integration) noexcept {
+  switch (integration) {
+    case BoatIntegration::explicit_euler: return "explicit";
+    case BoatIntegration::semi_implicit: return "semi-implicit";
+    case BoatIntegration::world_momentum: return "world-momentum";
+  }
+  return "unknown";
+}
+
+bool parse_boat_integration(std::string_view text, BoatIntegration& out) noexcept {
+  for (auto i : {BoatIntegration::explicit_euler, BoatIntegration::semi_implicit,
+                 BoatIntegration::world_momentum}) {
+    if (text == boat_integration_name(i)) {
+      out = i;
+      return true;
+    }
+  }
+  return false;
+}
+
+double boat_turn(double yaw_rate, double a, double b, BoatIntegration integration) noexcept {
+  if (integration == BoatIntegration::explicit_euler) return yaw_rate;
+  return yaw_rate + 0.1 * (a - b) - 0.15 * yaw_rate;  // the new yaw rate, Eq 3.7
+}
+
+BoatState boat_step(const BoatState& s, double a, double b, BoatIntegration integration) noexcept {
   BoatState n = s;
-  // Eq 3.7, time step 1.
+  // Eq 3.7 in body-fixed coordinates, time step 1.
   const double yaw_acceleration = 0.1 * (a - b) - 0.15 * s.yaw_rate;
   const double surge_acceleration = 0.1 * (a + b) - 0.15 * s.surge;
   const double sway_acceleration = -0.15 * s.sway;
-  const double c = std::cos(s.heading), si = std::sin(s.heading);
-  n.x = s.x + s.surge * c - s.sway * si;
-  n.y = s.y + s.surge * si + s.sway * c;
-  n.heading = s.heading + s.yaw_rate;
   n.yaw_rate = s.yaw_rate + yaw_acceleration;
   n.surge = s.surge + surge_acceleration;
   n.sway = s.sway + sway_acceleration;
   n.last_a = a;
   n.last_b = b;
+  switch (integration) {
+    case BoatIntegration::explicit_euler: {
+      const double c = std::cos(s.heading), si = std::sin(s.heading);
+      n.x = s.x + s.surge * c - s.sway * si;
+      n.y = s.y + s.surge * si + s.sway * c;
+      n.heading = s.heading + s.yaw_rate;
+      break;
+    }
+    case BoatIntegration::semi_implicit: {
+      n.heading = s.heading + n.yaw_rate;
+      const double c = std::cos(n.heading), si = std::sin(n.heading);
+      n.x = s.x + n.surge * c - n.sway * si;
+      n.y = s.y + n.surge * si + n.sway * c;
+      break;
+    }
+    case BoatIntegration::world_momentum: {
+      // The velocity after the accelerations, as a world-frame vector.
+      const double c = std::cos(s.heading), si = std::sin(s.heading);
+      const double vx = n.surge * c - n.sway * si, vy = n.surge * si + n.sway * c;
+      n.x = s.x + vx;
+      n.y = s.y + vy;
+      n.heading = s.heading + n.yaw_rate;
+      // The same world velocity in the turned body frame.
+      const double c2 = std::cos(n.heading), s2 = std::sin(n.heading);
+      n.surge = vx * c2 + vy * s2;
+      n.sway = -vx * s2 + vy * c2;
+      break;
+    }
+  }
   return n;
 }
 
@@ -60,7 +110,7 @@ void BoatTask::observe() noexcept {
 StepResult BoatTask::step(std::span<const double> action) {
   const double a = std::clamp(action[0], -1.0, 1.0), b = std::clamp(action[1], -1.0, 1.0);
   const BoatState before = boat_;
-  boat_ = boat_step(boat_, a, b);
+  boat_ = boat_step(boat_, a, b, integration_);
   observe();
   StepResult r;
   last_distance_ = distance_to_target();
@@ -75,11 +125,12 @@ StepResult BoatTask::step(std::span<const double> action) {
   return r;
 }
 
-void boat_move_target(MutableExperience& e, double dx, double dy) noexcept {
+void boat_move_target(MutableExperience& e, double dx, double dy, BoatIntegration integration) noexcept {
   e.state[0] += dx;
   e.state[1] += dy;
-  // The frame of x_{t+1} is the frame of x_t turned by the yaw rate theta' (Eq 3.7, step 1).
-  const double turn = e.state[4], c = std::cos(turn), s = std::sin(turn);
+  // The frame of x_{t+1} is the frame of x_t turned through the step's heading change.
+  const double turn = boat_turn(e.state[4], e.action[0], e.action[1], integration);
+  const double c = std::cos(turn), s = std::sin(turn);
   e.next_state[0] += dx * c + dy * s;
   e.next_state[1] += -dx * s + dy * c;
   e.reward = boat_reward(std::hypot(e.next_state[0], e.next_state[1]), e.action[0], e.action[1],
@@ -90,7 +141,7 @@ void BoatPhantomTargets::apply(MutableExperience& e, Rng& rng) const noexcept {
   if (e.terminal || rng.uniform() >= probability_) return;
   const double distance = rng.uniform(0.0, radius_);
   const double direction = rng.uniform(0.0, 2.0 * std::numbers::pi);
-  boat_move_target(e, distance * std::cos(direction), distance * std::sin(direction));
+  boat_move_target(e, distance * std::cos(direction), distance * std::sin(direction), integration_);
 }
 
 void boat_mirror(MutableExperience& e) noexcept {

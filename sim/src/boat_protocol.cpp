@@ -4,7 +4,7 @@ namespace wirefit::sim {
 
 RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol,
                             std::uint64_t seed, const Progress& progress, const BoatTrace& trace) {
-  BoatTask plant(protocol.steps_per_target);
+  BoatTask plant(protocol.steps_per_target, protocol.integration);
   DelayedTask task(plant, protocol.delays);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);

@@ -147,6 +147,14 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1U, 100000000U))->capture_default_str();
   app.add_option("--init-scale", p.init_scale, "initial weights uniform in +-scale/sqrt(fan-in)")
       ->capture_default_str();
+  app.add_option("--wire-bound", p.wire_bound,
+                 "bounded targets: clamp the moved wires (Eq 3.2, 3.3) to +-BOUND before backpropagation; "
+                 "0: unbounded")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_flag("--train-newest", p.train_newest,
+               "also train once on each new experience when it is stored (Fig 3.8 step a)");
+  app.add_flag("--rate-counts-bias", p.rate_counts_bias,
+               "count the bias in the fan-in of the rate alpha/sqrt(fan-in) (4.4.3)");
   app.add_option("--phantom", o.phantom,
                  "boat: probability that a replay learns from a phantom target (1: only phantoms, 3.4.2)")
       ->capture_default_str();
@@ -171,6 +179,16 @@ int main(int argc, char** argv) {
   boat->add_option("--targets", o.boat.targets, "boat: targets per run")->check(CLI::Range(1, 100000));
   boat->add_option("--steps-per-target", o.boat.steps_per_target, "boat: steps per target")
       ->check(CLI::Range(1, 1000000));
+  std::map<std::string, BoatIntegration> integrations;
+  for (auto i : {BoatIntegration::explicit_euler, BoatIntegration::semi_implicit, BoatIntegration::world_momentum}) {
+    integrations.emplace(boat_integration_name(i), i);
+  }
+  std::string integration = boat_integration_name(o.boat.integration);
+  boat->add_option("--boat-integration", integration,
+                   "boat: how Eq 3.7 is integrated: semi-implicit (velocities, then pose), explicit (pose "
+                   "with the old velocities, then velocities) or world-momentum (semi-implicit, the hull's "
+                   "momentum kept in the world frame while it turns)")
+      ->check(CLI::IsMember(integrations))->capture_default_str();
   boat->add_option("--baseline-gain", o.boat_baseline_gain,
                    "boat: scale of the hand-coded controller's gains (also as --passive-steps teacher)")
       ->capture_default_str();
@@ -222,6 +240,7 @@ int main(int argc, char** argv) {
   if (no_divergence) p.divergence.enabled = false;
   if (raw_reward) p.reward_transform = false;
   p.derivatives = derivative_modes.at(derivatives);
+  o.boat.integration = integrations.at(integration);
   if (no_pending) o.delays.pending_commands_in_state = false;
   o.boat.score_to = o.boat.targets;
   o.boat.score_from = std::max(1, o.boat.targets - 4);
@@ -341,10 +360,13 @@ int main(int argc, char** argv) {
                       {"smoothing", p.smoothing}, {"exploration", exploration},
                       {"derivatives", derivative_mode_name(p.derivatives)},
                       {"replay_capacity", p.replay_capacity}, {"init_scale", p.init_scale},
+                      {"wire_bound", p.wire_bound}, {"train_newest", p.train_newest},
+                      {"rate_counts_bias", p.rate_counts_bias},
                       {"divergence_reset", p.divergence.enabled},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
                       {"passive_steps", o.passive_steps},
                       {"boat_baseline_gain", o.boat_baseline_gain},
+                      {"boat_integration", boat_integration_name(o.boat.integration)},
                       {"boat_baseline_thrust_limit", o.boat_baseline_limit},
                       {"reward_transform", p.reward_transform},
                       {"sensing_delay", o.delays.sensing}, {"actuation_delay", o.delays.actuation},

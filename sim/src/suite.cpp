@@ -60,8 +60,8 @@ class BoatSpec final : public TaskSpec {
     return r;
   }
   RandomlyApplied::Function mirror() const noexcept override { return &boat_mirror; }
-  std::unique_ptr<ReplayTransform> phantom_targets(double probability) const override {
-    return std::make_unique<BoatPhantomTargets>(probability);
+  std::unique_ptr<ReplayTransform> phantom_targets(const SimOptions& o) const override {
+    return std::make_unique<BoatPhantomTargets>(o.phantom, 1.0, o.boat.integration);
   }
 
  protected:
@@ -160,7 +160,7 @@ const std::array<const TaskSpec*, 3> kTasks{&kBoat, &kCartPole, &kTrack};
 
 std::unique_ptr<TransformChain> TaskSpec::transforms(const SimOptions& o) const {
   auto chain = std::make_unique<TransformChain>();
-  if (o.phantom > 0.0) chain->add(phantom_targets(o.phantom));
+  if (o.phantom > 0.0) chain->add(phantom_targets(o));
   if (o.mirror > 0.0) chain->add(std::make_unique<RandomlyApplied>(mirror(), o.mirror));
   if (chain->empty()) chain.reset();
   return chain;
@@ -168,7 +168,7 @@ std::unique_ptr<TransformChain> TaskSpec::transforms(const SimOptions& o) const 
 
 std::string TaskSpec::check(const SimOptions& o) const {
   if (auto e = probability_problem("--phantom", o.phantom); !e.empty()) return e;
-  if (o.phantom > 0.0 && phantom_targets(o.phantom) == nullptr) {
+  if (o.phantom > 0.0 && phantom_targets(o) == nullptr) {
     return "--phantom needs a task with a target (boat)";
   }
   if (auto e = probability_problem("--mirror", o.mirror); !e.empty()) return e;

@@ -3,6 +3,7 @@
 //   wirefit-bench                 Google Benchmark suite (per-stage timings)
 //   wirefit-bench --json          the contract figures as one JSON object:
 //     {"think_per_second":{"boat":…,"hydra4x4":…},
+//      "lockstep":{"ratio":…, …}   (a whole boat run in lockstep against its replays' think time),
 //      "act_latency_ns":{"boat":{"p50":…,"p99":…},"hydra4x4":{…}}, …}
 //
 // Networks: boat = 7 inputs, 10 hidden, 9 wires, 2 actions (§3.4, §4.4 defaults);
@@ -24,6 +25,8 @@
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/threaded_learner.hpp"
+#include "wirefit/sim/boat_protocol.hpp"
+#include "wirefit/sim/controllers.hpp"
 #include "transport_bench.hpp"
 
 namespace wirefit {
@@ -61,6 +64,22 @@ double think_rate(const Task& task, int replays) {
   l->think(replays);
   const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - start;
   return replays / elapsed.count();
+}
+
+/// One boat run of the §4.2 protocol (`targets` targets) in lockstep, as
+/// `wirefit-sim boat` runs it: wall seconds and replays done.
+std::pair<double, std::uint64_t> lockstep_boat_run(int targets, std::uint64_t seed) {
+  LearnerParameters p;
+  p.seed = seed;
+  sim::LearnerController learner(sim::BoatTask::kStateSize, 2, p);
+  sim::BoatProtocol protocol;
+  protocol.targets = targets;
+  protocol.score_to = targets;
+  protocol.score_from = std::max(1, targets - 4);
+  const auto start = std::chrono::steady_clock::now();
+  sim::run_boat_protocol(learner, protocol, seed);
+  const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - start;
+  return {elapsed.count(), learner.client().stats().replays};
 }
 
 struct Percentiles {
@@ -162,6 +181,15 @@ void BM_Tanh(benchmark::State& state, bool fast) {
   state.SetItemsProcessed(state.iterations() * 64);
 }
 
+// A short boat run in lockstep (5 targets, 1,000 steps, 200,000 replays):
+// thinking plus the act/think handoff; compare with BM_Think/boat_fast_tanh.
+void BM_BoatLockstep(benchmark::State& state) {
+  std::uint64_t replays = 0;
+  for (auto _ : state) replays += lockstep_boat_run(5, 1).second;
+  state.SetItemsProcessed(static_cast<std::int64_t>(replays));
+}
+BENCHMARK(BM_BoatLockstep)->Unit(benchmark::kMillisecond);
+
 BENCHMARK_CAPTURE(BM_Think, boat_fast_tanh, kBoat, true);
 BENCHMARK_CAPTURE(BM_Think, boat_std_tanh, kBoat, false);
 BENCHMARK_CAPTURE(BM_Think, hydra4x4_fast_tanh, kHydra, true);
@@ -188,6 +216,9 @@ int main(int argc, char** argv) {
   app.add_option("--runs", runs, "independent runs; the median is reported")->check(CLI::Range(1, 100));
   app.add_option("--replays", replays, "replays per think-throughput run")->check(CLI::Range(1000, 100000000));
   app.add_option("--acts", acts, "acts timed per latency run")->check(CLI::Range(1000, 100000000));
+  int lockstep_targets = 40;
+  app.add_option("--lockstep-targets", lockstep_targets, "targets of each lockstep boat run (thesis 4.2: 40)")
+      ->check(CLI::Range(1, 1000));
   bool transport = false;
   TransportBenchOptions t;
   app.add_flag("--transport", transport,
@@ -233,6 +264,22 @@ int main(int argc, char** argv) {
                                          {"p999", median(p999)}, {"max", median(worst)}};
     out["network"][task->name] = {{"inputs", task->state_size}, {"hidden", task->hidden},
                                   {"wires", 9}, {"actions", task->action_size}};
+  }
+  {
+    // The handoff tax: a boat run's wall time against the time its replays
+    // take at the think rate measured just before it, in this invocation.
+    std::vector<double> ratios, seconds, rates;
+    std::uint64_t replays_done = 0;
+    for (int r = 0; r < runs; ++r) {
+      const double rate = think_rate(kBoat, replays);
+      const auto [wall, done] = lockstep_boat_run(lockstep_targets, static_cast<std::uint64_t>(r + 1));
+      ratios.push_back(wall / (static_cast<double>(done) / rate));
+      seconds.push_back(wall);
+      rates.push_back(rate);
+      replays_done = done;
+    }
+    out["lockstep"] = {{"targets", lockstep_targets}, {"replays", replays_done}, {"seconds", median(seconds)},
+                       {"think_per_second", median(rates)}, {"ratio", median(ratios)}, {"ratio_runs", ratios}};
   }
   if (transport) out["transport"] = transport_figures(t);
   std::printf("%s\n", out.dump().c_str());

@@ -3,10 +3,12 @@
 // acting identically on the same weights.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 
+#include "../support/eventually.hpp"
 #include "wirefit/client.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/server/server.hpp"
@@ -179,7 +181,11 @@ namespace wirefit {
 namespace {
 
 // The server shares its think threads fairly: two sessions with the same
-// load get about the same number of replays.
+// load get about the same number of replays while both are thinking. The
+// counts are compared over the same stretch of thinking (after both
+// sessions have stored everything), so a session's head start and the
+// machine's load do not enter; the stretch is long enough that reading the
+// two counters a few milliseconds apart cannot tilt the ratio.
 TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
   server::ServerOptions so;
   so.listen = "127.0.0.1:0";
@@ -197,14 +203,29 @@ TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
     const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
     for (int i = 0; i < 200; ++i) ASSERT_EQ(clients.back()->learn({s, a, s, -0.1}), Status::ok);
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
-  const auto status = nlohmann::json::parse(server.status());
+  auto thinks = [&] {
+    const auto status = nlohmann::json::parse(server.status());
+    std::array<double, 3> t{0, 0, 0};  // session 21, session 22, stored in both
+    if (status["sessions"].size() != 2) return t;
+    for (const auto& session : status["sessions"]) {
+      const std::size_t i = session["session"] == 21 ? 0 : 1;
+      t[i] = session["thinks"].get<double>();
+      t[2] += session["stored"].get<double>();
+    }
+    return t;
+  };
+  ASSERT_TRUE(testing::eventually(std::chrono::seconds(30), [&] { return thinks()[2] == 400; }));
+  const auto start = thinks();
+  std::array<double, 3> end{};
+  ASSERT_TRUE(testing::eventually(std::chrono::seconds(60), [&] {
+    end = thinks();
+    return end[0] - start[0] + end[1] - start[1] >= 400000;
+  }));
   server.stop();
-  ASSERT_EQ(status["sessions"].size(), 2u);
-  const double a = status["sessions"][0]["thinks"], b = status["sessions"][1]["thinks"];
-  EXPECT_GT(a, 10000);
-  EXPECT_GT(b, 10000);
-  EXPECT_LT(std::max(a, b) / std::min(a, b), 1.5) << a << " vs " << b;
+  const double a = end[0] - start[0], b = end[1] - start[1];
+  EXPECT_GT(a, 100000);
+  EXPECT_GT(b, 100000);
+  EXPECT_LT(std::max(a, b) / std::min(a, b), 1.2) << a << " vs " << b;
 }
 
 }  // namespace

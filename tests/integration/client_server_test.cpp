@@ -55,8 +55,9 @@ nlohmann::json session_of(const nlohmann::json& status, std::uint32_t id) {
 }
 
 // 1. The boat learns through the server as it does in process: with a
-// budgeted server (the thesis's fixed thinks per action) the two are the same
-// computation, so the scores agree far inside the 10% the issue allows.
+// budgeted server (the thesis's fixed thinks per action) both run the same
+// think engine on the same experiences in the same order, so the scores are
+// bit for bit the same, however the machine schedules the processes.
 TEST(ClientServer, BoatLearnsThroughTheServerAsInProcess) {
   ServerProcess server({"--budgeted", "--think-threads", "1"});
   const std::vector<std::string> protocol{"boat", "--runs", "2", "--targets", "20", "--seed", "1"};
@@ -65,12 +66,13 @@ TEST(ClientServer, BoatLearnsThroughTheServerAsInProcess) {
   remote_args.insert(remote_args.end(), {"--agent", server.url(), "--session", "40"});
   const auto local = run_sim(local_args);
   const auto remote = run_sim(remote_args);
-  const double l = local["median"], r = remote["median"];
-  EXPECT_LE(std::abs(r - l), 0.10 * l) << "in-process " << l << ", through the server " << r;
+  EXPECT_EQ(remote["scores"], local["scores"]);
+  const double r = remote["median"];
   EXPECT_LT(r, 0.5 * static_cast<double>(remote["random"]));
   for (const auto& run : remote["run_details"]) {
     EXPECT_TRUE(run["learner"]["remote"].get<bool>());
     EXPECT_GT(run["learner"]["snapshots_applied"].get<int>(), 1000);
+    EXPECT_EQ(run["learner"]["weight_wait_timeouts"], 0);
   }
 }
 
@@ -134,13 +136,9 @@ TEST(ClientServer, GracefulStopWritesEverythingAndARestartRestoresIt) {
 }
 
 // 2. Eight robots feed one session while four other sessions learn at once.
-//
-// A single client's budgeted session is deterministic. A fleet's interleaving
-// is not, and like a single boat (3 of 20 drive away, docs/RESULTS.md) its
-// shared learner now and then fails; then all eight fail together. So a fleet
-// member counts as having learned when it held a good score over some 5
-// consecutive targets, and a fleet whose learner failed gets one more try in a
-// fresh session (counted and printed); the infrastructure must work both times.
+// A fleet's interleaving is not deterministic; its shared learner must learn
+// all the same: every member within 0.5 of its targets over targets 16-20,
+// with no second try (docs/RESULTS.md, "A fleet", repeats it 10 times).
 TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
   ServerProcess server({"--budgeted", "--think-threads", "1"});
   auto start = [&](std::vector<std::unique_ptr<Child>>& sims, int seed, int session) {
@@ -148,64 +146,44 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
         WIREFIT_SIM_BIN, "boat", "--targets", "20", "--seed", std::to_string(seed),
         "--agent", server.url(), "--session", std::to_string(session), "--json"}));
   };
-  auto best_window = [](const nlohmann::json& series) {
-    double best = 1e9;
-    for (std::size_t t = 5; t + 5 <= series.size(); ++t) {
-      double sum = 0;
-      for (std::size_t k = t; k < t + 5; ++k) sum += series[k].get<double>();
-      best = std::min(best, sum / 5);
+  // A fleet of 8 in session 500 and 4 single sessions beside it. The first
+  // robot creates the session (its seed seeds the shared learner); seven join it.
+  const std::uint32_t session = 500;
+  std::vector<std::unique_ptr<Child>> sims;
+  start(sims, 100, static_cast<int>(session));
+  ASSERT_TRUE(testing::eventually(5s, [&] { return !session_of(status_of(server), session).is_null(); }));
+  for (int i = 1; i < 8; ++i) start(sims, 100 + i, static_cast<int>(session));
+  for (int i = 0; i < 4; ++i) start(sims, 200 + i, 601 + i);
+  for (std::size_t i = 0; i < sims.size(); ++i) {
+    auto [code, out] = sims[i]->finish(240s);
+    EXPECT_EQ(code, 0);
+    if (code != 0) continue;
+    const auto summary = last_json_line(out);
+    // The score is the mean distance over targets 16-20 (the last five).
+    const double score = summary["median"], random = summary["random"];
+    std::printf("session %u client %zu: score %.3f (random %.3f)\n",
+                i < 8 ? session : 601 + static_cast<unsigned>(i - 8), i, score, random);
+    if (i < 8) {
+      EXPECT_LE(score, 0.5) << "fleet member " << i << " did not learn";
+    } else {
+      EXPECT_LT(score, 0.5 * random) << "single session " << 601 + i - 8 << " did not learn";
     }
-    return best;
-  };
-  // Runs a fleet of 8 in `session` (and, the first time, 4 single sessions
-  // beside it); returns how many fleet members learned.
-  auto fleet = [&](std::uint32_t session, int first_seed, bool with_singles) {
-    std::vector<std::unique_ptr<Child>> sims;
-    // The first robot creates the session (its seed seeds the shared learner); seven join it.
-    start(sims, first_seed, static_cast<int>(session));
-    EXPECT_TRUE(testing::eventually(5s, [&] { return !session_of(status_of(server), session).is_null(); }));
-    for (int i = 1; i < 8; ++i) start(sims, first_seed + i, static_cast<int>(session));
-    if (with_singles) {
-      for (int i = 0; i < 4; ++i) start(sims, 200 + i, 601 + i);
-    }
-    int learned = 0;
-    for (std::size_t i = 0; i < sims.size(); ++i) {
-      auto [code, out] = sims[i]->finish(240s);
-      EXPECT_EQ(code, 0);
-      if (code != 0) continue;
-      const auto summary = last_json_line(out);
-      const double score = summary["median"], random = summary["random"];
-      const double best = best_window(summary["run_details"][0]["series"]);
-      std::printf("session %u client %zu: score %.3f, best 5 targets %.3f (random %.3f)\n",
-                  i < 8 ? session : 601 + static_cast<unsigned>(i - 8), i, score, best, random);
-      if (i < 8) {
-        learned += best < 0.5;
-      } else {
-        EXPECT_LT(score, 0.5 * random) << "single session " << 601 + i - 8 << " did not learn";
-      }
-    }
-    const auto one = session_of(status_of(server), session);
-    EXPECT_EQ(one["clients"], 8);
-    // Every step but the first of each target; a datagram lost on loopback is counted, not hidden.
-    const std::uint64_t expected = 8 * 20 * 199;
-    EXPECT_GE(one["experiences"].get<std::uint64_t>() + 10 * one["datagrams_lost"].get<std::uint64_t>(), expected);
-    EXPECT_LE(one["experiences"].get<std::uint64_t>(), expected);
-    return learned;
-  };
-  int learned = fleet(500, 100, true);
-  if (learned < 8) {
-    std::printf("the fleet's shared learner failed (%d of 8 learned); one more fleet in a fresh session\n", learned);
-    learned = fleet(510, 110, false);
   }
-  EXPECT_EQ(learned, 8) << "fleet members that learned";
+  const auto one = session_of(status_of(server), session);
+  EXPECT_EQ(one["clients"], 8);
+  // Every step but the first of each target; a datagram lost on loopback is counted, not hidden.
+  const std::uint64_t expected = 8 * 20 * 199;
+  EXPECT_GE(one["experiences"].get<std::uint64_t>() + 10 * one["datagrams_lost"].get<std::uint64_t>(), expected);
+  EXPECT_LE(one["experiences"].get<std::uint64_t>(), expected);
   const auto status = status_of(server);
   for (int s = 601; s <= 604; ++s) {
-    const auto one = session_of(status, static_cast<std::uint32_t>(s));
-    ASSERT_FALSE(one.is_null()) << s;
-    EXPECT_EQ(one["clients"], 1);
-    EXPECT_LE(one["experiences"].get<std::uint64_t>(), 20u * 199);
-    EXPECT_GE(one["experiences"].get<std::uint64_t>() + 10 * one["datagrams_lost"].get<std::uint64_t>(), 20u * 199);
-    EXPECT_GE(one["thinks"].get<std::uint64_t>(), 200u * 20 * 199);
+    const auto single = session_of(status, static_cast<std::uint32_t>(s));
+    ASSERT_FALSE(single.is_null()) << s;
+    EXPECT_EQ(single["clients"], 1);
+    EXPECT_LE(single["experiences"].get<std::uint64_t>(), 20u * 199);
+    EXPECT_GE(single["experiences"].get<std::uint64_t>() + 10 * single["datagrams_lost"].get<std::uint64_t>(),
+              20u * 199);
+    EXPECT_GE(single["thinks"].get<std::uint64_t>(), 200u * 20 * 199);
   }
 }
 

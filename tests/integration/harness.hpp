@@ -23,6 +23,8 @@
 #include <boost/asio.hpp>
 #include <vector>
 
+#include "../support/eventually.hpp"
+
 extern char** environ;
 
 namespace wirefit::testing {
@@ -170,16 +172,6 @@ inline double metric(const std::string& text, const std::string& sample) {
     if (line.rfind(sample + " ", 0) == 0) return std::stod(line.substr(sample.size() + 1));
   }
   return -1;
-}
-
-/// Poll `condition` every 10 ms for at most `timeout`.
-inline bool eventually(std::chrono::milliseconds timeout, const std::function<bool()>& condition) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < until) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return condition();
 }
 
 /// A fresh directory under the test's temporary directory.

@@ -132,6 +132,8 @@ TEST(Messages, HelloRoundTripAndBounds) {
   h.parameters.seed = 0x0102030405060708ULL;
   h.parameters.divergence.window = 17;
   h.parameters.derivatives = wirefit::DerivativeMode::finite_difference_top;
+  h.parameters.wire_bound = 0.75;
+  h.parameters.train_newest = true;
   std::vector<std::uint8_t> p;
   encode_hello(h, p);
   ASSERT_EQ(p.size(), kHelloSize);
@@ -154,10 +156,17 @@ TEST(Messages, HelloRoundTripAndBounds) {
   EXPECT_EQ(back.parameters.seed, h.parameters.seed);
   EXPECT_EQ(back.parameters.divergence.window, 17);
   EXPECT_EQ(back.parameters.derivatives, wirefit::DerivativeMode::finite_difference_top);
+  EXPECT_EQ(back.parameters.wire_bound, 0.75);
+  EXPECT_TRUE(back.parameters.train_newest);
+  EXPECT_FALSE(back.parameters.rate_counts_bias);
+  EXPECT_EQ(p[17 + 80 + 8], 1);  // train_newest, after the wire bound at the block's end
   EXPECT_EQ(back.parameter_digest, parameter_digest(h.parameters));
   // The digest changes with any parameter.
   Hello other = h;
   other.parameters.gamma = 0.9;
+  EXPECT_NE(parameter_digest(other.parameters), back.parameter_digest);
+  other = h;
+  other.parameters.wire_bound = 0.0;
   EXPECT_NE(parameter_digest(other.parameters), back.parameter_digest);
   other = h;
   other.parameters.seed = 5;  // a fleet's robots differ in seed only: one session
@@ -177,6 +186,10 @@ TEST(Messages, HelloRoundTripAndBounds) {
   // A valid digest over invalid parameters is still refused.
   Hello bad = h;
   bad.parameters.gamma = 1.5;
+  encode_hello(bad, p);
+  EXPECT_EQ(decode_hello(p, back), DecodeError::malformed);
+  bad = h;
+  bad.parameters.wire_bound = 1.5;  // beyond what a tanh output reaches
   encode_hello(bad, p);
   EXPECT_EQ(decode_hello(p, back), DecodeError::malformed);
 }

@@ -16,13 +16,18 @@
 namespace wirefit::sim {
 namespace {
 
-TEST(Boat, OneEulerStepOfEquation37ByHand) {
+BoatState turning_boat() {
   BoatState s;
   s.heading = std::numbers::pi / 2;  // facing +y
   s.surge = 0.2;
   s.sway = 0.1;
   s.yaw_rate = 0.05;
-  const BoatState n = boat_step(s, 1.0, -0.5);
+  return s;
+}
+
+TEST(Boat, OneExplicitEulerStepOfEquation37ByHand) {
+  const BoatState s = turning_boat();
+  const BoatState n = boat_step(s, 1.0, -0.5, BoatIntegration::explicit_euler);
   // theta'' = 0.1 (1 + 0.5) - 0.15 * 0.05 = 0.1425; x'' = 0.1 * 0.5 - 0.15 * 0.2 = 0.02; y'' = -0.015.
   EXPECT_NEAR(n.yaw_rate, 0.05 + 0.1425, 1e-15);
   EXPECT_NEAR(n.surge, 0.2 + 0.02, 1e-15);
@@ -34,6 +39,73 @@ TEST(Boat, OneEulerStepOfEquation37ByHand) {
   EXPECT_NEAR(n.heading, std::numbers::pi / 2 + 0.05, 1e-15);
   EXPECT_EQ(n.last_a, 1.0);
   EXPECT_EQ(n.last_b, -0.5);
+}
+
+TEST(Boat, OneSemiImplicitEulerStepOfEquation37ByHand) {
+  const BoatState n = boat_step(turning_boat(), 1.0, -0.5, BoatIntegration::semi_implicit);
+  // The velocities first (as above), then the heading with the new yaw rate
+  // 0.1925, then the position with the new body velocities (0.22, 0.085)
+  // rotated by the new heading pi/2 + 0.1925.
+  EXPECT_NEAR(n.yaw_rate, 0.1925, 1e-15);
+  EXPECT_NEAR(n.surge, 0.22, 1e-15);
+  EXPECT_NEAR(n.sway, 0.085, 1e-15);
+  const double a = 0.1925;
+  EXPECT_NEAR(n.heading, std::numbers::pi / 2 + a, 1e-15);
+  EXPECT_NEAR(n.x, -0.22 * std::sin(a) - 0.085 * std::cos(a), 1e-15);
+  EXPECT_NEAR(n.y, 0.22 * std::cos(a) - 0.085 * std::sin(a), 1e-15);
+}
+
+TEST(Boat, OneWorldMomentumStepOfEquation37ByHand) {
+  const BoatState n = boat_step(turning_boat(), 1.0, -0.5, BoatIntegration::world_momentum);
+  // The new body velocities (0.22, 0.085) at the old heading pi/2 are the
+  // world velocity (-0.085, 0.22); the position moves by it; the heading
+  // turns by the new yaw rate; the same world velocity seen from the new
+  // heading is the new surge and sway.
+  const double a = 0.1925;
+  EXPECT_NEAR(n.yaw_rate, a, 1e-15);
+  EXPECT_NEAR(n.x, -0.085, 1e-15);
+  EXPECT_NEAR(n.y, 0.22, 1e-15);
+  EXPECT_NEAR(n.heading, std::numbers::pi / 2 + a, 1e-15);
+  EXPECT_NEAR(n.surge, 0.22 * std::cos(a) + 0.085 * std::sin(a), 1e-15);
+  EXPECT_NEAR(n.sway, 0.085 * std::cos(a) - 0.22 * std::sin(a), 1e-15);
+}
+
+TEST(Boat, OnlyWorldFrameMomentumTurnsSpeedIntoSway) {
+  // Full ahead, then a hard turn: with body-frame velocities carried through
+  // the rotation sway starts at 0 and stays 0; with world-frame momentum the
+  // turning hull slides sideways.
+  for (auto integration : {BoatIntegration::explicit_euler, BoatIntegration::semi_implicit,
+                           BoatIntegration::world_momentum}) {
+    BoatState s;
+    for (int t = 0; t < 20; ++t) s = boat_step(s, 1.0, 1.0, integration);
+    for (int t = 0; t < 10; ++t) s = boat_step(s, 1.0, -1.0, integration);
+    if (integration == BoatIntegration::world_momentum) {
+      EXPECT_LT(s.sway, -0.05) << boat_integration_name(integration);
+    } else {
+      EXPECT_EQ(s.sway, 0.0) << boat_integration_name(integration);
+    }
+  }
+}
+
+TEST(Boat, ASemiImplicitStepMovesTheBoatWithTheActionJustTaken) {
+  // From rest, explicit Euler moves nothing in the first step; the other
+  // readings move the boat by the velocity the thrust gave it.
+  const BoatState rest;
+  EXPECT_EQ(boat_step(rest, 1.0, 1.0, BoatIntegration::explicit_euler).x, 0.0);
+  EXPECT_NEAR(boat_step(rest, 1.0, 1.0, BoatIntegration::semi_implicit).x, 0.2, 1e-15);
+  EXPECT_NEAR(boat_step(rest, 1.0, 1.0, BoatIntegration::world_momentum).x, 0.2, 1e-15);
+}
+
+TEST(Boat, IntegrationNamesRoundTrip) {
+  for (auto integration : {BoatIntegration::explicit_euler, BoatIntegration::semi_implicit,
+                           BoatIntegration::world_momentum}) {
+    BoatIntegration parsed = BoatIntegration::explicit_euler;
+    EXPECT_TRUE(parse_boat_integration(boat_integration_name(integration), parsed));
+    EXPECT_EQ(parsed, integration);
+  }
+  BoatIntegration unchanged = BoatIntegration::world_momentum;
+  EXPECT_FALSE(parse_boat_integration("implicit", unchanged));
+  EXPECT_EQ(unchanged, BoatIntegration::world_momentum);
 }
 
 TEST(Boat, RewardIsEquation38) {

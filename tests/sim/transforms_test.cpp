@@ -30,8 +30,9 @@ struct Recorded {
   MutableExperience view() { return {state, action, next, reward, false}; }
 };
 
-Recorded record(const BoatState& b, double a, double bb) {
-  const BoatState n = boat_step(b, a, bb);
+Recorded record(const BoatState& b, double a, double bb,
+                BoatIntegration integration = BoatIntegration::semi_implicit) {
+  const BoatState n = boat_step(b, a, bb, integration);
   Recorded r{observe(b), {a, bb}, observe(n), 0.0};
   r.reward = boat_reward(std::hypot(r.next[0], r.next[1]), a, bb, b.last_a, b.last_b);
   return r;
@@ -53,24 +54,27 @@ BoatState moving_boat() {
 }
 
 TEST(PhantomTargets, MovedTargetMatchesTheSimulator) {
-  const BoatState b = moving_boat();
-  Recorded real = record(b, 0.8, 0.1);
-  // The same boat and action with the target moved by (0.4, -0.7) in the world frame.
-  BoatState phantom = b;
-  const double wx = 0.4, wy = -0.7;
-  phantom.target_x += wx;
-  phantom.target_y += wy;
-  Recorded expected = record(phantom, 0.8, 0.1);
-  // The same offset in the body frame of the first state.
-  const double c = std::cos(b.heading), s = std::sin(b.heading);
-  MutableExperience e = real.view();
-  boat_move_target(e, wx * c + wy * s, -wx * s + wy * c);
-  for (int i = 0; i < 7; ++i) {
-    EXPECT_NEAR(e.state[i], expected.state[i], 1e-12) << i;
-    EXPECT_NEAR(e.next_state[i], expected.next[i], 1e-12) << i;
+  for (auto integration : {BoatIntegration::explicit_euler, BoatIntegration::semi_implicit,
+                           BoatIntegration::world_momentum}) {
+    const BoatState b = moving_boat();
+    Recorded real = record(b, 0.8, 0.1, integration);
+    // The same boat and action with the target moved by (0.4, -0.7) in the world frame.
+    BoatState phantom = b;
+    const double wx = 0.4, wy = -0.7;
+    phantom.target_x += wx;
+    phantom.target_y += wy;
+    Recorded expected = record(phantom, 0.8, 0.1, integration);
+    // The same offset in the body frame of the first state.
+    const double c = std::cos(b.heading), s = std::sin(b.heading);
+    MutableExperience e = real.view();
+    boat_move_target(e, wx * c + wy * s, -wx * s + wy * c, integration);
+    for (int i = 0; i < 7; ++i) {
+      EXPECT_NEAR(e.state[i], expected.state[i], 1e-12) << boat_integration_name(integration) << " " << i;
+      EXPECT_NEAR(e.next_state[i], expected.next[i], 1e-12) << boat_integration_name(integration) << " " << i;
+    }
+    EXPECT_NEAR(e.reward, expected.reward, 1e-12);
+    EXPECT_NE(e.reward, real.reward);
   }
-  EXPECT_NEAR(e.reward, expected.reward, 1e-12);
-  EXPECT_NE(e.reward, real.reward);
 }
 
 TEST(PhantomTargets, ProbabilityZeroKeepsAndOneAlwaysMoves) {

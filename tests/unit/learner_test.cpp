@@ -162,6 +162,100 @@ TEST(Learner, TrainMovesQTowardTheTarget) {
   EXPECT_EQ(l.counters().replays, 1u);
 }
 
+// Bounded targets: one training step is, by hand, the wire-fitter update
+// (Eq 3.2, 3.3) clamped to +-bound, then one backpropagation step toward it.
+// A terminal experience with a raw reward of -50 asks for wires far below -1.
+std::vector<double> trained_by_hand(const Learner& before, const std::vector<double>& s,
+                                    const std::vector<double>& a, double reward, double bound) {
+  Network copy = before.network();
+  NetworkWorkspace ws(copy.shape());
+  copy.forward(s.data(), ws);
+  const LearnerParameters& p = before.parameters();
+  const double max_current = [&] {
+    const WireFitter& f = before.fitter();
+    return ws.outputs[top_wire(f, ws.outputs.data()) * f.stride() + f.actions];
+  }();
+  const double q_new = advantage_target(reward, true, 0.0, max_current, p.gamma, p.advantage_k);
+  std::vector<double> wires(ws.outputs.size());
+  wire_fit_update(before.fitter(), ws.outputs.data(), a.data(), q_new, p.derivatives, wires.data());
+  bool beyond = false;
+  for (double& w : wires) {
+    beyond = beyond || std::fabs(w) > 1.0;
+    if (bound > 0.0) w = std::min(bound, std::max(-bound, w));
+  }
+  EXPECT_TRUE(beyond) << "the update should ask for a value a tanh cannot reach";
+  copy.backpropagate(s.data(), wires.data(), p.alpha, ws);
+  return {copy.parameters().begin(), copy.parameters().end()};
+}
+
+TEST(Learner, BoundedTargetsClampTheMovedWiresBeforeBackpropagation) {
+  for (double bound : {0.999, 0.5, 0.0}) {
+    LearnerParameters p;
+    p.reward_transform = false;
+    p.wire_bound = bound;
+    Learner l(2, 1, p);
+    const std::vector<double> s = {0.4, -0.3}, a = {0.2};
+    const std::vector<double> expected = trained_by_hand(l, s, a, -50.0, bound);
+    ASSERT_EQ(l.train({s, a, {}, -50.0, true}), Status::ok);
+    const auto got = weights_of(l);
+    ASSERT_EQ(got.size(), expected.size());
+    for (std::size_t i = 0; i < got.size(); ++i) EXPECT_NEAR(got[i], expected[i], 1e-13) << bound << " " << i;
+  }
+}
+
+TEST(Learner, TheBoundIsValidatedAndRecorded) {
+  LearnerParameters p;
+  p.wire_bound = 1.5;
+  EXPECT_THROW(Learner(2, 1, p), std::invalid_argument);
+  p.wire_bound = -0.1;
+  EXPECT_THROW(Learner(2, 1, p), std::invalid_argument);
+  p.wire_bound = 0.9;
+  p.train_newest = true;
+  p.rate_counts_bias = true;
+  const Snapshot snap = Learner(2, 1, p).snapshot();
+  EXPECT_EQ(snap.wire_bound, 0.9);
+  EXPECT_EQ(parameters_of(snap).wire_bound, 0.9);
+  EXPECT_TRUE(parameters_of(snap).train_newest);
+  EXPECT_TRUE(parameters_of(snap).rate_counts_bias);
+}
+
+// Fig 3.8 step a, "the last experience recorded": with train_newest each
+// stored experience is trained on once before the replays.
+TEST(Learner, TrainNewestTrainsTheStoredExperienceOnce) {
+  LearnerParameters p;
+  p.thinks = 3;
+  p.train_newest = true;
+  Learner l(2, 1, p);
+  const std::vector<double> s = {0.1, 0.2}, a = {0.5}, n = {0.0, 0.3};
+  ASSERT_EQ(l.learn_and_think({s, a, n, -0.2}), Status::ok);
+  EXPECT_EQ(l.counters().replays, 4u);
+  p.train_newest = false;
+  Learner plain(2, 1, p);
+  ASSERT_EQ(plain.learn_and_think({s, a, n, -0.2}), Status::ok);
+  EXPECT_EQ(plain.counters().replays, 3u);
+}
+
+// §4.4.3 with the bias in the fan-in: rates alpha/sqrt(I + 1), alpha/sqrt(H + 1).
+TEST(Network, RateCanCountTheBiasInTheFanIn) {
+  Network net(NetworkShape{3, 4, 2});
+  Rng rng(5);
+  net.randomize(rng, 0.5);
+  const std::vector<double> x = {0.3, -0.2, 0.9}, target = {0.5, -0.5};
+  NetworkWorkspace ws(net.shape());
+  std::vector<double> g(net.parameters().size());
+  net.forward(x.data(), ws);
+  net.gradient(x.data(), target.data(), ws, g);
+  Network with_bias = net;
+  net.forward(x.data(), ws);
+  with_bias.backpropagate(x.data(), target.data(), 0.25, ws, true);
+  // W1 (H x I) and b1 come first, at rate alpha/sqrt(4); W2 and b2 at alpha/sqrt(5).
+  const std::size_t first_layer = 4 * 3 + 4;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const double rate = 0.25 / std::sqrt(i < first_layer ? 4.0 : 5.0);
+    EXPECT_NEAR(with_bias.parameters()[i], net.parameters()[i] - rate * g[i], 1e-14) << i;
+  }
+}
+
 // §7.6.2: sustained chosen-action values above the threshold reset the
 // weights, keep the buffer, and are counted.
 TEST(Learner, DivergenceResetsWeightsAndKeepsExperiences) {

@@ -34,7 +34,7 @@ void reseal(std::vector<std::uint8_t>& bytes) {
 TEST(Snapshot, RoundTripIsBitExact) {
   const Snapshot s = trained_snapshot();
   const auto bytes = encode_snapshot(s);
-  EXPECT_EQ(bytes.size(), 16 + 112 + 8 * s.weights.size() + 4);
+  EXPECT_EQ(bytes.size(), 16 + 128 + 8 * s.weights.size() + 4);
   Snapshot d;
   ASSERT_EQ(decode_snapshot(bytes, d), SnapshotError::ok);
   EXPECT_EQ(d, s);
@@ -61,8 +61,8 @@ TEST(Snapshot, LayoutMatchesTheSpecification) {
     return static_cast<std::uint32_t>(b[at] | b[at + 1] << 8 | b[at + 2] << 16 |
                                       static_cast<std::uint32_t>(b[at + 3]) << 24);
   };
-  EXPECT_EQ(u32(8), 1u);                                   // version
-  EXPECT_EQ(u32(12), 112 + 8 * s.weights.size());          // body length
+  EXPECT_EQ(u32(8), 2u);                                   // version
+  EXPECT_EQ(u32(12), 128 + 8 * s.weights.size());          // body length
   EXPECT_EQ(u32(16), 3u);                                  // state size
   EXPECT_EQ(u32(20), 2u);                                  // action size
   EXPECT_EQ(u32(24), 6u);                                  // hidden
@@ -75,8 +75,36 @@ TEST(Snapshot, LayoutMatchesTheSpecification) {
   EXPECT_EQ(u32(72), 200u);                                // thinks
   raw = 0;
   for (int i = 0; i < 8; ++i) raw |= static_cast<std::uint64_t>(b[120 + i]) << (8 * i);
+  double bound = 0.0;
+  std::memcpy(&bound, &raw, 8);
+  EXPECT_EQ(bound, 0.9);                                   // wire bound
+  EXPECT_EQ(b[128], 0);                                    // train newest
+  EXPECT_EQ(b[129], 0);                                    // rate counts bias
+  for (int i = 130; i < 136; ++i) EXPECT_EQ(b[i], 0) << i;  // reserved
+  raw = 0;
+  for (int i = 0; i < 8; ++i) raw |= static_cast<std::uint64_t>(b[136 + i]) << (8 * i);
   EXPECT_EQ(raw, s.weights.size());                        // weight count
   EXPECT_EQ(u32(b.size() - 4), crc32_of(std::span(b).first(b.size() - 4)));
+}
+
+// Version 1 (no wire bound, no flags) is still read: its learner had
+// unbounded targets, so the bound reads as 0.
+TEST(Snapshot, AVersionOneSnapshotIsStillRead) {
+  const Snapshot s = trained_snapshot();
+  const auto v2 = encode_snapshot(s);
+  std::vector<std::uint8_t> v1(v2.begin(), v2.begin() + 136 - 16);  // header and body up to the resets
+  v1[8] = 1;                                                         // version 1
+  const std::uint32_t body = static_cast<std::uint32_t>(112 + 8 * s.weights.size());
+  for (int i = 0; i < 4; ++i) v1[12 + i] = static_cast<std::uint8_t>(body >> (8 * i));
+  v1.insert(v1.end(), v2.begin() + 136, v2.end());  // weight count, weights, CRC (resealed)
+  reseal(v1);
+  Snapshot d;
+  ASSERT_EQ(decode_snapshot(v1, d), SnapshotError::ok);
+  EXPECT_EQ(d.weights, s.weights);
+  EXPECT_EQ(d.replays, s.replays);
+  EXPECT_EQ(d.wire_bound, 0.0);
+  EXPECT_EQ(parameters_of(d).wire_bound, 0.0);
+  EXPECT_FALSE(parameters_of(d).train_newest);
 }
 
 TEST(Snapshot, EveryTruncationIsReportedAsTruncated) {
@@ -98,7 +126,7 @@ TEST(Snapshot, EachDamageClassHasItsOwnError) {
   EXPECT_EQ(decode_snapshot(bad_magic, out), SnapshotError::bad_magic);
 
   auto version = good;
-  version[8] = 2;
+  version[8] = 3;
   EXPECT_EQ(decode_snapshot(version, out), SnapshotError::unsupported_version);
 
   auto longer = good;
@@ -120,9 +148,19 @@ TEST(Snapshot, EachDamageClassHasItsOwnError) {
   reseal(wrong_count);
   EXPECT_EQ(decode_snapshot(wrong_count, out), SnapshotError::malformed);
   auto nan_weight = good;
-  for (int i = 0; i < 8; ++i) nan_weight[128 + i] = 0xff;  // first weight: NaN
+  for (int i = 0; i < 8; ++i) nan_weight[144 + i] = 0xff;  // first weight: NaN
   reseal(nan_weight);
   EXPECT_EQ(decode_snapshot(nan_weight, out), SnapshotError::malformed);
+  auto big_bound = good;
+  big_bound[127] = 0x40;  // wire bound 2.0-ish: outside [0, 1]
+  reseal(big_bound);
+  EXPECT_EQ(decode_snapshot(big_bound, out), SnapshotError::malformed);
+  for (std::size_t at : {128, 129, 130, 135}) {  // flags above 1, reserved bytes non-zero
+    auto flag = good;
+    flag[at] = 2;
+    reseal(flag);
+    EXPECT_EQ(decode_snapshot(flag, out), SnapshotError::malformed) << at;
+  }
 
   // Valid, but another network's shape.
   Snapshot decoded;

@@ -92,7 +92,11 @@ class Learner {
   int think(int n) noexcept;
   /// Parts 2 and 3 on one experience given directly (not stored). Checked as `learn`.
   Status train(const ExperienceView& experience) noexcept;
-  /// act-learn (Fig 5.2): `learn`, then `think(parameters().thinks)` if stored.
+  /// With `parameters().train_newest`, train once on an experience just
+  /// stored (Fig 3.8 step a, "the last experience recorded"); otherwise nothing.
+  void train_newest(const ExperienceView& experience) noexcept;
+  /// act-learn (Fig 5.2): `learn`, then (if stored) `train_newest` and
+  /// `think(parameters().thinks)`.
   Status learn_and_think(const ExperienceView& experience) noexcept;
   /// learn architecture (Fig 5.1): learn from the previous transition, think,
   /// and return the next action for `experience.next_state` in `next_action`.

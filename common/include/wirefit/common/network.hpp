@@ -68,9 +68,10 @@ class Network {
   /// on squared error, after `forward(x, ws)` has been called with the same x.
   /// Layer rates are alpha / sqrt(fan-in): alpha/sqrt(inputs) for W1, b1 and
   /// alpha/sqrt(hidden) for W2, b2 (§4.4.3; fan-in counts the weights from
-  /// the previous layer). Allocates nothing.
+  /// the previous layer; with `count_bias` the bias counts too:
+  /// sqrt(inputs + 1), sqrt(hidden + 1)). Allocates nothing.
   void backpropagate(const double* x, const double* target, double alpha,
-                     NetworkWorkspace& ws) noexcept;
+                     NetworkWorkspace& ws, bool count_bias = false) noexcept;
 
   /// Gradient of E = 1/2 |y - target|^2 with respect to every parameter, in
   /// parameter order, after `forward(x, ws)`. For gradient checks and tools.

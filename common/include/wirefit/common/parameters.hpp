@@ -62,6 +62,23 @@ struct LearnerParameters {
   bool reward_transform = true;  ///< r = (1 - gamma) tanh(raw) (Eq 3.6)
   DerivativeMode derivatives = DerivativeMode::approximate;
   double init_scale = 0.5;    ///< initial weights uniform in +-init_scale / sqrt(fan-in)
+  /// Bounded targets: every component of the moved wires of Eq 3.2/3.3
+  /// (actions and values) is clamped to [-wire_bound, wire_bound] before
+  /// backpropagation. A tanh output cannot reach +-1, and a target at or
+  /// beyond it drives the unit into saturation, where its slope 1 - y^2
+  /// vanishes and it can no longer learn to turn back; at 0.9 every output
+  /// keeps a slope of at least 0.19 at its target. The learned actions then
+  /// stay within about +-0.9 (exploration still reaches +-1). 0 leaves the
+  /// targets unbounded; otherwise in (0, 1]. docs/RESULTS.md measures it.
+  double wire_bound = 0.9;
+  /// Fig 3.8 step a allows "the last experience recorded" besides replays:
+  /// train on each new experience once when it is stored, on top of the
+  /// `thinks` replays.
+  bool train_newest = false;
+  /// Count the bias in the fan-in of the per-layer rate alpha/sqrt(fan-in)
+  /// (§4.4.3): sqrt(inputs + 1) and sqrt(hidden + 1) instead of sqrt(inputs)
+  /// and sqrt(hidden).
+  bool rate_counts_bias = false;
   bool fast_tanh = true;      ///< rational tanh approximation (§5.5); max abs error below 1e-7
 
   // Data management.

@@ -28,8 +28,8 @@ enum class SnapshotError : std::uint8_t {
 
 std::string_view to_string(SnapshotError error) noexcept;
 
-/// Current format version written by `encode_snapshot`.
-inline constexpr std::uint32_t snapshot_format_version = 1;
+/// Current format version written by `encode_snapshot`; version 1 is still read.
+inline constexpr std::uint32_t snapshot_format_version = 2;
 
 /// A decoded snapshot.
 struct Snapshot {
@@ -48,6 +48,9 @@ struct Snapshot {
   std::uint8_t reward_transform = 0;
   std::uint8_t derivatives = 0;   ///< DerivativeMode
   std::uint8_t fast_tanh = 0;
+  double wire_bound = 0.0;             ///< bounded targets (0: unbounded; version 1 snapshots)
+  std::uint8_t train_newest = 0;       ///< 1: each new experience trained once when stored
+  std::uint8_t rate_counts_bias = 0;   ///< 1: the bias counts in the rate's fan-in
   std::uint64_t seed = 0;
   // Counters.
   std::uint64_t snapshot_id = 0;  ///< increases with every snapshot a learner publishes

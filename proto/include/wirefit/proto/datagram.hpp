@@ -95,7 +95,7 @@ struct Hello {
   /// of one fleet explore with their own seeds); set by encode_hello, checked by decode_hello.
   std::uint32_t parameter_digest = 0;
 };
-inline constexpr std::size_t kHelloSize = 101;
+inline constexpr std::size_t kHelloSize = 111;
 /// CRC-32 of the parameter block of HELLO for these parameters (the session's digest).
 std::uint32_t parameter_digest(const LearnerParameters& parameters);
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out);

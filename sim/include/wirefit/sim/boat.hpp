@@ -6,6 +6,8 @@
 /// penalties); evaluation protocol of §4.2.
 
 #include <array>
+#include <cstdint>
+#include <string_view>
 #include <vector>
 
 #include "wirefit/common/random.hpp"
@@ -22,11 +24,42 @@ struct BoatState {
   double target_x = 1.0, target_y = 0.0;         // world target
 };
 
-/// One Euler step of Eq 3.7 with thrusts A (left) and B (right) in [-1, 1]:
-///   theta'' = 0.1 (A - B) - 0.15 theta',  x'' = 0.1 (A + B) - 0.15 x',  y'' = -0.15 y'.
-/// Positions advance by the current body velocities rotated into the world
-/// frame, then velocities by the accelerations (explicit Euler, time step 1).
-BoatState boat_step(const BoatState& s, double a, double b) noexcept;
+/// How "Position and rotation are integrated using the Euler method with a
+/// time step of 1" (§3.4) is read. Each is one Euler step of Eq 3.7; see
+/// `boat_step`. RESULTS.md measures all three.
+enum class BoatIntegration : std::uint8_t {
+  /// Pose advances with the old velocities, then the velocities update: an
+  /// action reaches the position one step later.
+  explicit_euler,
+  /// The velocities update first, then heading and position advance with
+  /// the new ones (semi-implicit, or symplectic, Euler). The default.
+  semi_implicit,
+  /// As semi_implicit, but the hull's momentum is kept in the world frame
+  /// while it turns (friction and thrust act in the body frame), so a turn
+  /// turns velocity into sway: "easy to over-steer" (§3.4).
+  world_momentum,
+};
+/// "explicit", "semi-implicit" or "world-momentum".
+const char* boat_integration_name(BoatIntegration integration) noexcept;
+/// Parse a name of `boat_integration_name`; false (and `out` unchanged) otherwise.
+bool parse_boat_integration(std::string_view text, BoatIntegration& out) noexcept;
+
+/// One Euler step (time step 1) of Eq 3.7 with thrusts A (left) and B
+/// (right) in [-1, 1], body-fixed accelerations
+///   theta'' = 0.1 (A - B) - 0.15 theta',  x'' = 0.1 (A + B) - 0.15 x',  y'' = -0.15 y',
+/// integrated as `integration` says:
+/// - explicit: pose += old velocities (rotated by the old heading), then velocities += accelerations;
+/// - semi-implicit: velocities += accelerations, heading += new yaw rate, then
+///   position += new body velocities rotated by the new heading;
+/// - world-momentum: velocities += accelerations, position += new velocities
+///   rotated by the old heading (the world-frame velocity), heading += new
+///   yaw rate, and the body-frame velocities are that same world velocity
+///   seen from the new heading.
+BoatState boat_step(const BoatState& s, double a, double b,
+                    BoatIntegration integration = BoatIntegration::semi_implicit) noexcept;
+/// The angle the body frame turns through in that step (the heading change),
+/// from the body-frame yaw rate before it and the thrusts.
+double boat_turn(double yaw_rate, double a, double b, BoatIntegration integration) noexcept;
 
 /// Eq 3.8: r = -0.5 |target| - 0.5 (A^2 + B^2) - 2 ((A - a)^2 + (B - b)^2).
 double boat_reward(double distance, double a, double b, double last_a, double last_b) noexcept;
@@ -36,7 +69,9 @@ double boat_reward(double distance, double a, double b, double last_a, double la
 /// moves it reports an irrelevant transition (§5.1).
 class BoatTask final : public Task {
  public:
-  explicit BoatTask(int steps_per_target = 200) : steps_per_target_(steps_per_target) {}
+  explicit BoatTask(int steps_per_target = 200,
+                    BoatIntegration integration = BoatIntegration::semi_implicit)
+      : steps_per_target_(steps_per_target), integration_(integration) {}
 
   /// State (Fig 3.10 plus the previous thrusts): target x', y' in the body
   /// frame, surge and sway velocity, yaw rate, previous thrusts a, b.
@@ -61,6 +96,7 @@ class BoatTask final : public Task {
   void new_target();
   void observe() noexcept;
   int steps_per_target_;
+  BoatIntegration integration_;
   BoatState boat_;
   std::array<double, kStateSize> observation_{};
   Rng rng_{1};
@@ -87,10 +123,12 @@ class BoatBaseline final : public Controller {
 
 /// Move the target of a boat experience by (dx, dy) in the body frame of its
 /// first state, and recompute the reward (Eq 3.8) for the moved target. The
-/// body frame turns by the recorded yaw rate (state[4]) over the step, so the
-/// offset is rotated into the next state's frame. The result is the
-/// experience the boat would have had with its target there.
-void boat_move_target(MutableExperience& experience, double dx, double dy) noexcept;
+/// body frame turns over the step by `boat_turn` (the recorded yaw rate,
+/// state[4], and the thrusts), so the offset is rotated into the next
+/// state's frame. The result is the experience the boat would have had with
+/// its target there.
+void boat_move_target(MutableExperience& experience, double dx, double dy,
+                      BoatIntegration integration = BoatIntegration::semi_implicit) noexcept;
 
 /// Learning from phantom targets (§3.4.2): with probability `probability` a
 /// replayed experience has its target moved by a random distance (uniform in
@@ -98,12 +136,14 @@ void boat_move_target(MutableExperience& experience, double dx, double dy) noexc
 /// phantom targets: the real target is never used.
 class BoatPhantomTargets final : public ReplayTransform {
  public:
-  explicit BoatPhantomTargets(double probability, double radius = 1.0)
-      : probability_(probability), radius_(radius) {}
+  explicit BoatPhantomTargets(double probability, double radius = 1.0,
+                              BoatIntegration integration = BoatIntegration::semi_implicit)
+      : probability_(probability), radius_(radius), integration_(integration) {}
   void apply(MutableExperience& experience, Rng& rng) const noexcept override;
 
  private:
   double probability_, radius_;
+  BoatIntegration integration_;
 };
 
 /// Mirror a boat experience in its own heading axis: the sideways components

@@ -19,6 +19,7 @@ struct BoatProtocol {
   int steps_per_target = 200;
   int score_from = 36;  ///< first scored target, 1-based
   int score_to = 40;    ///< last scored target, 1-based
+  BoatIntegration integration = BoatIntegration::semi_implicit;  ///< how Eq 3.7 is integrated
   bool realtime = false;  ///< step at the task's control period instead of as fast as possible
   Delays delays;          ///< sensing and actuation delays; scores use the true distance
 };

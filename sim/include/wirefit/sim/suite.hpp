@@ -55,8 +55,8 @@ class TaskSpec {
   /// The plant's mirror image (§2.4.1), for `--mirror`.
   virtual RandomlyApplied::Function mirror() const noexcept = 0;
   /// Phantom targets (§3.4.2) for `--phantom`; nullptr for a task without a target.
-  virtual std::unique_ptr<ReplayTransform> phantom_targets(double probability) const {
-    (void)probability;
+  virtual std::unique_ptr<ReplayTransform> phantom_targets(const SimOptions& options) const {
+    (void)options;
     return nullptr;
   }
 
