@@ -11,6 +11,7 @@ add_executable(wirefit-common-tests
   unit/network_test.cpp
   unit/replay_buffer_test.cpp
   unit/snapshot_test.cpp
+  unit/think_engine_test.cpp
   unit/threaded_learner_test.cpp
   unit/weight_mailbox_test.cpp
   unit/wire_fitter_test.cpp

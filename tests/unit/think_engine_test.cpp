@@ -1,0 +1,176 @@
+// The think engine (common/think_engine.hpp): what it learns depends only on
+// the experiences it is given and its budget, never on how its work is cut
+// into rounds or which thread does it; divergence is watched on the think
+// side; a restored snapshot keeps the replays still owed.
+#include "wirefit/common/think_engine.hpp"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+#include <vector>
+
+#include "wirefit/common/threaded_learner.hpp"
+
+namespace wirefit {
+namespace {
+
+struct Stream {
+  std::vector<std::vector<double>> states, actions;
+  std::vector<double> rewards;
+};
+
+Stream stream(int n, std::uint64_t seed) {
+  Rng rng(seed);
+  Stream s;
+  for (int i = 0; i <= n; ++i) s.states.push_back({rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)});
+  for (int i = 0; i < n; ++i) {
+    s.actions.push_back({rng.uniform(-1, 1)});
+    s.rewards.push_back(-rng.uniform());
+  }
+  return s;
+}
+
+ExperienceView at(const Stream& s, std::size_t i) {
+  return {s.states[i], s.actions[i], s.states[i + 1], s.rewards[i]};
+}
+
+std::vector<double> weights(const Learner& l) {
+  return {l.network().parameters().begin(), l.network().parameters().end()};
+}
+
+LearnerParameters small() {
+  LearnerParameters p;
+  p.hidden = 6;
+  p.wires = 4;
+  p.thinks = 30;
+  p.seed = 11;
+  return p;
+}
+
+// The same experiences and budget give the same weights bit for bit whether
+// a round replays 1, 7 or 1,000 experiences. (When the experiences arrive
+// is part of the computation: thinking after each one, as in lockstep, is
+// not thinking after all of them.)
+TEST(ThinkEngine, RoundsDoNotChangeWhatIsLearned) {
+  const Stream s = stream(40, 3);
+  std::vector<std::vector<double>> results[2];
+  for (bool one_at_a_time : {true, false}) {
+    for (int batch : {1, 7, 1000}) {
+      ThinkOptions o;
+      o.think_batch = batch;
+      o.thinks_per_experience = 30;
+      ThinkEngine engine(3, 1, small(), o, 64);
+      for (std::size_t i = 0; i < 40; ++i) {
+        engine.submit(at(s, i));
+        if (one_at_a_time) engine.run_until_idle();
+      }
+      engine.run_until_idle();
+      EXPECT_EQ(engine.counters().replays, 40u * 30);
+      EXPECT_EQ(engine.counters().stored, 40u);
+      results[one_at_a_time ? 0 : 1].push_back(weights(engine.learner()));
+    }
+  }
+  for (const auto& by_arrival : results) {
+    for (const auto& r : by_arrival) EXPECT_EQ(r, by_arrival.front());
+  }
+  EXPECT_NE(results[0].front(), results[1].front());
+}
+
+// The in-process threaded learner in lockstep computes exactly what an
+// engine stepped by hand does, its think thread running or not in between.
+TEST(ThinkEngine, ALockstepThreadedLearnerIsTheEngine) {
+  const Stream s = stream(30, 5);
+  ThinkOptions o;
+  o.thinks_per_experience = 30;
+  ThinkEngine engine(3, 1, small(), o, 64);
+  ThreadedOptions t;
+  t.thinks_per_experience = 30;
+  t.priority = ThinkPriority::normal;
+  ThreadedLearner threaded(3, 1, small(), t);
+  threaded.start();
+  for (std::size_t i = 0; i < 30; ++i) {
+    engine.submit(at(s, i));
+    engine.run_until_idle();
+    ASSERT_EQ(threaded.learn(at(s, i)), Status::ok);
+    if (i % 3 == 0) std::this_thread::yield();  // let the think thread take some rounds itself
+    ASSERT_TRUE(threaded.wait_until_thought());
+  }
+  EXPECT_EQ(threaded.snapshot().weights, weights(engine.learner()));
+  EXPECT_EQ(threaded.counters().replays, 30u * 30);
+  threaded.stop();
+}
+
+// §7.6.2 on the think side: a run of high greedy values in the states of
+// stored experiences resets the weights, keeps the experiences, and makes
+// the fresh weights due for publication.
+TEST(ThinkEngine, DivergenceIsWatchedOnTheStatesActedIn) {
+  LearnerParameters p = small();
+  p.divergence.threshold = -2.0;  // every value counts as too high
+  p.divergence.window = 5;
+  ThinkOptions o;
+  o.thinks_per_experience = 0;
+  ThinkEngine engine(3, 1, p, o, 64);
+  const Stream s = stream(9, 7);
+  const auto before = weights(engine.learner());
+  for (std::size_t i = 0; i < 4; ++i) engine.submit(at(s, i));
+  EXPECT_FALSE(engine.step().publish_due);
+  EXPECT_EQ(weights(engine.learner()), before);
+  engine.submit(at(s, 4));
+  EXPECT_TRUE(engine.step().publish_due);
+  EXPECT_NE(weights(engine.learner()), before);
+  EXPECT_EQ(engine.counters().divergence_resets, 1u);
+  EXPECT_EQ(engine.counters().stored, 5u);
+}
+
+// A restored snapshot brings its own replay count; replays the budget still
+// owed stay owed, and nothing already done is owed again.
+TEST(ThinkEngine, RestoreKeepsTheReplaysStillOwed) {
+  ThinkOptions o;
+  o.thinks_per_experience = 10;
+  o.think_batch = 4;
+  ThinkEngine engine(3, 1, small(), o, 64);
+  const Stream s = stream(3, 9);
+  engine.submit(at(s, 0));
+  engine.step();  // stores (budget 10) and replays 4: 6 owed
+  ASSERT_EQ(engine.counters().replays, 4u);
+  ThinkEngine other(3, 1, small(), o, 64);
+  for (std::size_t i = 0; i < 3; ++i) ASSERT_EQ(other.preload(at(s, i)), Status::ok);
+  other.learner().think(100);
+  ASSERT_EQ(engine.restore(other.learner().snapshot()), SnapshotError::ok);
+  EXPECT_EQ(engine.counters().replays, 100u);
+  EXPECT_FALSE(engine.idle());
+  EXPECT_TRUE(engine.run_until_idle());
+  EXPECT_EQ(engine.counters().replays, 106u);
+}
+
+// The budget counts experiences stored, not offered: a refused one (here
+// invalid) is counted by reason and earns no replays.
+TEST(ThinkEngine, RefusedExperiencesAreCountedAndEarnNoBudget) {
+  ThinkOptions o;
+  o.thinks_per_experience = 10;
+  ThinkEngine engine(3, 1, small(), o, 64);
+  const Stream s = stream(2, 13);
+  ExperienceView bad = at(s, 0);
+  bad.invalid = true;
+  engine.submit(bad);
+  engine.submit(at(s, 1));
+  engine.run_until_idle();
+  EXPECT_EQ(engine.counters().stored, 1u);
+  EXPECT_EQ(engine.counters().refused[static_cast<std::size_t>(Status::invalid_data)], 1u);
+  EXPECT_EQ(engine.counters().budget, 10u);
+  EXPECT_EQ(engine.counters().replays, 10u);
+}
+
+TEST(ThinkEngine, PriorityNamesRoundTrip) {
+  for (auto p : {ThinkPriority::idle, ThinkPriority::normal}) {
+    ThinkPriority parsed = p == ThinkPriority::idle ? ThinkPriority::normal : ThinkPriority::idle;
+    EXPECT_TRUE(parse_think_priority(think_priority_name(p), parsed));
+    EXPECT_EQ(parsed, p);
+  }
+  ThinkPriority unchanged = ThinkPriority::idle;
+  EXPECT_FALSE(parse_think_priority("realtime", unchanged));
+  EXPECT_EQ(unchanged, ThinkPriority::idle);
+}
+
+}  // namespace
+}  // namespace wirefit
