@@ -116,6 +116,8 @@ int main(int argc, char** argv) {
                         {"k", snapshot.advantage_k}, {"gamma", snapshot.gamma},
                         {"alpha", snapshot.alpha}, {"thinks", snapshot.thinks},
                         {"reward_transform", snapshot.reward_transform != 0},
+                        {"wire_bound", snapshot.wire_bound}, {"train_newest", snapshot.train_newest != 0},
+                        {"rate_counts_bias", snapshot.rate_counts_bias != 0},
                         {"seed", snapshot.seed}, {"snapshot_id", snapshot.snapshot_id},
                         {"experiences", snapshot.experiences}, {"replays", snapshot.replays},
                         {"divergence_resets", snapshot.divergence_resets},

@@ -36,8 +36,8 @@ run boat-teacher-l0.1   boat --runs 20 --passive-steps 8000 --baseline-thrust-li
 run cartpole           cartpole --runs 10
 # The best cart-pole setting of tools/sweeps.sh: Barto et al.'s +-2.4 m track, gamma 0.95, k 0.3, c 0.1.
 run cartpole-best      cartpole --runs 10 --track-length 4.8 --gamma 0.95 --k 0.3 --smoothing 0.1
-# Its run that balanced (seed 2), for 1,000,000 steps: does it hold?
-run cartpole-held      cartpole --runs 1 --seed 2 --track-length 4.8 --gamma 0.95 --k 0.3 --smoothing 0.1 --step-budget 1000000
+# The run that balanced with unbounded targets (seed 2), for 1,000,000 steps: does it hold?
+run cartpole-held      cartpole --runs 1 --seed 2 --track-length 4.8 --gamma 0.95 --k 0.3 --smoothing 0.1 --step-budget 1000000 --wire-bound 0
 run track1d            track1d --runs 20 --trace
 # Delays and vetoes (framework for the robot plants).
 run track1d-delay-s1        track1d --runs 20 --sensing-delay 1
@@ -77,7 +77,7 @@ kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"
 "$py" tools/plot.py attempts "$out/cartpole-best" "$figures/cartpole_attempts_best.png" \
   --title "cart-pole, 4.8 m track, gamma 0.95, k 0.3, c 0.1, 10 runs"
 "$py" tools/plot.py attempts "$out/cartpole-held" "$figures/cartpole_attempts_held.png" \
-  --title "cart-pole, the run that balanced (seed 2), 1,000,000 steps"
+  --title "cart-pole, the run that balanced (seed 2, unbounded targets), 1,000,000 steps"
 "$py" tools/plot.py trace "$out/track1d" "$figures/track1d_trace.png" --run 0 --steps 500
 "$py" tools/plot.py boxes "$out/track1d" "$figures/track1d_boxes.png" \
   --title "track1d: mean |error| per 200 steps, 20 runs"

@@ -53,6 +53,9 @@ server::ServerOptions server_options() {
   so.listen = "127.0.0.1:0";
   so.http = "";
   so.think_threads = 1;
+  // As the figures in docs/BENCHMARKS.md were taken: the think thread takes
+  // only what the client's and the server's I/O threads leave.
+  so.think_priority = ThinkPriority::idle;
   return so;
 }
 

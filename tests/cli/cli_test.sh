@@ -32,6 +32,10 @@ python3 - "$dir/sim.json" <<'PY'
 import json, sys
 doc = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
 assert doc["parameters"]["reward_transform"] is True, doc["parameters"]
+# The defaults of the learner's open choices are recorded.
+assert doc["parameters"]["boat_integration"] == "semi-implicit", doc["parameters"]
+assert doc["parameters"]["wire_bound"] == 0.9 and doc["parameters"]["train_newest"] is False, doc["parameters"]
+assert doc["parameters"]["rate_counts_bias"] is False, doc["parameters"]
 for run in doc["run_details"]:
     for who in (run, run["baseline"], run["random"]):
         m = who["metrics"]
@@ -41,12 +45,13 @@ PY
 "$sim" boat --runs 1 --targets 2 --steps-per-target 20 --thinks 5 --no-reward-transform --json >"$dir/raw.json"
 # The derivative method (§4.4.8) and a small replay buffer, whose overwritten experiences are counted.
 "$sim" boat --runs 1 --targets 3 --steps-per-target 20 --thinks 5 --derivatives finite-difference-top \
-  --replay-capacity 25 --json >"$dir/small.json"
+  --replay-capacity 25 --boat-integration world-momentum --wire-bound 0.5 --train-newest --json >"$dir/small.json"
 python3 - "$dir/small.json" <<'PY'
 import json, sys
 d = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
 p = d["parameters"]
 assert p["derivatives"] == "finite-difference-top" and p["replay_capacity"] == 25, p
+assert p["boat_integration"] == "world-momentum" and p["wire_bound"] == 0.5 and p["train_newest"] is True, p
 assert p["boat_baseline_gain"] == 1.0 and p["boat_baseline_thrust_limit"] == 0.5, p
 learner = d["run_details"][0]["learner"]
 assert learner["stored"] == 57 and learner["replay_overwritten"] == 57 - 25, learner  # 60 steps, 3 new targets
@@ -86,7 +91,7 @@ PY
 
 snap="$dir/run/run_0.wfs"
 "$inspect" info "$snap" --json >"$dir/info.json"
-json_has "$dir/info.json" inputs hidden wires actions smoothing
+json_has "$dir/info.json" inputs hidden wires actions smoothing wire_bound train_newest rate_counts_bias
 "$inspect" wires "$snap" --state 1,0,0,0,0,0,0 --json >"$dir/wires.json"
 python3 - "$dir/wires.json" <<'PY'
 import json, sys
@@ -149,6 +154,9 @@ expect_code 2 "$sim" track1d --limit -0.5
 expect_code 2 "$sim" boat --runs 0                       # CLI11's range checks exit 2 as well
 expect_code 2 "$sim" boat --replay-capacity 0
 expect_code 2 "$sim" boat --derivatives exact
+expect_code 2 "$sim" boat --boat-integration implicit
+expect_code 2 "$sim" boat --wire-bound 1.5
+expect_code 2 "$sim" boat --wire-bound -0.1
 expect_code 2 "$sim" boat --baseline-thrust-limit 0
 expect_code 2 "$sim" boat --baseline-gain -1
 expect_code 2 "$sim" boat --no-such-option
@@ -162,6 +170,7 @@ if [ -n "$server" ]; then
   expect_code 2 "$server" --listen 127.0.0.1:0 --http 127.0.0.1:99999
   expect_code 2 "$server" --listen 127.0.0.1:0 --dds 0/robots
   expect_code 2 "$server" --listen 127.0.0.1:0 --chunk-bytes 10
+  expect_code 2 "$server" --listen 127.0.0.1:0 --think-priority realtime
   expect_code 1 "$server" --listen 10.255.255.1:0 --http ""   # not an address of this machine
   touch "$dir/file"
   expect_code 1 "$server" --listen 127.0.0.1:0 --http "" --data-dir "$dir/file/sub"
