@@ -6,7 +6,7 @@
 # Needs a release build. About 20 minutes for the boat, 30 for the cart-pole, on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-sim=build/release/sim/wirefit-sim
+sim=${WIREFIT_SIM:-build/release/sim/wirefit-sim}  # another build: WIREFIT_SIM=path
 which=${1:-all}
 out=${2:-results/sweeps}
 py=/usr/bin/python3

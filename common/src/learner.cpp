@@ -181,10 +181,12 @@ Status Learner::train(const ExperienceView& experience) noexcept {
     ++counters_.rejected[static_cast<std::size_t>(s)];
     return s;
   }
-  train_one(experience.state.data(), experience.action.data(),
-            experience.terminal ? nullptr : experience.next_state.data(), experience.reward,
-            experience.terminal);
+  train_experience(experience);
   return Status::ok;
+}
+
+void Learner::train_experience(const ExperienceView& e) noexcept {
+  train_one(e.state.data(), e.action.data(), e.terminal ? nullptr : e.next_state.data(), e.reward, e.terminal);
 }
 
 Status Learner::learn_and_think(const ExperienceView& experience) noexcept {
@@ -198,10 +200,7 @@ Status Learner::learn_and_think(const ExperienceView& experience) noexcept {
 
 void Learner::train_newest(const ExperienceView& experience) noexcept {
   // Fig 3.8 step a: "either the last experience recorded, or a randomly chosen experience".
-  if (!parameters_.train_newest) return;
-  train_one(experience.state.data(), experience.action.data(),
-            experience.terminal ? nullptr : experience.next_state.data(), experience.reward,
-            experience.terminal);
+  if (parameters_.train_newest) train_experience(experience);
 }
 
 Status Learner::learn_act(const ExperienceView& experience, std::span<double> next_action,

@@ -83,7 +83,6 @@ ThinkEngine::Round ThinkEngine::step() noexcept {
   const bool budget_met = options_.budgeted() && learner_.counters().replays >= budget_;
   round.publish_due = reset_pending_ || since_publish_ >= static_cast<std::uint64_t>(options_.publish_every) ||
                       (budget_met && since_publish_ > 0);
-  if (round.publish_due) reset_pending_ = false;
   publish_counts();
   return round;
 }

@@ -17,6 +17,8 @@
 
 namespace wirefit::server {
 
+namespace {
+
 /// The think engine of a session: what an in-process learner runs, with the
 /// server's thinking options.
 ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h) {
@@ -25,6 +27,8 @@ ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h
   t.thinks_per_experience = o.budgeted ? h.parameters.thinks : ThinkOptions::unlimited;
   return t;
 }
+
+}  // namespace
 
 /// One learning session: a think engine (learner, replay buffer, queue,
 /// divergence watch), fed by any number of clients.

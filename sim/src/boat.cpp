@@ -27,18 +27,24 @@ bool parse_boat_integration(std::string_view text, BoatIntegration& out) noexcep
   return false;
 }
 
+namespace {
+
+// Eq 3.7: theta'' = 0.1 (A - B) - 0.15 theta'.
+double yaw_acceleration(double yaw_rate, double a, double b) noexcept { return 0.1 * (a - b) - 0.15 * yaw_rate; }
+
+}  // namespace
+
 double boat_turn(double yaw_rate, double a, double b, BoatIntegration integration) noexcept {
   if (integration == BoatIntegration::explicit_euler) return yaw_rate;
-  return yaw_rate + 0.1 * (a - b) - 0.15 * yaw_rate;  // the new yaw rate, Eq 3.7
+  return yaw_rate + yaw_acceleration(yaw_rate, a, b);  // the new yaw rate
 }
 
 BoatState boat_step(const BoatState& s, double a, double b, BoatIntegration integration) noexcept {
   BoatState n = s;
   // Eq 3.7 in body-fixed coordinates, time step 1.
-  const double yaw_acceleration = 0.1 * (a - b) - 0.15 * s.yaw_rate;
   const double surge_acceleration = 0.1 * (a + b) - 0.15 * s.surge;
   const double sway_acceleration = -0.15 * s.sway;
-  n.yaw_rate = s.yaw_rate + yaw_acceleration;
+  n.yaw_rate = s.yaw_rate + yaw_acceleration(s.yaw_rate, a, b);
   n.surge = s.surge + surge_acceleration;
   n.sway = s.sway + sway_acceleration;
   n.last_a = a;

@@ -141,6 +141,7 @@ class Learner {
 
  private:
   Status check(const ExperienceView& experience) const noexcept;
+  void train_experience(const ExperienceView& experience) noexcept;
   void train_one(const double* state, const double* action, const double* next_state,
                  double reward, bool terminal) noexcept;
   double max_value(const double* outputs) const noexcept;

@@ -94,7 +94,10 @@ class ThinkEngine {
   /// Returns whether the weights are due to be published.
   bool run_until_idle() noexcept;
   /// The weights were published; restarts the publication count.
-  void published() noexcept { since_publish_ = 0; }
+  void published() noexcept {
+    since_publish_ = 0;
+    reset_pending_ = false;
+  }
   /// Nothing queued and, when budgeted, every allowed replay done: the
   /// weights cover everything submitted so far.
   bool idle() const noexcept;
