@@ -67,6 +67,7 @@ TEST(ClientServer, BoatLearnsThroughTheServerAsInProcess) {
   const auto local = run_sim(local_args);
   const auto remote = run_sim(remote_args);
   EXPECT_EQ(remote["scores"], local["scores"]);
+  EXPECT_EQ(status_of(server)["think_priority"], "normal");  // a dedicated server's default
   const double r = remote["median"];
   EXPECT_LT(r, 0.5 * static_cast<double>(remote["random"]));
   for (const auto& run : remote["run_details"]) {

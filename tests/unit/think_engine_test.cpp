@@ -6,6 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <atomic>
 #include <thread>
 #include <vector>
 
@@ -159,6 +163,26 @@ TEST(ThinkEngine, RefusedExperiencesAreCountedAndEarnNoBudget) {
   EXPECT_EQ(engine.counters().refused[static_cast<std::size_t>(Status::invalid_data)], 1u);
   EXPECT_EQ(engine.counters().budget, 10u);
   EXPECT_EQ(engine.counters().replays, 10u);
+}
+
+// The priority reaches the thread: SCHED_IDLE for idle, SCHED_OTHER for normal.
+TEST(ThinkEngine, PriorityIsAppliedToTheThread) {
+  std::atomic<bool> done{false};
+  std::thread t([&] {
+    while (!done.load()) std::this_thread::yield();
+  });
+  auto policy = [&] {
+    int p = -1;
+    sched_param param{};
+    pthread_getschedparam(t.native_handle(), &p, &param);
+    return p;
+  };
+  EXPECT_TRUE(set_think_priority(t, ThinkPriority::idle));
+  EXPECT_EQ(policy(), SCHED_IDLE);
+  EXPECT_TRUE(set_think_priority(t, ThinkPriority::normal));
+  EXPECT_EQ(policy(), SCHED_OTHER);
+  done = true;
+  t.join();
 }
 
 TEST(ThinkEngine, PriorityNamesRoundTrip) {
