@@ -165,24 +165,22 @@ TEST(ThinkEngine, RefusedExperiencesAreCountedAndEarnNoBudget) {
   EXPECT_EQ(engine.counters().replays, 10u);
 }
 
-// The priority reaches the thread: SCHED_IDLE for idle, SCHED_OTHER for normal.
+// The priority reaches the thread: SCHED_IDLE for idle, SCHED_OTHER for
+// normal (one thread each: leaving SCHED_IDLE may need privileges).
 TEST(ThinkEngine, PriorityIsAppliedToTheThread) {
-  std::atomic<bool> done{false};
-  std::thread t([&] {
-    while (!done.load()) std::this_thread::yield();
-  });
-  auto policy = [&] {
-    int p = -1;
+  for (auto priority : {ThinkPriority::idle, ThinkPriority::normal}) {
+    std::atomic<bool> done{false};
+    std::thread t([&] {
+      while (!done.load()) std::this_thread::yield();
+    });
+    EXPECT_TRUE(set_think_priority(t, priority));
+    int policy = -1;
     sched_param param{};
-    pthread_getschedparam(t.native_handle(), &p, &param);
-    return p;
-  };
-  EXPECT_TRUE(set_think_priority(t, ThinkPriority::idle));
-  EXPECT_EQ(policy(), SCHED_IDLE);
-  EXPECT_TRUE(set_think_priority(t, ThinkPriority::normal));
-  EXPECT_EQ(policy(), SCHED_OTHER);
-  done = true;
-  t.join();
+    pthread_getschedparam(t.native_handle(), &policy, &param);
+    EXPECT_EQ(policy, priority == ThinkPriority::idle ? SCHED_IDLE : SCHED_OTHER);
+    done = true;
+    t.join();
+  }
 }
 
 TEST(ThinkEngine, PriorityNamesRoundTrip) {
