@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
   try {
     learner = std::make_unique<wirefit::Learner>(static_cast<int>(snapshot.state_size),
                                                  static_cast<int>(snapshot.action_size),
-                                                 wirefit::parameters_of(snapshot));
+                                                 wirefit::without_replay(wirefit::parameters_of(snapshot)));
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "wirefit-inspect: snapshot parameters unusable: %s\n", e.what());
     return kBadSnapshot;

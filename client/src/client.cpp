@@ -120,9 +120,7 @@ class LocalBackend final : public Client::Backend {
 
 /// The initial weights: exactly those a Learner with these parameters starts from.
 Snapshot initial_weights(const ClientOptions& o) {
-  LearnerParameters p = o.parameters;
-  p.replay_capacity = 1;  // validates and draws the weights; no buffer needed
-  return Learner(o.state_size, o.action_size, p).snapshot();
+  return Learner(o.state_size, o.action_size, without_replay(o.parameters)).snapshot();
 }
 
 LearnerParameters client_side(LearnerParameters p) {

@@ -47,6 +47,11 @@ LearnerParameters parameters_of(const Snapshot& s) {
   return p;
 }
 
+LearnerParameters without_replay(LearnerParameters parameters) noexcept {
+  parameters.replay_capacity = 1;
+  return parameters;
+}
+
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters) {
   return NetworkShape{state_size, parameters.hidden, parameters.wires * (action_size + 1)};
 }

@@ -162,6 +162,26 @@ expect_code 2 "$sim" boat --baseline-gain -1
 expect_code 2 "$sim" boat --no-such-option
 expect_code 0 "$sim" --help
 expect_code 1 "$inspect" info                            # missing snapshot argument
+# The largest snapshot SNAPSHOT.md allows (65,536 inputs) is analysed in the
+# network's memory, not a replay buffer's (1.6 GB for 1,000 inputs before).
+python3 - "$dir/wide.wfs" <<'PY'
+import struct, sys, zlib
+inputs, actions, hidden, wires = 65536, 1, 2, 2
+count = hidden * inputs + hidden + wires * (actions + 1) * (hidden + 1)
+body = struct.pack("<IIII", inputs, actions, hidden, wires) + struct.pack("<5d", 0.2, 0.8, 0.25, 0.01, 1e-4)
+body += struct.pack("<I", 200) + bytes([1, 0, 1, 0]) + struct.pack("<5Q", 1, 0, 0, 0, 0)
+body += struct.pack("<d", 0.9) + bytes(8) + struct.pack("<Q", count) + bytes(8 * count)
+data = b"WFNNSNAP" + struct.pack("<II", 2, len(body)) + body
+open(sys.argv[1], "wb").write(data + struct.pack("<I", zlib.crc32(data)))
+PY
+python3 - "$inspect" "$dir/wide.wfs" <<'PY' || fail "wirefit-inspect info on a 65,536-input snapshot"
+import resource, subprocess, sys
+run = subprocess.run([sys.argv[1], "info", sys.argv[2], "--json"], capture_output=True, text=True)
+peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+assert run.returncode == 0, run.stderr
+assert '"inputs":65536' in run.stdout, run.stdout
+assert peak_mb < 1024, f"peak {peak_mb:.0f} MB"  # the network is 1 MB; a sanitizer adds its shadow
+PY
 # wirefit-server: bad options exit 2 naming the problem; unusable sockets or data directory exit 1.
 if [ -n "$server" ]; then
   expect_code 2 "$server" --listen nonsense

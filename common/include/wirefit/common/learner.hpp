@@ -58,6 +58,11 @@ double advantage_target(double reward, bool terminal, double max_next, double ma
 /// (exploration, divergence, replay capacity).
 LearnerParameters parameters_of(const Snapshot& snapshot);
 
+/// `parameters` for a learner that only acts or is analysed (drawing the
+/// initial weights, loading a snapshot): a replay buffer of one experience,
+/// so that its memory is the network's, whatever capacity was recorded.
+LearnerParameters without_replay(LearnerParameters parameters) noexcept;
+
 /// Construct the network shape a learner with these sizes uses.
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters);
 
