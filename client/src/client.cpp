@@ -34,6 +34,8 @@ class Client::Backend {
   virtual ~Backend() = default;
   virtual Status act(std::span<const double> state, std::span<double> action,
                      ActResult* result) noexcept = 0;
+  virtual Status greedy(std::span<const double> state, std::span<double> action,
+                        ActResult* result) noexcept = 0;
   virtual Status learn(const ExperienceView& experience) noexcept = 0;
   /// Learn checked experiences that belong together (a vetoed step's two).
   virtual Status learn_all(std::span<const ExperienceView> experiences) noexcept {
@@ -84,6 +86,10 @@ class LocalBackend final : public Client::Backend {
   Status act(std::span<const double> state, std::span<double> action,
              ActResult* result) noexcept override {
     return learner_.act(state, action, result);
+  }
+  Status greedy(std::span<const double> state, std::span<double> action,
+                ActResult* result) noexcept override {
+    return learner_.greedy(state, action, result);
   }
   Status learn(const ExperienceView& e) noexcept override { return learner_.learn(e); }
   Status learn_all(std::span<const ExperienceView> experiences) noexcept override {
@@ -159,14 +165,14 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
 
   Status act(std::span<const double> state, std::span<double> action,
              ActResult* result) noexcept override {
-    bool swapped = false;
-    const Network& network = mailbox_.acquire(&swapped);
-    if (swapped) {
-      taken_at_ns_.store(published_at_ns_.load(std::memory_order_acquire), std::memory_order_relaxed);
-    }
-    const Status s = actor_.act(network, state, action, result);
+    const Status s = actor_.act(current_network(), state, action, result);
     if (s == Status::ok) acts_.fetch_add(1, std::memory_order_relaxed);
     return s;
+  }
+
+  Status greedy(std::span<const double> state, std::span<double> action,
+                ActResult* result) noexcept override {
+    return actor_.greedy(current_network(), state, action, result);
   }
 
   Status learn(const ExperienceView& e) noexcept override {
@@ -271,6 +277,16 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
   }
 
  private:
+  /// The newest applied weights (act thread), noting when they were taken.
+  const Network& current_network() noexcept {
+    bool swapped = false;
+    const Network& network = mailbox_.acquire(&swapped);
+    if (swapped) {
+      taken_at_ns_.store(published_at_ns_.load(std::memory_order_acquire), std::memory_order_relaxed);
+    }
+    return network;
+  }
+
   static Network make_network(const ClientOptions& o) {
     return Network(learner_shape(o.state_size, o.action_size, o.parameters), o.parameters.fast_tanh);
   }
@@ -349,9 +365,19 @@ bool Client::apply_filter(std::span<double> action) noexcept {
 
 Status Client::act(std::span<const double> state, std::span<double> action,
                    ClientActResult* result) noexcept {
+  return choose(state, action, true, result);
+}
+
+Status Client::greedy(std::span<const double> state, std::span<double> action,
+                      ClientActResult* result) noexcept {
+  return choose(state, action, false, result);
+}
+
+Status Client::choose(std::span<const double> state, std::span<double> action, bool explore,
+                      ClientActResult* result) noexcept {
   if (static_cast<int>(action.size()) != action_size_) return Status::wrong_size;
   ActResult base;
-  const Status s = backend_->act(state, proposed_, &base);
+  const Status s = explore ? backend_->act(state, proposed_, &base) : backend_->greedy(state, proposed_, &base);
   if (s != Status::ok) {
     act_errors_.fetch_add(1, std::memory_order_relaxed);
     return s;

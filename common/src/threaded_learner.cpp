@@ -49,6 +49,11 @@ Status ThreadedLearner::act(std::span<const double> state, std::span<double> act
   return s;
 }
 
+Status ThreadedLearner::greedy(std::span<const double> state, std::span<double> action,
+                               ActResult* result) noexcept {
+  return actor_.greedy(mailbox_.acquire(), state, action, result);
+}
+
 Status ThreadedLearner::learn(const ExperienceView& experience) noexcept {
   return learn_all(std::span<const ExperienceView>(&experience, 1));
 }

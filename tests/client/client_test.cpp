@@ -145,6 +145,48 @@ TEST(Client, InProcessAndRemoteActIdenticallyOnTheSameWeights) {
   EXPECT_FALSE(remote.stats().server_alive);
 }
 
+// The learned policy without exploration, in process and remote: the
+// learner's greedy action on the same weights, whatever the exploration;
+// the safety filter still applies; bad input changes nothing.
+TEST(Client, GreedyIsThePolicyWithoutExploration) {
+  ClientOptions o = options(7, 2);
+  o.parameters.exploration.probability = 1.0;  // act explores every time
+  LearnerParameters p = o.parameters;
+  Learner reference(7, 2, without_replay(p));  // the client's initial weights
+  const std::vector<double> state{0.1, -0.2, 0.3, 0.0, 0.5, -0.5, 0.2};
+  std::vector<double> expected(2);
+  ASSERT_EQ(reference.greedy(state, expected), Status::ok);
+  for (bool remote : {false, true}) {
+    ClientOptions c = o;
+    if (remote) c.servers = {"udp://127.0.0.1:9"};
+    Client client(c);
+    std::vector<double> a(2), explored(2);
+    ClientActResult r;
+    ASSERT_EQ(client.greedy(state, a, &r), Status::ok);
+    EXPECT_EQ(a, expected) << remote;
+    EXPECT_FALSE(r.explored);
+    ASSERT_EQ(client.act(state, explored), Status::ok);
+    EXPECT_NE(explored, expected) << remote;  // uniform exploration replaced the action
+    EXPECT_EQ(client.stats().acts, 1u);       // greedy is not counted as an act
+    std::vector<double> wrong(3, 7.0);
+    EXPECT_EQ(client.greedy(state, wrong), Status::wrong_size);
+    EXPECT_EQ(wrong, std::vector<double>(3, 7.0));
+    std::vector<double> untouched(2, 7.0);
+    EXPECT_EQ(client.greedy(std::vector<double>(7, std::nan("")), untouched), Status::not_finite);
+    EXPECT_EQ(untouched, std::vector<double>(2, 7.0));
+  }
+  // The safety filter limits the greedy action too.
+  o.filter.lower = {-0.01, -0.01};
+  o.filter.upper = {0.01, 0.01};
+  Client filtered(o);
+  std::vector<double> a(2);
+  ClientActResult r;
+  ASSERT_EQ(filtered.greedy(state, a, &r), Status::ok);
+  EXPECT_LE(std::fabs(a[0]), 0.01);
+  EXPECT_LE(std::fabs(a[1]), 0.01);
+  EXPECT_EQ(r.filtered, std::fabs(expected[0]) > 0.01 || std::fabs(expected[1]) > 0.01);
+}
+
 TEST(Client, StartsFromASavedSnapshot) {
   LearnerParameters p = options(7, 2).parameters;
   p.seed = 99;

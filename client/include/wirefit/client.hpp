@@ -18,7 +18,7 @@
 /// snapshots that the server it follows pushes back. Either way `act` keeps
 /// working on the last good weights whatever the network does.
 ///
-/// Threads: `act`, `learn`, `learn_vetoed` and `reset_filter` belong to one
+/// Threads: `act`, `greedy`, `learn`, `learn_vetoed` and `reset_filter` belong to one
 /// thread (the control loop); `stats`, `snapshot` and the `wait_for_*` calls
 /// may be made from any thread.
 
@@ -149,6 +149,13 @@ class Client {
   Status act(std::span<const double> state, std::span<double> action,
              ClientActResult* result = nullptr) noexcept;
 
+  /// The learned policy without exploration: the greedy action (§3.2) on
+  /// the newest good weights, then the safety filter, as `act` does. For
+  /// evaluating what has been learned, or for running it; real-time safe,
+  /// and on an error status `action` is unchanged. Not counted as an act.
+  Status greedy(std::span<const double> state, std::span<double> action,
+                ClientActResult* result = nullptr) noexcept;
+
   /// Check an experience (§5.1, §6.7.1) and hand it to the learner. Never
   /// blocks; a full queue drops its oldest (counted). The action is the one
   /// actually executed.
@@ -188,6 +195,8 @@ class Client {
 
  private:
   bool apply_filter(std::span<double> action) noexcept;
+  Status choose(std::span<const double> state, std::span<double> action, bool explore,
+                ClientActResult* result) noexcept;
 
   int state_size_;
   int action_size_;

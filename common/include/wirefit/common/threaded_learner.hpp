@@ -83,6 +83,10 @@ class ThreadedLearner final : public ExperienceSink {
   /// in, as a think server does.
   Status act(std::span<const double> state, std::span<double> action,
              ActResult* result = nullptr) noexcept;
+  /// The greedy action (no exploration) on the newest published weights,
+  /// for evaluating the learned policy. Same thread as `act`; real-time safe.
+  Status greedy(std::span<const double> state, std::span<double> action,
+                ActResult* result = nullptr) noexcept;
   /// Check and queue an experience. Real-time safe; never waits. Refusals are
   /// counted by reason; a full queue drops its oldest (counted).
   Status learn(const ExperienceView& experience) noexcept;
