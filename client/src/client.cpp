@@ -129,11 +129,6 @@ Snapshot initial_weights(const ClientOptions& o) {
   return Learner(o.state_size, o.action_size, without_replay(o.parameters)).snapshot();
 }
 
-LearnerParameters client_side(LearnerParameters p) {
-  p.divergence.enabled = false;  // the server watches divergence on what it is sent
-  return p;
-}
-
 class RemoteBackend final : public Client::Backend, public TransportHost {
  public:
   RemoteBackend(const ClientOptions& o, std::uint32_t client_id)
@@ -141,7 +136,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
         action_size_(o.action_size),
         applied_(o.initial_snapshot.empty() ? initial_weights(o) : load_initial(o)),
         mailbox_(make_network(o)),
-        actor_(o.state_size, o.action_size, client_side(o.parameters),
+        actor_(o.state_size, o.action_size, act_side_parameters(o.parameters),
                split_actor_seed(o.parameters)),
         queue_(o.state_size, o.action_size, std::max<std::size_t>(1, o.queue_capacity)),
         start_(std::chrono::steady_clock::now()) {

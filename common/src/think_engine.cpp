@@ -61,10 +61,11 @@ ThinkEngine::Round ThinkEngine::step() noexcept {
     if (s == Status::ok) {
       const std::uint64_t before = learner_.counters().replays;
       learner_.train_newest(scratch_.view());
-      since_publish_ += learner_.counters().replays - before;
+      const std::uint64_t newest = learner_.counters().replays - before;  // 0 or 1
+      since_publish_ += newest;
       if (options_.budgeted()) {
-        budget_ += static_cast<std::uint64_t>(options_.thinks_per_experience) +
-                   (learner_.counters().replays - before);  // the newest's training is not a replay owed
+        // The newest's training is done, not owed: the budget covers it and the thinks.
+        budget_ += static_cast<std::uint64_t>(options_.thinks_per_experience) + newest;
       }
     } else {
       refused_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);

@@ -7,13 +7,6 @@ namespace {
 
 constexpr auto kIdlePoll = std::chrono::microseconds(200);
 
-/// The act side's actor: the think engine watches divergence, so the act
-/// side does not.
-LearnerParameters act_side(LearnerParameters p) {
-  p.divergence.enabled = false;
-  return p;
-}
-
 }  // namespace
 
 ThreadedLearner::ThreadedLearner(int state_size, int action_size,
@@ -24,7 +17,7 @@ ThreadedLearner::ThreadedLearner(int state_size, int action_size,
       options_(options),
       engine_(state_size, action_size, parameters, options, options.queue_capacity),
       mailbox_(engine_.learner().network()),
-      actor_(state_size, action_size, act_side(parameters), split_actor_seed(parameters)) {}
+      actor_(state_size, action_size, act_side_parameters(parameters), split_actor_seed(parameters)) {}
 
 ThreadedLearner::~ThreadedLearner() { stop(); }
 

@@ -378,7 +378,11 @@ void Core::think_loop(int thread) {
 
 // One fair share of a session: one round of its engine.
 bool Core::think_once(Session& s) {
+  const std::uint64_t resets = s.engine.counters().divergence_resets;
   const ThinkEngine::Round round = s.engine.step();
+  if (s.engine.counters().divergence_resets != resets) {
+    spdlog::warn("session {}: divergence detected; weights reset (experiences kept)", s.id);
+  }
   if (options_.budgeted && round.publish_due && s.engine.idle() && !s.publish_due.exchange(true)) {
     delivery_->publish_soon(s.id);  // the budget is met: publish now rather than at the next interval
   }

@@ -30,8 +30,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--think-batch", o.think_batch, "replays per session per turn")->capture_default_str();
   app.add_flag("--budgeted", o.budgeted, "think exactly `thinks` replays per experience (simulations)");
-  std::map<std::string, wirefit::ThinkPriority> priorities{{"normal", wirefit::ThinkPriority::normal},
-                                                           {"idle", wirefit::ThinkPriority::idle}};
+  std::map<std::string, wirefit::ThinkPriority> priorities;
+  for (auto p : {wirefit::ThinkPriority::normal, wirefit::ThinkPriority::idle}) {
+    priorities.emplace(wirefit::think_priority_name(p), p);
+  }
   app.add_option("--think-priority", o.think_priority,
                  "normal (a dedicated think server, lockstep simulations) or idle (think only on cycles "
                  "nothing else on the machine wants)")
