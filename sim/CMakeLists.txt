@@ -2,10 +2,9 @@ wirefit_add_library(sim
   src/boat.cpp
   src/boat_protocol.cpp
   src/cartpole.cpp
-  src/behaviours.cpp
+  src/control_loop.cpp
   src/controllers.cpp
-  src/delayed_task.cpp
-  src/protocol.cpp
+  src/delayed_plant.cpp
   src/suite.cpp
   src/track1d.cpp
 )

@@ -156,7 +156,7 @@ void boat_mirror(MutableExperience& e) noexcept {
     v[1] = -v[1];  // target y'
     v[3] = -v[3];  // sway
     v[4] = -v[4];  // yaw rate
-    // Previous left and right thrust, then any pending commands (DelayedTask), in pairs.
+    // Previous left and right thrust, then any pending commands (DelayedPlant), in pairs.
     for (std::size_t i = 5; i + 1 < v.size(); i += 2) std::swap(v[i], v[i + 1]);
   }
   std::swap(e.action[0], e.action[1]);
@@ -171,8 +171,8 @@ BoatBaseline::BoatBaseline(double gain, double limit) : gain_(gain), limit_(limi
   }
 }
 
-void BoatBaseline::act(const Task& task, std::span<double> action) {
-  const auto s = task.state();
+void BoatBaseline::act(std::span<const double> state, std::span<double> action) {
+  const auto s = state;
   const double bearing = std::atan2(s[1], s[0]);
   const double distance = std::hypot(s[0], s[1]);
   const double turn = std::clamp(gain_ * (1.5 * bearing - 4.0 * s[4]), -limit_, limit_);

@@ -5,7 +5,7 @@ namespace wirefit::sim {
 RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol,
                             std::uint64_t seed, const Progress& progress, const BoatTrace& trace) {
   BoatTask plant(protocol.steps_per_target, protocol.integration);
-  DelayedTask task(plant, protocol.delays);
+  DelayedPlant task(plant, protocol.delays);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
   RunResult run;
@@ -15,7 +15,8 @@ RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol
   double scored_reward = 0.0, scored_energy = 0.0;
   long scored_steps = 0;
   for (long step = 0; step < steps; ++step) {
-    const StepResult result = loop.step();  // the reward as the learner receives it
+    loop.step();
+    const StepResult& result = loop.result();  // the reward as the learner receives it
     const int target = plant.last_target();
     run.series[static_cast<std::size_t>(target)] += plant.last_distance();
     if (target + 1 >= protocol.score_from && target + 1 <= protocol.score_to) {
@@ -30,7 +31,7 @@ RunResult run_boat_protocol(Controller& controller, const BoatProtocol& protocol
     }
   }
   for (double& s : run.series) s /= protocol.steps_per_target;
-  loop.account(run);
+  account(loop.counts(), run);
   run.score = mean_of(run.series, static_cast<std::size_t>(protocol.score_from - 1),
                       static_cast<std::size_t>(protocol.score_to));
   const double n = scored_steps > 0 ? static_cast<double>(scored_steps) : 1.0;

@@ -72,10 +72,10 @@ StepResult CartPoleTask::step(std::span<const double> action) {
 
 void cartpole_mirror(MutableExperience& e) noexcept { negate_experience(e); }
 
-void CartPoleBaseline::act(const Task& task, std::span<double> action) {
+void CartPoleBaseline::act(std::span<const double> state, std::span<double> action) {
   // Linear feedback on the scaled state: push the cart under the falling pole,
   // with a weak pull back toward the centre of the track.
-  const auto s = task.state();
+  const auto s = state;
   action[0] = std::clamp(0.4 * s[0] + 0.8 * s[1] + 1.0 * s[2] + 2.0 * s[3], -1.0, 1.0);
 }
 
@@ -83,7 +83,7 @@ RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& 
                                 std::uint64_t seed, const Progress& progress,
                                 const Trace& trace) {
   CartPoleTask plant(protocol.track_length);
-  DelayedTask task(plant, protocol.delays);
+  DelayedPlant task(plant, protocol.delays);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
   RunResult run;
@@ -94,7 +94,8 @@ RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& 
     int steps = 0;
     bool ended = false;  // the pole fell or the attempt reached max_steps
     while (!ended && spent < protocol.step_budget) {
-      const StepResult r = loop.step();
+      loop.step();
+      const StepResult& r = loop.result();
       // With a sensing delay the fall is seen late; the steps after it do not count.
       if (task.plant_stepped()) {
         ++steps;
@@ -122,7 +123,7 @@ RunResult run_cartpole_protocol(Controller& controller, const CartPoleProtocol& 
     task.restart();
     if (progress) progress(static_cast<int>(run.series.size()), protocol.attempts);
   }
-  loop.account(run);
+  account(loop.counts(), run);
   const std::size_t n = run.series.size();
   run.score = mean_of(run.series, n > 10 ? n - 10 : 0, n);
   const int after = first_balanced == 0 ? 0 : static_cast<int>(n) - first_balanced;

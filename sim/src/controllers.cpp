@@ -53,13 +53,18 @@ LearnerController::LearnerController(int state_size, int action_size,
   }
 }
 
-void LearnerController::act(const Task& task, std::span<double> action) {
-  client_->act(task.state(), action);
+void LearnerController::act(std::span<const double> state, std::span<double> action) {
+  if (evaluating_) {
+    client_->greedy(state, action);
+  } else {
+    client_->act(state, action);
+  }
 }
 
 void LearnerController::observe(std::span<const double> state, std::span<const double> action,
                                 std::span<const double> next_state, const StepResult& result,
                                 bool state_valid) {
+  if (evaluating_) return;
   const ExperienceView e{state, action, next_state, result.reward, result.terminal,
                          !state_valid, result.irrelevant};
   if (client_->learn(e) == Status::ok) client_->wait_for_weights(kLockstepWait);
@@ -70,6 +75,7 @@ void LearnerController::observe_vetoed(std::span<const double> state,
                                        std::span<const double> actual,
                                        std::span<const double> next_state, const StepResult& result,
                                        double proposed_reward, bool state_valid) {
+  if (evaluating_) return;
   if (executed_only_ || !state_valid || result.irrelevant) {  // invalid ones: refused and counted
     observe(state, actual, next_state, result, state_valid);
     return;

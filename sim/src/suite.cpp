@@ -189,20 +189,26 @@ std::vector<std::string_view> task_names() {
   return names;
 }
 
-void PassiveThenActive::act(const Task& task, std::span<double> action) {
-  if (passive()) {
-    teacher_.act(task, action);
+void PassiveThenActive::act(std::span<const double> state, std::span<double> action) {
+  if (passive() && !evaluating_) {
+    teacher_.act(state, action);
     if (exploration_ > 0.0 && rng_.uniform() < exploration_) {
       for (double& a : action) a = rng_.uniform(-1.0, 1.0);
     }
   } else {
-    learner_.act(task, action);
+    learner_.act(state, action);
   }
+}
+
+void PassiveThenActive::set_evaluating(bool on) {
+  evaluating_ = on;
+  learner_.set_evaluating(on);
 }
 
 void PassiveThenActive::observe(std::span<const double> state, std::span<const double> action,
                                 std::span<const double> next_state, const StepResult& result,
                                 bool state_valid) {
+  if (evaluating_) return;
   // Off-policy: the learner learns from the action actually taken, whoever chose it.
   learner_.observe(state, action, next_state, result, state_valid);
   teacher_.observe(state, action, next_state, result, state_valid);
@@ -214,6 +220,7 @@ void PassiveThenActive::observe_vetoed(std::span<const double> state,
                                        std::span<const double> actual,
                                        std::span<const double> next_state, const StepResult& result,
                                        double proposed_reward, bool state_valid) {
+  if (evaluating_) return;
   learner_.observe_vetoed(state, proposed, actual, next_state, result, proposed_reward, state_valid);
   teacher_.observe_vetoed(state, proposed, actual, next_state, result, proposed_reward, state_valid);
   ++steps_;

@@ -62,15 +62,15 @@ double TrackTask::vetoed_reward(std::span<const double> proposed, const StepResu
 
 void track_mirror(MutableExperience& e) noexcept { negate_experience(e); }
 
-void TrackBaseline::act(const Task& task, std::span<double> action) {
-  action[0] = std::clamp(task.state()[0] / (0.2 * TrackTask::kPeriod), -1.0, 1.0);
+void TrackBaseline::act(std::span<const double> state, std::span<double> action) {
+  action[0] = std::clamp(state[0] / (0.2 * TrackTask::kPeriod), -1.0, 1.0);
 }
 
 RunResult run_track_protocol(Controller& controller, const TrackProtocol& protocol,
                              std::uint64_t seed, const Progress& progress,
                              const Trace& trace) {
   TrackTask plant(protocol.min_hold, protocol.max_hold, protocol.limit);
-  DelayedTask task(plant, protocol.delays);
+  DelayedPlant task(plant, protocol.delays);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
   RunResult run;
@@ -93,7 +93,7 @@ RunResult run_track_protocol(Controller& controller, const TrackProtocol& protoc
     const int first = static_cast<int>(b) * protocol.block;
     run.series[b] /= std::min(protocol.block, protocol.steps - first);  // the last block may be short
   }
-  loop.account(run);
+  account(loop.counts(), run);
   const auto n = run.series.size(), scored = static_cast<std::size_t>(protocol.scored_blocks);
   run.score = mean_of(run.series, n > scored ? n - scored : 0, n);
   return run;

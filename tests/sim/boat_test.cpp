@@ -167,7 +167,7 @@ TEST(BoatProtocol, BaselineBeatsRandomAndBookkeepingAddsUp) {
 class ConstantThrust final : public Controller {
  public:
   ConstantThrust(double a, double b) : a_(a), b_(b) {}
-  void act(const Task&, std::span<double> action) override {
+  void act(std::span<const double>, std::span<double> action) override {
     action[0] = a_;
     action[1] = b_;
   }
@@ -228,10 +228,10 @@ TEST(BoatBaseline, GainAndThrustLimitShapeItsCommands) {
   const double bearing = std::atan2(task.state()[1], task.state()[0]);
   ASSERT_GT(std::abs(bearing), 0.2);  // so that the limit below binds on the turn
   std::vector<double> action(2);
-  BoatBaseline(0.2, 1.0).act(task, action);
+  BoatBaseline(0.2, 1.0).act(task.state(), action);
   EXPECT_DOUBLE_EQ(action[0], 0.2 * 0.6 * std::cos(bearing) + 0.2 * 1.5 * bearing);
   EXPECT_DOUBLE_EQ(action[1], 0.2 * 0.6 * std::cos(bearing) - 0.2 * 1.5 * bearing);
-  BoatBaseline(1.0, 0.1).act(task, action);
+  BoatBaseline(1.0, 0.1).act(task.state(), action);
   const double forward = std::clamp(0.6 * std::cos(bearing), -0.1, 0.1);
   const double turn = std::copysign(0.1, bearing);
   EXPECT_DOUBLE_EQ(action[0], forward + turn);

@@ -122,7 +122,7 @@ TEST(Mirror, BoatMirrorMatchesTheMirroredPlant) {
   EXPECT_NEAR(e.reward, expected.reward, 1e-12);
 }
 
-// Behind a DelayedTask the boat's state carries pending (A, B) commands after
+// Behind a DelayedPlant the boat's state carries pending (A, B) commands after
 // the previous thrusts; mirroring swaps every pair.
 TEST(Mirror, BoatMirrorSwapsPendingCommandsToo) {
   std::vector<double> s{1, 2, 3, 4, 5, 0.1, 0.2, 0.3, 0.4}, n = s, u{0.6, 0.7};
@@ -182,7 +182,7 @@ TEST(Transforms, RandomlyAppliedAndChain) {
 class Tagged final : public Controller {
  public:
   explicit Tagged(double tag) : tag_(tag) {}
-  void act(const Task&, std::span<double> action) override { action[0] = tag_; }
+  void act(std::span<const double>, std::span<double> action) override { action[0] = tag_; }
   void observe(std::span<const double>, std::span<const double> action, std::span<const double>,
                const StepResult&, bool) override {
     seen.push_back(action[0]);

@@ -12,7 +12,7 @@
 
 #include "wirefit/common/random.hpp"
 #include "wirefit/common/replay_transform.hpp"
-#include "wirefit/sim/task.hpp"
+#include "wirefit/sim/plant.hpp"
 
 namespace wirefit::sim {
 
@@ -115,7 +115,7 @@ class BoatBaseline final : public Controller {
  public:
   /// Throws std::invalid_argument unless gain > 0 and 0 < limit <= 1.
   explicit BoatBaseline(double gain = 1.0, double limit = 0.5);
-  void act(const Task& task, std::span<double> action) override;
+  void act(std::span<const double> state, std::span<double> action) override;
 
  private:
   double gain_, limit_;
@@ -149,7 +149,7 @@ class BoatPhantomTargets final : public ReplayTransform {
 /// Mirror a boat experience in its own heading axis: the sideways components
 /// (target y', sway, yaw rate) change sign and the left and right thrusts
 /// swap, in the previous thrusts and in any pending commands appended by
-/// DelayedTask. The reward (Eq 3.8) is unchanged.
+/// DelayedPlant. The reward (Eq 3.8) is unchanged.
 void boat_mirror(MutableExperience& experience) noexcept;
 
 }  // namespace wirefit::sim

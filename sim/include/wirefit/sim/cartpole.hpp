@@ -86,7 +86,7 @@ void cartpole_mirror(MutableExperience& experience) noexcept;
 /// A hand-coded linear state feedback (pole angle and rate, cart position and velocity).
 class CartPoleBaseline final : public Controller {
  public:
-  void act(const Task& task, std::span<double> action) override;
+  void act(std::span<const double> state, std::span<double> action) override;
 };
 
 /// Attempts until `attempts` are done or `step_budget` steps are spent; an

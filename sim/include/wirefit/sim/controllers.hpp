@@ -10,14 +10,14 @@
 
 #include "wirefit/client.hpp"
 #include "wirefit/common/random.hpp"
-#include "wirefit/sim/task.hpp"
+#include "wirefit/sim/plant.hpp"
 
 namespace wirefit::sim {
 
 class RandomController final : public Controller {
  public:
   explicit RandomController(std::uint64_t seed) : rng_(seed) {}
-  void act(const Task&, std::span<double> action) override {
+  void act(std::span<const double>, std::span<double> action) override {
     for (double& a : action) a = rng_.uniform(-1.0, 1.0);
   }
 
@@ -43,7 +43,7 @@ class LearnerController final : public Controller {
   /// `transform` (optional, in process only) rewrites replays: phantom targets, mirroring (§2.4.1).
   LearnerController(int state_size, int action_size, const LearnerParameters& parameters,
                     std::unique_ptr<ReplayTransform> transform = nullptr, const Agent& agent = {});
-  void act(const Task& task, std::span<double> action) override;
+  void act(std::span<const double> state, std::span<double> action) override;
   void observe(std::span<const double> state, std::span<const double> action,
                std::span<const double> next_state, const StepResult& result,
                bool state_valid) override;
@@ -53,6 +53,8 @@ class LearnerController final : public Controller {
   void observe_vetoed(std::span<const double> state, std::span<const double> proposed,
                       std::span<const double> actual, std::span<const double> next_state,
                       const StepResult& result, double proposed_reward, bool state_valid) override;
+  /// While evaluating: act greedily (`Client::greedy`, no exploration) and learn nothing.
+  void set_evaluating(bool on) override { evaluating_ = on; }
   Client& client() noexcept { return *client_; }
   /// For comparison (§5.4): learn only the executed action of a vetoed step,
   /// which lets the refused action's value rise unchecked.
@@ -60,6 +62,7 @@ class LearnerController final : public Controller {
 
  private:
   bool executed_only_ = false;
+  bool evaluating_ = false;
   std::unique_ptr<ReplayTransform> transform_;  // outlives the think thread
   std::unique_ptr<Client> client_;
 };

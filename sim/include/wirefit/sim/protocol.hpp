@@ -1,8 +1,7 @@
 #pragma once
 /// @file
-/// What every evaluation protocol shares: the result of a run and the control
-/// step of Fig 3.7 (measure, act, apply for one control period, measure
-/// again, hand the experience to the controller).
+/// What every evaluation protocol shares: the result of a run, progress and
+/// trace callbacks, and the bookkeeping of the control loop.
 
 #include <chrono>
 #include <cstdint>
@@ -13,9 +12,9 @@
 #include <vector>
 
 #include "wirefit/common/statistics.hpp"
-#include "wirefit/sim/behaviours.hpp"
-#include "wirefit/sim/delayed_task.hpp"
-#include "wirefit/sim/task.hpp"
+#include "wirefit/sim/control_loop.hpp"
+#include "wirefit/sim/delayed_plant.hpp"
+#include "wirefit/sim/plant.hpp"
 
 namespace wirefit::sim {
 
@@ -38,25 +37,15 @@ using Progress = std::function<void(int, int)>;
 /// One row of a run's per-step trace (see TaskSpec::trace_columns).
 using Trace = std::function<void(std::span<const double> row)>;
 
-/// The loop of Fig 3.7 for one task and one controller, paced at the task's
-/// control period when `realtime`: a `BehaviourLoop` with one behaviour. A
-/// step the plant vetoes executes the plant's actual action and is observed
-/// with `Controller::observe_vetoed`.
-class ControlLoop {
- public:
-  ControlLoop(Task& task, Controller& controller, bool realtime);
-  ControlLoop(const ControlLoop&) = delete;
-  ControlLoop& operator=(const ControlLoop&) = delete;
-
-  /// One control step; the controller observes the transition it caused.
-  StepResult step();
-
-  /// Fill the bookkeeping fields of `run` (steps, invalid, irrelevant, terminal, vetoed).
-  void account(RunResult& run) const noexcept;
-
- private:
-  SingleBehaviour plant_;
-  BehaviourLoop loop_;
-};
+/// Fill the bookkeeping fields of `run` (steps, invalid, irrelevant,
+/// terminal, vetoed) from a loop's counts, for behaviour `behaviour`.
+inline void account(const ControlLoop::Counts& c, RunResult& run, int behaviour = 0) {
+  const auto b = static_cast<std::size_t>(behaviour);
+  run.steps = c.steps;
+  run.invalid = c.invalid.at(b);
+  run.irrelevant = c.irrelevant.at(b);
+  run.terminal = c.terminal.at(b);
+  run.vetoed = c.vetoed;
+}
 
 }  // namespace wirefit::sim

@@ -87,13 +87,15 @@ class PassiveThenActive final : public Controller {
                     double exploration = 0.0, std::uint64_t seed = 1)
       : teacher_(teacher), learner_(learner), passive_steps_(passive_steps),
         exploration_(exploration), rng_(seed) {}
-  void act(const Task& task, std::span<double> action) override;
+  void act(std::span<const double> state, std::span<double> action) override;
   void observe(std::span<const double> state, std::span<const double> action,
                std::span<const double> next_state, const StepResult& result,
                bool state_valid) override;
   void observe_vetoed(std::span<const double> state, std::span<const double> proposed,
                       std::span<const double> actual, std::span<const double> next_state,
                       const StepResult& result, double proposed_reward, bool state_valid) override;
+  /// The learner is evaluated: it acts (greedily) and nothing is learned.
+  void set_evaluating(bool on) override;
   bool passive() const noexcept { return steps_ < passive_steps_; }
 
  private:
@@ -103,6 +105,7 @@ class PassiveThenActive final : public Controller {
   double exploration_;
   Rng rng_;
   long steps_ = 0;
+  bool evaluating_ = false;
 };
 
 }  // namespace wirefit::sim

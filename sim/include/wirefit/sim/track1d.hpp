@@ -70,7 +70,7 @@ void track_mirror(MutableExperience& experience) noexcept;
 /// Deadbeat proportional control: the velocity that closes the error in one period.
 class TrackBaseline final : public Controller {
  public:
-  void act(const Task& task, std::span<double> action) override;
+  void act(std::span<const double> state, std::span<double> action) override;
 };
 
 /// `steps` control steps; RunResult::series = mean |error| per block of

@@ -1,6 +1,6 @@
-// Sensing and actuation delays (DelayedTask) and safety vetoes (§5.4) in the
+// Sensing and actuation delays (DelayedPlant) and safety vetoes (§5.4) in the
 // control loop, checked step by step against a plant that records everything.
-#include "wirefit/sim/delayed_task.hpp"
+#include "wirefit/sim/delayed_plant.hpp"
 
 #include <gtest/gtest.h>
 
@@ -62,107 +62,114 @@ class RecordingPlant final : public Task {
 
 std::vector<double> command(double u) { return {u}; }
 
-TEST(DelayedTask, ZeroDelaysAreThePlantExactly) {
+// One step of a one-behaviour plant; its result.
+StepResult step(Plant& plant, const std::vector<double>& action) {
+  StepResult r;
+  plant.step(action, std::span<StepResult>(&r, 1));
+  return r;
+}
+
+TEST(DelayedPlant, ZeroDelaysAreThePlantExactly) {
   RecordingPlant plant, reference;
-  DelayedTask task(plant, Delays{});
+  DelayedPlant task(plant, Delays{});
   task.reset(1);
   reference.reset(1);
-  EXPECT_EQ(task.state_size(), 2);
+  EXPECT_EQ(task.state_size(0), 2);
   for (int t = 1; t <= 6; ++t) {
-    const StepResult a = task.step(command(0.1 * t)), b = reference.step(command(0.1 * t));
+    const StepResult a = step(task, command(0.1 * t)), b = reference.step(command(0.1 * t));
     EXPECT_EQ(a.reward, b.reward);
-    EXPECT_EQ(std::vector<double>(task.state().begin(), task.state().end()),
+    EXPECT_EQ(std::vector<double>(task.state(0).begin(), task.state(0).end()),
               std::vector<double>(reference.state().begin(), reference.state().end()));
-    EXPECT_EQ(task.state_valid(), reference.state_valid());
+    EXPECT_EQ(task.state_valid(0), reference.state_valid());
     EXPECT_TRUE(task.plant_stepped());
   }
   EXPECT_EQ(plant.applied, reference.applied);
 }
 
-TEST(DelayedTask, SensingDelayDeliversEveryReadingLateAndInOrder) {
+TEST(DelayedPlant, SensingDelayDeliversEveryReadingLateAndInOrder) {
   RecordingPlant plant;
   plant.irrelevant_at = 3;
   Delays d;
   d.sensing = 2;
   d.pending_commands_in_state = false;
-  DelayedTask task(plant, d);
+  DelayedPlant task(plant, d);
   task.reset(1);
   // Nothing sensed yet: the starting observation, marked invalid.
-  EXPECT_EQ(task.state()[0], 0.0);
-  EXPECT_FALSE(task.state_valid());
-  StepResult r = task.step(command(0.0));
-  EXPECT_EQ(task.state()[0], 0.0);  // still the fill
-  EXPECT_FALSE(task.state_valid());
-  r = task.step(command(0.0));  // the plant's starting reading arrives
-  EXPECT_EQ(task.state()[0], 0.0);
-  EXPECT_TRUE(task.state_valid());
+  EXPECT_EQ(task.state(0)[0], 0.0);
+  EXPECT_FALSE(task.state_valid(0));
+  StepResult r = step(task, command(0.0));
+  EXPECT_EQ(task.state(0)[0], 0.0);  // still the fill
+  EXPECT_FALSE(task.state_valid(0));
+  r = step(task, command(0.0));  // the plant's starting reading arrives
+  EXPECT_EQ(task.state(0)[0], 0.0);
+  EXPECT_TRUE(task.state_valid(0));
   EXPECT_EQ(r.reward, 0.0);
   for (int t = 3; t <= 8; ++t) {
-    r = task.step(command(0.0));
+    r = step(task, command(0.0));
     EXPECT_EQ(plant.steps(), t);
-    EXPECT_EQ(task.state()[0], t - 2) << t;  // the plant as it was two steps ago
-    EXPECT_EQ(task.state()[1], 10.0 * (t - 2));
+    EXPECT_EQ(task.state(0)[0], t - 2) << t;  // the plant as it was two steps ago
+    EXPECT_EQ(task.state(0)[1], 10.0 * (t - 2));
     EXPECT_EQ(r.reward, t - 2);              // with the reward of that reading
-    EXPECT_EQ(task.state_valid(), (t - 2) % 2 == 0);
+    EXPECT_EQ(task.state_valid(0), (t - 2) % 2 == 0);
     EXPECT_EQ(r.irrelevant, t - 2 == 3);     // and its flags
   }
 }
 
-TEST(DelayedTask, TheEndIsSeenLateAndThePlantIsNotSteppedAfterIt) {
+TEST(DelayedPlant, TheEndIsSeenLateAndThePlantIsNotSteppedAfterIt) {
   RecordingPlant plant;
   plant.terminal_at = 5;
   Delays d;
   d.sensing = 3;
-  DelayedTask task(plant, d);
+  DelayedPlant task(plant, d);
   task.reset(1);
   int delivered_at = 0;
   for (int t = 1; t <= 8 && delivered_at == 0; ++t) {
-    const StepResult r = task.step(command(0.0));
+    const StepResult r = step(task, command(0.0));
     EXPECT_EQ(task.plant_stepped(), t <= 5) << t;
     if (r.terminal) delivered_at = t;
   }
   EXPECT_EQ(delivered_at, 8);  // terminated at 5, sensed 3 steps later
   EXPECT_EQ(plant.steps(), 5);
-  EXPECT_EQ(task.state()[0], 5.0);
+  EXPECT_EQ(task.state(0)[0], 5.0);
   // A new episode on the plant, then restart: the pipelines start empty again.
   plant.reset(2);
   task.restart();
-  EXPECT_FALSE(task.state_valid());
-  task.step(command(0.0));
+  EXPECT_FALSE(task.state_valid(0));
+  step(task, command(0.0));
   EXPECT_TRUE(task.plant_stepped());
   EXPECT_EQ(plant.steps(), 1);
 }
 
-TEST(DelayedTask, ActuationDelayAppliesTheCommandGivenStepsBefore) {
+TEST(DelayedPlant, ActuationDelayAppliesTheCommandGivenStepsBefore) {
   RecordingPlant plant;
   Delays d;
   d.actuation = 2;
   d.pending_commands_in_state = false;
-  DelayedTask task(plant, d);
+  DelayedPlant task(plant, d);
   task.reset(1);
-  for (int t = 1; t <= 5; ++t) task.step(command(t));
+  for (int t = 1; t <= 5; ++t) step(task, command(t));
   EXPECT_EQ(plant.applied, (std::vector<double>{0.0, 0.0, 1.0, 2.0, 3.0}));  // rest, then late
-  EXPECT_EQ(task.state()[0], 5.0);  // sensing is not delayed
+  EXPECT_EQ(task.state(0)[0], 5.0);  // sensing is not delayed
   task.restart();                   // pending commands are dropped
-  task.step(command(9.0));
+  step(task, command(9.0));
   EXPECT_EQ(plant.applied.back(), 0.0);
 }
 
-TEST(DelayedTask, PendingCommandsFollowTheObservationOldestFirst) {
+TEST(DelayedPlant, PendingCommandsFollowTheObservationOldestFirst) {
   RecordingPlant plant;
   Delays d;
   d.sensing = 1;
   d.actuation = 1;
-  DelayedTask task(plant, d);
+  DelayedPlant task(plant, d);
   task.reset(1);
-  ASSERT_EQ(task.state_size(), 4);  // 2 observed + (1 + 1) pending commands of 1 action
-  EXPECT_EQ(std::vector<double>(task.state().begin(), task.state().end()),
+  ASSERT_EQ(task.state_size(0), 4);  // 2 observed + (1 + 1) pending commands of 1 action
+  EXPECT_EQ(std::vector<double>(task.state(0).begin(), task.state(0).end()),
             (std::vector<double>{0.0, 0.0, 0.0, 0.0}));
-  task.step(command(0.5));
-  task.step(command(0.7));
-  task.step(command(0.9));
+  step(task, command(0.5));
+  step(task, command(0.7));
+  step(task, command(0.9));
   // Observation of plant step 2 (which executed 0.5); commands 0.7 and 0.9 not yet seen.
-  EXPECT_EQ(std::vector<double>(task.state().begin(), task.state().end()),
+  EXPECT_EQ(std::vector<double>(task.state(0).begin(), task.state(0).end()),
             (std::vector<double>{2.0, 20.0, 0.7, 0.9}));
   EXPECT_EQ(plant.applied, (std::vector<double>{0.0, 0.5, 0.7}));
 }
@@ -170,7 +177,7 @@ TEST(DelayedTask, PendingCommandsFollowTheObservationOldestFirst) {
 // A camera three steps late beside an encoder one step late (or not late):
 // each component is read at its own sensor's delay; validity, reward and the
 // flags follow the slow sensor.
-TEST(DelayedTask, AFasterSensorsComponentsAreReadAtItsOwnDelay) {
+TEST(DelayedPlant, AFasterSensorsComponentsAreReadAtItsOwnDelay) {
   for (const int fast : {0, 1}) {
     RecordingPlant plant;
     plant.terminal_at = 7;
@@ -178,49 +185,49 @@ TEST(DelayedTask, AFasterSensorsComponentsAreReadAtItsOwnDelay) {
     d.sensing = 3;
     d.pending_commands_in_state = false;
     d.faster = {SensorDelay{0, 1, 1, fast}};
-    DelayedTask task(plant, d);
+    DelayedPlant task(plant, d);
     task.reset(1);
-    EXPECT_EQ(task.state()[1], 0.0);  // only the starting observation exists
-    EXPECT_FALSE(task.state_valid());
+    EXPECT_EQ(task.state(0)[1], 0.0);  // only the starting observation exists
+    EXPECT_FALSE(task.state_valid(0));
     for (int t = 1; t <= 12; ++t) {
-      const StepResult r = task.step(command(0.0));
+      const StepResult r = step(task, command(0.0));
       // The plant as each sensor saw it; after its end (step 7) it stays as it was.
       const int slow = std::clamp(t - 3, 0, 7), quick = std::clamp(t - fast, 0, 7);
-      EXPECT_EQ(task.state()[0], slow) << fast << " " << t;
-      EXPECT_EQ(task.state()[1], 10.0 * quick) << fast << " " << t;
-      EXPECT_EQ(task.state_valid(), t >= 3 && slow % 2 == 0) << fast << " " << t;
+      EXPECT_EQ(task.state(0)[0], slow) << fast << " " << t;
+      EXPECT_EQ(task.state(0)[1], 10.0 * quick) << fast << " " << t;
+      EXPECT_EQ(task.state_valid(0), t >= 3 && slow % 2 == 0) << fast << " " << t;
       EXPECT_EQ(r.reward, t <= 10 ? slow : 0.0) << fast << " " << t;
       EXPECT_EQ(r.terminal, t >= 10) << fast << " " << t;  // terminated at 7, sensed at 10
     }
   }
 }
 
-TEST(DelayedTask, BadDelaysAreRefusedWithTheReason) {
+TEST(DelayedPlant, BadDelaysAreRefusedWithTheReason) {
   RecordingPlant plant;
   Delays d;
   d.sensing = -1;
   EXPECT_NE(d.validate().find("sensing delay -1"), std::string::npos);
-  EXPECT_THROW(DelayedTask(plant, d), std::invalid_argument);
+  EXPECT_THROW(DelayedPlant(plant, d), std::invalid_argument);
   d.sensing = 0;
   d.actuation = Delays::kMax + 1;
   EXPECT_NE(d.validate().find("actuation delay"), std::string::npos);
-  EXPECT_THROW(DelayedTask(plant, d), std::invalid_argument);
+  EXPECT_THROW(DelayedPlant(plant, d), std::invalid_argument);
   // A faster sensor must be faster than the sensing delay and within the observation.
   d.actuation = 0;
   d.sensing = 2;
   d.faster = {SensorDelay{0, 0, 1, 2}};
   EXPECT_NE(d.validate().find("faster sensor's delay 2"), std::string::npos);
-  EXPECT_THROW(DelayedTask(plant, d), std::invalid_argument);
+  EXPECT_THROW(DelayedPlant(plant, d), std::invalid_argument);
   d.faster = {SensorDelay{0, 1, 2, 1}};  // components 1..2 of a 2-component observation
   EXPECT_TRUE(d.validate().empty());
   try {
-    DelayedTask task(plant, d);
+    DelayedPlant task(plant, d);
     ADD_FAILURE() << "components outside the observation were accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("components 1..2 of behaviour 0"), std::string::npos) << e.what();
   }
   d.faster = {SensorDelay{1, 0, 1, 1}};  // one behaviour only
-  EXPECT_THROW(DelayedTask(plant, d), std::invalid_argument);
+  EXPECT_THROW(DelayedPlant(plant, d), std::invalid_argument);
   d.faster = {SensorDelay{0, 0, 0, 1}};
   EXPECT_NE(d.validate().find("count >= 1"), std::string::npos);
 }
@@ -234,7 +241,7 @@ class Proposer final : public Controller {
     bool vetoed;
   };
   std::vector<Seen> seen;
-  void act(const Task&, std::span<double> action) override { action[0] = (n_++ % 2 == 0) ? 3.0 : 1.0; }
+  void act(std::span<const double>, std::span<double> action) override { action[0] = (n_++ % 2 == 0) ? 3.0 : 1.0; }
   void observe(std::span<const double>, std::span<const double> action, std::span<const double>,
                const StepResult& r, bool) override {
     seen.push_back({action[0], action[0], r.reward, 0.0, false});
@@ -253,7 +260,7 @@ TEST(ControlLoop, AVetoedActionIsReplacedAndObservedWithBothRewards) {
   RecordingPlant plant;
   plant.reset(1);
   Proposer c;
-  ControlLoop loop(plant, c, false);
+  ControlLoop loop(plant, c);
   for (int i = 0; i < 4; ++i) loop.step();
   EXPECT_EQ(plant.applied, (std::vector<double>{0.25, 1.0, 0.25, 1.0}));
   ASSERT_EQ(c.seen.size(), 4u);
@@ -265,7 +272,7 @@ TEST(ControlLoop, AVetoedActionIsReplacedAndObservedWithBothRewards) {
   EXPECT_FALSE(c.seen[1].vetoed);
   EXPECT_EQ(c.seen[1].actual, 1.0);
   RunResult run;
-  loop.account(run);
+  account(loop.counts(), run);
   EXPECT_EQ(run.vetoed, 2u);
   EXPECT_EQ(run.steps, 4u);
 }
@@ -274,7 +281,7 @@ TEST(ControlLoop, AVetoedActionIsReplacedAndObservedWithBothRewards) {
 class PlainObserver final : public Controller {
  public:
   std::vector<double> actions;
-  void act(const Task&, std::span<double> action) override { action[0] = 3.0; }
+  void act(std::span<const double>, std::span<double> action) override { action[0] = 3.0; }
   void observe(std::span<const double>, std::span<const double> action, std::span<const double>,
                const StepResult&, bool) override {
     actions.push_back(action[0]);
@@ -285,7 +292,7 @@ TEST(ControlLoop, ByDefaultAVetoIsObservedAsTheExecutedAction) {
   RecordingPlant plant;
   plant.reset(1);
   PlainObserver c;
-  ControlLoop loop(plant, c, false);
+  ControlLoop loop(plant, c);
   loop.step();
   EXPECT_EQ(c.actions, std::vector<double>{0.25});
 }
@@ -296,16 +303,16 @@ TEST(Track1dLimit, VetoesOnlyMovesBeyondTheLimitAndRewardsThemByEq54) {
   std::vector<double> actual{7.0};
   for (int i = 0; i < 4; ++i) {
     EXPECT_FALSE(task.veto(command(1.0), actual));  // each full step moves 0.1
-    task.step(command(1.0));
+    step(task, command(1.0));
   }
   EXPECT_NEAR(task.position(), 0.4, 1e-12);
   EXPECT_FALSE(task.veto(command(1.0), actual));  // to 0.5: inside the limit
-  task.step(command(1.0));
+  step(task, command(1.0));
   EXPECT_TRUE(task.veto(command(1.0), actual));   // to 0.6: vetoed, held still
   EXPECT_EQ(actual[0], 0.0);
   EXPECT_FALSE(task.veto(command(0.4), actual));  // to 0.54: allowed
   EXPECT_FALSE(task.veto(command(-1.0), actual)); // back inward: allowed
-  const StepResult held = task.step(actual);
+  const StepResult held = step(task, actual);
   EXPECT_NEAR(task.position(), 0.5, 1e-12);
   const double error = task.target() - task.position();
   EXPECT_DOUBLE_EQ(held.reward, -0.9 * std::abs(error));

@@ -1,7 +1,7 @@
 // Several behaviours sharing one plant (§6.1, §6.6): routing of acting and
 // observing, validity per behaviour, vetoes, bad configurations, and
 // learning a behaviour purely from steps another behaviour drove.
-#include "wirefit/sim/behaviours.hpp"
+#include "wirefit/sim/control_loop.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,7 +14,7 @@
 
 #include "wirefit/common/random.hpp"
 #include "wirefit/sim/controllers.hpp"
-#include "wirefit/sim/delayed_task.hpp"
+#include "wirefit/sim/delayed_plant.hpp"
 #include "wirefit/sim/track1d.hpp"
 
 namespace wirefit::sim {
@@ -26,7 +26,7 @@ namespace {
 // A jumps every 40 steps, B every 50 (irrelevant for that behaviour only).
 // B is out of view (invalid) while |B - p| > 1.2. Vetoes |u| > 0.9 when
 // `vetoing`, holding still instead.
-class TwoTargets final : public BehaviourPlant {
+class TwoTargets final : public Plant {
  public:
   bool vetoing = false;
   std::string_view name() const noexcept override { return "two-targets"; }
@@ -86,9 +86,9 @@ class Recorder final : public Controller {
   int acts = 0, observed = 0, vetoed = 0, invalid = 0;
   std::vector<double> actions, first_components;
   double last_proposed_reward = 0.0;
-  void act(const Task& task, std::span<double> action) override {
+  void act(std::span<const double> state, std::span<double> action) override {
     ++acts;
-    first_components.push_back(task.state()[0]);
+    first_components.push_back(state[0]);
     action[0] = u_;
   }
   void observe(std::span<const double>, std::span<const double> action, std::span<const double>,
@@ -109,12 +109,12 @@ class Recorder final : public Controller {
   double u_;
 };
 
-TEST(BehaviourLoop, TheArbitersBehaviourActsAndEveryBehaviourObserves) {
+TEST(ControlLoop, TheArbitersBehaviourActsAndEveryBehaviourObserves) {
   TwoTargets plant;
   plant.reset(3);
   Recorder a(0.5), b(-0.3);
   int step = 0;
-  BehaviourLoop loop(plant, {&a, &b}, [&step](const BehaviourPlant&) { return step++ % 2; });
+  ControlLoop loop(plant, {&a, &b}, [&step](const Plant&) { return step++ % 2; });
   std::vector<double> executed;
   for (int i = 0; i < 10; ++i) {
     const double b_error = plant.state(1)[0];
@@ -138,11 +138,25 @@ TEST(BehaviourLoop, TheArbitersBehaviourActsAndEveryBehaviourObserves) {
   EXPECT_EQ(c.invalid[1], static_cast<std::uint64_t>(b.invalid));
 }
 
-TEST(BehaviourLoop, ValidityAndIrrelevanceArePerBehaviour) {
+TEST(ControlLoop, WithoutSharingOnlyTheDriverObservesItsSteps) {
+  TwoTargets plant;
+  plant.reset(3);
+  Recorder a(0.5), b(-0.3);
+  int step = 0;
+  ControlLoop loop(plant, {&a, &b}, [&step](const Plant&) { return step++ < 3 ? 0 : 1; }, false,
+                   ControlLoop::Sharing::driver_only);
+  for (int i = 0; i < 5; ++i) loop.step();
+  EXPECT_EQ(a.observed, 3);
+  EXPECT_EQ(b.observed, 2);
+  EXPECT_EQ(a.actions, (std::vector<double>{0.5, 0.5, 0.5}));
+  EXPECT_EQ(b.actions, (std::vector<double>{-0.3, -0.3}));
+}
+
+TEST(ControlLoop, ValidityAndIrrelevanceArePerBehaviour) {
   TwoTargets plant;
   plant.reset(5);
   Recorder a(1.0), b(0.0);
-  BehaviourLoop loop(plant, {&a, &b});  // no arbiter: behaviour 0 drives
+  ControlLoop loop(plant, {&a, &b});  // no arbiter: behaviour 0 drives
   int b_invalid = 0;
   for (int i = 0; i < 200; ++i) {
     if (!plant.state_valid(1)) ++b_invalid;
@@ -157,12 +171,12 @@ TEST(BehaviourLoop, ValidityAndIrrelevanceArePerBehaviour) {
   EXPECT_EQ(b.invalid, b_invalid);
 }
 
-TEST(BehaviourLoop, OnlyTheDriverObservesItsVetoedProposal) {
+TEST(ControlLoop, OnlyTheDriverObservesItsVetoedProposal) {
   TwoTargets plant;
   plant.vetoing = true;
   plant.reset(2);
   Recorder a(1.0), b(0.2);
-  BehaviourLoop loop(plant, {&a, &b});
+  ControlLoop loop(plant, {&a, &b});
   loop.step();
   EXPECT_EQ(loop.counts().vetoed, 1u);
   EXPECT_EQ(a.vetoed, 1);
@@ -172,19 +186,14 @@ TEST(BehaviourLoop, OnlyTheDriverObservesItsVetoedProposal) {
   EXPECT_DOUBLE_EQ(a.last_proposed_reward, track_reward(plant.state(0)[0], 0.2));
 }
 
-TEST(BehaviourLoop, BadConfigurationsAreRefused) {
+TEST(ControlLoop, BadConfigurationsAreRefused) {
   TwoTargets plant;
   plant.reset(1);
   Recorder a(0.0);
-  EXPECT_THROW(BehaviourLoop(plant, {&a}), std::invalid_argument);
-  EXPECT_THROW(BehaviourLoop(plant, {&a, nullptr}), std::invalid_argument);
-  BehaviourLoop loop(plant, {&a, &a}, [](const BehaviourPlant&) { return 2; });
+  EXPECT_THROW(ControlLoop(plant, {&a}), std::invalid_argument);
+  EXPECT_THROW(ControlLoop(plant, {&a, nullptr}), std::invalid_argument);
+  ControlLoop loop(plant, {&a, &a}, [](const Plant&) { return 2; });
   EXPECT_THROW(loop.step(), std::out_of_range);
-  BehaviourView view(plant, 1);
-  EXPECT_EQ(view.state_size(), 2);
-  EXPECT_EQ(view.name(), "track-b");
-  const std::vector<double> u{0.0};
-  EXPECT_THROW(view.step(u), std::logic_error);
 }
 
 // Delays apply to every behaviour's sensing alike, and the pending commands
@@ -221,7 +230,7 @@ TEST(DelayedPlant, DelaysEveryBehavioursReadingAndSharesThePendingCommands) {
     EXPECT_EQ(delayed.state_valid(1), b_valid);
   }
   Recorder a(0.1), b(0.0);
-  BehaviourLoop loop(delayed, {&a, &b});
+  ControlLoop loop(delayed, {&a, &b});
   for (int i = 0; i < 3; ++i) loop.step();
   EXPECT_EQ(a.observed, 3);
   EXPECT_EQ(b.observed, 3);
@@ -238,8 +247,8 @@ double error_while_b_drives(Controller& b_controller, bool learner_watches_first
   TrackBaseline a_hand_coded;
   int step = 0;
   const int watch = learner_watches_first ? 3000 : 0;
-  BehaviourLoop loop(plant, {&a_hand_coded, &b_controller},
-                     [&](const BehaviourPlant&) { return step++ < watch ? 0 : 1; });
+  ControlLoop loop(plant, {&a_hand_coded, &b_controller},
+                     [&](const Plant&) { return step++ < watch ? 0 : 1; });
   double error = 0.0;
   for (int i = 0; i < watch + 1000; ++i) {
     loop.step();
@@ -248,7 +257,7 @@ double error_while_b_drives(Controller& b_controller, bool learner_watches_first
   return error / 1000;
 }
 
-TEST(BehaviourLoop, ABehaviourLearnsFromStepsAnotherBehaviourDrove) {
+TEST(ControlLoop, ABehaviourLearnsFromStepsAnotherBehaviourDrove) {
   LearnerParameters p;
   p.seed = 4;
   LearnerController learner(2, 1, p);

@@ -1,4 +1,4 @@
-#include "wirefit/sim/behaviours.hpp"
+#include "wirefit/sim/control_loop.hpp"
 
 #include <stdexcept>
 #include <string>
@@ -6,20 +6,13 @@
 
 namespace wirefit::sim {
 
-void BehaviourView::reset(std::uint64_t) {
-  throw std::logic_error("a behaviour view cannot reset its plant; reset the plant");
-}
-
-StepResult BehaviourView::step(std::span<const double>) {
-  throw std::logic_error("a behaviour view cannot step its plant; step the BehaviourLoop");
-}
-
-BehaviourLoop::BehaviourLoop(BehaviourPlant& plant, std::vector<Controller*> controllers,
-                             Arbiter arbiter, bool realtime)
+ControlLoop::ControlLoop(Plant& plant, std::vector<Controller*> controllers, Arbiter arbiter,
+                         bool realtime, Sharing sharing)
     : plant_(plant),
       controllers_(std::move(controllers)),
       arbiter_(std::move(arbiter)),
       realtime_(realtime),
+      sharing_(sharing),
       period_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
           std::chrono::duration<double>(plant.control_period()))),
       start_(std::chrono::steady_clock::now()) {
@@ -33,7 +26,6 @@ BehaviourLoop::BehaviourLoop(BehaviourPlant& plant, std::vector<Controller*> con
     if (controllers_[static_cast<std::size_t>(b)] == nullptr) {
       throw std::invalid_argument("behaviour " + std::to_string(b) + " has no controller");
     }
-    views_.emplace_back(plant_, b);
     states_.emplace_back(static_cast<std::size_t>(plant_.state_size(b)));
   }
   const auto count = static_cast<std::size_t>(n);
@@ -47,7 +39,7 @@ BehaviourLoop::BehaviourLoop(BehaviourPlant& plant, std::vector<Controller*> con
   actual_ = action_;
 }
 
-int BehaviourLoop::step() {
+int ControlLoop::step() {
   if (realtime_) std::this_thread::sleep_until(start_ + static_cast<long>(counts_.steps) * period_);
   const int driver = arbiter_ ? arbiter_(plant_) : 0;
   if (driver < 0 || driver >= plant_.behaviour_count()) {
@@ -61,26 +53,27 @@ int BehaviourLoop::step() {
     states_[b].assign(s.begin(), s.end());
     valid_[b] = plant_.state_valid(static_cast<int>(b)) ? 1 : 0;
   }
-  controllers_[d]->act(views_[d], action_);
+  controllers_[d]->act(states_[d], action_);
   // §5.4: the plant's safety system may refuse the proposed action.
   actual_ = action_;
-  const bool vetoed = plant_.veto(action_, actual_);
-  plant_.step(vetoed ? actual_ : action_, results_);
+  last_vetoed_ = plant_.veto(action_, actual_);
+  plant_.step(last_vetoed_ ? actual_ : action_, results_);
   ++counts_.steps;
   ++counts_.driven[d];
-  if (vetoed) ++counts_.vetoed;
-  // Every behaviour learns from the step, whoever drove it (§6.6).
+  if (last_vetoed_) ++counts_.vetoed;
+  // Every behaviour learns from the step, whoever drove it (§6.6), unless told otherwise.
   for (std::size_t b = 0; b < n; ++b) {
     const StepResult& r = results_[b];
     if (valid_[b] == 0) ++counts_.invalid[b];
     if (r.irrelevant) ++counts_.irrelevant[b];
     if (r.terminal) ++counts_.terminal[b];
+    if (sharing_ == Sharing::driver_only && b != d) continue;
     const auto next = plant_.state(static_cast<int>(b));
-    if (vetoed && b == d) {
+    if (last_vetoed_ && b == d) {
       controllers_[b]->observe_vetoed(states_[b], action_, actual_, next, r,
                                       plant_.vetoed_reward(driver, action_, r), valid_[b] != 0);
     } else {
-      controllers_[b]->observe(states_[b], vetoed ? actual_ : action_, next, r, valid_[b] != 0);
+      controllers_[b]->observe(states_[b], last_vetoed_ ? actual_ : action_, next, r, valid_[b] != 0);
     }
   }
   return driver;

@@ -1,4 +1,4 @@
-#include "wirefit/sim/delayed_task.hpp"
+#include "wirefit/sim/delayed_plant.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -27,7 +27,7 @@ std::string Delays::validate() const {
 
 namespace {
 
-const Delays& checked(const Delays& d, const BehaviourPlant& plant) {
+const Delays& checked(const Delays& d, const Plant& plant) {
   if (const std::string problem = d.validate(); !problem.empty()) throw std::invalid_argument(problem);
   for (const SensorDelay& f : d.faster) {
     if (f.behaviour >= plant.behaviour_count() ||
@@ -43,7 +43,7 @@ const Delays& checked(const Delays& d, const BehaviourPlant& plant) {
 
 }  // namespace
 
-DelayedPlant::DelayedPlant(BehaviourPlant& plant, const Delays& delays)
+DelayedPlant::DelayedPlant(Plant& plant, const Delays& delays)
     : plant_(plant),
       delays_(checked(delays, plant)),
       behaviours_(static_cast<std::size_t>(plant.behaviour_count())),

@@ -1,17 +1,16 @@
 #pragma once
 /// @file
-/// Sensing and actuation delays around any task. A real robot sees the world
+/// Sensing and actuation delays around any plant. A real robot sees the world
 /// late (image acquisition and processing, §7.2) and its motors obey late;
 /// the thesis's learner compensates by predicting (the abstract; "Elimination
-/// of delays", §7.5). `DelayedPlant` puts a plant behind both pipelines
-/// without the plant knowing; `DelayedTask` does it for a single task.
+/// of delays", §7.5). `DelayedPlant` puts any plant (a task too) behind
+/// both pipelines without the plant knowing.
 
 #include <cstddef>
 #include <string>
 #include <vector>
 
-#include "wirefit/sim/behaviours.hpp"
-#include "wirefit/sim/task.hpp"
+#include "wirefit/sim/plant.hpp"
 
 namespace wirefit::sim {
 
@@ -66,10 +65,10 @@ struct Delays {
 ///
 /// Safety vetoes (§5.4) are the plant's and judge the command when it is
 /// given. Not copyable; holds a reference to the plant, which must outlive it.
-class DelayedPlant final : public BehaviourPlant {
+class DelayedPlant final : public Plant {
  public:
   /// Throws std::invalid_argument when `delays` is unusable.
-  DelayedPlant(BehaviourPlant& plant, const Delays& delays);
+  DelayedPlant(Plant& plant, const Delays& delays);
   DelayedPlant(const DelayedPlant&) = delete;
   DelayedPlant& operator=(const DelayedPlant&) = delete;
 
@@ -112,7 +111,7 @@ class DelayedPlant final : public BehaviourPlant {
   const Sensed& reading(int age) const noexcept;
   void compose_states() noexcept;
 
-  BehaviourPlant& plant_;
+  Plant& plant_;
   Delays delays_;
   std::size_t behaviours_;
   // Ring buffers, allocated once: `in_flight_` holds up to sensing + 1
@@ -129,43 +128,6 @@ class DelayedPlant final : public BehaviourPlant {
   std::vector<std::vector<double>> states_;  // each behaviour's observation, then the pending commands
   bool finished_ = false, plant_stepped_ = false;
   int idle_steps_ = 0;  // steps since the plant last stepped (after its end)
-};
-
-/// One task through the delays: a `DelayedPlant` over the task as a plant
-/// with one behaviour, seen as a task again.
-class DelayedTask final : public Task {
- public:
-  /// Throws std::invalid_argument when `delays` is unusable.
-  DelayedTask(Task& plant, const Delays& delays) : single_(plant), delayed_(single_, delays) {}
-  DelayedTask(const DelayedTask&) = delete;
-  DelayedTask& operator=(const DelayedTask&) = delete;
-
-  std::string_view name() const noexcept override { return delayed_.name(); }
-  int state_size() const noexcept override { return delayed_.state_size(0); }
-  int action_size() const noexcept override { return delayed_.action_size(); }
-  double control_period() const noexcept override { return delayed_.control_period(); }
-  void reset(std::uint64_t seed) override { delayed_.reset(seed); }
-  std::span<const double> state() const noexcept override { return delayed_.state(0); }
-  bool state_valid() const noexcept override { return delayed_.state_valid(0); }
-  StepResult step(std::span<const double> action) override {
-    delayed_.step(action, std::span<StepResult>(&result_, 1));
-    return result_;
-  }
-  bool veto(std::span<const double> proposed, std::span<double> actual) override {
-    return delayed_.veto(proposed, actual);
-  }
-  double vetoed_reward(std::span<const double> proposed, const StepResult& executed) const override {
-    return delayed_.vetoed_reward(0, proposed, executed);
-  }
-  /// As `DelayedPlant::restart`.
-  void restart() { delayed_.restart(); }
-  bool plant_stepped() const noexcept { return delayed_.plant_stepped(); }
-  const Delays& delays() const noexcept { return delayed_.delays(); }
-
- private:
-  SingleBehaviour single_;
-  DelayedPlant delayed_;
-  StepResult result_;
 };
 
 }  // namespace wirefit::sim
