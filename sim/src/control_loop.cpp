@@ -37,6 +37,7 @@ ControlLoop::ControlLoop(Plant& plant, std::vector<Controller*> controllers, Arb
   counts_.terminal.assign(count, 0);
   action_.assign(static_cast<std::size_t>(plant_.action_size()), 0.0);
   actual_ = action_;
+  proposal_ = action_;
 }
 
 int ControlLoop::step() {
@@ -54,13 +55,23 @@ int ControlLoop::step() {
     valid_[b] = plant_.state_valid(static_cast<int>(b)) ? 1 : 0;
   }
   controllers_[d]->act(states_[d], action_);
-  // §5.4: the plant's safety system may refuse the proposed action.
+  // §5.4: the controller's own filter may have changed its proposal ...
+  const auto filtered = controllers_[d]->filtered_proposal();
+  last_filtered_ = filtered.size() == action_.size();
+  if (last_filtered_) {
+    proposal_.assign(filtered.begin(), filtered.end());
+  } else {
+    proposal_ = action_;
+  }
+  // ... and the plant's safety system may refuse the action.
   actual_ = action_;
   last_vetoed_ = plant_.veto(action_, actual_);
-  plant_.step(last_vetoed_ ? actual_ : action_, results_);
+  if (!last_vetoed_) actual_ = action_;
+  plant_.step(actual_, results_);
   ++counts_.steps;
   ++counts_.driven[d];
   if (last_vetoed_) ++counts_.vetoed;
+  if (last_filtered_) ++counts_.filtered;
   // Every behaviour learns from the step, whoever drove it (§6.6), unless told otherwise.
   for (std::size_t b = 0; b < n; ++b) {
     const StepResult& r = results_[b];
@@ -69,11 +80,11 @@ int ControlLoop::step() {
     if (r.terminal) ++counts_.terminal[b];
     if (sharing_ == Sharing::driver_only && b != d) continue;
     const auto next = plant_.state(static_cast<int>(b));
-    if (last_vetoed_ && b == d) {
-      controllers_[b]->observe_vetoed(states_[b], action_, actual_, next, r,
-                                      plant_.vetoed_reward(driver, action_, r), valid_[b] != 0);
+    if ((last_vetoed_ || last_filtered_) && b == d) {
+      controllers_[b]->observe_vetoed(states_[b], proposal_, actual_, next, r,
+                                      plant_.vetoed_reward(driver, proposal_, r), valid_[b] != 0);
     } else {
-      controllers_[b]->observe(states_[b], last_vetoed_ ? actual_ : action_, next, r, valid_[b] != 0);
+      controllers_[b]->observe(states_[b], actual_, next, r, valid_[b] != 0);
     }
   }
   return driver;

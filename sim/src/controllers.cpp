@@ -33,11 +33,18 @@ std::string parse_agent(const std::string& text, Agent& out) {
 
 LearnerController::LearnerController(int state_size, int action_size,
                                      const LearnerParameters& parameters,
-                                     std::unique_ptr<ReplayTransform> transform, const Agent& agent)
+                                     std::unique_ptr<ReplayTransform> transform, const Agent& agent,
+                                     const ActionFilter& filter, const SanityLimits& limits)
     : transform_(std::move(transform)) {
   ClientOptions options;
   options.state_size = state_size;
   options.action_size = action_size;
+  options.filter = filter;
+  options.state_limits = limits;
+  if (!limits.lower.empty()) {
+    options.state_limits.lower.resize(static_cast<std::size_t>(state_size), -1.0);
+    options.state_limits.upper.resize(static_cast<std::size_t>(state_size), 1.0);
+  }
   options.parameters = parameters;
   options.servers = agent.servers;
   options.session = agent.session;
@@ -54,11 +61,9 @@ LearnerController::LearnerController(int state_size, int action_size,
 }
 
 void LearnerController::act(std::span<const double> state, std::span<double> action) {
-  if (evaluating_) {
-    client_->greedy(state, action);
-  } else {
-    client_->act(state, action);
-  }
+  ClientActResult result;
+  const Status s = evaluating_ ? client_->greedy(state, action, &result) : client_->act(state, action, &result);
+  filtered_ = s == Status::ok && result.filtered;
 }
 
 void LearnerController::observe(std::span<const double> state, std::span<const double> action,

@@ -64,8 +64,8 @@ class ProgressBar {
 /// What one learning run leaves behind.
 struct RunRecord {
   RunResult result;
-  Snapshot snapshot;
-  ClientStats counters;
+  std::vector<Snapshot> snapshots;    // one per learner
+  std::vector<ClientStats> counters;  // one per learner
 };
 
 nlohmann::json metrics_json(const RunResult& r) {
@@ -121,7 +121,18 @@ int main(int argc, char** argv) {
   app.add_option("--wires", p.wires, "wires")->capture_default_str();
   app.add_option("--thinks", p.thinks, "experience replays per action")->capture_default_str();
   app.add_option("--smoothing", p.smoothing, "smoothing factor c (Eq 3.1)")->capture_default_str();
-  app.add_option("--exploration", exploration, "probability of a uniformly random action")
+  app.add_option("--exploration", exploration, "uniform exploration: probability of a uniformly random action")
+      ->capture_default_str();
+  std::map<std::string, ExplorationKind> exploration_kinds{{"uniform", ExplorationKind::uniform},
+                                                           {"gaussian", ExplorationKind::gaussian},
+                                                           {"sinusoidal", ExplorationKind::sinusoidal},
+                                                           {"none", ExplorationKind::none}};
+  std::string exploration_kind;
+  app.add_option("--exploration-kind", exploration_kind,
+                 "uniform (3.4), gaussian (noise on the greedy action, 6.4.1), sinusoidal (6.7.1) or none; "
+                 "default: gaussian for the Nomad tasks, uniform for the others")
+      ->check(CLI::IsMember(exploration_kinds));
+  app.add_option("--exploration-sigma", p.exploration.sigma, "gaussian exploration: standard deviation")
       ->capture_default_str();
   app.add_option("--divergence-threshold", p.divergence.threshold,
                  "chosen-action value that counts as divergent (7.6.2)")->capture_default_str();
@@ -213,7 +224,78 @@ int main(int argc, char** argv) {
                     "track1d: a safety system vetoes actions that would move the object beyond "
                     "+-LIMIT and holds it still (5.4); 0: no limit")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
+  auto* nomad = app.add_option_group("nomad");
+  NomadOptions& np = o.nomad.plant;
+  np.map.clear();  // the task's own map unless --map
+  nomad->add_option("--map", np.map, "nomad: a built-in map (office, corridor, room) or a map file (docs/NOMAD.md); "
+                                     "default office, room for nomad-servo");
+  double camera_tilt = np.camera.tilt * 180.0 / 3.14159265358979323846, camera_yaw = 0.0;
+  nomad->add_option("--camera-height", np.camera.height, "nomad: camera height, m")->capture_default_str();
+  nomad->add_option("--camera-tilt", camera_tilt, "nomad: camera tilt below horizontal, degrees")->capture_default_str();
+  nomad->add_option("--camera-yaw", camera_yaw, "nomad: camera yaw from the translation axis, degrees (left positive)")
+      ->capture_default_str();
+  bool misaligned = false;
+  nomad->add_flag("--misaligned-camera", misaligned,
+                  "nomad: the camera of Fig 6.14, turned 30 degrees left and 0.15 m off the axis");
+  nomad->add_option("--carpet-noise", np.carpet_noise, "nomad: noise of a raw carpet match")->capture_default_str();
+  nomad->add_option("--lighting", np.lighting, "nomad: largest mismatch lighting adds to carpet")->capture_default_str();
+  nomad->add_option("--carpet-alpha", np.alpha, "nomad: Eq 6.2 alpha (between frames)")->capture_default_str();
+  nomad->add_option("--carpet-beta", np.beta, "nomad: Eq 6.2 beta (horizontal neighbours)")->capture_default_str();
+  nomad->add_option("--track-noise", np.track_noise, "nomad: noise of a tracked image coordinate")->capture_default_str();
+  nomad->add_option("--track-loss", np.track_loss, "nomad: chance per frame that tracking fails")->capture_default_str();
+  nomad->add_option("--encoder-noise", np.encoder_noise, "nomad: noise of a measured velocity")->capture_default_str();
+  nomad->add_option("--encoder-glitch", np.encoder_glitch,
+                    "nomad: chance per action of a wild encoder reading (refused by the sanity limits, 6.7.1)")
+      ->capture_default_str();
+  nomad->add_option("--sensing-frames", np.sensing_frames, "nomad: image processing latency, frames (30 Hz)")
+      ->capture_default_str();
+  nomad->add_option("--actuation-frames", np.actuation_frames, "nomad: command latency, frames")->capture_default_str();
+  std::map<std::string, NomadOptions::VetoAction> veto_actions{{"stop", NomadOptions::VetoAction::stop},
+                                                                {"turn-away", NomadOptions::VetoAction::turn_away}};
+  std::string veto_action = "turn-away";
+  nomad->add_option("--veto-action", veto_action,
+                    "nomad: what the infra-red veto executes instead: stop (zero motion) or turn-away (no "
+                    "translation, a turn away from the nearest obstacle the ring sees)")
+      ->check(CLI::IsMember(veto_actions))->capture_default_str();
+  nomad->add_flag("--smooth-against-next", np.smooth_against_next,
+                  "nomad: the smooth-motion reward terms (Figs 6.8, 6.10) compare the command with the velocities "
+                  "measured after it, not before");
+  nomad->add_option("--servo-energy", np.servo_energy, "nomad: weight of -(T^2 + R^2) in the servo reward (Fig 6.10)")
+      ->capture_default_str();
+  nomad->add_option("--servo-smooth", np.servo_smooth, "nomad: weight of the smooth-motion term in the servo reward")
+      ->capture_default_str();
+  nomad->add_option("--wander-forward", np.wander_forward, "nomad: weight of +t in the wander reward (Fig 6.8)")
+      ->capture_default_str();
+  nomad->add_option("--wander-smooth", np.wander_smooth, "nomad: weight of the smooth-motion term in the wander reward")
+      ->capture_default_str();
+  nomad->add_option("--max-change", o.nomad_max_change,
+                    "nomad: the client's acceleration filter, largest command change per action (5.4)")
+      ->capture_default_str();
+  nomad->add_option("--actions", o.nomad.actions, "nomad-wander, nomad-forage: actions in the trial")
+      ->check(CLI::Range(1L, 100000000L))->capture_default_str();
+  nomad->add_option("--experiences", o.nomad.experiences, "nomad-servo: steps of learning before the evaluation")
+      ->check(CLI::Range(0L, 100000000L))->capture_default_str();
+  nomad->add_option("--evaluations", o.nomad.evaluations, "nomad-servo: greedy acquisitions scored")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  nomad->add_option("--tolerance", o.nomad.tolerance, "nomad: image units from the goal that count as reached")
+      ->capture_default_str();
+  nomad->add_option("--pursue-every", o.nomad.pursue_every,
+                    "nomad-servo, nomad-forage: pursue one target in N; the others are tracked while wandering "
+                    "drives (6.6)")
+      ->check(CLI::Range(1, 100))->capture_default_str();
+  bool no_sharing = false;
+  nomad->add_flag("--no-behaviour-sharing", no_sharing,
+                  "nomad: a behaviour learns only from the steps it drove (no learning from other behaviours, 6.6)");
   if (const auto status = parse_command_line(app, argc, argv, kUsageError)) return *status;
+  np.camera.tilt = camera_tilt * 3.14159265358979323846 / 180.0;
+  if (misaligned) {
+    np.camera = CameraMount::misaligned();
+    np.camera.tilt = camera_tilt * 3.14159265358979323846 / 180.0;
+  } else {
+    np.camera.yaw = camera_yaw * 3.14159265358979323846 / 180.0;
+  }
+  o.nomad.share = !no_sharing;
+  np.veto_action = veto_actions.at(veto_action);
 
   const TaskSpec* spec = find_task(task_name);
   if (spec == nullptr) {
@@ -237,6 +319,8 @@ int main(int argc, char** argv) {
   }
   if (session == 0) session = static_cast<std::uint32_t>(seed);
   p.exploration.probability = exploration;
+  p.exploration.kind = exploration_kind.empty() ? spec->learner_setup(o, 0).exploration
+                                                : exploration_kinds.at(exploration_kind);
   if (no_divergence) p.divergence.enabled = false;
   if (raw_reward) p.reward_transform = false;
   p.derivatives = derivative_modes.at(derivatives);
@@ -265,15 +349,27 @@ int main(int argc, char** argv) {
     for (int i = next++; i < runs; i = next++) try {
       LearnerParameters run_parameters = p;
       run_parameters.seed = seed + static_cast<std::uint64_t>(i);
-      Agent run_agent = where;
-      run_agent.session = session + static_cast<std::uint32_t>(i);
-      LearnerController learner(spec->state_size() + o.delays.extra_state(spec->action_size()),
-                                spec->action_size(), run_parameters,
-                                spec->transforms(o), run_agent);
-      if (veto_executed_only) learner.learn_executed_only();
-      std::unique_ptr<Controller> teacher = spec->baseline(o);
-      PassiveThenActive controller(*teacher, learner, o.passive_steps, exploration,
-                                   run_parameters.seed ^ 0x5eedULL);
+      // One learner per learning behaviour (two when foraging, Fig 6.3), each
+      // with its hand-coded teacher for --passive-steps.
+      std::vector<std::unique_ptr<LearnerController>> learners;
+      std::vector<std::unique_ptr<Controller>> teachers;
+      std::vector<std::unique_ptr<PassiveThenActive>> drivers;
+      std::vector<Controller*> controllers;
+      for (int l = 0; l < spec->learners(); ++l) {
+        LearnerParameters lp = run_parameters;
+        lp.seed = run_parameters.seed + 1000003ULL * static_cast<std::uint64_t>(l);
+        Agent run_agent = where;
+        run_agent.session = session + static_cast<std::uint32_t>(i) + 65536U * static_cast<std::uint32_t>(l);
+        const LearnerSetup setup = spec->learner_setup(o, l);
+        learners.push_back(std::make_unique<LearnerController>(
+            spec->state_size(l) + o.delays.extra_state(spec->action_size()), spec->action_size(), lp,
+            spec->transforms(o, l), run_agent, setup.filter, setup.limits));
+        if (veto_executed_only) learners.back()->learn_executed_only();
+        teachers.push_back(spec->baseline(o, l));
+        drivers.push_back(std::make_unique<PassiveThenActive>(*teachers.back(), *learners.back(), o.passive_steps,
+                                                              exploration, lp.seed ^ 0x5eedULL));
+        controllers.push_back(drivers.back().get());
+      }
       std::ofstream trace_file;
       Trace tracer;
       if (trace) {
@@ -286,9 +382,11 @@ int main(int argc, char** argv) {
         };
       }
       auto& record = records[static_cast<std::size_t>(i)];
-      record.result = spec->run(controller, o, run_parameters.seed, [&](int, int) { bar.advance(); }, tracer);
-      record.snapshot = learner.client().snapshot();
-      record.counters = learner.client().stats();
+      record.result = spec->run(controllers, o, run_parameters.seed, [&](int, int) { bar.advance(); }, tracer);
+      for (const auto& learner : learners) {
+        record.snapshots.push_back(learner->client().snapshot());
+        record.counters.push_back(learner->client().stats());
+      }
       if (trace && !trace_file) trace_failed = true;
     } catch (const std::exception& e) {
       std::lock_guard lock(error_mutex);
@@ -322,12 +420,22 @@ int main(int argc, char** argv) {
     const auto& record = records[static_cast<std::size_t>(i)];
     const std::uint64_t run_seed = seed + static_cast<std::uint64_t>(i);
     scores.push_back(record.result.score);
-    std::unique_ptr<Controller> baseline = spec->baseline(o);
-    const RunResult baseline_run = spec->run(*baseline, references, run_seed);
+    std::vector<std::unique_ptr<Controller>> baselines, randoms;
+    std::vector<Controller*> baseline_controllers, random_controllers;
+    for (int l = 0; l < spec->learners(); ++l) {
+      baselines.push_back(spec->baseline(o, l));
+      baseline_controllers.push_back(baselines.back().get());
+      randoms.push_back(std::make_unique<RandomController>(run_seed + 7919ULL * static_cast<std::uint64_t>(l)));
+      random_controllers.push_back(randoms.back().get());
+    }
+    const RunResult baseline_run = spec->run(baseline_controllers, references, run_seed);
     baseline_scores.push_back(baseline_run.score);
-    RandomController random(run_seed);
-    const RunResult random_run = spec->run(random, references, run_seed);
+    const RunResult random_run = spec->run(random_controllers, references, run_seed);
     random_scores.push_back(random_run.score);
+    nlohmann::json learners = nlohmann::json::object();
+    for (int l = 0; l < spec->learners(); ++l) {
+      learners[spec->learner_name(l)] = counters_json(record.counters[static_cast<std::size_t>(l)]);
+    }
     details.push_back({{"seed", run_seed}, {"score", record.result.score},
                        {"baseline", {{"score", baseline_run.score}, {"metrics", metrics_json(baseline_run)}}},
                        {"random", {{"score", random_run.score}, {"metrics", metrics_json(random_run)}}},
@@ -336,7 +444,8 @@ int main(int argc, char** argv) {
                        {"terminal", record.result.terminal}, {"invalid", record.result.invalid},
                        {"vetoed", record.result.vetoed},
                        {"series", record.result.series},
-                       {"learner", counters_json(record.counters)}});
+                       {"learner", counters_json(record.counters.front())},
+                       {"learners", learners}});
   }
 
   nlohmann::json summary = {
@@ -371,8 +480,31 @@ int main(int argc, char** argv) {
                       {"reward_transform", p.reward_transform},
                       {"sensing_delay", o.delays.sensing}, {"actuation_delay", o.delays.actuation},
                       {"pending_commands_in_state", o.delays.pending_commands_in_state},
-                      {"veto_learns_executed_only", veto_executed_only}}},
+                      {"veto_learns_executed_only", veto_executed_only},
+                      {"exploration_kind", exploration_kind.empty() ? std::string("task default") : exploration_kind},
+                      {"exploration_sigma", p.exploration.sigma}}},
   };
+
+  if (spec->name().rfind("nomad", 0) == 0) {
+    const NomadOptions& n = o.nomad.plant;
+    summary["nomad"] = {{"map", n.map.empty() ? std::string("task default") : n.map},
+                        {"camera_height", n.camera.height}, {"camera_tilt_rad", n.camera.tilt},
+                        {"camera_yaw_rad", n.camera.yaw}, {"camera_left", n.camera.left},
+                        {"carpet_noise", n.carpet_noise}, {"lighting", n.lighting},
+                        {"alpha", n.alpha}, {"beta", n.beta}, {"track_noise", n.track_noise},
+                        {"track_loss", n.track_loss}, {"encoder_noise", n.encoder_noise},
+                        {"encoder_glitch", n.encoder_glitch}, {"sensing_frames", n.sensing_frames},
+                        {"actuation_frames", n.actuation_frames},
+                        {"veto_action", veto_action},
+                        {"smooth_against", n.smooth_against_next ? "next state" : "state"},
+                        {"servo_energy", n.servo_energy}, {"servo_smooth", n.servo_smooth},
+                        {"wander_carpet", n.wander_carpet}, {"wander_forward", n.wander_forward},
+                        {"wander_smooth", n.wander_smooth}, {"max_change", o.nomad_max_change},
+                        {"actions", o.nomad.actions}, {"experiences", o.nomad.experiences},
+                        {"evaluations", o.nomad.evaluations}, {"tolerance", o.nomad.tolerance},
+                        {"hold_steps", o.nomad.hold_steps}, {"pursue_every", o.nomad.pursue_every},
+                        {"behaviour_sharing", o.nomad.share}};
+  }
 
   if (!out_dir.empty()) {
     for (int i = 0; i < runs; ++i) {
@@ -381,8 +513,14 @@ int main(int argc, char** argv) {
       csv.precision(17);
       csv << "unit," << spec->series_name() << "\n";
       for (std::size_t t = 0; t < r.result.series.size(); ++t) csv << t + 1 << "," << r.result.series[t] << "\n";
-      const auto path = (out / ("run_" + std::to_string(i) + ".wfs")).string();
-      if (!csv || save_snapshot(path, r.snapshot) != SnapshotError::ok) {
+      bool saved = static_cast<bool>(csv);
+      for (int l = 0; l < spec->learners(); ++l) {
+        // run_I.wfs for the first learner, run_I_BEHAVIOUR.wfs for the others.
+        const std::string suffix = l == 0 ? "" : "_" + spec->learner_name(l);
+        const auto path = (out / ("run_" + std::to_string(i) + suffix + ".wfs")).string();
+        saved = saved && save_snapshot(path, r.snapshots[static_cast<std::size_t>(l)]) == SnapshotError::ok;
+      }
+      if (!saved) {
         std::fprintf(stderr, "wirefit-sim: could not write run %d's results in %s\n", i, out_dir.c_str());
         return 1;
       }

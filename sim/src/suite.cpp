@@ -26,7 +26,7 @@ std::string probability_problem(const char* what, double p) {
 class BoatSpec final : public TaskSpec {
  public:
   std::string_view name() const noexcept override { return "boat"; }
-  int state_size() const noexcept override { return BoatTask::kStateSize; }
+  int state_size(int) const noexcept override { return BoatTask::kStateSize; }
   int action_size() const noexcept override { return 2; }
   std::string score_name() const override { return "mean_distance_to_target"; }
   std::string score_detail(const SimOptions& o) const override {
@@ -39,11 +39,12 @@ class BoatSpec final : public TaskSpec {
   bool lower_is_better() const noexcept override { return true; }
   int units(const SimOptions& o) const noexcept override { return o.boat.targets; }
   std::string unit_name() const override { return "targets"; }
-  std::unique_ptr<Controller> baseline(const SimOptions& o) const override {
+  std::unique_ptr<Controller> baseline(const SimOptions& o, int) const override {
     return std::make_unique<BoatBaseline>(o.boat_baseline_gain, o.boat_baseline_limit);
   }
-  RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
+  RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
+    Controller& c = *controllers[0];
     BoatProtocol p = o.boat;
     p.realtime = o.realtime;
     p.delays = o.delays;
@@ -59,7 +60,7 @@ class BoatSpec final : public TaskSpec {
     add_after_passive(r, o, p.steps_per_target, 5);
     return r;
   }
-  RandomlyApplied::Function mirror() const noexcept override { return &boat_mirror; }
+  RandomlyApplied::Function mirror(int) const noexcept override { return &boat_mirror; }
   std::unique_ptr<ReplayTransform> phantom_targets(const SimOptions& o) const override {
     return std::make_unique<BoatPhantomTargets>(o.phantom, 1.0, o.boat.integration);
   }
@@ -67,7 +68,7 @@ class BoatSpec final : public TaskSpec {
  protected:
   std::string check_task(const SimOptions& o) const override {
     try {
-      baseline(o);
+      baseline(o, 0);
     } catch (const std::invalid_argument& e) {
       return e.what();
     }
@@ -78,7 +79,7 @@ class BoatSpec final : public TaskSpec {
 class CartPoleSpec final : public TaskSpec {
  public:
   std::string_view name() const noexcept override { return "cartpole"; }
-  int state_size() const noexcept override { return CartPoleTask::kStateSize; }
+  int state_size(int) const noexcept override { return CartPoleTask::kStateSize; }
   int action_size() const noexcept override { return 1; }
   std::string score_name() const override { return "steps_before_falling"; }
   std::string score_detail(const SimOptions& o) const override {
@@ -91,17 +92,18 @@ class CartPoleSpec final : public TaskSpec {
   bool lower_is_better() const noexcept override { return false; }
   int units(const SimOptions& o) const noexcept override { return o.cartpole.attempts; }
   std::string unit_name() const override { return "attempts"; }
-  std::unique_ptr<Controller> baseline(const SimOptions&) const override {
+  std::unique_ptr<Controller> baseline(const SimOptions&, int) const override {
     return std::make_unique<CartPoleBaseline>();
   }
-  RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
+  RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
+    Controller& c = *controllers[0];
     CartPoleProtocol p = o.cartpole;
     p.realtime = o.realtime;
     p.delays = o.delays;
     return run_cartpole_protocol(c, p, seed, progress, trace);
   }
-  RandomlyApplied::Function mirror() const noexcept override { return &cartpole_mirror; }
+  RandomlyApplied::Function mirror(int) const noexcept override { return &cartpole_mirror; }
 
  protected:
   std::string check_task(const SimOptions& o) const override {
@@ -113,7 +115,7 @@ class CartPoleSpec final : public TaskSpec {
 class TrackSpec final : public TaskSpec {
  public:
   std::string_view name() const noexcept override { return "track1d"; }
-  int state_size() const noexcept override { return TrackTask::kStateSize; }
+  int state_size(int) const noexcept override { return TrackTask::kStateSize; }
   int action_size() const noexcept override { return 1; }
   std::string score_name() const override { return "mean_tracking_error"; }
   std::string score_detail(const SimOptions& o) const override {
@@ -128,11 +130,12 @@ class TrackSpec final : public TaskSpec {
     return (o.track.steps + o.track.block - 1) / o.track.block;
   }
   std::string unit_name() const override { return "blocks"; }
-  std::unique_ptr<Controller> baseline(const SimOptions&) const override {
+  std::unique_ptr<Controller> baseline(const SimOptions&, int) const override {
     return std::make_unique<TrackBaseline>();
   }
-  RunResult run(Controller& c, const SimOptions& o, std::uint64_t seed,
+  RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
+    Controller& c = *controllers[0];
     TrackProtocol p = o.track;
     p.realtime = o.realtime;
     p.delays = o.delays;
@@ -140,7 +143,7 @@ class TrackSpec final : public TaskSpec {
     add_after_passive(r, o, p.block, 1);
     return r;
   }
-  RandomlyApplied::Function mirror() const noexcept override { return &track_mirror; }
+  RandomlyApplied::Function mirror(int) const noexcept override { return &track_mirror; }
 
  protected:
   std::string check_task(const SimOptions& o) const override {
@@ -151,17 +154,180 @@ class TrackSpec final : public TaskSpec {
   }
 };
 
+
+/// What the three Nomad tasks share: two actions (T, R), Gaussian
+/// exploration (6.4.1), the acceleration filter and sanity limits (5.4,
+/// 6.7.1), and the plant's options.
+class NomadSpec : public TaskSpec {
+ public:
+  int action_size() const noexcept override { return 2; }
+  LearnerSetup learner_setup(const SimOptions& o, int learner) const override {
+    LearnerSetup s;
+    s.filter.max_change = o.nomad_max_change;
+    s.exploration = ExplorationKind::gaussian;
+    const bool wander = behaviour(learner) == NomadPlant::kWander;
+    const int n = wander ? kWanderStateSize : kServoStateSize;
+    s.limits.lower.assign(static_cast<std::size_t>(n), -2.0);
+    s.limits.upper.assign(static_cast<std::size_t>(n), 2.0);
+    if (!wander) {  // image error within the view's span; image velocity within 10 units
+      for (int i : {2, 3}) s.limits.lower[static_cast<std::size_t>(i)] = -10.0, s.limits.upper[static_cast<std::size_t>(i)] = 10.0;
+    }
+    return s;
+  }
+  RandomlyApplied::Function mirror(int learner) const noexcept override {
+    return behaviour(learner) == NomadPlant::kWander ? &nomad_wander_mirror : &nomad_servo_mirror;
+  }
+
+ protected:
+  /// The plant behaviour a learner plays.
+  virtual int behaviour(int learner) const noexcept = 0;
+  std::string check_task(const SimOptions& o) const override {
+    if (auto e = o.nomad.validate(); !e.empty()) return e;
+    if (!(o.nomad_max_change >= 0.0 && o.nomad_max_change <= 2.0)) return "--max-change must be in [0, 2]";
+    if (o.mirror > 0.0 && (o.nomad.plant.camera.yaw != 0.0 || o.nomad.plant.camera.left != 0.0 ||
+                           o.nomad.plant.goal.u != 0.0)) {
+      return "--mirror needs a camera on the robot's axis (the misaligned camera has no mirror image)";
+    }
+    try {
+      NomadOptions plant = o.nomad.plant;
+      if (plant.map.empty()) plant.map = default_map();
+      NomadPlant probe(plant);
+    } catch (const std::exception& e) {
+      return e.what();
+    }
+    return {};
+  }
+  virtual const char* default_map() const noexcept { return "office"; }
+  std::unique_ptr<Controller> nomad_baseline(const SimOptions& o, int b) const {
+    if (b == NomadPlant::kWander) return std::make_unique<WanderBaseline>(o.nomad.plant.non_carpet);
+    return std::make_unique<ServoBaseline>(o.nomad.plant);
+  }
+  NomadProtocol protocol(const SimOptions& o) const {
+    NomadProtocol p = o.nomad;
+    p.realtime = o.realtime;
+    p.delays = o.delays;
+    return p;
+  }
+};
+
+class NomadWanderSpec final : public NomadSpec {
+ public:
+  std::string_view name() const noexcept override { return "nomad-wander"; }
+  std::string learner_name(int) const override { return "wander"; }
+  int state_size(int) const noexcept override { return kWanderStateSize; }
+  std::string score_name() const override { return "interventions_per_1000_actions"; }
+  std::string score_detail(const SimOptions& o) const override {
+    return "infra-red vetoes and collisions per 1,000 actions over the last 5 blocks of 1,000 of a " +
+           std::to_string(o.nomad.actions) + "-action wandering trial (thesis 6.4, Figs 6.8, 6.9)";
+  }
+  std::string series_name() const override { return "interventions_per_1000"; }
+  std::string trace_columns() const override {
+    return "step,x,y,heading,odometry_x,odometry_y,odometry_heading,T,R,t,r,vetoed,collided,proposed_T,proposed_R";
+  }
+  bool lower_is_better() const noexcept override { return true; }
+  int units(const SimOptions& o) const noexcept override {
+    return static_cast<int>((o.nomad.actions + o.nomad.block - 1) / o.nomad.block);
+  }
+  std::string unit_name() const override { return "blocks"; }
+  std::unique_ptr<Controller> baseline(const SimOptions& o, int) const override {
+    return nomad_baseline(o, NomadPlant::kWander);
+  }
+  RunResult run(std::span<Controller* const> c, const SimOptions& o, std::uint64_t seed,
+                const Progress& progress, const Trace& trace) const override {
+    return run_nomad_wander(*c[0], protocol(o), seed, progress, trace);
+  }
+
+ protected:
+  int behaviour(int) const noexcept override { return NomadPlant::kWander; }
+};
+
+class NomadServoSpec final : public NomadSpec {
+ public:
+  std::string_view name() const noexcept override { return "nomad-servo"; }
+  std::string learner_name(int) const override { return "servo"; }
+  int state_size(int) const noexcept override { return kServoStateSize; }
+  std::string score_name() const override { return "acquisitions_to_goal_fraction"; }
+  std::string score_detail(const SimOptions& o) const override {
+    return "fraction of " + std::to_string(o.nomad.evaluations) +
+           " greedy acquisitions, after " + std::to_string(o.nomad.experiences) +
+           " steps of learning, that bring the target within " + std::to_string(o.nomad.tolerance) +
+           " image units of the goal and hold it for " + std::to_string(o.nomad.hold_steps) +
+           " steps (thesis 6.5, Fig 6.10)";
+  }
+  std::string series_name() const override { return "training_acquisition_success"; }
+  std::string trace_columns() const override {
+    return "acquisition,step,target_u,target_v,T,R,t,r,evaluating,pursued";
+  }
+  bool lower_is_better() const noexcept override { return false; }
+  int units(const SimOptions& o) const noexcept override {
+    return static_cast<int>(o.nomad.experiences / o.nomad.acquisition_steps) + o.nomad.evaluations;
+  }
+  std::string unit_name() const override { return "acquisitions"; }
+  std::unique_ptr<Controller> baseline(const SimOptions& o, int) const override {
+    return nomad_baseline(o, NomadPlant::kServo);
+  }
+  RunResult run(std::span<Controller* const> c, const SimOptions& o, std::uint64_t seed,
+                const Progress& progress, const Trace& trace) const override {
+    return run_nomad_servo(*c[0], protocol(o), seed, progress, trace);
+  }
+
+ protected:
+  int behaviour(int) const noexcept override { return NomadPlant::kServo; }
+  const char* default_map() const noexcept override { return "room"; }
+};
+
+class NomadForageSpec final : public NomadSpec {
+ public:
+  std::string_view name() const noexcept override { return "nomad-forage"; }
+  int learners() const noexcept override { return 2; }
+  std::string learner_name(int learner) const override { return learner == 0 ? "wander" : "servo"; }
+  int state_size(int learner) const noexcept override {
+    return learner == 0 ? kWanderStateSize : kServoStateSize;
+  }
+  std::string score_name() const override { return "targets_collected_per_1000_actions"; }
+  std::string score_detail(const SimOptions& o) const override {
+    return "targets brought to the goal per 1,000 actions of a " + std::to_string(o.nomad.actions) +
+           "-action foraging trial, pursuing " +
+           (o.nomad.pursue_every == 1 ? std::string("every target")
+                                      : "one target in " + std::to_string(o.nomad.pursue_every)) +
+           (o.nomad.share ? ", each behaviour learning from the other's steps" : "") +
+           " (thesis 6.2, 6.6, Fig 6.3)";
+  }
+  std::string series_name() const override { return "collected_per_1000"; }
+  std::string trace_columns() const override {
+    return "step,x,y,heading,odometry_x,odometry_y,driver,target_u,target_v,vetoed,collided";
+  }
+  bool lower_is_better() const noexcept override { return false; }
+  int units(const SimOptions& o) const noexcept override {
+    return static_cast<int>((o.nomad.actions + o.nomad.block - 1) / o.nomad.block);
+  }
+  std::string unit_name() const override { return "blocks"; }
+  std::unique_ptr<Controller> baseline(const SimOptions& o, int learner) const override {
+    return nomad_baseline(o, behaviour(learner));
+  }
+  RunResult run(std::span<Controller* const> c, const SimOptions& o, std::uint64_t seed,
+                const Progress& progress, const Trace& trace) const override {
+    return run_nomad_forage(*c[0], *c[1], protocol(o), seed, progress, trace);
+  }
+
+ protected:
+  int behaviour(int learner) const noexcept override { return learner; }
+};
+
 const BoatSpec kBoat;
 const CartPoleSpec kCartPole;
 const TrackSpec kTrack;
-const std::array<const TaskSpec*, 3> kTasks{&kBoat, &kCartPole, &kTrack};
+const NomadWanderSpec kNomadWander;
+const NomadServoSpec kNomadServo;
+const NomadForageSpec kNomadForage;
+const std::array<const TaskSpec*, 6> kTasks{&kBoat, &kCartPole, &kTrack, &kNomadWander, &kNomadServo, &kNomadForage};
 
 }  // namespace
 
-std::unique_ptr<TransformChain> TaskSpec::transforms(const SimOptions& o) const {
+std::unique_ptr<TransformChain> TaskSpec::transforms(const SimOptions& o, int learner) const {
   auto chain = std::make_unique<TransformChain>();
-  if (o.phantom > 0.0) chain->add(phantom_targets(o));
-  if (o.mirror > 0.0) chain->add(std::make_unique<RandomlyApplied>(mirror(), o.mirror));
+  if (o.phantom > 0.0 && learner == 0) chain->add(phantom_targets(o));
+  if (o.mirror > 0.0) chain->add(std::make_unique<RandomlyApplied>(mirror(learner), o.mirror));
   if (chain->empty()) chain.reset();
   return chain;
 }

@@ -21,7 +21,10 @@ using Arbiter = std::function<int(const Plant&)>;
 /// Run one plant: measure every behaviour, let the arbiter's behaviour act,
 /// veto, apply for one control period (paced when `realtime`), and hand the
 /// step to the controllers. The driving controller of a vetoed step observes
-/// it with `observe_vetoed`; the others observe the executed action. A
+/// it with `observe_vetoed`, and so does a step whose action the driving
+/// controller's own filter changed (`Controller::filtered_proposal`: the
+/// filter is the robot's safety system too, §5.4); the others observe the
+/// executed action. A
 /// behaviour whose state was invalid before the step observes it flagged
 /// invalid (its learner learns nothing from it, §5.1).
 class ControlLoop {
@@ -51,15 +54,17 @@ class ControlLoop {
   }
   /// Whether the last step was vetoed, and what was executed.
   bool last_vetoed() const noexcept { return last_vetoed_; }
-  std::span<const double> last_executed() const noexcept { return last_vetoed_ ? actual_ : action_; }
-  /// The driver's proposal in the last step.
-  std::span<const double> last_proposed() const noexcept { return action_; }
+  std::span<const double> last_executed() const noexcept { return actual_; }
+  /// What the driver proposed in the last step, before its own filter and the plant's veto.
+  std::span<const double> last_proposal() const noexcept { return proposal_; }
+  /// Whether the driver's own filter changed its last action.
+  bool last_filtered() const noexcept { return last_filtered_; }
 
   /// Per behaviour: steps it drove, steps on which its state was invalid,
-  /// its irrelevant and terminal transitions; and for the loop, the steps
-  /// and the vetoed steps.
+  /// its irrelevant and terminal transitions; and for the loop, the steps,
+  /// the vetoed steps and the steps the driver's own filter changed.
   struct Counts {
-    std::uint64_t steps = 0, vetoed = 0;
+    std::uint64_t steps = 0, vetoed = 0, filtered = 0;
     std::vector<std::uint64_t> driven, invalid, irrelevant, terminal;
   };
   const Counts& counts() const noexcept { return counts_; }
@@ -75,8 +80,8 @@ class ControlLoop {
   std::vector<std::vector<double>> states_;
   std::vector<char> valid_;
   std::vector<StepResult> results_;
-  std::vector<double> action_, actual_;
-  bool last_vetoed_ = false;
+  std::vector<double> action_, actual_, proposal_;
+  bool last_vetoed_ = false, last_filtered_ = false;
   Counts counts_;
 };
 

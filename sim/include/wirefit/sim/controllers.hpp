@@ -40,9 +40,13 @@ std::string parse_agent(const std::string& text, Agent& out);
 /// the thesis's fixed thinks per action; a server must run --budgeted).
 class LearnerController final : public Controller {
  public:
-  /// `transform` (optional, in process only) rewrites replays: phantom targets, mirroring (§2.4.1).
+  /// `transform` (optional, in process only) rewrites replays: phantom
+  /// targets, mirroring (§2.4.1). `filter` and `limits` are the client's
+  /// safety filter and sanity limits (§5.4, §6.7.1); limits shorter than the
+  /// state are extended with [-1, 1] (the pending commands of delays).
   LearnerController(int state_size, int action_size, const LearnerParameters& parameters,
-                    std::unique_ptr<ReplayTransform> transform = nullptr, const Agent& agent = {});
+                    std::unique_ptr<ReplayTransform> transform = nullptr, const Agent& agent = {},
+                    const ActionFilter& filter = {}, const SanityLimits& limits = {});
   void act(std::span<const double> state, std::span<double> action) override;
   void observe(std::span<const double> state, std::span<const double> action,
                std::span<const double> next_state, const StepResult& result,
@@ -53,6 +57,10 @@ class LearnerController final : public Controller {
   void observe_vetoed(std::span<const double> state, std::span<const double> proposed,
                       std::span<const double> actual, std::span<const double> next_state,
                       const StepResult& result, double proposed_reward, bool state_valid) override;
+  /// The learner's action before the client's acceleration filter, when the filter changed it.
+  std::span<const double> filtered_proposal() const noexcept override {
+    return filtered_ ? client_->last_proposed() : std::span<const double>{};
+  }
   /// While evaluating: act greedily (`Client::greedy`, no exploration) and learn nothing.
   void set_evaluating(bool on) override { evaluating_ = on; }
   Client& client() noexcept { return *client_; }
@@ -63,6 +71,7 @@ class LearnerController final : public Controller {
  private:
   bool executed_only_ = false;
   bool evaluating_ = false;
+  bool filtered_ = false;
   std::unique_ptr<ReplayTransform> transform_;  // outlives the think thread
   std::unique_ptr<Client> client_;
 };

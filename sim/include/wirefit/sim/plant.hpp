@@ -116,6 +116,12 @@ class Controller {
     (void)proposed, (void)proposed_reward;
     observe(state, actual, next_state, result, state_valid);
   }
+  /// When the controller's own safety filter (§5.4: the client's
+  /// acceleration limits) changed its last action: the action it proposed
+  /// before the filter; empty otherwise. The loop then hands the step to
+  /// `observe_vetoed` as it does a plant's veto, so that the proposal learns
+  /// the reward it deserves (Eq 5.4) instead of rising unchecked.
+  virtual std::span<const double> filtered_proposal() const noexcept { return {}; }
   /// Evaluation of what was learned: while on, act without exploration and
   /// learn nothing. Default: nothing changes (hand-coded and random
   /// controllers have nothing to freeze).

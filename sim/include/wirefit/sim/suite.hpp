@@ -13,7 +13,9 @@
 #include "wirefit/common/replay_transform.hpp"
 #include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/cartpole.hpp"
+#include "wirefit/sim/nomad_protocol.hpp"
 #include "wirefit/sim/track1d.hpp"
+#include "wirefit/client.hpp"
 
 namespace wirefit::sim {
 
@@ -23,6 +25,8 @@ struct SimOptions {
   BoatProtocol boat;
   CartPoleProtocol cartpole;
   TrackProtocol track;
+  NomadProtocol nomad;     ///< nomad-wander, nomad-servo, nomad-forage
+  double nomad_max_change = 0.1;  ///< nomad: the client's acceleration filter (§5.4), command units per action
   double phantom = 0.0;    ///< boat: chance that a replay uses a phantom target (1 = only phantoms)
   double boat_baseline_gain = 1.0;   ///< boat: the hand-coded controller's gain scale (BoatBaseline)
   double boat_baseline_limit = 0.5;  ///< boat: the hand-coded controller's thrust limit (BoatBaseline)
@@ -31,11 +35,23 @@ struct SimOptions {
   Delays delays;           ///< sensing and actuation delays of every task's plant
 };
 
+/// How a task wants its learner's client set up on the robot side.
+struct LearnerSetup {
+  ActionFilter filter;              ///< §5.4: action limits and acceleration filter
+  SanityLimits limits;              ///< §6.7.1: the state's sanity limits (before any pending commands)
+  ExplorationKind exploration = ExplorationKind::uniform;  ///< unless --exploration-kind says otherwise
+};
+
 class TaskSpec {
  public:
   virtual ~TaskSpec() = default;
   virtual std::string_view name() const noexcept = 0;
-  virtual int state_size() const noexcept = 0;
+  /// Behaviours that learn, each with its own learner (the Nomad's foraging has two, Fig 6.3).
+  virtual int learners() const noexcept { return 1; }
+  /// A learner's behaviour, as files and JSON name it.
+  virtual std::string learner_name(int learner) const { return (void)learner, std::string(name()); }
+  virtual int state_size(int learner) const noexcept = 0;
+  int state_size() const noexcept { return state_size(0); }
   virtual int action_size() const noexcept = 0;
   virtual std::string score_name() const = 0;
   /// How the score is computed, in words, for these options.
@@ -46,22 +62,34 @@ class TaskSpec {
   /// Progress units (targets, attempts, blocks) of one run, and their name.
   virtual int units(const SimOptions& options) const noexcept = 0;
   virtual std::string unit_name() const = 0;
-  /// The hand-coded controller, as the options tune it.
-  virtual std::unique_ptr<Controller> baseline(const SimOptions& options) const = 0;
+  /// The hand-coded controller of a learner's behaviour, as the options tune it.
+  virtual std::unique_ptr<Controller> baseline(const SimOptions& options, int learner) const = 0;
+  std::unique_ptr<Controller> baseline(const SimOptions& options) const { return baseline(options, 0); }
   /// Columns of the per-step trace (trajectory) rows `run` emits.
   virtual std::string trace_columns() const = 0;
-  virtual RunResult run(Controller& controller, const SimOptions& options, std::uint64_t seed,
-                        const Progress& progress = {}, const Trace& trace = {}) const = 0;
-  /// The plant's mirror image (§2.4.1), for `--mirror`.
-  virtual RandomlyApplied::Function mirror() const noexcept = 0;
+  /// One run with one controller per learner.
+  virtual RunResult run(std::span<Controller* const> controllers, const SimOptions& options,
+                        std::uint64_t seed, const Progress& progress = {}, const Trace& trace = {}) const = 0;
+  RunResult run(Controller& controller, const SimOptions& options, std::uint64_t seed,
+                const Progress& progress = {}, const Trace& trace = {}) const {
+    Controller* const one[1] = {&controller};
+    return run(one, options, seed, progress, trace);
+  }
+  /// The plant's mirror image for a learner (§2.4.1), for `--mirror`.
+  virtual RandomlyApplied::Function mirror(int learner) const noexcept = 0;
   /// Phantom targets (§3.4.2) for `--phantom`; nullptr for a task without a target.
   virtual std::unique_ptr<ReplayTransform> phantom_targets(const SimOptions& options) const {
     (void)options;
     return nullptr;
   }
+  /// The robot-side set-up of a learner's client. Default: none.
+  virtual LearnerSetup learner_setup(const SimOptions& options, int learner) const {
+    (void)options, (void)learner;
+    return {};
+  }
 
-  /// The replay transforms these options ask for; nullptr when none.
-  std::unique_ptr<TransformChain> transforms(const SimOptions& options) const;
+  /// The replay transforms these options ask for, for a learner; nullptr when none.
+  std::unique_ptr<TransformChain> transforms(const SimOptions& options, int learner = 0) const;
   /// Empty when the options make sense for this task, else what is wrong.
   std::string check(const SimOptions& options) const;
 
@@ -94,6 +122,9 @@ class PassiveThenActive final : public Controller {
   void observe_vetoed(std::span<const double> state, std::span<const double> proposed,
                       std::span<const double> actual, std::span<const double> next_state,
                       const StepResult& result, double proposed_reward, bool state_valid) override;
+  std::span<const double> filtered_proposal() const noexcept override {
+    return passive() && !evaluating_ ? std::span<const double>{} : learner_.filtered_proposal();
+  }
   /// The learner is evaluated: it acts (greedily) and nothing is learned.
   void set_evaluating(bool on) override;
   bool passive() const noexcept { return steps_ < passive_steps_; }
