@@ -6,6 +6,9 @@
     tools/plot.py attempts DIR OUT.png                 cart-pole steps per attempt, every run (Fig 4.12)
     tools/plot.py surface  SNAPSHOT OUT.png --state a,b,... [--inspect PATH]
                                                        action values of one state (Fig 3.14)
+    tools/plot.py nomad-path    DIR OUT.png [--run N]  the Nomad's path over its map, true and odometry (Fig 6.9)
+    tools/plot.py nomad-targets DIR OUT.png [--run N]  target trajectories in image space (Fig 6.12)
+    tools/plot.py nomad-step    DIR OUT.png [--run N]  one acquisition's step response and commands (Fig 6.13)
 
 DIR is a `wirefit-sim --out DIR` directory (summary.json, run_N.csv, run_N_trace.csv
 with --trace, run_N.wfs). Needs python3-matplotlib (Debian package).
@@ -130,6 +133,143 @@ def surface(args):
     fig.savefig(args.out, dpi=110)
 
 
+def nomad_map(summary):
+    """The obstacles of the run's map (sim/maps/NAME.map or the file it names)."""
+    name = summary.get("nomad", {}).get("map", "task default")
+    if name == "task default":
+        name = "room" if summary["task"] == "nomad-servo" else "office"
+    here = os.path.dirname(os.path.abspath(__file__))
+    path = name if os.path.exists(name) else os.path.join(here, "..", "sim", "maps", name + ".map")
+    items = []
+    for line in open(path):
+        words = line.split("#")[0].split()
+        if words:
+            items.append((words[0], [float(w) for w in words[1:]]))
+    return items
+
+
+def draw_map(ax, items):
+    from matplotlib.patches import Circle, Rectangle
+    for kind, v in items:
+        if kind == "world":
+            ax.add_patch(Rectangle((0, 0), v[0], v[1], fill=False, lw=2, color="black"))
+            ax.set_xlim(-0.3, v[0] + 0.3)
+            ax.set_ylim(-0.3, v[1] + 0.3)
+        elif kind == "wall":
+            ax.plot([v[0], v[2]], [v[1], v[3]], color="black", lw=2)
+        elif kind == "box":
+            ax.add_patch(Rectangle((v[0], v[1]), v[2] - v[0], v[3] - v[1], color="0.6"))
+        elif kind == "tile":
+            ax.add_patch(Rectangle((v[0], v[1]), v[2] - v[0], v[3] - v[1], color="khaki"))
+        elif kind in ("pillar", "plant", "ball"):
+            color = {"pillar": "0.3", "plant": "green", "ball": "red"}[kind]
+            ax.add_patch(Circle((v[0], v[1]), v[2], color=color, alpha=0.5 if kind == "ball" else 1.0))
+
+
+def read_trace(directory, run):
+    with open(os.path.join(directory, f"run_{run}_trace.csv")) as f:
+        return list(csv.DictReader(f))
+
+
+def nomad_path(args):
+    summary = json.load(open(os.path.join(args.dir, "summary.json")))
+    rows = read_trace(args.dir, args.run)
+    fig, ax = plt.subplots(figsize=(10, 7.5))
+    draw_map(ax, nomad_map(summary))
+    # A collision puts the robot down elsewhere: break the line there.
+    def segments(xs, ys, cut):
+        start = 0
+        for i in range(1, len(xs)):
+            if cut[i - 1]:
+                yield xs[start:i], ys[start:i]
+                start = i
+        yield xs[start:], ys[start:]
+    x = [float(r["x"]) for r in rows]
+    y = [float(r["y"]) for r in rows]
+    ox = [float(r["odometry_x"]) for r in rows]
+    oy = [float(r["odometry_y"]) for r in rows]
+    cut = [r["collided"] == "1" for r in rows]
+    for i, (sx, sy) in enumerate(segments(x, y, cut)):
+        ax.plot(sx, sy, color="tab:blue", lw=0.6, label="true path" if i == 0 else None)
+    for i, (sx, sy) in enumerate(segments(ox, oy, cut)):
+        ax.plot(sx, sy, color="tab:orange", lw=0.4, alpha=0.6, label="odometry (uncorrected)" if i == 0 else None)
+    vx = [x[i] for i, r in enumerate(rows) if r["vetoed"] == "1"]
+    vy = [y[i] for i, r in enumerate(rows) if r["vetoed"] == "1"]
+    ax.scatter(vx, vy, s=4, color="tab:red", label=f"vetoes ({len(vx)})", zorder=3)
+    cx = [x[i] for i in range(len(rows)) if cut[i]]
+    cy = [y[i] for i in range(len(rows)) if cut[i]]
+    if cx:
+        ax.scatter(cx, cy, s=60, marker="x", color="black", label=f"collisions ({len(cx)})", zorder=4)
+    ax.scatter([x[0]], [y[0]], s=80, marker="*", color="black", zorder=5)
+    ax.annotate("start", (x[0], y[0]), textcoords="offset points", xytext=(6, 6))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(args.title or f"{summary['task']}: path of run {args.run}")
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+
+
+def acquisitions(rows, evaluating=True):
+    by = {}
+    for r in rows:
+        if (r["evaluating"] == "1") == evaluating:
+            by.setdefault(int(float(r["acquisition"])), []).append(r)
+    return [by[k] for k in sorted(by)]
+
+
+def nomad_targets(args):
+    summary = json.load(open(os.path.join(args.dir, "summary.json")))
+    rows = read_trace(args.dir, args.run)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for acq in acquisitions(rows)[: args.count]:
+        u = [float(r["target_u"]) for r in acq if r["target_u"] != "nan"]
+        v = [float(r["target_v"]) for r in acq if r["target_v"] != "nan"]
+        ax.plot(u, v, lw=0.9)
+        if u:
+            ax.scatter([u[0]], [v[0]], s=12, color="black", zorder=3)
+    tolerance = summary.get("nomad", {}).get("tolerance", 0.1)
+    ax.add_patch(plt.Circle((0.0, 0.5), tolerance, fill=False, color="green", lw=2, label=f"goal (tolerance {tolerance})"))
+    ax.set_xlim(-1, 1)
+    ax.set_ylim(1, -1)  # image v grows downward
+    ax.set_xlabel("target x (image coordinates)")
+    ax.set_ylabel("target y (image coordinates, down)")
+    cam = "misaligned camera" if summary.get("nomad", {}).get("camera_yaw_rad", 0) else "camera on the axis"
+    ax.set_aspect("equal")
+    ax.set_title(args.title or f"{summary['task']}, {cam}: greedy acquisitions after learning\n(run {args.run}; dots: where each target was picked)", fontsize=10)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+
+
+def nomad_step(args):
+    summary = json.load(open(os.path.join(args.dir, "summary.json")))
+    rows = read_trace(args.dir, args.run)
+    acqs = acquisitions(rows)
+    # The first greedy acquisition that starts far from the goal and reaches it.
+    chosen = acqs[0]
+    for acq in acqs:
+        u0, v0 = float(acq[0]["target_u"]), float(acq[0]["target_v"])
+        if (u0 ** 2 + (v0 - 0.5) ** 2) ** 0.5 > 0.5 and len(acq) < 150:
+            chosen = acq
+            break
+    t = [0.1 * float(r["step"]) for r in chosen]
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.plot(t, [float(r["target_u"]) for r in chosen], label="target x (image)")
+    ax.plot(t, [float(r["target_v"]) - 0.5 for r in chosen], label="target y - goal y (image)")
+    ax.plot(t, [float(r["R"]) for r in chosen], "--", label="commanded rotation R")
+    ax.plot(t, [float(r["T"]) for r in chosen], "--", label="commanded translation T")
+    ax.axhline(0.0, color="black", lw=0.5)
+    ax.set_ylim(-1, 1)
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=8)
+    cam = "misaligned camera" if summary.get("nomad", {}).get("camera_yaw_rad", 0) else "camera on the axis"
+    ax.set_title(args.title or f"{summary['task']}, {cam}: step response and motor commands (run {args.run})", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -160,6 +300,14 @@ def main():
     p.add_argument("--inspect", default="build/release/tools/wirefit-inspect")
     p.add_argument("--title")
     p.set_defaults(func=surface)
+    for name, func in [("nomad-path", nomad_path), ("nomad-targets", nomad_targets), ("nomad-step", nomad_step)]:
+        p = sub.add_parser(name)
+        p.add_argument("dir")
+        p.add_argument("out")
+        p.add_argument("--run", type=int, default=0)
+        p.add_argument("--count", type=int, default=12)
+        p.add_argument("--title")
+        p.set_defaults(func=func)
     args = parser.parse_args()
     args.func(args)
 

@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
 # Reproduce every figure and number in docs/RESULTS.md.
-#   tools/reproduce.sh [--plots-only] [RESULTS_DIR]   (default: results/; figures go to docs/figures/)
+#   tools/reproduce.sh [--plots-only] [--only thesis|nomad] [RESULTS_DIR]
+#   (default: results/; figures go to docs/figures/)
 # Needs a release build (cmake --preset release && cmake --build --preset release).
-# About 25 minutes on 2 cores.
+# About 25 minutes on 2 cores for the boat, cart-pole and 1-D tasks ("thesis"),
+# and 12 minutes for the Nomad 200 ("nomad").
 set -euo pipefail
 cd "$(dirname "$0")/.."
-sim=build/release/sim/wirefit-sim
+sim=${WIREFIT_SIM:-build/release/sim/wirefit-sim}
 inspect=build/release/tools/wirefit-inspect
 plots_only=0
 if [ "${1:-}" = "--plots-only" ]; then plots_only=1; shift; fi
+only=all
+if [ "${1:-}" = "--only" ]; then only=$2; shift 2; fi
+case "$only" in all|thesis|nomad) ;; *) echo "--only thesis or --only nomad" >&2; exit 2 ;; esac
 out=${1:-results}
 figures=docs/figures
 # Debian's interpreter, which has python3-matplotlib (deploy/install-deps.sh).
@@ -21,6 +26,16 @@ run() {  # name, then wirefit-sim arguments
   "$sim" "$@" --out "$out/$name" --json | tail -1 >"$out/$name.json"
 }
 
+start_server() {  # a budgeted think server on a free loopback port: sets server_pid and port
+  server_out=$(mktemp)
+  build/release/server/wirefit-server --listen 127.0.0.1:0 --http "" --budgeted --log-level warn >"$server_out" &
+  server_pid=$!
+  for _ in $(seq 100); do grep -q "^listening" "$server_out" && break; sleep 0.05; done
+  port=$(awk '/^listening/ {print $3}' "$server_out")
+}
+stop_server() { kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"; }
+
+if [ "$only" != nomad ]; then
 [ "$plots_only" = 1 ] || {
 run boat-default       boat --runs 20 --trace
 run boat-q-learning    boat --runs 20 --k 1
@@ -52,13 +67,9 @@ run track1d-veto            track1d --runs 20 --limit 0.5
 run track1d-veto-eq51       track1d --runs 20 --limit 0.5 --veto-learns-executed-only
 # The same 20 boat runs through a think server (act-learn-think-C/S over UDP on
 # loopback), thinking the thesis's fixed thinks per action (--budgeted).
-server_out=$(mktemp)
-build/release/server/wirefit-server --listen 127.0.0.1:0 --http "" --budgeted --log-level warn >"$server_out" &
-server_pid=$!
-for _ in $(seq 100); do grep -q "^listening" "$server_out" && break; sleep 0.05; done
-port=$(awk '/^listening/ {print $3}' "$server_out")
+start_server
 run boat-server        boat --runs 20 --agent "udp://127.0.0.1:$port" --session 1000
-kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"
+stop_server
 }
 
 "$py" tools/plot.py boxes "$out/boat-default" "$figures/boat_boxes_advantage.png" --ymax 2 \
@@ -113,3 +124,88 @@ default = json.load(open(f"{out}/boat-default.json"))["scores"]
 server = json.load(open(f"{out}/boat-server.json"))["scores"]
 print("boat through the server: scores", "identical to" if default == server else "DIFFERENT from", "in process")
 PY
+fi
+
+if [ "$only" != thesis ]; then
+[ "$plots_only" = 1 ] || {
+# The Nomad 200 (Chapter 6). Servoing from scratch: 3,000 steps of learning, 20 greedy acquisitions.
+run nomad-servo             nomad-servo --runs 10 --trace
+run nomad-servo-misaligned  nomad-servo --runs 10 --misaligned-camera --trace
+run nomad-servo-fresh       nomad-servo --runs 20 --seed 101
+run nomad-servo-misaligned-fresh nomad-servo --runs 20 --seed 101 --misaligned-camera
+# What the acceleration filter costs when the proposal does not learn what it deserves, and with no filter.
+run nomad-servo-eq51        nomad-servo --runs 10 --veto-learns-executed-only
+run nomad-servo-nofilter    nomad-servo --runs 10 --max-change 0
+# The other reading of the smooth-motion term (Fig 6.10): against the velocities measured after the action.
+run nomad-servo-next        nomad-servo --runs 20 --seed 101 --smooth-against-next
+run nomad-servo-misaligned-next nomad-servo --runs 20 --seed 101 --misaligned-camera --smooth-against-next
+# Learning from other behaviours (6.6): every second target is tracked while hard-wired wandering drives.
+run nomad-servo-every2      nomad-servo --runs 10 --pursue-every 2
+run nomad-servo-every2-own  nomad-servo --runs 10 --pursue-every 2 --no-behaviour-sharing
+# Wandering from scratch for the thesis's trial length (15,000 actions) in the open-plan office.
+run nomad-wander            nomad-wander --runs 10 --trace
+run nomad-wander-stop       nomad-wander --runs 4 --veto-action stop
+run nomad-wander-eq51       nomad-wander --runs 4 --veto-learns-executed-only
+run nomad-wander-corridor   nomad-wander --runs 4 --map corridor --trace
+# Foraging: both behaviours, every second target pursued, each learning from the other.
+run nomad-forage            nomad-forage --runs 10 --pursue-every 2 --trace
+run nomad-forage-own        nomad-forage --runs 10 --pursue-every 2 --no-behaviour-sharing
+# One servoing set through a think server: the same figures as in process.
+start_server
+run nomad-servo-server      nomad-servo --runs 10 --agent "udp://127.0.0.1:$port" --session 2000
+stop_server
+}
+
+"$py" tools/plot.py nomad-path "$out/nomad-wander" "$figures/nomad_wander_path.png" --run 0 \
+  --title "nomad-wander: a 15,000-action trial in the open-plan office, learning from scratch (seed 1)"
+"$py" tools/plot.py nomad-path "$out/nomad-wander-corridor" "$figures/nomad_wander_corridor.png" --run 0 \
+  --title "nomad-wander: the corridor, learning from scratch (seed 1)"
+"$py" tools/plot.py nomad-path "$out/nomad-forage" "$figures/nomad_forage_path.png" --run 0 \
+  --title "nomad-forage: wandering and pursuit, every second target pursued (seed 1)"
+"$py" tools/plot.py boxes "$out/nomad-wander" "$figures/nomad_wander_interventions.png" \
+  --title "nomad-wander: vetoes and collisions per 1,000 actions, 10 runs"
+"$py" tools/plot.py nomad-targets "$out/nomad-servo" "$figures/nomad_servo_targets.png" --run 0
+"$py" tools/plot.py nomad-targets "$out/nomad-servo-misaligned" "$figures/nomad_servo_targets_misaligned.png" --run 0
+"$py" tools/plot.py nomad-step "$out/nomad-servo" "$figures/nomad_servo_step.png" --run 0
+"$py" tools/plot.py nomad-step "$out/nomad-servo-misaligned" "$figures/nomad_servo_step_misaligned.png" --run 0
+
+"$py" - "$out" <<'PY'
+import json, sys, statistics as st
+out = sys.argv[1]
+def metric(d, name, who="learner"):
+    runs = d["run_details"]
+    if who == "learner":
+        return [r["metrics"][name] for r in runs]
+    return [r[who]["metrics"][name] for r in runs]
+for name in ["nomad-servo", "nomad-servo-misaligned", "nomad-servo-fresh", "nomad-servo-misaligned-fresh",
+             "nomad-servo-eq51", "nomad-servo-nofilter", "nomad-servo-next", "nomad-servo-misaligned-next",
+             "nomad-servo-every2", "nomad-servo-every2-own", "nomad-servo-server"]:
+    d = json.load(open(f"{out}/{name}.json"))
+    n = len(d["scores"])
+    crit = [x for x in metric(d, "experiences_to_criterion") if x >= 0]
+    steps = [x for x in metric(d, "steps_to_criterion") if x >= 0]
+    print(f"{name:30s} pooled success {sum(d['scores']) / n:.3f} (runs at 1.0: {sum(s == 1.0 for s in d['scores'])}/{n})"
+          f"  hand-coded {sum(d['baseline_scores']) / n:.3f}  random {sum(d['random_scores']) / n:.3f}"
+          f"  criterion reached {len(crit)}/{n}: experiences median {st.median(crit) if crit else -1:.0f},"
+          f" steps median {st.median(steps) if steps else -1:.0f}  ({d['seconds']:.0f} s)")
+for name in ["nomad-wander", "nomad-wander-stop", "nomad-wander-eq51", "nomad-wander-corridor",
+             "nomad-forage", "nomad-forage-own"]:
+    d = json.load(open(f"{out}/{name}.json"))
+    first = metric(d, "interventions_first_block_per_1000")
+    last = metric(d, "interventions_last_block_per_1000")
+    line = (f"{name:30s} interventions/1000: first block {st.median(first):.0f}, last block {st.median(last):.0f},"
+            f" score {d['median']:.1f} (hand-coded {d['baseline']:.1f}, random {d['random']:.1f});"
+            f" collisions {sum(metric(d, 'collisions')):.0f};"
+            f" area m2 {st.median(metric(d, 'area_covered_m2')):.1f}"
+            f" (hand-coded {st.median(metric(d, 'area_covered_m2', 'baseline')):.1f},"
+            f" random {st.median(metric(d, 'area_covered_m2', 'random')):.1f})")
+    if d["task"] == "nomad-forage":
+        crit = [x for x in metric(d, "servo_experiences_to_criterion") if x >= 0]
+        line += (f"; collected per 1000 median {d['median']:.2f} (hand-coded {d['baseline']:.2f});"
+                 f" pursuits {st.median(metric(d, 'pursuits')):.0f}; servo criterion {len(crit)}/{len(d['scores'])}")
+    print(line, f"({d['seconds']:.0f} s)")
+local = json.load(open(f"{out}/nomad-servo.json"))["scores"]
+server = json.load(open(f"{out}/nomad-servo-server.json"))["scores"]
+print("nomad-servo through the server: scores", "identical to" if local == server else "DIFFERENT from", "in process")
+PY
+fi

@@ -181,6 +181,19 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
     return Status::ok;
   }
 
+  /// Checked together and queued together, so that they travel in one
+  /// datagram and the server stores them before it thinks about either
+  /// (a vetoed step's two experiences, §5.4): the same run gives the same
+  /// numbers as in process.
+  Status learn_all(std::span<const ExperienceView> experiences) noexcept override {
+    for (const ExperienceView& e : experiences) {
+      if (const Status s = check(e); s != Status::ok) return learn(e);  // refused and counted
+    }
+    queue_.push_all(experiences);
+    learned_.fetch_add(experiences.size(), std::memory_order_relaxed);
+    return Status::ok;
+  }
+
   Status check(const ExperienceView& e) const noexcept override {
     return check_experience(e, state_size_, action_size_, actor_.limits());
   }

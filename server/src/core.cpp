@@ -39,9 +39,13 @@ struct Session {
         state_size(static_cast<int>(h.state_size)),
         action_size(static_cast<int>(h.action_size)),
         engine(state_size, action_size, h.parameters, session_think_options(o, h), o.queue_capacity),
-        incoming(state_size, action_size) {
+        incoming(kIngestChunk, ExperienceRecord(state_size, action_size)) {
     hello.role = 1;
   }
+  /// Experiences of a datagram are handed to the engine in chunks of this
+  /// many, each chunk at once (`ThinkEngine::submit_all`), so that a vetoed
+  /// step's two experiences are stored before either is thought about.
+  static constexpr std::size_t kIngestChunk = 16;
 
   const std::uint32_t id;
   proto::Hello hello;  // as the server answers it
@@ -55,7 +59,8 @@ struct Session {
 
   // Ingest side: guarded by `io_mutex`.
   std::mutex io_mutex;
-  ExperienceRecord incoming;
+  std::vector<ExperienceRecord> incoming;  // kIngestChunk records, allocated once
+  std::array<ExperienceView, kIngestChunk> incoming_views{};
   std::unique_ptr<ExperienceLog> log;
   std::uint64_t next_index = 0;     // index of the next accepted experience
   std::uint64_t last_snapshot_id = 0;
@@ -279,8 +284,9 @@ proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchVi
   }
   {
     std::lock_guard lock(s.io_mutex);
-    ExperienceRecord& r = s.incoming;
+    std::size_t chunk = 0;
     for (std::size_t i = 0; i < batch.count(); ++i) {
+      ExperienceRecord& r = s.incoming[chunk];
       batch.read(i, r);
       const ExperienceView e = r.view();
       // Checked again here (sizes, finiteness; §6.7.1): nothing bad reaches a learner or a log.
@@ -290,9 +296,14 @@ proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchVi
       }
       if (s.log) s.log->append(s.next_index, e);
       ++s.next_index;
-      s.engine.submit(e);
+      s.incoming_views[chunk++] = e;
       ++accepted;
+      if (chunk == Session::kIngestChunk) {
+        s.engine.submit_all(std::span<const ExperienceView>(s.incoming_views.data(), chunk));
+        chunk = 0;
+      }
     }
+    if (chunk > 0) s.engine.submit_all(std::span<const ExperienceView>(s.incoming_views.data(), chunk));
   }
   s.accepted.fetch_add(accepted, std::memory_order_relaxed);
   wake_.notify_one();

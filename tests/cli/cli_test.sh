@@ -144,6 +144,33 @@ expect_code 2 "$sim" boat --agent udp://127.0.0.1:99999
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:7700 --mirror 0.5   # replays happen on the server
 expect_code 1 "$sim" boat --agent udp://127.0.0.1:1     # no server answers: a clear error, quickly
 grep -q "no think server answered" "$dir/err" || fail "no-server error should say so: $(cat "$dir/err")"
+# The Nomad: a short servoing run records its plant's options; foraging saves one snapshot per learner.
+"$sim" nomad-servo --experiences 200 --evaluations 2 --thinks 5 --json >"$dir/servo.json"
+json_has "$dir/servo.json" task scores median baseline random nomad
+python3 - "$dir/servo.json" <<'PY'
+import json, sys
+doc = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+assert doc["nomad"]["veto_action"] == "turn-away" and doc["nomad"]["max_change"] == 0.1, doc["nomad"]
+assert doc["nomad"]["smooth_against"] == "state", doc["nomad"]
+assert doc["parameters"]["exploration_kind"] == "task default", doc["parameters"]
+assert "experiences_to_criterion" in doc["run_details"][0]["metrics"], doc["run_details"][0]
+PY
+"$sim" nomad-forage --actions 200 --thinks 5 --out "$dir/forage" --json >"$dir/forage.json"
+for f in run_0.wfs run_0_servo.wfs; do [ -s "$dir/forage/$f" ] || fail "missing forage $f"; done
+"$inspect" info "$dir/forage/run_0.wfs" --json | grep -q '"inputs":37' || fail "the wander snapshot should have 37 inputs"
+"$inspect" info "$dir/forage/run_0_servo.wfs" --json | grep -q '"inputs":6' || fail "the servo snapshot should have 6 inputs"
+json_has "$dir/forage.json" task scores
+python3 -c "import json,sys; d=json.loads(open(sys.argv[1]).read().splitlines()[-1]); assert set(d['run_details'][0]['learners']) == {'wander', 'servo'}, d['run_details'][0]['learners']" "$dir/forage.json" \
+  || fail "forage should report both learners"
+# Malformed or missing maps, and options that do not fit, exit 2 naming the problem.
+printf 'world 10 10\npillar 1 2\nstart 5 5 0\n' >"$dir/bad.map"
+expect_code 2 "$sim" nomad-wander --map "$dir/bad.map"
+grep -q "bad.map line 2: 'pillar' needs 3 numbers" "$dir/err" || fail "a bad map not explained: $(cat "$dir/err")"
+expect_code 2 "$sim" nomad-wander --map nosuchmap
+grep -q "neither a built-in map" "$dir/err" || fail "an unknown map not explained: $(cat "$dir/err")"
+expect_code 2 "$sim" nomad-servo --misaligned-camera --mirror 0.5
+expect_code 2 "$sim" nomad-servo --camera-tilt 95
+expect_code 2 "$sim" nomad-servo --veto-action bounce
 expect_code 2 "$sim" cartpole --phantom 0.5
 grep -q "phantom" "$dir/err" || fail "--phantom on cartpole not explained"
 expect_code 2 "$sim" boat --mirror 2

@@ -84,7 +84,10 @@ TEST(ClientServer, EveryTaskRunsThroughTheServerWithTheInProcessScores) {
   const std::vector<std::vector<std::string>> tasks{
       {"cartpole", "--attempts", "8", "--step-budget", "1500", "--thinks", "20"},
       {"track1d", "--steps", "1200", "--block", "200", "--thinks", "20"},
-      {"boat", "--targets", "3", "--thinks", "20"}};
+      {"boat", "--targets", "3", "--thinks", "20"},
+      {"nomad-servo", "--experiences", "300", "--evaluations", "3", "--thinks", "20"},
+      {"nomad-wander", "--actions", "300", "--thinks", "20"},
+      {"nomad-forage", "--actions", "300", "--thinks", "20"}};
   std::uint32_t session = 70;
   for (const auto& task : tasks) {
     auto remote_args = task;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -132,6 +133,37 @@ NomadOptions quiet(const std::string& map = "room") {
 }
 
 World parse(const std::string& text) { return World::parse(text, "test.map"); }
+
+double metric(const RunResult& run, const std::string& name) {
+  for (const auto& [n, v] : run.metrics) {
+    if (n == name) return v;
+  }
+  ADD_FAILURE() << "no metric " << name;
+  return -1.0;
+}
+
+/// A task learned from scratch by a learner set up as wirefit-sim sets it
+/// up (Gaussian exploration, the task's filter and limits), and a random
+/// controller on the same protocol and seed.
+struct Learned {
+  std::unique_ptr<LearnerController> learner;
+  RunResult run, random;
+};
+Learned learn_from_scratch(const char* task, const SimOptions& o, std::uint64_t seed, int thinks = 200) {
+  const TaskSpec* spec = find_task(task);
+  LearnerParameters lp;
+  lp.seed = seed;
+  lp.thinks = thinks;
+  lp.exploration.kind = spec->learner_setup(o, 0).exploration;
+  const LearnerSetup setup = spec->learner_setup(o, 0);
+  Learned l;
+  l.learner = std::make_unique<LearnerController>(spec->state_size(), 2, lp, nullptr, Agent{}, setup.filter,
+                                                  setup.limits);
+  l.run = spec->run(*l.learner, o, seed);
+  RandomController random(seed);
+  l.random = spec->run(random, o, seed);
+  return l;
+}
 
 TEST(NomadCarpet, AllCarpetInOpenFloor) {
   NomadPlant plant(quiet(), parse("world 20 20\nstart 10 10 0\n"));
@@ -446,58 +478,27 @@ TEST(NomadBaselines, HardWiredWanderingCoversMoreFloorThanRandom) {
   WanderBaseline wander;
   RandomController random(1);
   const RunResult w = run_nomad_wander(wander, p, 1), r = run_nomad_wander(random, p, 1);
-  auto metric = [](const RunResult& run, const std::string& name) {
-    for (const auto& [n, v] : run.metrics) {
-      if (n == name) return v;
-    }
-    return -1.0;
-  };
   EXPECT_GT(metric(w, "area_covered_m2"), 2.0 * metric(r, "area_covered_m2"));
   EXPECT_EQ(w.series.size(), 2u);
 }
 
 // Learning smoke tests: short runs that a broken learner or plant fails.
 TEST(NomadLearning, ServoingFromScratchBeatsRandom) {
-  NomadProtocol p;
-  p.experiences = 2000;
-  p.evaluations = 10;
-  const TaskSpec* spec = find_task("nomad-servo");
   SimOptions o;
-  o.nomad = p;
-  LearnerParameters lp;
-  lp.seed = 2;
-  lp.exploration.kind = ExplorationKind::gaussian;
-  const LearnerSetup setup = spec->learner_setup(o, 0);
-  LearnerController learner(kServoStateSize, 2, lp, nullptr, {}, setup.filter, setup.limits);
-  const RunResult learned = spec->run(learner, o, 2);
-  RandomController random(2);
-  const RunResult chance = spec->run(random, o, 2);
-  EXPECT_GE(learned.score, 0.6);
-  EXPECT_LE(chance.score, 0.3);
-  EXPECT_GT(learner.client().stats().vetoes, 0u);  // filtered proposals learned twice
+  o.nomad.experiences = 2000;
+  o.nomad.evaluations = 10;
+  const Learned l = learn_from_scratch("nomad-servo", o, 2);
+  EXPECT_GE(l.run.score, 0.6);
+  EXPECT_LE(l.random.score, 0.3);
+  EXPECT_GT(l.learner->client().stats().vetoes, 0u);  // filtered proposals learned twice
 }
 
 TEST(NomadLearning, WanderingFromScratchMovesAndCoversFloor) {
   SimOptions o;
   o.nomad.actions = 3000;
-  const TaskSpec* spec = find_task("nomad-wander");
-  LearnerParameters lp;
-  lp.seed = 3;
-  lp.thinks = 50;
-  lp.exploration.kind = ExplorationKind::gaussian;
-  const LearnerSetup setup = spec->learner_setup(o, 0);
-  LearnerController learner(kWanderStateSize, 2, lp, nullptr, {}, setup.filter, setup.limits);
-  const RunResult learned = spec->run(learner, o, 3);
-  RandomController random(3);
-  const RunResult chance = spec->run(random, o, 3);
-  auto metric = [](const RunResult& run, const std::string& name) {
-    for (const auto& [n, v] : run.metrics) {
-      if (n == name) return v;
-    }
-    return -1.0;
-  };
-  EXPECT_GT(metric(learned, "area_covered_m2"), 1.5 * metric(chance, "area_covered_m2"));
-  EXPECT_GT(metric(learned, "distance_m"), 30.0);
+  const Learned l = learn_from_scratch("nomad-wander", o, 3, 50);
+  EXPECT_GT(metric(l.run, "area_covered_m2"), 1.5 * metric(l.random, "area_covered_m2"));
+  EXPECT_GT(metric(l.run, "distance_m"), 30.0);
 }
 
 TEST(NomadLearning, ForagingRunsBothLearnersAndEachLearnsFromTheOther) {
@@ -516,11 +517,7 @@ TEST(NomadLearning, ForagingRunsBothLearnersAndEachLearnsFromTheOther) {
   // Wandering learned every step, whoever drove it.
   EXPECT_EQ(wander.client().stats().learned + wander.client().stats().rejected[static_cast<std::size_t>(Status::out_of_limits)],
             r.steps + wander.client().stats().vetoes);
-  double acquisitions = 0.0;
-  for (const auto& [n, v] : r.metrics) {
-    if (n == "acquisitions") acquisitions = v;
-  }
-  EXPECT_GT(acquisitions, 0.0);
+  EXPECT_GT(metric(r, "acquisitions"), 0.0);
   EXPECT_GT(servo.client().stats().learned, 0u);
 }
 
