@@ -15,6 +15,8 @@ wirefit_add_library(sim
   src/control_loop.cpp
   src/controllers.cpp
   src/delayed_plant.cpp
+  src/hydra.cpp
+  src/hydra_protocol.cpp
   src/nomad.cpp
   src/nomad_protocol.cpp
   src/nomad_world.cpp

@@ -286,7 +286,47 @@ int main(int argc, char** argv) {
   bool no_sharing = false;
   nomad->add_flag("--no-behaviour-sharing", no_sharing,
                   "nomad: a behaviour learns only from the steps it drove (no learning from other behaviours, 6.6)");
+  auto* hydra = app.add_option_group("hydra");
+  std::string hydra_config = o.hydra.plant.config.name(), hydra_target = hydra_target_name(o.hydra.train);
+  hydra->add_option("--hydra-config", hydra_config,
+                    "hydra: JOINTS/AXES included (Fig 7.8): joints pan, tilt, left-verge (lv), right-verge (rv); "
+                    "axes left-x (lx), left-y (ly), right-x (rx), right-y (ry); 'all'; axes may be 'none'")
+      ->capture_default_str();
+  hydra->add_option("--target", hydra_target,
+                    "hydra: the training targets: static (moved while covered), swing (pendulum), elastic, "
+                    "apparatus (7.5.2), apparatus-static (its weight covered)")
+      ->capture_default_str();
+  hydra->add_option("--train-actions", o.hydra.train_actions, "hydra: actions of learning before the evaluations")
+      ->check(CLI::Range(0L, 100000000L))->capture_default_str();
+  hydra->add_option("--evaluate-seconds", o.hydra.evaluate_seconds,
+                    "hydra: seconds of each evaluation (static targets, then the swinging target), learning off")
+      ->capture_default_str();
+  hydra->add_option("--camera-delay", o.hydra_camera_delay,
+                    "hydra: actions by which the cameras lag the joint encoders")->capture_default_str();
+  hydra->add_option("--parallax", o.hydra.plant.parallax, "hydra: m the optical centre sits ahead of the verge axis")
+      ->capture_default_str();
+  hydra->add_option("--tilt-mismatch", o.hydra.plant.tilt_mismatch,
+                    "hydra: rad the right camera is tilted against the left")->capture_default_str();
+  hydra->add_option("--pixel-noise", o.hydra.plant.pixel_noise, "hydra: tracking noise, pixels")->capture_default_str();
+  hydra->add_option("--blur-speed", o.hydra.plant.blur_speed,
+                    "hydra: image speed (px/s) beyond which the tracker loses the target")->capture_default_str();
+  hydra->add_option("--smooth-weight", o.hydra.plant.smooth_weight,
+                    "hydra: weight of -|joint velocity - command| (Fig 7.6)")->capture_default_str();
+  hydra->add_option("--velocity-weight", o.hydra.plant.velocity_weight,
+                    "hydra: weight of -|pixel velocity| (Fig 7.6)")->capture_default_str();
+  hydra->add_option("--settle-pixels", o.hydra.settle_pixels, "hydra: |error| that counts as fixated, pixels")
+      ->capture_default_str();
   if (const auto status = parse_command_line(app, argc, argv, kUsageError)) return *status;
+  if (const std::string e = HydraConfig::parse(hydra_config, o.hydra.plant.config); !e.empty()) {
+    std::fprintf(stderr, "wirefit-sim: %s\n", e.c_str());
+    return kUsageError;
+  }
+  if (!parse_hydra_target(hydra_target, o.hydra.train)) {
+    std::fprintf(stderr, "wirefit-sim: --target '%s': use static, swing, elastic, apparatus or apparatus-static\n",
+                 hydra_target.c_str());
+    return kUsageError;
+  }
+  o.hydra.plant.actuation_frames = np.actuation_frames;
   np.camera.tilt = camera_tilt * 3.14159265358979323846 / 180.0;
   if (misaligned) {
     np.camera = CameraMount::misaligned();
@@ -362,7 +402,7 @@ int main(int argc, char** argv) {
         run_agent.session = session + static_cast<std::uint32_t>(i) + 65536U * static_cast<std::uint32_t>(l);
         const LearnerSetup setup = spec->learner_setup(o, l);
         learners.push_back(std::make_unique<LearnerController>(
-            spec->state_size(l) + o.delays.extra_state(spec->action_size()), spec->action_size(), lp,
+            spec->state_size(o, l) + o.delays.extra_state(spec->action_size(o)), spec->action_size(o), lp,
             spec->transforms(o, l), run_agent, setup.filter, setup.limits));
         if (veto_executed_only) learners.back()->learn_executed_only();
         teachers.push_back(spec->baseline(o, l));
@@ -485,6 +525,16 @@ int main(int argc, char** argv) {
                       {"exploration_sigma", p.exploration.sigma}}},
   };
 
+  if (spec->name() == "hydra") {
+    const HydraOptions& h = o.hydra.plant;
+    summary["hydra"] = {{"config", h.config.name()}, {"state_size", h.config.state_size()},
+                        {"action_size", h.config.action_size()}, {"train", hydra_target_name(o.hydra.train)},
+                        {"train_actions", o.hydra.train_actions}, {"evaluate_seconds", o.hydra.evaluate_seconds},
+                        {"camera_delay_actions", o.hydra_camera_delay}, {"actuation_frames", h.actuation_frames},
+                        {"parallax", h.parallax}, {"tilt_mismatch", h.tilt_mismatch}, {"pixel_noise", h.pixel_noise},
+                        {"blur_speed", h.blur_speed}, {"smooth_weight", h.smooth_weight},
+                        {"velocity_weight", h.velocity_weight}, {"settle_pixels", o.hydra.settle_pixels}};
+  }
   if (spec->name().rfind("nomad", 0) == 0) {
     const NomadOptions& n = o.nomad.plant;
     summary["nomad"] = {{"map", n.map.empty() ? std::string("task default") : n.map},

@@ -1,6 +1,7 @@
 #include "wirefit/sim/suite.hpp"
 
 #include <array>
+#include <cmath>
 #include <stdexcept>
 
 namespace wirefit::sim {
@@ -314,13 +315,68 @@ class NomadForageSpec final : public NomadSpec {
   int behaviour(int learner) const noexcept override { return learner; }
 };
 
+class HydraSpec final : public TaskSpec {
+ public:
+  std::string_view name() const noexcept override { return "hydra"; }
+  int state_size(int) const noexcept override { return HydraConfig{}.state_size(); }
+  int action_size() const noexcept override { return HydraConfig{}.action_size(); }
+  int state_size(const SimOptions& o, int) const override { return o.hydra.plant.config.state_size(); }
+  int action_size(const SimOptions& o) const override { return o.hydra.plant.config.action_size(); }
+  std::string score_name() const override { return "rms_pixel_error"; }
+  std::string score_detail(const SimOptions& o) const override {
+    return "mean of the RMS pixel error on static targets and on the swinging target, " +
+           std::to_string(static_cast<int>(o.hydra.evaluate_seconds)) + " s each with learning off, after " +
+           std::to_string(o.hydra.train_actions) + " actions of training on " + hydra_target_name(o.hydra.train) +
+           " targets (" + o.hydra.plant.config.name() + "; thesis 7.5, Table 7.1)";
+  }
+  std::string series_name() const override { return "training_rms_px"; }
+  std::string trace_columns() const override {
+    return "phase,step,time,target_px,target_other_px,target_bearing,pan,tilt,left_verge,right_verge,"
+           "pan_command,tilt_command,left_command,right_command,tracked";
+  }
+  bool lower_is_better() const noexcept override { return true; }
+  int units(const SimOptions& o) const noexcept override {
+    const long block = std::lround(10.0 / HydraPlant(o.hydra.plant).control_period());
+    return static_cast<int>((o.hydra.train_actions + block - 1) / block) + 2;
+  }
+  std::string unit_name() const override { return "blocks"; }
+  std::unique_ptr<Controller> baseline(const SimOptions& o, int) const override {
+    return std::make_unique<HydraBaseline>(o.hydra.plant.config);
+  }
+  RunResult run(std::span<Controller* const> c, const SimOptions& o, std::uint64_t seed, const Progress& progress,
+                const Trace& trace) const override {
+    HydraProtocol p = o.hydra;
+    p.realtime = o.realtime;
+    p.delays = hydra_delays(p.plant.config, o.hydra_camera_delay);
+    return run_hydra_protocol(*c[0], p, seed, progress, trace);
+  }
+  RandomlyApplied::Function mirror(int) const noexcept override { return nullptr; }
+  LearnerSetup learner_setup(const SimOptions&, int) const override {
+    LearnerSetup s;
+    s.exploration = ExplorationKind::gaussian;  // smooth exploration for a mechanism (6.4.1)
+    return s;
+  }
+
+ protected:
+  std::string check_task(const SimOptions& o) const override {
+    if (o.delays.sensing != 0 || o.delays.actuation != 0) {
+      return "hydra takes --camera-delay (actions) and --actuation-frames, not --sensing-delay or --actuation-delay";
+    }
+    if (o.mirror > 0.0) return "--mirror: the head has no mirror image in this build";
+    if (o.hydra_camera_delay < 0 || o.hydra_camera_delay > 30) return "--camera-delay must be in [0, 30] actions";
+    return o.hydra.validate();
+  }
+};
+
 const BoatSpec kBoat;
 const CartPoleSpec kCartPole;
 const TrackSpec kTrack;
 const NomadWanderSpec kNomadWander;
 const NomadServoSpec kNomadServo;
 const NomadForageSpec kNomadForage;
-const std::array<const TaskSpec*, 6> kTasks{&kBoat, &kCartPole, &kTrack, &kNomadWander, &kNomadServo, &kNomadForage};
+const HydraSpec kHydra;
+const std::array<const TaskSpec*, 7> kTasks{&kBoat,        &kCartPole,   &kTrack, &kNomadWander,
+                                            &kNomadServo, &kNomadForage, &kHydra};
 
 }  // namespace
 

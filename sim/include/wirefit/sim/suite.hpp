@@ -13,6 +13,7 @@
 #include "wirefit/common/replay_transform.hpp"
 #include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/cartpole.hpp"
+#include "wirefit/sim/hydra.hpp"
 #include "wirefit/sim/nomad_protocol.hpp"
 #include "wirefit/sim/track1d.hpp"
 #include "wirefit/client.hpp"
@@ -27,6 +28,8 @@ struct SimOptions {
   TrackProtocol track;
   NomadProtocol nomad;     ///< nomad-wander, nomad-servo, nomad-forage
   double nomad_max_change = 0.1;  ///< nomad: the client's acceleration filter (§5.4), command units per action
+  HydraProtocol hydra;     ///< hydra: the head, its configuration, training and evaluation
+  int hydra_camera_delay = 1;  ///< hydra: actions by which the camera lags the joint encoders
   double phantom = 0.0;    ///< boat: chance that a replay uses a phantom target (1 = only phantoms)
   double boat_baseline_gain = 1.0;   ///< boat: the hand-coded controller's gain scale (BoatBaseline)
   double boat_baseline_limit = 0.5;  ///< boat: the hand-coded controller's thrust limit (BoatBaseline)
@@ -53,6 +56,11 @@ class TaskSpec {
   virtual int state_size(int learner) const noexcept = 0;
   int state_size() const noexcept { return state_size(0); }
   virtual int action_size() const noexcept = 0;
+  /// The sizes for these options (the head's depend on its configuration). Default: the fixed ones.
+  virtual int state_size(const SimOptions& options, int learner) const {
+    return (void)options, state_size(learner);
+  }
+  virtual int action_size(const SimOptions& options) const { return (void)options, action_size(); }
   virtual std::string score_name() const = 0;
   /// How the score is computed, in words, for these options.
   virtual std::string score_detail(const SimOptions& options) const = 0;
