@@ -6,11 +6,15 @@
 //   wirefit-inspect q      SNAPSHOT --state … --action …    interpolated Q (Eq 3.1)
 //   wirefit-inspect policy SNAPSHOT --state …               greedy action and its value
 //   wirefit-inspect sweep  SNAPSHOT --state … --component i [--from --to --steps]
+//   wirefit-inspect accel  SNAPSHOT --vary joint|target [head constants]   joint acceleration
+//                          of a 1-joint, 1-axis HyDrA controller (Figs 7.19, 7.22), with the
+//                          pendulum-model (Eq 7.1) and static-model predictions
 //                                                            policy along one state component (CSV)
 //   wirefit-inspect surface SNAPSHOT --state … [--steps N]  Q over a grid of the first two action
 //                                                            components, the rest 0 (CSV; Fig 3.14)
 // Every command takes --json. Exit status: 0 ok, 1 bad arguments, 2 unreadable
 // or invalid snapshot, 3 a state or action the network cannot take.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -84,6 +88,19 @@ int main(int argc, char** argv) {
   sweep->add_option("--from", from, "first value");
   sweep->add_option("--to", to, "last value");
   sweep->add_option("--steps", steps, "number of points")->check(CLI::Range(2, 100000));
+  auto* accel = app.add_subcommand(
+      "accel", "joint acceleration of a 1-joint, 1-axis hydra controller over synthesised states (Figs 7.19, 7.22; CSV)");
+  add_common(accel, false);
+  std::string vary = "joint";
+  double joint_limit = 0.5, joint_speed = 0.5, period = 2.0 / 30.0, half_width = 160.0, focal = 0.0;
+  accel->add_option("--vary", vary, "joint: the joint position varies (Fig 7.19); target: the target's image position (Fig 7.22)")
+      ->check(CLI::IsMember({"joint", "target"}));
+  accel->add_option("--joint-limit", joint_limit, "rad that the state's joint angle 1 stands for")->capture_default_str();
+  accel->add_option("--joint-speed", joint_speed, "rad/s of a command of 1")->capture_default_str();
+  accel->add_option("--period", period, "s between actions")->capture_default_str();
+  accel->add_option("--half-width", half_width, "pixels that the state's image error 1 stands for")->capture_default_str();
+  accel->add_option("--focal", focal, "the camera's focal length in pixels (default: 160 / tan(10 degrees))");
+  accel->add_option("--steps", steps, "number of points")->check(CLI::Range(2, 100000));
   auto* surface = app.add_subcommand("surface", "Q over a grid of the first two action components (CSV)");
   add_common(surface, true);
   surface->add_option("--steps", steps, "grid points per action component")->check(CLI::Range(2, 10000));
@@ -130,6 +147,44 @@ int main(int argc, char** argv) {
     return 0;
   }
 
+  if (accel->parsed()) {
+    // The state of a 1-joint, 1-axis head (Fig 7.6): joint angle, joint velocity, image error, image velocity.
+    if (snapshot.state_size != 4 || snapshot.action_size != 1) {
+      std::fprintf(stderr,
+                   "wirefit-inspect: accel analyses a 1-joint, 1-axis hydra controller (4 inputs, 1 action); "
+                   "this snapshot has %u inputs and %u actions\n",
+                   static_cast<unsigned>(snapshot.state_size), static_cast<unsigned>(snapshot.action_size));
+      return kBadArguments;
+    }
+    if (focal <= 0.0) focal = 160.0 / std::tan(0.175);
+    constexpr double g = 9.81, l = 1.6, d = 0.64;  // Eq 7.1's constants (7.5.5)
+    const bool joint = vary == "joint";
+    if (!json) std::cout << (joint ? "joint_rad" : "target_px") << ",acceleration,pendulum_model,static_model\n";
+    nlohmann::json rows = nlohmann::json::array();
+    std::vector<double> x(4, 0.0), a(1);
+    for (int i = 0; i < steps; ++i) {
+      const double f = -1.0 + 2.0 * i / (steps - 1);
+      // Fig 7.19: joint velocity, target position and velocity zero; Fig 7.22: joint position too.
+      const double value = joint ? f * joint_limit : f * 0.8 * half_width;
+      x = {joint ? f : 0.0, 0.0, joint ? 0.0 : value / half_width, 0.0};
+      wirefit::ActResult r;
+      if (Status s = learner->greedy(x, a, &r); s != Status::ok) return fail_status("state", s);
+      const double acceleration = a[0] * joint_speed / period;  // from rest to the commanded velocity in one action
+      // The joint acceleration that keeps a swinging target centred, at rest at the top of its swing (Eq 7.1).
+      double pendulum = 0.0;
+      if (joint) {
+        const double phi = std::asin(std::clamp(d * std::tan(value) / l, -1.0, 1.0));
+        pendulum = -(g / d) * std::cos(phi) * std::sin(phi) / (1.0 + std::tan(value) * std::tan(value));
+      }
+      if (json) {
+        rows.push_back({{"x", value}, {"acceleration", acceleration}, {"pendulum_model", pendulum}, {"static_model", 0.0}});
+      } else {
+        std::cout << join({value, acceleration, pendulum, 0.0}) << "\n";
+      }
+    }
+    if (json) std::cout << nlohmann::json{{"vary", vary}, {"points", rows}}.dump() << "\n";
+    return 0;
+  }
   std::vector<double> state, action;
   try {
     state = parse_vector(state_text);

@@ -9,6 +9,12 @@
     tools/plot.py nomad-path    DIR OUT.png [--run N]  the Nomad's path over its map, true and odometry (Fig 6.9)
     tools/plot.py nomad-targets DIR OUT.png [--run N]  target trajectories in image space (Fig 6.12)
     tools/plot.py nomad-step    DIR OUT.png [--run N]  one acquisition's step response and commands (Fig 6.13)
+    tools/plot.py hydra-time    DIR OUT.png [--run N --phase P --seconds S]
+                                                       target and joint position, target velocity and joint
+                                                       action over time (Figs 7.12, 7.14, 7.17)
+    tools/plot.py hydra-accel   STATIC_DIR SWING_DIR OUT.png [--vary joint|target]
+                                                       joint acceleration from snapshots beside the pendulum and
+                                                       static models (Figs 7.19, 7.22)
 
 DIR is a `wirefit-sim --out DIR` directory (summary.json, run_N.csv, run_N_trace.csv
 with --trace, run_N.wfs). Needs python3-matplotlib (Debian package).
@@ -270,6 +276,70 @@ def nomad_step(args):
     fig.savefig(args.out, dpi=110)
 
 
+def median_run(summary):
+    """The run whose score is the median (the lower middle of an even count)."""
+    order = sorted(range(summary["runs"]), key=lambda i: summary["scores"][i])
+    return order[(len(order) - 1) // 2]
+
+
+def hydra_time(args):
+    summary = json.load(open(os.path.join(args.dir, "summary.json")))
+    if args.run < 0:
+        args.run = median_run(summary)
+    rows = [r for r in read_trace(args.dir, args.run) if int(float(r["phase"])) == args.phase]
+    period = 2.0 / 30.0
+    rows = rows[: int(args.seconds / period)]
+    t = [float(r["time"]) - float(rows[0]["time"]) for r in rows]
+    deg = 180.0 / 3.141592653589793
+    half_fov = 10.0  # degrees: 160 px
+    # Target position as the angle the joint should have (bearing), joint position, both in degrees;
+    # the image error converted to degrees; the joint action (command) in degrees/s.
+    speed = 0.5 * deg
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    top.plot(t, [float(r["target_bearing"]) * deg for r in rows], label="target bearing (best joint position)")
+    top.plot(t, [float(r["right_verge"]) * deg for r in rows], label="joint position")
+    err = [float(r["target_px"]) / 160.0 * half_fov if r["target_px"] != "nan" else float("nan") for r in rows]
+    top.plot(t, err, label="target image error (degrees)")
+    top.set_ylabel("degrees")
+    top.legend(fontsize=8)
+    bottom.plot(t, [float(r["right_command"]) * speed for r in rows], label="joint action (degrees/s)")
+    bearing = [float(r["target_bearing"]) * deg for r in rows]
+    bottom.plot(t[1:], [(b - a) / period for a, b in zip(bearing, bearing[1:])], label="target velocity (degrees/s)")
+    bottom.set_ylabel("degrees/s")
+    bottom.set_xlabel("time (s)")
+    bottom.legend(fontsize=8)
+    top.set_title((args.title or summary["task"]) + f" (run {args.run}, the median score)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+
+
+def hydra_accel(args):
+    deg = 180.0 / 3.141592653589793
+    fig, ax = plt.subplots(figsize=(8, 5))
+    model = None
+    for directory, label, color in [(args.static_dir, "static-trained", "tab:blue"), (args.swing_dir, "swing-trained", "tab:red")]:
+        summary = json.load(open(os.path.join(directory, "summary.json")))
+        for i in range(summary["runs"]):
+            run = subprocess.run([args.inspect, "accel", os.path.join(directory, f"run_{i}.wfs"), "--vary", args.vary, "--json"],
+                                 capture_output=True, text=True, check=True)
+            pts = json.loads(run.stdout)["points"]
+            x = [p["x"] * (deg if args.vary == "joint" else 1.0) for p in pts]
+            ax.plot(x, [p["acceleration"] * deg for p in pts], color=color, lw=0.8, alpha=0.6,
+                    label=f"{label} controllers ({summary['runs']} runs)" if i == 0 else None)
+            model = (x, [p["pendulum_model"] * deg for p in pts])
+    if args.vary == "joint" and model:
+        ax.plot(model[0], model[1], color="black", lw=2, label="pendulum model (Eq 7.1)")
+    ax.axhline(0.0, color="gray", lw=2, ls="--", label="static model")
+    ax.set_xlabel("joint position (degrees)" if args.vary == "joint" else "target position (pixels)")
+    ax.set_ylabel("joint acceleration (degrees/s^2)")
+    ax.set_title("hydra: joint acceleration from the snapshots, " +
+                 ("joint velocity, target position and velocity zero (Fig 7.19)" if args.vary == "joint"
+                  else "joint position, joint velocity and target velocity zero (Fig 7.22)"), fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -300,6 +370,21 @@ def main():
     p.add_argument("--inspect", default="build/release/tools/wirefit-inspect")
     p.add_argument("--title")
     p.set_defaults(func=surface)
+    p = sub.add_parser("hydra-time")
+    p.add_argument("dir")
+    p.add_argument("out")
+    p.add_argument("--run", type=int, default=-1, help="run index; -1 (default): the run with the median score")
+    p.add_argument("--phase", type=int, default=2)
+    p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--title")
+    p.set_defaults(func=hydra_time)
+    p = sub.add_parser("hydra-accel")
+    p.add_argument("static_dir")
+    p.add_argument("swing_dir")
+    p.add_argument("out")
+    p.add_argument("--vary", default="joint", choices=["joint", "target"])
+    p.add_argument("--inspect", default="build/release/tools/wirefit-inspect")
+    p.set_defaults(func=hydra_accel)
     for name, func in [("nomad-path", nomad_path), ("nomad-targets", nomad_targets), ("nomad-step", nomad_step)]:
         p = sub.add_parser(name)
         p.add_argument("dir")

@@ -13,7 +13,7 @@ plots_only=0
 if [ "${1:-}" = "--plots-only" ]; then plots_only=1; shift; fi
 only=all
 if [ "${1:-}" = "--only" ]; then only=$2; shift 2; fi
-case "$only" in all|thesis|nomad) ;; *) echo "--only thesis or --only nomad" >&2; exit 2 ;; esac
+case "$only" in all|thesis|nomad|hydra) ;; *) echo "--only thesis, nomad or hydra" >&2; exit 2 ;; esac
 out=${1:-results}
 figures=docs/figures
 # Debian's interpreter, which has python3-matplotlib (deploy/install-deps.sh).
@@ -35,7 +35,7 @@ start_server() {  # a budgeted think server on a free loopback port: sets server
 }
 stop_server() { kill -TERM "$server_pid"; wait "$server_pid"; rm -f "$server_out"; }
 
-if [ "$only" != nomad ]; then
+if [ "$only" = all ] || [ "$only" = thesis ]; then
 [ "$plots_only" = 1 ] || {
 run boat-default       boat --runs 20 --trace
 run boat-q-learning    boat --runs 20 --k 1
@@ -126,7 +126,7 @@ print("boat through the server: scores", "identical to" if default == server els
 PY
 fi
 
-if [ "$only" != thesis ]; then
+if [ "$only" = all ] || [ "$only" = nomad ]; then
 [ "$plots_only" = 1 ] || {
 # The Nomad 200 (Chapter 6). Servoing from scratch: 3,000 steps of learning, 20 greedy acquisitions.
 run nomad-servo             nomad-servo --runs 10 --trace
@@ -207,5 +207,61 @@ for name in ["nomad-wander", "nomad-wander-stop", "nomad-wander-eq51", "nomad-wa
 local = json.load(open(f"{out}/nomad-servo.json"))["scores"]
 server = json.load(open(f"{out}/nomad-servo-server.json"))["scores"]
 print("nomad-servo through the server: scores", "identical to" if local == server else "DIFFERENT from", "in process")
+PY
+fi
+
+if [ "$only" = all ] || [ "$only" = hydra ]; then
+[ "$plots_only" = 1 ] || {
+# HyDrA, 1 joint and 1 image axis (right verge, right camera x; Chapter 7): trained on static or
+# on swinging targets for 3,000 actions, then evaluated with learning off on both (Table 7.1).
+run hydra-static         hydra --runs 10 --target static --smoothing 0.05 --trace
+run hydra-swing          hydra --runs 10 --target swing --smoothing 0.05 --trace
+run hydra-static-c0.01   hydra --runs 10 --target static
+run hydra-swing-c0.01    hydra --runs 10 --target swing
+# Slower joints (0.5 rad/s at a command of 1): finer commands, but slower than the swinging target.
+run hydra-static-slow    hydra --runs 10 --target static --smoothing 0.05 --joint-speed 0.5
+run hydra-swing-slow     hydra --runs 10 --target swing --smoothing 0.05 --joint-speed 0.5
+# One set through a think server: the same figures as in process.
+start_server
+run hydra-static-server  hydra --runs 10 --target static --smoothing 0.05 --agent "udp://127.0.0.1:$port" --session 3000
+stop_server
+}
+"$py" tools/plot.py hydra-time "$out/hydra-static" "$figures/hydra_static_step.png" --phase 1 --seconds 6 \
+  --title "hydra: static-trained controller fixating a static target (Fig 7.12)"
+"$py" tools/plot.py hydra-time "$out/hydra-static" "$figures/hydra_static_on_swing.png" --phase 2 --seconds 10 \
+  --title "hydra: static-trained controller following a swinging target (Fig 7.14)"
+"$py" tools/plot.py hydra-time "$out/hydra-swing" "$figures/hydra_swing_on_swing.png" --phase 2 --seconds 10 \
+  --title "hydra: swing-trained controller following a swinging target (Fig 7.17)"
+"$py" tools/plot.py hydra-accel "$out/hydra-static" "$out/hydra-swing" "$figures/hydra_accel_joint.png" --inspect "$inspect" --vary joint
+"$py" tools/plot.py hydra-accel "$out/hydra-static" "$out/hydra-swing" "$figures/hydra_accel_target.png" --inspect "$inspect" --vary target
+
+"$py" - "$out" "$inspect" <<'PY'
+import json, subprocess, sys, statistics as st
+out, inspect = sys.argv[1], sys.argv[2]
+keys = ["static_rms_px", "static_settle_s", "static_steady_px", "static_settled_fraction",
+        "swing_rms_px", "swing_lag_s", "swing_in_view_fraction"]
+for name in ["hydra-static", "hydra-swing", "hydra-static-c0.01", "hydra-swing-c0.01", "hydra-static-slow",
+             "hydra-swing-slow", "hydra-static-server"]:
+    d = json.load(open(f"{out}/{name}.json"))
+    for who in ["learner", "baseline", "random"]:
+        runs = [r["metrics"] if who == "learner" else r[who]["metrics"] for r in d["run_details"]]
+        print(f"{name:20s} {who:8s} " + "  ".join(f"{k} {st.median(r[k] for r in runs):.2f}" for k in keys))
+    print(f"{name:20s} divergence resets per run: {[r['learner']['divergence_resets'] for r in d['run_details']]}")
+# Fig 7.19 from the snapshots: RMS distance (rad/s^2) of each controller's joint acceleration to each model.
+for name in ["hydra-static", "hydra-swing"]:
+    d = json.load(open(f"{out}/{name}.json"))
+    to_pendulum, to_static = [], []
+    for i in range(d["runs"]):
+        doc = json.loads(subprocess.run([inspect, "accel", f"{out}/{name}/run_{i}.wfs", "--vary", "joint", "--json"],
+                                        capture_output=True, text=True, check=True).stdout)
+        pts = doc["points"]
+        to_pendulum.append((sum((p["acceleration"] - p["pendulum_model"]) ** 2 for p in pts) / len(pts)) ** 0.5)
+        to_static.append((sum(p["acceleration"] ** 2 for p in pts) / len(pts)) ** 0.5)
+    nearer = sum(p < s for p, s in zip(to_pendulum, to_static))
+    print(f"{name:20s} Fig 7.19: RMS distance to the pendulum model median {st.median(to_pendulum):.2f},"
+          f" to the static model {st.median(to_static):.2f} rad/s^2; nearer the pendulum model in {nearer}/{len(to_static)} runs")
+local = json.load(open(f"{out}/hydra-static.json"))["scores"]
+server = json.load(open(f"{out}/hydra-static-server.json"))["scores"]
+print("hydra through the server: scores", "identical to" if local == server else "DIFFERENT from", "in process")
 PY
 fi

@@ -157,6 +157,7 @@ std::string HydraOptions::validate() const {
   if (!(std::abs(tilt_mismatch) <= 0.1)) return "--tilt-mismatch must be within 0.1 rad";
   if (!(hfov > 0.05 && hfov < 1.5) || width < 16 || height < 16) return "a camera needs a field of view and pixels";
   if (!(pixel_noise >= 0.0 && blur_speed > 0.0)) return "--pixel-noise >= 0 and --blur-speed > 0";
+  if (!(swing_amplitude > 0.0 && swing_amplitude <= 0.5)) return "--swing-amplitude must be in (0, 0.5] rad";
   if (frames_per_action < 1 || actuation_frames < 0 || actuation_frames >= frames_per_action) {
     return "--actuation-frames must be in [0, frames per action)";
   }
@@ -249,8 +250,8 @@ void HydraPlant::bring_into_view() {
     const int camera = options_.config.uses_camera(1) || !options_.config.uses_camera(0) ? 1 : 0;
     const double gaze = angle_[0] + angle_[camera == 0 ? 2 : 3];
     const double y0 = camera == 0 ? options_.baseline / 2 : -options_.baseline / 2;
-    phi_ = std::clamp(std::asin(std::clamp((kDistance * std::tan(gaze) + y0 - rest_lateral()) / kString, -1.0, 1.0)),
-                      -0.11, 0.11);
+    // However far that is from the rest point: the target must come back into view.
+    phi_ = std::asin(std::clamp((kDistance * std::tan(gaze) + y0 - rest_lateral()) / kString, -0.5, 0.5));
     phi_dot_ = 0.0;
     if (options_.target == HydraTarget::apparatus) current_ = -1;
     move_target(0.0);
@@ -269,7 +270,7 @@ void HydraPlant::set_target(HydraTarget target) {
 }
 
 void HydraPlant::start_target() {
-  const double amplitude = rng_.uniform(0.06, 0.11);
+  const double amplitude = rng_.uniform(0.55 * options_.swing_amplitude, options_.swing_amplitude);
   phi_ = amplitude * std::sin(rng_.uniform(0.0, 2.0 * kPi));
   phi_dot_ = (rng_.uniform() < 0.5 ? -1.0 : 1.0) *
              std::sqrt(std::max(0.0, 2.0 * kGravity / kString * (std::cos(phi_) - std::cos(amplitude))));
@@ -328,7 +329,7 @@ void HydraPlant::move_target(double dt) {
   phi_ += phi_dot_ * dt;
   const double energy_amplitude = std::acos(std::clamp(std::cos(phi_) - phi_dot_ * phi_dot_ * kString / (2.0 * kGravity), -1.0, 1.0));
   if (energy_amplitude < 0.07 && std::abs(phi_) < 0.02) {
-    const double amplitude = rng_.uniform(0.06, 0.11);
+    const double amplitude = rng_.uniform(0.55 * options_.swing_amplitude, options_.swing_amplitude);
     phi_dot_ = (rng_.uniform() < 0.5 ? -1.0 : 1.0) * std::sqrt(2.0 * kGravity / kString * (1.0 - std::cos(amplitude)));
   }
   const Vec weight{kDistance, rest_lateral() + kString * std::sin(phi_), kString * (1.0 - std::cos(phi_))};
@@ -482,7 +483,7 @@ void HydraBaseline::act(std::span<const double> state, std::span<double> action)
       case 2: u = pd({0}); break;           // left verge: left x
       case 3: u = pd({2}); break;           // right verge: right x
     }
-    action[k++] = std::clamp(u, -1.0, 1.0);
+    action[k++] = std::clamp(u / speed_, -1.0, 1.0);
   }
 }
 

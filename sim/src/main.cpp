@@ -314,6 +314,12 @@ int main(int argc, char** argv) {
                     "hydra: weight of -|joint velocity - command| (Fig 7.6)")->capture_default_str();
   hydra->add_option("--velocity-weight", o.hydra.plant.velocity_weight,
                     "hydra: weight of -|pixel velocity| (Fig 7.6)")->capture_default_str();
+  hydra->add_option("--swing-amplitude", o.hydra.plant.swing_amplitude,
+                    "hydra: rad the pendulum is swung to (between 0.55 and 1 times this)")->capture_default_str();
+  double hydra_speed = o.hydra.plant.max_velocity[3];
+  hydra->add_option("--joint-speed", hydra_speed,
+                    "hydra: rad/s of the tilt and verge joints at a command of 1 (pan: half of it)")
+      ->check(CLI::PositiveNumber)->capture_default_str();
   hydra->add_option("--settle-pixels", o.hydra.settle_pixels, "hydra: |error| that counts as fixated, pixels")
       ->capture_default_str();
   if (const auto status = parse_command_line(app, argc, argv, kUsageError)) return *status;
@@ -327,6 +333,7 @@ int main(int argc, char** argv) {
     return kUsageError;
   }
   o.hydra.plant.actuation_frames = np.actuation_frames;
+  o.hydra.plant.max_velocity = {hydra_speed / 2, hydra_speed, hydra_speed, hydra_speed};
   np.camera.tilt = camera_tilt * 3.14159265358979323846 / 180.0;
   if (misaligned) {
     np.camera = CameraMount::misaligned();

@@ -341,7 +341,7 @@ class HydraSpec final : public TaskSpec {
   }
   std::string unit_name() const override { return "blocks"; }
   std::unique_ptr<Controller> baseline(const SimOptions& o, int) const override {
-    return std::make_unique<HydraBaseline>(o.hydra.plant.config);
+    return std::make_unique<HydraBaseline>(o.hydra.plant.config, 1.0, 0.6, o.hydra.plant.max_velocity[3]);
   }
   RunResult run(std::span<Controller* const> c, const SimOptions& o, std::uint64_t seed, const Progress& progress,
                 const Trace& trace) const override {

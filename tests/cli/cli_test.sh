@@ -171,6 +171,29 @@ grep -q "neither a built-in map" "$dir/err" || fail "an unknown map not explaine
 expect_code 2 "$sim" nomad-servo --misaligned-camera --mirror 0.5
 expect_code 2 "$sim" nomad-servo --camera-tilt 95
 expect_code 2 "$sim" nomad-servo --veto-action bounce
+# HyDrA: the configuration string sets the shapes; a bad one exits 2 naming the problem; the
+# acceleration analysis of Figs 7.19 and 7.22 reads a 1-joint, 1-axis snapshot.
+"$sim" hydra --train-actions 150 --evaluate-seconds 2 --thinks 5 --out "$dir/hydra" --json >"$dir/hydra.json"
+python3 - "$dir/hydra.json" <<'PY'
+import json, sys
+doc = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+assert doc["hydra"]["config"] == "right-verge/right-x" and doc["hydra"]["state_size"] == 4, doc["hydra"]
+for key in ("static_rms_px", "static_settle_s", "swing_rms_px", "swing_lag_s"):
+    assert key in doc["run_details"][0]["metrics"], key
+PY
+"$inspect" accel "$dir/hydra/run_0.wfs" --vary joint --steps 5 >"$dir/accel.csv"
+[ "$(head -1 "$dir/accel.csv")" = "joint_rad,acceleration,pendulum_model,static_model" ] || fail "accel header: $(head -1 "$dir/accel.csv")"
+[ "$(wc -l <"$dir/accel.csv")" -eq 6 ] || fail "accel should print 5 points"
+expect_code 1 "$inspect" accel "$dir/forage/run_0.wfs"
+grep -q "1-joint, 1-axis" "$dir/err" || fail "accel on a wrong shape not explained: $(cat "$dir/err")"
+"$sim" hydra --hydra-config all/all --train-actions 30 --evaluate-seconds 2 --thinks 2 --json >"$dir/hydra4.json"
+python3 -c "import json,sys; d=json.loads(open(sys.argv[1]).read().splitlines()[-1]); assert d['hydra']['state_size'] == 16 and d['hydra']['action_size'] == 4, d['hydra']" "$dir/hydra4.json" \
+  || fail "all/all should have 16 inputs and 4 actions"
+expect_code 2 "$sim" hydra --hydra-config right-verge
+grep -q "must be JOINTS/AXES" "$dir/err" || fail "a bad --hydra-config not explained: $(cat "$dir/err")"
+expect_code 2 "$sim" hydra --hydra-config neck/rx
+expect_code 2 "$sim" hydra --target bouncing
+expect_code 2 "$sim" hydra --sensing-delay 1
 expect_code 2 "$sim" cartpole --phantom 0.5
 grep -q "phantom" "$dir/err" || fail "--phantom on cartpole not explained"
 expect_code 2 "$sim" boat --mirror 2

@@ -87,7 +87,8 @@ TEST(ClientServer, EveryTaskRunsThroughTheServerWithTheInProcessScores) {
       {"boat", "--targets", "3", "--thinks", "20"},
       {"nomad-servo", "--experiences", "300", "--evaluations", "3", "--thinks", "20"},
       {"nomad-wander", "--actions", "300", "--thinks", "20"},
-      {"nomad-forage", "--actions", "300", "--thinks", "20"}};
+      {"nomad-forage", "--actions", "300", "--thinks", "20"},
+      {"hydra", "--train-actions", "300", "--evaluate-seconds", "3", "--thinks", "20"}};
   std::uint32_t session = 70;
   for (const auto& task : tasks) {
     auto remote_args = task;

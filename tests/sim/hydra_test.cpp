@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -116,9 +117,9 @@ TEST(HydraJoints, CommandsArriveAfterTheActuationDelayAndFollowTheAccelerationLi
     const double start = plant.joints()[3], dt = o.frame_period, a = o.max_acceleration[3];
     const std::vector<double> full{1.0};
     plant.step(full);
-    // Frames after the command arrives: the velocity rises by a dt per frame.
+    // Frames after the command arrives: the velocity rises by a dt per frame, up to the joint's speed.
     double expected = 0.0, v = 0.0;
-    for (int f = actuation; f < o.frames_per_action; ++f) v += a * dt, expected += v * dt;
+    for (int f = actuation; f < o.frames_per_action; ++f) v = std::min(v + a * dt, o.max_velocity[3]), expected += v * dt;
     EXPECT_NEAR(plant.joints()[3] - start, expected, 1e-12) << actuation;
     EXPECT_EQ(plant.state()[1], 1.0);  // the reported velocity is the last command (7.4.1)
   }
@@ -229,7 +230,7 @@ TEST(HydraBaseline, ThePdControllerFixatesStaticTargets) {
   p.train_actions = 0;
   p.evaluate_seconds = 30.0;
   p.delays = hydra_delays(p.plant.config, 1);
-  HydraBaseline pd(p.plant.config);
+  HydraBaseline pd(p.plant.config, 1.0, 0.6, p.plant.max_velocity[3]);
   const RunResult r = run_hydra_protocol(pd, p, 2);
   double settled = 0.0, steady = 100.0;
   for (const auto& [n, v] : r.metrics) {

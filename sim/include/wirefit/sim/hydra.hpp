@@ -64,7 +64,9 @@ struct HydraOptions {
   HydraTarget target = HydraTarget::static_steps;
   // Mechanism (7.3).
   double baseline = 0.2;                         ///< m between the cameras' verge axes
-  std::array<double, 4> max_velocity{0.5, 1.0, 1.0, 1.0};        ///< rad/s at a command of 1 (pan is slower)
+  /// rad/s at a command of 1: 43 degrees/s, above the swinging target's fastest (about 38 degrees/s;
+  /// Fig 7.15's joint actions reach about 30). Pan is slower (7.3).
+  std::array<double, 4> max_velocity{0.375, 0.75, 0.75, 0.75};
   std::array<double, 4> max_acceleration{4.0, 12.0, 12.0, 12.0}; ///< rad/s^2 the joints can follow
   std::array<double, 4> limit{0.8, 0.5, 0.5, 0.5};               ///< rad either side of centre
   double limit_margin = 0.1;                      ///< rad: within this of a limit the joint slows
@@ -77,6 +79,7 @@ struct HydraOptions {
   int width = 320, height = 240;                  ///< pixels
   double pixel_noise = 0.5;                       ///< standard deviation of a tracked position, pixels
   double blur_speed = 700.0;                      ///< px/s of image motion beyond which tracking fails (7.5.4)
+  double swing_amplitude = 0.11;                  ///< rad: the pendulum is swung to between 0.55 and 1 times this
   // Timing.
   double frame_period = 1.0 / 30.0;
   int frames_per_action = 2;                      ///< 15 Hz actions
@@ -172,13 +175,15 @@ class HydraPlant final : public Task {
 /// error, pan the mean x error of the included cameras.
 class HydraBaseline final : public Controller {
  public:
-  explicit HydraBaseline(const HydraConfig& config, double kp = 1.0, double kd = 0.6)
-      : config_(config), kp_(kp), kd_(kd) {}
+  /// Gains in rad/s per unit of normalised error and velocity; `speed` is
+  /// the joints' rad/s at a command of 1 (`HydraOptions::max_velocity`).
+  explicit HydraBaseline(const HydraConfig& config, double kp = 1.0, double kd = 0.6, double speed = 1.0)
+      : config_(config), kp_(kp), kd_(kd), speed_(speed) {}
   void act(std::span<const double> state, std::span<double> action) override;
 
  private:
   HydraConfig config_;
-  double kp_, kd_;
+  double kp_, kd_, speed_;
 };
 
 /// The head's evaluation protocol: `train_actions` of learning on one
