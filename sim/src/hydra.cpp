@@ -190,8 +190,40 @@ double HydraPlant::target_bearing(int camera) const noexcept {
   return std::atan2(scene_.position[1] - y0, scene_.position[0]);
 }
 
+std::array<double, 3> HydraPlant::fixation_point() const noexcept {
+  // Where the optical axes of the two cameras pass closest, if in front; else 0.8 m along their mean direction.
+  const CameraFrame l = camera_frame(options_, angle_, 0), r = camera_frame(options_, angle_, 1);
+  const Vec w = add(l.centre, r.centre, -1.0);
+  const double b = dot(l.forward, r.forward), d = dot(l.forward, w), e = dot(r.forward, w);
+  const double denom = 1.0 - b * b;
+  if (denom > 1e-9) {
+    const double s = (b * e - d) / denom, t = (e - b * d) / denom;
+    if (s > 0.3 && s < 2.0 && t > 0.3 && t < 2.0) {
+      return scale(add(add(l.centre, l.forward, s), add(r.centre, r.forward, t)), 0.5);
+    }
+  }
+  const Vec mid = scale(add(l.centre, r.centre), 0.5), dir = add(l.forward, r.forward);
+  return add(mid, dir, 0.8 / std::sqrt(std::max(1e-12, dot(dir, dir))));
+}
+
 void HydraPlant::place_static_target() {
   // A new target where the camera can see it (7.5.1: "positioned manually so that it was visible").
+  if (options_.config.uses_camera(0) && options_.config.uses_camera(1)) {
+    // Binocular: near where both cameras look, so that both can see it.
+    const Vec at = fixation_point();
+    const bool vertical = options_.config.axes[1] || options_.config.axes[3];
+    const Vec offset{0.0, rng_.uniform(-0.06, 0.06), vertical ? rng_.uniform(-0.04, 0.04) : 0.0};
+    const Vec p = add(at, offset);
+    bool visible = true;
+    for (int k = 0; k < 2; ++k) {
+      const auto img = project(options_, angle_, k, p);
+      visible = visible && img && std::abs((*img)[0]) < 0.9 * options_.width / 2.0 &&
+                std::abs((*img)[1]) < 0.9 * options_.height / 2.0;
+    }
+    scene_.position = visible ? p : at;
+    ++targets_shown_;
+    return;
+  }
   const int camera = options_.config.uses_camera(1) || !options_.config.uses_camera(0) ? 1 : 0;
   const bool vertical = options_.config.axes[1] || options_.config.axes[3];
   const CameraFrame c = camera_frame(options_, angle_, camera);
@@ -246,12 +278,18 @@ void HydraPlant::bring_into_view() {
     place_static_target();
     if (options_.target == HydraTarget::apparatus_static) current_ = static_cast<int>(rng_.below(3));
   } else {
-    // Hold the weight where the camera looks, and let it go (7.5.1: the target is moved back into view).
-    const int camera = options_.config.uses_camera(1) || !options_.config.uses_camera(0) ? 1 : 0;
-    const double gaze = angle_[0] + angle_[camera == 0 ? 2 : 3];
-    const double y0 = camera == 0 ? options_.baseline / 2 : -options_.baseline / 2;
-    // However far that is from the rest point: the target must come back into view.
-    phi_ = std::asin(std::clamp((kDistance * std::tan(gaze) + y0 - rest_lateral()) / kString, -0.5, 0.5));
+    // Hold the weight where the camera looks (both cameras: where they both look), and let it go
+    // (7.5.1: the target is moved back into view), however far that is from the rest point.
+    double lateral = 0.0;
+    if (options_.config.uses_camera(0) && options_.config.uses_camera(1)) {
+      const Vec at = fixation_point();
+      lateral = at[1] * kDistance / std::max(0.1, at[0]);
+    } else {
+      const int camera = options_.config.uses_camera(0) ? 0 : 1;
+      const double gaze = angle_[0] + angle_[camera == 0 ? 2 : 3];
+      lateral = kDistance * std::tan(gaze) + (camera == 0 ? options_.baseline / 2 : -options_.baseline / 2);
+    }
+    phi_ = std::asin(std::clamp((lateral - rest_lateral()) / kString, -0.5, 0.5));
     phi_dot_ = 0.0;
     if (options_.target == HydraTarget::apparatus) current_ = -1;
     move_target(0.0);

@@ -148,6 +148,7 @@ class HydraPlant final : public Task {
   double rest_lateral() const noexcept;
   void move_target(double dt);
   void place_static_target();
+  std::array<double, 3> fixation_point() const noexcept;
   void track() noexcept;
   void compose();
 
