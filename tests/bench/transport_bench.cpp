@@ -38,10 +38,11 @@ std::uint64_t session_experiences(const server::Server& s) {
   return n;
 }
 
-ClientOptions client_options(std::uint16_t port, std::uint32_t session) {
+ClientOptions client_options(std::uint16_t port, std::uint32_t session, int state_size = kState,
+                             int action_size = kAction) {
   ClientOptions o;
-  o.state_size = kState;
-  o.action_size = kAction;
+  o.state_size = state_size;
+  o.action_size = action_size;
   o.parameters.replay_capacity = 100000;
   o.servers = {"udp://127.0.0.1:" + std::to_string(port)};
   o.session = session;
@@ -233,11 +234,12 @@ nlohmann::json act_while_publishing(int acts, double hz) {
 
 // A 15 Hz loop (HyDrA's rate) acting and learning for `seconds` against a
 // server that thinks flat out on its experiences and those of a second,
-// busy client.
-nlohmann::json loop(double seconds, double hz) {
+// busy client. The robot's experiences have `state` and `action`
+// components (the boat's, or HyDrA's 4 joints and 4 image axes, Fig 7.6).
+nlohmann::json loop(double seconds, double hz, int state, int action) {
   server::Server server(server_options());
   server.start();
-  Client robot(client_options(server.udp_port(), 4));
+  Client robot(client_options(server.udp_port(), 4, state, action));
   Client load(client_options(server.udp_port(), 5));
   robot.wait_for_server(std::chrono::seconds(5));
   std::atomic<bool> running{true};
@@ -254,10 +256,11 @@ nlohmann::json loop(double seconds, double hz) {
     }
   });
   Rng rng(4);
-  std::vector<double> s(kState), a(kAction), n(kState);
+  const auto st = static_cast<std::size_t>(state), ac = static_cast<std::size_t>(action);
+  std::vector<double> s(st), a(ac), n(st);
   for (auto& v : s) v = rng.uniform(-1, 1);
   const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / hz));
-  std::vector<double> lateness_ms, act_us;
+  std::vector<double> lateness_ms, step_us, act_ns;
   std::uint64_t overruns = 0, errors = 0;
   const auto start = Clock::now();
   auto due = start;
@@ -267,11 +270,13 @@ nlohmann::json loop(double seconds, double hz) {
     const auto woke = Clock::now();
     lateness_ms.push_back(std::chrono::duration<double, std::milli>(woke - due).count());
     if (robot.act(s, a) != Status::ok) ++errors;
+    const auto acted = Clock::now();
+    act_ns.push_back(std::chrono::duration<double, std::nano>(acted - woke).count());
     for (auto& v : n) v = rng.uniform(-1, 1);
     robot.learn({s, a, n, -0.2});
     s = n;
     const auto done = Clock::now();
-    act_us.push_back(std::chrono::duration<double, std::micro>(done - woke).count());
+    step_us.push_back(std::chrono::duration<double, std::micro>(done - woke).count());
     if (done - due > period) ++overruns;
   }
   running = false;
@@ -280,9 +285,11 @@ nlohmann::json loop(double seconds, double hz) {
   const auto status = nlohmann::json::parse(server.status());
   server.stop();
   return {{"hz", hz}, {"seconds", seconds}, {"periods", lateness_ms.size()},
+          {"state_size", state}, {"action_size", action},
           {"lateness_ms", {{"p50", percentile(lateness_ms, 0.5)}, {"p99", percentile(lateness_ms, 0.99)},
                            {"max", percentile(lateness_ms, 1.0)}}},
-          {"step_us", {{"p50", percentile(act_us, 0.5)}, {"p99", percentile(act_us, 0.99)}}},
+          {"step_us", {{"p50", percentile(step_us, 0.5)}, {"p99", percentile(step_us, 0.99)}}},
+          {"act_ns", {{"p50", percentile(act_ns, 0.5)}, {"p99", percentile(act_ns, 0.99)}}},
           {"overruns", overruns}, {"act_errors", errors},
           {"snapshots_applied", r.snapshots_applied}, {"server_thinks", status["sessions"][0]["thinks"]}};
 }
@@ -298,7 +305,10 @@ nlohmann::json transport_figures(const TransportBenchOptions& o) {
   out["ingest"] = {{"received_per_second_median", median(received)}, {"runs", ingests}};
   out["propagation"] = propagation(o.propagation_samples);
   out["act_with_snapshots"] = act_while_publishing(o.acts, 100.0);
-  if (o.loop_seconds > 0) out["loop"] = loop(o.loop_seconds, 15.0);
+  if (o.loop_seconds > 0) {
+    out["loop"] = loop(o.loop_seconds, 15.0, kState, kAction);
+    out["loop_hydra4x4"] = loop(o.loop_seconds, 15.0, 16, 4);  // the 4-joint, 4-axis head (Fig 7.8b)
+  }
   return out;
 }
 
