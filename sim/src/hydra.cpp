@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "motion.hpp"
+
 namespace wirefit::sim {
 namespace {
 
@@ -20,9 +22,6 @@ Vec add(const Vec& a, const Vec& b, double s = 1.0) { return {a[0] + s * b[0], a
 Vec scale(const Vec& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
 double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
-double approach(double value, double target, double step) noexcept {
-  return value + std::clamp(target - value, -step, step);
-}
 
 struct CameraFrame {
   Vec centre, forward, left, up;

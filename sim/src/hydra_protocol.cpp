@@ -26,16 +26,11 @@ Primary primary_axis(const HydraConfig& c) {
 int pursuit_lag(const std::vector<double>& bearing, const std::vector<double>& gaze, int max_lag) {
   const std::size_t n = std::min(bearing.size(), gaze.size());
   if (n < static_cast<std::size_t>(2 * max_lag + 2)) return -1;
-  auto mean = [](const std::vector<double>& v, std::size_t from, std::size_t to) {
-    double s = 0.0;
-    for (std::size_t i = from; i < to; ++i) s += v[i];
-    return s / static_cast<double>(to - from);
-  };
   int best = 0;
   double best_corr = -std::numeric_limits<double>::infinity();
   for (int lag = 0; lag <= max_lag; ++lag) {
     const auto l = static_cast<std::size_t>(lag);
-    const double mb = mean(bearing, 0, n - l), mg = mean(gaze, l, n);
+    const double mb = mean_of(bearing, 0, n - l), mg = mean_of(gaze, l, n);
     double sbg = 0.0, sbb = 0.0, sgg = 0.0;
     for (std::size_t t = l; t < n; ++t) {
       const double b = bearing[t - l] - mb, g = gaze[t] - mg;
@@ -49,14 +44,19 @@ int pursuit_lag(const std::vector<double>& bearing, const std::vector<double>& g
   return best;
 }
 
-double median_of(std::vector<double> v) {
-  if (v.empty()) return -1.0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
+/// The median, or -1 when there is nothing (no target settled, say).
+double median_or_none(const std::vector<double>& v) { return v.empty() ? -1.0 : median(v); }
 
 }  // namespace
+
+int HydraProtocol::block_actions() const noexcept {
+  return static_cast<int>(std::lround(10.0 / plant.control_period()));
+}
+
+int HydraProtocol::units() const noexcept {
+  const int block = block_actions();
+  return static_cast<int>((train_actions + block - 1) / block) + 2;
+}
 
 std::string HydraProtocol::validate() const {
   if (auto e = plant.validate(); !e.empty()) return e;
@@ -77,9 +77,9 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
   const double period = plant.control_period();
   const Primary primary = primary_axis(options.config);
   const int verge = primary.camera == 0 ? 2 : 3;
-  const int block = static_cast<int>(std::lround(10.0 / period));  // 10 s blocks of training
+  const int block = protocol.block_actions();
   const long evaluation_steps = std::lround(protocol.evaluate_seconds / period);
-  const int units = static_cast<int>((protocol.train_actions + block - 1) / block) + 2;
+  const int units = protocol.units();
   RunResult run;
   // The true image error of the scored axis, in pixels; nan when the target is not in view.
   auto error = [&]() {
@@ -113,16 +113,22 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
                                 plant.state_valid() ? 1.0 : 0.0};
     trace(r);
   };
+  // One control step of phase `phase` (0 training, 1 static, 2 swing): traced, the target put back in
+  // view when it has been out of it too long; returns the scored axis's error (nan out of view).
+  auto advance = [&](int phase) {
+    loop.step();
+    ++step_count;
+    const double e = error();
+    row(phase, e);
+    recover(e);
+    return e;
+  };
   // Training.
   double squares = 0.0;
   long counted = 0;
   for (long s = 0; s < protocol.train_actions; ++s) {
-    loop.step();
-    ++step_count;
-    const double e = error();
+    const double e = advance(0);
     if (!std::isnan(e)) squares += e * e, ++counted;
-    row(0, e);
-    recover(e);
     if ((s + 1) % block == 0 || s + 1 == protocol.train_actions) {
       run.series.push_back(counted > 0 ? std::sqrt(squares / static_cast<double>(counted)) : -1.0);
       squares = 0.0;
@@ -144,11 +150,7 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
   bool settled = false, was_covered = false;
   const int hold = static_cast<int>(std::lround(0.5 / period));
   for (long s = 0; s < evaluation_steps; ++s) {
-    loop.step();
-    ++step_count;
-    const double e = error();
-    row(1, e);
-    recover(e);
+    const double e = advance(1);
     if (plant.targets_shown() != shown) {  // a new target was revealed
       shown = plant.targets_shown();
       since_reveal = 0;
@@ -187,11 +189,7 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
   long swing_counted = 0, apart = 0;
   std::vector<double> bearing, gaze;
   for (long s = 0; s < evaluation_steps; ++s) {
-    loop.step();
-    ++step_count;
-    const double e = error();
-    row(2, e);
-    recover(e);
+    const double e = advance(2);
     const auto& a = plant.joints();
     bearing.push_back(plant.target_bearing(primary.camera));
     gaze.push_back(a[0] + a[static_cast<std::size_t>(verge)]);
@@ -211,8 +209,8 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
                  {"static_in_view_fraction", static_cast<double>(static_counted) / static_cast<double>(evaluation_steps)},
                  {"static_targets", targets},
                  {"static_settled_fraction", targets > 0 ? static_cast<double>(settle_times.size()) / targets : 0.0},
-                 {"static_settle_s", median_of(settle_times)},
-                 {"static_steady_px", median_of(steady)},
+                 {"static_settle_s", median_or_none(settle_times)},
+                 {"static_steady_px", median_or_none(steady)},
                  {"swing_rms_px", swing_rms},
                  {"swing_in_view_fraction", static_cast<double>(swing_counted) / static_cast<double>(evaluation_steps)},
                  {"swing_lag_s", lag >= 0 ? lag * period : -1.0},

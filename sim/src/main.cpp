@@ -18,6 +18,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <numbers>
 #include <nlohmann/json.hpp>
 #include <thread>
 #include <vector>
@@ -229,7 +230,8 @@ int main(int argc, char** argv) {
   np.map.clear();  // the task's own map unless --map
   nomad->add_option("--map", np.map, "nomad: a built-in map (office, corridor, room) or a map file (docs/NOMAD.md); "
                                      "default office, room for nomad-servo");
-  double camera_tilt = np.camera.tilt * 180.0 / 3.14159265358979323846, camera_yaw = 0.0;
+  constexpr double kRadiansPerDegree = std::numbers::pi / 180.0;
+  double camera_tilt = np.camera.tilt / kRadiansPerDegree, camera_yaw = 0.0;
   nomad->add_option("--camera-height", np.camera.height, "nomad: camera height, m")->capture_default_str();
   nomad->add_option("--camera-tilt", camera_tilt, "nomad: camera tilt below horizontal, degrees")->capture_default_str();
   nomad->add_option("--camera-yaw", camera_yaw, "nomad: camera yaw from the translation axis, degrees (left positive)")
@@ -334,13 +336,12 @@ int main(int argc, char** argv) {
   }
   o.hydra.plant.actuation_frames = np.actuation_frames;
   o.hydra.plant.max_velocity = {hydra_speed / 2, hydra_speed, hydra_speed, hydra_speed};
-  np.camera.tilt = camera_tilt * 3.14159265358979323846 / 180.0;
   if (misaligned) {
     np.camera = CameraMount::misaligned();
-    np.camera.tilt = camera_tilt * 3.14159265358979323846 / 180.0;
   } else {
-    np.camera.yaw = camera_yaw * 3.14159265358979323846 / 180.0;
+    np.camera.yaw = camera_yaw * kRadiansPerDegree;
   }
+  np.camera.tilt = camera_tilt * kRadiansPerDegree;
   o.nomad.share = !no_sharing;
   np.veto_action = veto_actions.at(veto_action);
 

@@ -6,6 +6,8 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "motion.hpp"
+
 namespace wirefit::sim {
 namespace {
 
@@ -13,12 +15,16 @@ constexpr double kPi = std::numbers::pi;
 
 double clamp1(double x) noexcept { return std::clamp(x, -1.0, 1.0); }
 
-/// Move `value` toward `target` by at most `step`.
-double approach(double value, double target, double step) noexcept {
-  return value + std::clamp(target - value, -step, step);
-}
 
 double wrap(double a) noexcept { return std::remainder(a, 2.0 * kPi); }
+
+/// Midpoint integration of a pose moving at `v` along its heading while turning at `w`, for `dt`.
+void advance(Pose& p, double v, double w, double dt) noexcept {
+  const double mid = p.heading + 0.5 * w * dt;
+  p.x += v * std::cos(mid) * dt;
+  p.y += v * std::sin(mid) * dt;
+  p.heading += w * dt;
+}
 
 }  // namespace
 
@@ -412,17 +418,12 @@ void NomadPlant::step(std::span<const double> action, std::span<StepResult> resu
     // The motors follow the command within their accelerations.
     v_ = approach(v_, command_[0] * options_.max_translation, options_.motor_acceleration * dt);
     w_ = approach(w_, command_[1] * options_.max_rotation, options_.motor_angular_acceleration * dt);
-    const double mid = pose_.heading + 0.5 * w_ * dt;
-    pose_.x += v_ * std::cos(mid) * dt;
-    pose_.y += v_ * std::sin(mid) * dt;
-    pose_.heading = wrap(pose_.heading + w_ * dt);
+    advance(pose_, v_, w_, dt);
+    pose_.heading = wrap(pose_.heading);
     travelled_ += std::abs(v_) * dt;
     // Odometry integrates the wheels' counts, with scale errors: it drifts.
-    const double ov = v_ * (1.0 + options_.odometry_scale), ow = w_ * (1.0 + options_.odometry_turn);
-    const double omid = odometry_.heading + 0.5 * ow * dt;
-    odometry_.x += ov * std::cos(omid) * dt;
-    odometry_.y += ov * std::sin(omid) * dt;
-    odometry_.heading = wrap(odometry_.heading + ow * dt);
+    advance(odometry_, v_ * (1.0 + options_.odometry_scale), w_ * (1.0 + options_.odometry_turn), dt);
+    odometry_.heading = wrap(odometry_.heading);
     if (world_.clearance(pose_.x, pose_.y) < options_.radius) {
       collided_ = true;  // §5.4: a contact ends the trial
       break;
@@ -479,19 +480,17 @@ bool NomadPlant::veto(std::span<const double> proposed, std::span<double> actual
   const double dt = options_.frame_period;
   double v = std::abs(measured_t_) < 10.0 ? measured_t_ * options_.max_translation : 0.0;
   double w = std::abs(measured_r_) < 10.0 ? measured_r_ * options_.max_rotation : 0.0;
-  double x = 0.0, y = 0.0, heading = 0.0;
+  Pose ahead;  // in the robot's frame
   const double reach = options_.radius + options_.veto_margin;
   for (int f = 0; f < 300; ++f) {
     const bool commanded = f < options_.frames_per_action;
     v = approach(v, commanded ? T * options_.max_translation : 0.0, options_.motor_acceleration * dt);
     w = approach(w, commanded ? R * options_.max_rotation : 0.0, options_.motor_angular_acceleration * dt);
-    x += v * std::cos(heading + 0.5 * w * dt) * dt;
-    y += v * std::sin(heading + 0.5 * w * dt) * dt;
-    heading += w * dt;
+    advance(ahead, v, w, dt);
     for (std::size_t k = 0; k < count; ++k) {
       // Only points the motion approaches: a point the robot already touches but leaves is no reason to stop.
-      if (std::hypot(seen[k][0] - x, seen[k][1] - y) < reach &&
-          std::hypot(seen[k][0] - x, seen[k][1] - y) < std::hypot(seen[k][0], seen[k][1]) - 1e-9) {
+      const double d = std::hypot(seen[k][0] - ahead.x, seen[k][1] - ahead.y);
+      if (d < reach && d < std::hypot(seen[k][0], seen[k][1]) - 1e-9) {
         actual[0] = 0.0;
         actual[1] = 0.0;
         if (options_.veto_action == NomadOptions::VetoAction::turn_away) {

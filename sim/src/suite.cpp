@@ -162,6 +162,11 @@ class TrackSpec final : public TaskSpec {
 class NomadSpec : public TaskSpec {
  public:
   int action_size() const noexcept override { return 2; }
+  /// Blocks of actions of a trial (wandering, foraging); servoing counts acquisitions instead.
+  int units(const SimOptions& o) const noexcept override {
+    return static_cast<int>((o.nomad.actions + o.nomad.block - 1) / o.nomad.block);
+  }
+  std::string unit_name() const override { return "blocks"; }
   LearnerSetup learner_setup(const SimOptions& o, int learner) const override {
     LearnerSetup s;
     s.filter.max_change = o.nomad_max_change;
@@ -226,10 +231,6 @@ class NomadWanderSpec final : public NomadSpec {
     return "step,x,y,heading,odometry_x,odometry_y,odometry_heading,T,R,t,r,vetoed,collided,proposed_T,proposed_R";
   }
   bool lower_is_better() const noexcept override { return true; }
-  int units(const SimOptions& o) const noexcept override {
-    return static_cast<int>((o.nomad.actions + o.nomad.block - 1) / o.nomad.block);
-  }
-  std::string unit_name() const override { return "blocks"; }
   std::unique_ptr<Controller> baseline(const SimOptions& o, int) const override {
     return nomad_baseline(o, NomadPlant::kWander);
   }
@@ -299,10 +300,6 @@ class NomadForageSpec final : public NomadSpec {
     return "step,x,y,heading,odometry_x,odometry_y,driver,target_u,target_v,vetoed,collided";
   }
   bool lower_is_better() const noexcept override { return false; }
-  int units(const SimOptions& o) const noexcept override {
-    return static_cast<int>((o.nomad.actions + o.nomad.block - 1) / o.nomad.block);
-  }
-  std::string unit_name() const override { return "blocks"; }
   std::unique_ptr<Controller> baseline(const SimOptions& o, int learner) const override {
     return nomad_baseline(o, behaviour(learner));
   }
@@ -335,10 +332,7 @@ class HydraSpec final : public TaskSpec {
            "pan_command,tilt_command,left_command,right_command,tracked";
   }
   bool lower_is_better() const noexcept override { return true; }
-  int units(const SimOptions& o) const noexcept override {
-    const long block = std::lround(10.0 / HydraPlant(o.hydra.plant).control_period());
-    return static_cast<int>((o.hydra.train_actions + block - 1) / block) + 2;
-  }
+  int units(const SimOptions& o) const noexcept override { return o.hydra.units(); }
   std::string unit_name() const override { return "blocks"; }
   std::unique_ptr<Controller> baseline(const SimOptions& o, int) const override {
     return std::make_unique<HydraBaseline>(o.hydra.plant.config, 1.0, 0.6, o.hydra.plant.max_velocity[3]);

@@ -84,6 +84,8 @@ struct HydraOptions {
   double frame_period = 1.0 / 30.0;
   int frames_per_action = 2;                      ///< 15 Hz actions
   int actuation_frames = 1;                       ///< command latency, frames
+  /// Seconds between actions.
+  double control_period() const noexcept { return frame_period * frames_per_action; }
   // Reward weights (Fig 7.6: absolute values).
   double smooth_weight = 0.2;                     ///< -|joint velocity - command|, per joint
   double velocity_weight = 0.1;                   ///< -|pixel velocity|, per axis
@@ -107,7 +109,7 @@ class HydraPlant final : public Task {
   std::string_view name() const noexcept override { return "hydra"; }
   int state_size() const noexcept override { return options_.config.state_size(); }
   int action_size() const noexcept override { return options_.config.action_size(); }
-  double control_period() const noexcept override { return options_.frame_period * options_.frames_per_action; }
+  double control_period() const noexcept override { return options_.control_period(); }
   void reset(std::uint64_t seed) override;
   std::span<const double> state() const noexcept override { return state_; }
   /// Invalid while the target is not tracked in every camera with an included axis (§5.1).
@@ -200,6 +202,10 @@ struct HydraProtocol {
   double recover_seconds = 1.0;    ///< out of view this long, the target is moved back into view
   bool realtime = false;
   Delays delays;                   ///< the camera's delay in actions; encoders read faster (Delays::faster)
+  /// Actions in a reported block of training (10 s).
+  int block_actions() const noexcept;
+  /// Progress units of a run: the training blocks, then the two evaluations.
+  int units() const noexcept;
   std::string validate() const;
 };
 
