@@ -12,6 +12,9 @@
     tools/plot.py hydra-time    DIR OUT.png [--run N --phase P --seconds S]
                                                        target and joint position, target velocity and joint
                                                        action over time (Figs 7.12, 7.14, 7.17)
+    tools/plot.py hydra-joints  DIR OUT.png [--run N --phase P --seconds S]
+                                                       all four joints, both cameras' image positions and the
+                                                       joint actions over time (the 4-joint servoing, Fig 7.23)
     tools/plot.py hydra-accel   STATIC_DIR SWING_DIR OUT.png [--vary joint|target]
                                                        joint acceleration from snapshots beside the pendulum and
                                                        static models (Figs 7.19, 7.22)
@@ -294,7 +297,7 @@ def hydra_time(args):
     half_fov = 10.0  # degrees: 160 px
     # Target position as the angle the joint should have (bearing), joint position, both in degrees;
     # the image error converted to degrees; the joint action (command) in degrees/s.
-    speed = 0.5 * deg
+    speed = summary.get("hydra", {}).get("joint_speed", 0.75) * deg
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     top.plot(t, [float(r["target_bearing"]) * deg for r in rows], label="target bearing (best joint position)")
     top.plot(t, [float(r["right_verge"]) * deg for r in rows], label="joint position")
@@ -308,6 +311,35 @@ def hydra_time(args):
     bottom.set_ylabel("degrees/s")
     bottom.set_xlabel("time (s)")
     bottom.legend(fontsize=8)
+    top.set_title((args.title or summary["task"]) + f" (run {args.run}, the median score)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+
+
+def hydra_joints(args):
+    """All four joints and both cameras' image errors over time (the 4-joint servoing of Fig 7.23)."""
+    summary = json.load(open(os.path.join(args.dir, "summary.json")))
+    if args.run < 0:
+        args.run = median_run(summary)
+    rows = [r for r in read_trace(args.dir, args.run) if int(float(r["phase"])) == args.phase]
+    rows = rows[: int(args.seconds / (2.0 / 30.0))]
+    t = [float(r["time"]) - float(rows[0]["time"]) for r in rows]
+    deg = 180.0 / 3.141592653589793
+    value = lambda r, k: float(r[k]) if r[k] != "nan" else float("nan")
+    fig, (top, middle, bottom) = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for k in ["pan", "tilt", "left_verge", "right_verge"]:
+        top.plot(t, [value(r, k) * deg for r in rows], label=k.replace("_", " "))
+    top.set_ylabel("joint angle (degrees)")
+    top.legend(fontsize=8, ncol=4)
+    for k in ["left_x_px", "left_y_px", "right_x_px", "right_y_px"]:
+        middle.plot(t, [value(r, k) for r in rows], label=k.replace("_px", "").replace("_", " "))
+    middle.set_ylabel("target in the image (pixels)")
+    middle.legend(fontsize=8, ncol=4)
+    for k in ["pan_command", "tilt_command", "left_command", "right_command"]:
+        bottom.plot(t, [value(r, k) for r in rows], label=k.replace("_", " "))
+    bottom.set_ylabel("joint action (command)")
+    bottom.set_xlabel("time (s)")
+    bottom.legend(fontsize=8, ncol=4)
     top.set_title((args.title or summary["task"]) + f" (run {args.run}, the median score)", fontsize=10)
     fig.tight_layout()
     fig.savefig(args.out, dpi=110)
@@ -370,14 +402,15 @@ def main():
     p.add_argument("--inspect", default="build/release/tools/wirefit-inspect")
     p.add_argument("--title")
     p.set_defaults(func=surface)
-    p = sub.add_parser("hydra-time")
-    p.add_argument("dir")
-    p.add_argument("out")
-    p.add_argument("--run", type=int, default=-1, help="run index; -1 (default): the run with the median score")
-    p.add_argument("--phase", type=int, default=2)
-    p.add_argument("--seconds", type=float, default=10.0)
-    p.add_argument("--title")
-    p.set_defaults(func=hydra_time)
+    for name, func in [("hydra-time", hydra_time), ("hydra-joints", hydra_joints)]:
+        p = sub.add_parser(name)
+        p.add_argument("dir")
+        p.add_argument("out")
+        p.add_argument("--run", type=int, default=-1, help="run index; -1 (default): the run with the median score")
+        p.add_argument("--phase", type=int, default=2)
+        p.add_argument("--seconds", type=float, default=10.0)
+        p.add_argument("--title")
+        p.set_defaults(func=func)
     p = sub.add_parser("hydra-accel")
     p.add_argument("static_dir")
     p.add_argument("swing_dir")

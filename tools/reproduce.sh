@@ -216,11 +216,26 @@ if [ "$only" = all ] || [ "$only" = hydra ]; then
 # on swinging targets for 3,000 actions, then evaluated with learning off on both (Table 7.1).
 run hydra-static         hydra --runs 10 --target static --smoothing 0.05 --trace
 run hydra-swing          hydra --runs 10 --target swing --smoothing 0.05 --trace
+# Three more seed sets of each: single runs are chaotic (a last-bit difference in one placement changes a
+# run's whole course), so Table 7.1 is read over the 40 runs of each.
+for seed in 101 201 301; do
+  run hydra-static-s$seed   hydra --runs 10 --target static --smoothing 0.05 --seed $seed
+  run hydra-swing-s$seed    hydra --runs 10 --target swing --smoothing 0.05 --seed $seed
+done
 run hydra-static-c0.01   hydra --runs 10 --target static
 run hydra-swing-c0.01    hydra --runs 10 --target swing
 # Slower joints (0.5 rad/s at a command of 1): finer commands, but slower than the swinging target.
 run hydra-static-slow    hydra --runs 10 --target static --smoothing 0.05 --joint-speed 0.5
 run hydra-swing-slow     hydra --runs 10 --target swing --smoothing 0.05 --joint-speed 0.5
+# 4 joints and 4 image axes (7.6): one controller for pan, tilt and both verges, both cameras, the
+# weight on elastic; 20 minutes of interaction ("at least 20 minutes", 7.6), 40 and 80.
+run hydra4-elastic-20min      hydra --hydra-config all/all --runs 10 --target elastic --train-actions 18000
+run hydra4-elastic-40min      hydra --hydra-config all/all --runs 10 --target elastic --train-actions 36000
+run hydra4-elastic-80min      hydra --hydra-config all/all --runs 10 --target elastic --train-actions 72000 --trace
+run hydra4-elastic-80min-s101 hydra --hydra-config all/all --runs 10 --target elastic --train-actions 72000 --seed 101
+run hydra4-static-40min       hydra --hydra-config all/all --runs 10 --target static --train-actions 36000
+# Without the bound on the moved wires (7.6.2: divergence "a persistent problem" with four joints).
+run hydra4-unbounded-40min    hydra --hydra-config all/all --runs 10 --target elastic --train-actions 36000 --wire-bound 0
 # One set through a think server: the same figures as in process.
 start_server
 run hydra-static-server  hydra --runs 10 --target static --smoothing 0.05 --agent "udp://127.0.0.1:$port" --session 3000
@@ -232,6 +247,10 @@ stop_server
   --title "hydra: static-trained controller following a swinging target (Fig 7.14)"
 "$py" tools/plot.py hydra-time "$out/hydra-swing" "$figures/hydra_swing_on_swing.png" --phase 2 --seconds 10 \
   --title "hydra: swing-trained controller following a swinging target (Fig 7.17)"
+"$py" tools/plot.py hydra-joints "$out/hydra4-elastic-80min" "$figures/hydra4_static.png" --phase 1 --seconds 8 \
+  --title "hydra, 4 joints: fixating static targets after 80 minutes on the elastic target"
+"$py" tools/plot.py hydra-joints "$out/hydra4-elastic-80min" "$figures/hydra4_swing.png" --phase 2 --seconds 8 \
+  --title "hydra, 4 joints: pursuing the swinging target after 80 minutes on the elastic target"
 "$py" tools/plot.py hydra-accel "$out/hydra-static" "$out/hydra-swing" "$figures/hydra_accel_joint.png" --inspect "$inspect" --vary joint
 "$py" tools/plot.py hydra-accel "$out/hydra-static" "$out/hydra-swing" "$figures/hydra_accel_target.png" --inspect "$inspect" --vary target
 
@@ -247,19 +266,50 @@ for name in ["hydra-static", "hydra-swing", "hydra-static-c0.01", "hydra-swing-c
         runs = [r["metrics"] if who == "learner" else r[who]["metrics"] for r in d["run_details"]]
         print(f"{name:20s} {who:8s} " + "  ".join(f"{k} {st.median(r[k] for r in runs):.2f}" for k in keys))
     print(f"{name:20s} divergence resets per run: {[r['learner']['divergence_resets'] for r in d['run_details']]}")
+# Table 7.1 over the 40 runs of each training regime (seed sets 1, 101, 201, 301).
+for regime in ["static", "swing"]:
+    names = [f"hydra-{regime}"] + [f"hydra-{regime}-s{s}" for s in (101, 201, 301)]
+    docs = [json.load(open(f"{out}/{n}.json")) for n in names]
+    runs = [r["metrics"] for d in docs for r in d["run_details"]]
+    pd = [r["baseline"]["metrics"] for d in docs for r in d["run_details"]]
+    per_set = [st.median(r["metrics"]["swing_lag_s"] for r in d["run_details"]) for d in docs]
+    print(f"hydra {regime}-trained, {len(runs)} runs: " + "  ".join(f"{k} {st.median(r[k] for r in runs):.3f}" for k in keys) +
+          f"; swing lag per seed set {[round(x, 3) for x in per_set]}; PD: static {st.median(r['static_rms_px'] for r in pd):.1f},"
+          f" swing {st.median(r['swing_rms_px'] for r in pd):.1f}, lag {st.median(r['swing_lag_s'] for r in pd):.3f}")
 # Fig 7.19 from the snapshots: RMS distance (rad/s^2) of each controller's joint acceleration to each model.
-for name in ["hydra-static", "hydra-swing"]:
-    d = json.load(open(f"{out}/{name}.json"))
+for regime in ["static", "swing"]:
     to_pendulum, to_static = [], []
-    for i in range(d["runs"]):
-        doc = json.loads(subprocess.run([inspect, "accel", f"{out}/{name}/run_{i}.wfs", "--vary", "joint", "--json"],
-                                        capture_output=True, text=True, check=True).stdout)
-        pts = doc["points"]
-        to_pendulum.append((sum((p["acceleration"] - p["pendulum_model"]) ** 2 for p in pts) / len(pts)) ** 0.5)
-        to_static.append((sum(p["acceleration"] ** 2 for p in pts) / len(pts)) ** 0.5)
+    for name in [f"hydra-{regime}"] + [f"hydra-{regime}-s{s}" for s in (101, 201, 301)]:
+        d = json.load(open(f"{out}/{name}.json"))
+        for i in range(d["runs"]):
+            doc = json.loads(subprocess.run([inspect, "accel", f"{out}/{name}/run_{i}.wfs", "--vary", "joint", "--json"],
+                                            capture_output=True, text=True, check=True).stdout)
+            pts = doc["points"]
+            to_pendulum.append((sum((p["acceleration"] - p["pendulum_model"]) ** 2 for p in pts) / len(pts)) ** 0.5)
+            to_static.append((sum(p["acceleration"] ** 2 for p in pts) / len(pts)) ** 0.5)
     nearer = sum(p < s for p, s in zip(to_pendulum, to_static))
-    print(f"{name:20s} Fig 7.19: RMS distance to the pendulum model median {st.median(to_pendulum):.2f},"
+    print(f"hydra {regime}-trained Fig 7.19: RMS distance to the pendulum model median {st.median(to_pendulum):.2f},"
           f" to the static model {st.median(to_static):.2f} rad/s^2; nearer the pendulum model in {nearer}/{len(to_static)} runs")
+# 4 joints, 4 axes: the runs that fixate and pursue with all four joints (fixates_and_pursues), divergence
+# resets per run, and the cameras pointing apart during the swing evaluation after learning.
+for name in ["hydra4-elastic-20min", "hydra4-elastic-40min", "hydra4-elastic-80min", "hydra4-elastic-80min-s101",
+             "hydra4-static-40min", "hydra4-unbounded-40min"]:
+    d = json.load(open(f"{out}/{name}.json"))
+    runs = [r["metrics"] for r in d["run_details"]]
+    pd = [r["baseline"]["metrics"] for r in d["run_details"]]
+    apart = [r["cameras_apart_fraction"] for r in runs]
+    print(f"{name:26s} fixate and pursue {sum(r['fixates_and_pursues'] for r in runs):.0f}/{len(runs)};"
+          f" static {st.median(r['static_rms_px'] for r in runs):.1f} px (PD {st.median(r['static_rms_px'] for r in pd):.1f}),"
+          f" steady {st.median(r['static_steady_px'] for r in runs):.1f} (PD {st.median(r['static_steady_px'] for r in pd):.1f}),"
+          f" swing {st.median(r['swing_rms_px'] for r in runs):.1f} px (PD {st.median(r['swing_rms_px'] for r in pd):.1f}),"
+          f" in view {st.median(r['swing_in_view_fraction'] for r in runs):.2f},"
+          f" lag {st.median(r['swing_lag_s'] for r in runs):.2f} s;"
+          f" resets per run {[r['learner']['divergence_resets'] for r in d['run_details']]};"
+          f" cameras apart in {sum(a > 0 for a in apart)}/{len(runs)} runs (median {st.median(apart):.3f} of the swing);"
+          f" head recentred {st.median(r['head_recentred'] for r in runs):.0f}, target moved into view"
+          f" {st.median(r['targets_moved_into_view'] for r in runs):.0f} (medians);"
+          f" learned {st.median(r['learner']['learned'] for r in d['run_details']):.0f} of {d['hydra']['train_actions']}"
+          f" ({d['seconds']:.0f} s)")
 local = json.load(open(f"{out}/hydra-static.json"))["scores"]
 server = json.load(open(f"{out}/hydra-static-server.json"))["scores"]
 print("hydra through the server: scores", "identical to" if local == server else "DIFFERENT from", "in process")

@@ -205,21 +205,68 @@ std::array<double, 3> HydraPlant::fixation_point() const noexcept {
   return add(mid, dir, 0.8 / std::sqrt(std::max(1e-12, dot(dir, dir))));
 }
 
+bool HydraPlant::in_view(const std::array<double, 3>& p, double fraction) const noexcept {
+  for (int k = 0; k < 2; ++k) {
+    if (!options_.config.uses_camera(k)) continue;
+    const auto img = project(options_, angle_, k, p);
+    if (!img || std::abs((*img)[0]) >= fraction * options_.width / 2.0 ||
+        std::abs((*img)[1]) >= fraction * options_.height / 2.0) {
+      return false;
+    }
+  }
+  return true;
+}
+
+std::optional<std::array<double, 3>> HydraPlant::common_view_point() const noexcept {
+  // The fixation point, else a point on the bisector of the optical axes at a reachable depth.
+  if (const Vec at = fixation_point(); in_view(at, 0.9)) return at;
+  const CameraFrame l = camera_frame(options_, angle_, 0), r = camera_frame(options_, angle_, 1);
+  const Vec mid = scale(add(l.centre, r.centre), 0.5), dir = add(l.forward, r.forward);
+  const double norm = std::sqrt(std::max(1e-12, dot(dir, dir)));
+  for (double depth : {0.5, 0.35, 0.25, 1.2, 2.0}) {
+    if (const Vec p = add(mid, dir, depth / norm); in_view(p, 0.9)) return p;
+  }
+  return std::nullopt;
+}
+
+std::array<double, 3> HydraPlant::pendulum_point(double phi) const noexcept {
+  return {kDistance, rest_lateral() + kString * std::sin(phi), kString * (1.0 - std::cos(phi))};
+}
+
+std::optional<double> HydraPlant::binocular_swing_angle() const noexcept {
+  std::optional<double> best;
+  double best_offset = 0.0;
+  for (int i = -60; i <= 60; ++i) {
+    const double phi = 0.005 * i;
+    const Vec p = pendulum_point(phi);
+    if (!in_view(p, 0.9)) continue;
+    double offset = 0.0;  // the larger horizontal offset from an image centre
+    for (int k = 0; k < 2; ++k) offset = std::max(offset, std::abs((*project(options_, angle_, k, p))[0]));
+    if (!best || offset < best_offset) best = phi, best_offset = offset;
+  }
+  return best;
+}
+
+void HydraPlant::recentre() {
+  // The experimenter returns the head to its rest pose: no point is in view of both cameras (7.6).
+  angle_ = {0.0, 0.0, -options_.rest_verge, options_.rest_verge};
+  velocity_ = command_ = applied_ = {};
+  ++recentred_;
+}
+
 void HydraPlant::place_static_target() {
   // A new target where the camera can see it (7.5.1: "positioned manually so that it was visible").
   if (options_.config.uses_camera(0) && options_.config.uses_camera(1)) {
-    // Binocular: near where both cameras look, so that both can see it.
-    const Vec at = fixation_point();
+    // Binocular: near a point both cameras see; the head is recentred when there is none.
+    std::optional<Vec> at = common_view_point();
+    if (!at) {
+      recentre();
+      at = common_view_point();
+    }
     const bool vertical = options_.config.axes[1] || options_.config.axes[3];
     const Vec offset{0.0, rng_.uniform(-0.06, 0.06), vertical ? rng_.uniform(-0.04, 0.04) : 0.0};
-    const Vec p = add(at, offset);
-    bool visible = true;
-    for (int k = 0; k < 2; ++k) {
-      const auto img = project(options_, angle_, k, p);
-      visible = visible && img && std::abs((*img)[0]) < 0.9 * options_.width / 2.0 &&
-                std::abs((*img)[1]) < 0.9 * options_.height / 2.0;
-    }
-    scene_.position = visible ? p : at;
+    const Vec p = add(*at, offset);
+    scene_.position = in_view(p, 0.9) ? p : *at;
     ++targets_shown_;
     return;
   }
@@ -233,14 +280,7 @@ void HydraPlant::place_static_target() {
     const Vec dir = add(add(c.forward, c.left, -u / f), c.up, -v / f);
     const double distance = rng_.uniform(0.5, 0.9);
     const Vec p = add(c.centre, dir, distance / std::sqrt(dot(dir, dir)));
-    bool visible = true;
-    for (int k = 0; k < 2; ++k) {
-      if (!options_.config.uses_camera(k)) continue;
-      const auto img = project(options_, angle_, k, p);
-      visible = visible && img && std::abs((*img)[0]) < 0.9 * options_.width / 2.0 &&
-                std::abs((*img)[1]) < 0.9 * options_.height / 2.0;
-    }
-    if (visible || attempt == 49) {
+    if (in_view(p, 0.9) || attempt == 49) {
       scene_.position = p;
       break;
     }
@@ -253,7 +293,7 @@ void HydraPlant::reset(std::uint64_t seed) {
   angle_ = {0.0, 0.0, -options_.rest_verge, options_.rest_verge};  // facing forward, slightly verged (7.5.1)
   velocity_ = command_ = applied_ = {};
   scene_ = HydraScene{};
-  blur_losses_ = targets_shown_ = interventions_ = 0;
+  blur_losses_ = targets_shown_ = interventions_ = recentred_ = 0;
   seen_valid_ = previous_valid_ = {false, false};
   start_target();
   track();
@@ -273,25 +313,41 @@ void HydraPlant::bring_into_view() {
   ++interventions_;
   if (options_.target == HydraTarget::static_steps || options_.target == HydraTarget::elastic ||
       options_.target == HydraTarget::apparatus_static) {
-    if (options_.target == HydraTarget::elastic) elastic_v_ = {};
     place_static_target();
+    if (options_.target == HydraTarget::elastic) {
+      // The experimenter carries the elastic's top: the weight hangs still where the cameras look.
+      elastic_rest_ = scene_.position;
+      elastic_v_ = {};
+    }
     if (options_.target == HydraTarget::apparatus_static) current_ = static_cast<int>(rng_.below(3));
   } else {
-    // Hold the weight where the camera looks (both cameras: where they both look), and let it go
-    // (7.5.1: the target is moved back into view), however far that is from the rest point.
-    double lateral = 0.0;
+    // Hold the weight where the camera looks, and let it go (7.5.1: the target is moved back into
+    // view), however far that is from the rest point.
     if (options_.config.uses_camera(0) && options_.config.uses_camera(1)) {
-      const Vec at = fixation_point();
-      lateral = at[1] * kDistance / std::max(0.1, at[0]);
+      // Both cameras: where on its arc both see it, nearest their image centres; a head that sees no
+      // point of the arc (tilted away, or pointing apart) is returned to its rest pose first.
+      std::optional<double> at = binocular_swing_angle();
+      if (!at) {
+        recentre();
+        at = binocular_swing_angle();
+      }
+      phi_ = at.value_or(0.0);
     } else {
       const int camera = options_.config.uses_camera(0) ? 0 : 1;
       const double gaze = angle_[0] + angle_[camera == 0 ? 2 : 3];
-      lateral = kDistance * std::tan(gaze) + (camera == 0 ? options_.baseline / 2 : -options_.baseline / 2);
+      const double lateral = kDistance * std::tan(gaze) + (camera == 0 ? options_.baseline / 2 : -options_.baseline / 2);
+      phi_ = std::asin(std::clamp((lateral - rest_lateral()) / kString, -0.5, 0.5));
     }
-    phi_ = std::asin(std::clamp((lateral - rest_lateral()) / kString, -0.5, 0.5));
     phi_dot_ = 0.0;
     if (options_.target == HydraTarget::apparatus) current_ = -1;
     move_target(0.0);
+    if (options_.config.uses_camera(0) && options_.config.uses_camera(1) && !in_view(scene_.position, 1.0)) {
+      // The weight hangs at head height: a head tilted or turned away from every place it can hang is
+      // returned to its rest pose, and the weight held in front of it.
+      recentre();
+      phi_ = 0.0;
+      move_target(0.0);
+    }
   }
   scene_.covered = false;
   until_change_ = rng_.uniform(2.0, 4.0);
@@ -322,6 +378,7 @@ void HydraPlant::start_target() {
   switch (options_.target) {
     case HydraTarget::static_steps: place_static_target(); break;
     case HydraTarget::elastic:
+      elastic_rest_ = {0.8, rest_lateral(), 0.0};
       scene_.position = {0.8 + rng_.uniform(-0.05, 0.05), rest_lateral() + rng_.uniform(-0.05, 0.05),
                          rng_.uniform(-0.03, 0.03)};
       break;
@@ -347,7 +404,7 @@ void HydraPlant::move_target(double dt) {
   }
   if (mode == HydraTarget::elastic) {
     // A weight on elastic: springy three-dimensional motion about its rest point, kicked now and then.
-    const Vec rest{0.8, rest_lateral(), 0.0};
+    const Vec& rest = elastic_rest_;
     const double k = std::pow(2.0 * kPi * 0.7, 2.0), c = 0.4;
     for (int i = 0; i < 3; ++i) {
       const auto a = static_cast<std::size_t>(i);
@@ -369,7 +426,7 @@ void HydraPlant::move_target(double dt) {
     const double amplitude = rng_.uniform(0.55 * options_.swing_amplitude, options_.swing_amplitude);
     phi_dot_ = (rng_.uniform() < 0.5 ? -1.0 : 1.0) * std::sqrt(2.0 * kGravity / kString * (1.0 - std::cos(amplitude)));
   }
-  const Vec weight{kDistance, rest_lateral() + kString * std::sin(phi_), kString * (1.0 - std::cos(phi_))};
+  const Vec weight = pendulum_point(phi_);
   if (mode == HydraTarget::swing) {
     scene_.position = weight;
     scene_.covered = false;
@@ -455,7 +512,10 @@ void HydraPlant::compose() {
     if (!options_.config.axes[static_cast<std::size_t>(a)]) continue;
     const auto camera = static_cast<std::size_t>(a / 2), axis = static_cast<std::size_t>(a % 2);
     const double half = axis == 0 ? options_.width / 2.0 : options_.height / 2.0;
-    if (tracked_) {
+    // Each camera tracks on its own (7.4.1): its axes follow its tracker while it has the target, and
+    // hold the last position it reported while it has not; the state is valid when every included
+    // camera has it.
+    if (seen_valid_[camera]) {
       const double error = seen_[camera][axis] / half;
       // From the target's position in two consecutive frames (7.4.1).
       const double velocity = previous_valid_[camera]
@@ -516,7 +576,9 @@ void HydraBaseline::act(std::span<const double> state, std::span<double> action)
     double u = 0.0;
     switch (j) {
       case 0: u = 0.5 * pd({0, 2}); break;  // pan: the cameras' mean x error, at half gain beside the verges
-      case 1: u = pd({1, 3}); break;        // tilt: the mean y error (image y is down, tilt up)
+      // tilt: the mean y error (image y is down, tilt up); y is normalised by the half height, x by the
+      // half width, so height/width gives tilt the verges' rad/s per radian of error.
+      case 1: u = aspect_ * pd({1, 3}); break;
       case 2: u = pd({0}); break;           // left verge: left x
       case 3: u = pd({2}); break;           // right verge: right x
     }

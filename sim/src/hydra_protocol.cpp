@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -22,12 +23,13 @@ Primary primary_axis(const HydraConfig& c) {
 }
 
 /// The lag (in steps, 0 to max_lag) at which the gaze best follows the
-/// target's bearing: the peak of their normalised cross-correlation.
-int pursuit_lag(const std::vector<double>& bearing, const std::vector<double>& gaze, int max_lag) {
+/// target's bearing: the peak of their normalised cross-correlation, refined
+/// between steps by the parabola through the peak and its neighbours; -1 when
+/// the series are too short.
+double pursuit_lag(const std::vector<double>& bearing, const std::vector<double>& gaze, int max_lag) {
   const std::size_t n = std::min(bearing.size(), gaze.size());
-  if (n < static_cast<std::size_t>(2 * max_lag + 2)) return -1;
-  int best = 0;
-  double best_corr = -std::numeric_limits<double>::infinity();
+  if (n < static_cast<std::size_t>(2 * max_lag + 2)) return -1.0;
+  std::vector<double> corr(static_cast<std::size_t>(max_lag) + 1);
   for (int lag = 0; lag <= max_lag; ++lag) {
     const auto l = static_cast<std::size_t>(lag);
     const double mb = mean_of(bearing, 0, n - l), mg = mean_of(gaze, l, n);
@@ -38,10 +40,12 @@ int pursuit_lag(const std::vector<double>& bearing, const std::vector<double>& g
       sbb += b * b;
       sgg += g * g;
     }
-    const double corr = sbg / std::sqrt(std::max(1e-300, sbb * sgg));
-    if (corr > best_corr) best_corr = corr, best = lag;
+    corr[l] = sbg / std::sqrt(std::max(1e-300, sbb * sgg));
   }
-  return best;
+  const auto best = static_cast<std::size_t>(std::max_element(corr.begin(), corr.end()) - corr.begin());
+  if (best == 0 || best == corr.size() - 1) return static_cast<double>(best);
+  const double a = corr[best - 1], b = corr[best], c = corr[best + 1], curvature = a - 2.0 * b + c;
+  return static_cast<double>(best) + (curvature < 0.0 ? 0.5 * (a - c) / curvature : 0.0);
 }
 
 /// The median, or -1 when there is nothing (no target settled, say).
@@ -93,9 +97,10 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
   };
   long step_count = 0, out_of_view = 0;
   const long recover_after = std::max(1L, std::lround(protocol.recover_seconds / period));
-  // Out of view for too long (not merely covered), the target is put back where the camera looks.
-  auto recover = [&](double e) {
-    out_of_view = std::isnan(e) && !plant.scene().covered ? out_of_view + 1 : 0;
+  // Out of view of a camera in use for too long (not merely covered), the target is put back where the
+  // cameras look.
+  auto recover = [&]() {
+    out_of_view = !plant.scene().covered && !plant.target_in_view() ? out_of_view + 1 : 0;
     if (out_of_view >= recover_after) {
       plant.bring_into_view();
       robot.restart();
@@ -107,20 +112,37 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
     const auto& a = plant.joints();
     const auto& u = plant.commands();
     const auto img = plant.image(primary.camera);
-    const std::vector<double> r{static_cast<double>(phase), static_cast<double>(step_count), static_cast<double>(step_count) * period, e,
-                                img ? (*img)[1 - primary.axis] : std::numeric_limits<double>::quiet_NaN(),
-                                plant.target_bearing(primary.camera), a[0], a[1], a[2], a[3], u[0], u[1], u[2], u[3],
-                                plant.state_valid() ? 1.0 : 0.0};
+    constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+    std::vector<double> r{static_cast<double>(phase), static_cast<double>(step_count), static_cast<double>(step_count) * period, e,
+                          img ? (*img)[1 - primary.axis] : nan,
+                          plant.target_bearing(primary.camera), a[0], a[1], a[2], a[3], u[0], u[1], u[2], u[3],
+                          plant.state_valid() ? 1.0 : 0.0};
+    for (int camera = 0; camera < 2; ++camera) {  // the target in both cameras, whether in use or not
+      const auto p = plant.image(camera);
+      const bool framed = p && std::abs((*p)[0]) <= options.width / 2.0 && std::abs((*p)[1]) <= options.height / 2.0;
+      r.push_back(framed ? (*p)[0] : nan);
+      r.push_back(framed ? (*p)[1] : nan);
+    }
     trace(r);
   };
   // One control step of phase `phase` (0 training, 1 static, 2 swing): traced, the target put back in
   // view when it has been out of it too long; returns the scored axis's error (nan out of view).
+  // Each joint's angle over both evaluations, for its standard deviation: the joints the controller uses.
+  std::array<double, 4> angle_sum{}, angle_squares{};
+  long evaluated = 0;
   auto advance = [&](int phase) {
     loop.step();
     ++step_count;
+    if (phase > 0) {
+      for (std::size_t j = 0; j < 4; ++j) {
+        angle_sum[j] += plant.joints()[j];
+        angle_squares[j] += plant.joints()[j] * plant.joints()[j];
+      }
+      ++evaluated;
+    }
     const double e = error();
     row(phase, e);
-    recover(e);
+    recover();
     return e;
   };
   // Training.
@@ -202,7 +224,17 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
   if (progress) progress(units, units);
   const double static_rms = static_counted > 0 ? std::sqrt(static_squares / static_cast<double>(static_counted)) : options.width / 2.0;
   const double swing_rms = swing_counted > 0 ? std::sqrt(swing_squares / static_cast<double>(swing_counted)) : options.width / 2.0;
-  const int lag = pursuit_lag(bearing, gaze, static_cast<int>(std::lround(1.0 / period)));
+  const double lag = pursuit_lag(bearing, gaze, static_cast<int>(std::lround(1.0 / period)));
+  int joints_used = 0;
+  for (std::size_t j = 0; j < 4; ++j) {
+    if (!options.config.joints[j] || evaluated == 0) continue;
+    const double mean = angle_sum[j] / static_cast<double>(evaluated);
+    const double sd = std::sqrt(std::max(0.0, angle_squares[j] / static_cast<double>(evaluated) - mean * mean));
+    if (sd >= protocol.joint_used_rad) ++joints_used;
+  }
+  const double swing_in_view = static_cast<double>(swing_counted) / static_cast<double>(evaluation_steps);
+  const bool competent = static_rms <= protocol.competent_static_px && swing_rms <= protocol.competent_swing_px &&
+                         swing_in_view >= protocol.competent_in_view && joints_used == options.config.joint_count();
   run.score = 0.5 * (static_rms + swing_rms);
   account(loop.counts(), run);
   run.metrics = {{"static_rms_px", static_rms},
@@ -212,11 +244,14 @@ RunResult run_hydra_protocol(Controller& controller, const HydraProtocol& protoc
                  {"static_settle_s", median_or_none(settle_times)},
                  {"static_steady_px", median_or_none(steady)},
                  {"swing_rms_px", swing_rms},
-                 {"swing_in_view_fraction", static_cast<double>(swing_counted) / static_cast<double>(evaluation_steps)},
+                 {"swing_in_view_fraction", swing_in_view},
                  {"swing_lag_s", lag >= 0 ? lag * period : -1.0},
                  {"cameras_apart_fraction", static_cast<double>(apart) / static_cast<double>(evaluation_steps)},
                  {"blur_losses", static_cast<double>(plant.blur_losses())},
                  {"targets_moved_into_view", static_cast<double>(plant.interventions())},
+                 {"head_recentred", static_cast<double>(plant.recentred())},
+                 {"joints_used", joints_used},
+                 {"fixates_and_pursues", competent ? 1.0 : 0.0},
                  {"train_last_block_rms_px", run.series.empty() ? -1.0 : run.series.back()}};
   return run;
 }

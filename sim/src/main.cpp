@@ -541,7 +541,8 @@ int main(int argc, char** argv) {
                         {"camera_delay_actions", o.hydra_camera_delay}, {"actuation_frames", h.actuation_frames},
                         {"parallax", h.parallax}, {"tilt_mismatch", h.tilt_mismatch}, {"pixel_noise", h.pixel_noise},
                         {"blur_speed", h.blur_speed}, {"smooth_weight", h.smooth_weight},
-                        {"velocity_weight", h.velocity_weight}, {"settle_pixels", o.hydra.settle_pixels}};
+                        {"velocity_weight", h.velocity_weight}, {"settle_pixels", o.hydra.settle_pixels},
+                        {"joint_speed", h.max_velocity[3]}};
   }
   if (spec->name().rfind("nomad", 0) == 0) {
     const NomadOptions& n = o.nomad.plant;

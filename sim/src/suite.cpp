@@ -329,13 +329,13 @@ class HydraSpec final : public TaskSpec {
   std::string series_name() const override { return "training_rms_px"; }
   std::string trace_columns() const override {
     return "phase,step,time,target_px,target_other_px,target_bearing,pan,tilt,left_verge,right_verge,"
-           "pan_command,tilt_command,left_command,right_command,tracked";
+           "pan_command,tilt_command,left_command,right_command,tracked,left_x_px,left_y_px,right_x_px,right_y_px";
   }
   bool lower_is_better() const noexcept override { return true; }
   int units(const SimOptions& o) const noexcept override { return o.hydra.units(); }
   std::string unit_name() const override { return "blocks"; }
   std::unique_ptr<Controller> baseline(const SimOptions& o, int) const override {
-    return std::make_unique<HydraBaseline>(o.hydra.plant.config, 1.0, 0.6, o.hydra.plant.max_velocity[3]);
+    return std::make_unique<HydraBaseline>(o.hydra.plant);
   }
   RunResult run(std::span<Controller* const> c, const SimOptions& o, std::uint64_t seed, const Progress& progress,
                 const Trace& trace) const override {

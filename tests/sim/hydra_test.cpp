@@ -230,7 +230,7 @@ TEST(HydraBaseline, ThePdControllerFixatesStaticTargets) {
   p.train_actions = 0;
   p.evaluate_seconds = 30.0;
   p.delays = hydra_delays(p.plant.config, 1);
-  HydraBaseline pd(p.plant.config, 1.0, 0.6, p.plant.max_velocity[3]);
+  HydraBaseline pd(p.plant);
   const RunResult r = run_hydra_protocol(pd, p, 2);
   double settled = 0.0, steady = 100.0;
   for (const auto& [n, v] : r.metrics) {
@@ -263,6 +263,124 @@ TEST(HydraLearning, StaticTrainingBeatsRandom) {
   }
   EXPECT_LT(learned_static, 0.8 * chance_static) << learned_static << " vs random " << chance_static;
   EXPECT_GT(learner.client().stats().learned, 1000u);
+}
+
+}  // namespace
+}  // namespace wirefit::sim
+
+namespace wirefit::sim {
+namespace {
+
+double metric(const RunResult& r, const std::string& name) {
+  for (const auto& [n, v] : r.metrics) {
+    if (n == name) return v;
+  }
+  ADD_FAILURE() << "no metric " << name;
+  return std::nan("");
+}
+
+HydraOptions binocular(HydraTarget target) {
+  HydraOptions o = quiet();
+  EXPECT_EQ(HydraConfig::parse("all/all", o.config), "");
+  o.target = target;
+  return o;
+}
+
+TEST(HydraBinocular, EachCameraTracksOnItsOwn) {
+  // A target the right camera sees and the left does not: the right camera's axes follow it, the state
+  // is invalid, and the left camera's axes hold what it last reported.
+  HydraOptions o = binocular(HydraTarget::static_steps);
+  HydraPlant plant(o);
+  ASSERT_TRUE(plant.state_valid());
+  // State: 4 joints x 2, then left x, left y, right x, right y (error, velocity each).
+  ASSERT_EQ(plant.state().size(), 16u);
+  // Turn the left camera far to the right until it loses the target; the right camera keeps it.
+  const std::vector<double> turn{0.0, 0.0, -1.0, 0.0};
+  int steps = 0;
+  while (plant.state_valid() && steps < 30) plant.step(turn), ++steps;
+  ASSERT_FALSE(plant.state_valid());
+  const double held = plant.state()[8];
+  EXPECT_NE(held, 0.0);
+  // Now turn the right camera slowly: its error changes and is current; the left's stays as it was.
+  const std::vector<double> pan_right{0.0, 0.0, -1.0, 0.2};
+  for (int i = 0; i < 3; ++i) {
+    const double right_before = plant.state()[12];
+    plant.step(pan_right);
+    const auto right = plant.image(1);
+    ASSERT_TRUE(right);
+    EXPECT_NEAR(plant.state()[12], (*right)[0] / (o.width / 2.0), 1e-9);
+    EXPECT_NE(plant.state()[12], right_before);
+    EXPECT_EQ(plant.state()[8], held);
+    EXPECT_FALSE(plant.state_valid());
+    EXPECT_FALSE(plant.target_in_view());
+  }
+}
+
+TEST(HydraBinocular, AHeadWhoseCamerasSeeNoCommonPointIsRecentred) {
+  // Cameras pointing apart (left turned left, right turned right, to their limits): no point is in view
+  // of both, so the experimenter returns the head to rest and puts the target where both see it.
+  for (HydraTarget target : {HydraTarget::static_steps, HydraTarget::swing, HydraTarget::elastic}) {
+    HydraOptions o = binocular(target);
+    HydraPlant plant(o);
+    const std::vector<double> apart{0.0, 0.0, 1.0, -1.0};
+    for (int i = 0; i < 30; ++i) plant.step(apart);
+    ASSERT_GT(plant.joints()[2], plant.joints()[3]);  // pointing apart
+    plant.bring_into_view();
+    EXPECT_EQ(plant.recentred(), 1u) << hydra_target_name(target);
+    EXPECT_EQ(plant.interventions(), 1u);
+    EXPECT_TRUE(plant.target_in_view()) << hydra_target_name(target);
+    EXPECT_TRUE(plant.state_valid()) << hydra_target_name(target);
+    EXPECT_NEAR(plant.joints()[2], -o.rest_verge, 1e-12);
+    EXPECT_NEAR(plant.joints()[3], o.rest_verge, 1e-12);
+  }
+  // A head that still shares a view is left where it is.
+  HydraPlant plant(binocular(HydraTarget::static_steps));
+  const std::vector<double> converge{0.0, 0.0, -0.3, 0.3};
+  for (int i = 0; i < 3; ++i) plant.step(converge);
+  const auto pose = plant.joints();
+  plant.bring_into_view();
+  EXPECT_EQ(plant.recentred(), 0u);
+  EXPECT_EQ(plant.joints(), pose);
+  EXPECT_TRUE(plant.target_in_view());
+}
+
+TEST(HydraBinocular, TheElasticTargetIsCarriedWhereTheCamerasLook) {
+  // Put back in view, the weight on elastic hangs there: it does not spring back to where it hung before.
+  HydraOptions o = binocular(HydraTarget::elastic);
+  HydraPlant plant(o);
+  const std::vector<double> up{0.0, 1.0, 0.0, 0.0}, still{0.0, 0.0, 0.0, 0.0};
+  for (int i = 0; i < 10; ++i) plant.step(up);  // the head tilts up, away from the weight
+  ASSERT_GT(plant.joints()[1], 0.3);
+  plant.bring_into_view();
+  const auto placed = plant.scene().position;
+  EXPECT_GT(placed[2], 0.15);  // placed high, where the tilted head looks
+  for (int i = 0; i < 15; ++i) plant.step(still);  // one second, no kick yet (every 1.5 s or more)
+  EXPECT_LT(std::hypot(plant.scene().position[0] - placed[0], plant.scene().position[1] - placed[1],
+                       plant.scene().position[2] - placed[2]),
+            0.01);
+  EXPECT_TRUE(plant.target_in_view());
+}
+
+TEST(HydraBinocular, ThePdControllerFixatesAndPursuesWithAllFourJoints) {
+  // The reference for the 4-joint criterion: PD meets it, random commands do not.
+  HydraProtocol p;
+  p.plant = binocular(HydraTarget::elastic);
+  p.plant.pixel_noise = 0.5;
+  p.train = HydraTarget::elastic;
+  p.train_actions = 150;
+  p.evaluate_seconds = 20.0;
+  p.delays = hydra_delays(p.plant.config, 1);
+  HydraBaseline pd(p.plant);
+  RandomController random(3);
+  const RunResult good = run_hydra_protocol(pd, p, 3), bad = run_hydra_protocol(random, p, 3);
+  EXPECT_EQ(metric(good, "joints_used"), 4.0);
+  EXPECT_LT(metric(good, "static_rms_px"), 20.0);
+  EXPECT_LT(metric(good, "static_steady_px"), 3.0);
+  EXPECT_GT(metric(good, "swing_in_view_fraction"), 0.8);
+  EXPECT_EQ(metric(good, "fixates_and_pursues"), 1.0);
+  EXPECT_EQ(metric(good, "cameras_apart_fraction"), 0.0);
+  EXPECT_EQ(metric(bad, "fixates_and_pursues"), 0.0);
+  EXPECT_GT(metric(bad, "static_rms_px"), 40.0);
 }
 
 }  // namespace

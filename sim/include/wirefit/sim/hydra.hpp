@@ -134,7 +134,12 @@ class HydraPlant final : public Task {
   /// "The target must then be moved back into the camera's view for further
   /// learning to occur"); counted.
   void bring_into_view();
+  /// Whether the target is inside the frame of every camera with an included axis (covered or not).
+  bool target_in_view() const noexcept { return in_view(scene_.position, 1.0); }
   std::uint64_t interventions() const noexcept { return interventions_; }
+  /// How often no point was in view of both cameras (pointing apart, or crossed too near) and the
+  /// experimenter returned the head to its rest pose to put the target back.
+  std::uint64_t recentred() const noexcept { return recentred_; }
   /// Change what the target does (a protocol switches from training to evaluation); the head stays where it is.
   void set_target(HydraTarget target);
   /// Frames on which tracking failed because of motion blur.
@@ -151,6 +156,15 @@ class HydraPlant final : public Task {
   void move_target(double dt);
   void place_static_target();
   std::array<double, 3> fixation_point() const noexcept;
+  /// Whether p is within `fraction` of the frame of every camera with an included axis.
+  bool in_view(const std::array<double, 3>& p, double fraction) const noexcept;
+  /// A point both cameras see, if any.
+  std::optional<std::array<double, 3>> common_view_point() const noexcept;
+  void recentre();
+  /// The weight's position on its arc at pendulum angle phi.
+  std::array<double, 3> pendulum_point(double phi) const noexcept;
+  /// The pendulum angle at which both cameras see the weight nearest their image centres, if any.
+  std::optional<double> binocular_swing_angle() const noexcept;
   void track() noexcept;
   void compose();
 
@@ -160,7 +174,7 @@ class HydraPlant final : public Task {
   HydraScene scene_;
   // Target motion.
   double phi_ = 0.0, phi_dot_ = 0.0;           // pendulum
-  std::array<double, 3> elastic_v_{};           // elastic
+  std::array<double, 3> elastic_v_{}, elastic_rest_{0.8, 0.0, 0.0};  // elastic: velocity, rest point
   double until_change_ = 0.0, cover_left_ = 0.0;
   std::array<std::array<double, 3>, 3> board_{};  // apparatus static targets
   int current_ = -1;                            // apparatus: -1 the weight, else a board target
@@ -168,7 +182,7 @@ class HydraPlant final : public Task {
   std::array<std::array<double, 2>, 2> seen_{}, previous_seen_{};
   std::array<bool, 2> seen_valid_{}, previous_valid_{};
   bool tracked_ = false;
-  std::uint64_t blur_losses_ = 0, targets_shown_ = 0, interventions_ = 0;
+  std::uint64_t blur_losses_ = 0, targets_shown_ = 0, interventions_ = 0, recentred_ = 0;
   std::vector<double> state_;
   double reward_base_ = 0.0;
 };
@@ -178,15 +192,16 @@ class HydraPlant final : public Task {
 /// error, pan the mean x error of the included cameras.
 class HydraBaseline final : public Controller {
  public:
-  /// Gains in rad/s per unit of normalised error and velocity; `speed` is
-  /// the joints' rad/s at a command of 1 (`HydraOptions::max_velocity`).
-  explicit HydraBaseline(const HydraConfig& config, double kp = 1.0, double kd = 0.6, double speed = 1.0)
-      : config_(config), kp_(kp), kd_(kd), speed_(speed) {}
+  /// Gains in rad/s per unit of normalised error and velocity, for the head
+  /// and cameras of `options` (its joint speed at a command of 1 and its image shape).
+  explicit HydraBaseline(const HydraOptions& options, double kp = 1.0, double kd = 0.6)
+      : config_(options.config), kp_(kp), kd_(kd), speed_(options.max_velocity[3]),
+        aspect_(static_cast<double>(options.height) / options.width) {}
   void act(std::span<const double> state, std::span<double> action) override;
 
  private:
   HydraConfig config_;
-  double kp_, kd_, speed_;
+  double kp_, kd_, speed_, aspect_;
 };
 
 /// The head's evaluation protocol: `train_actions` of learning on one
@@ -200,6 +215,11 @@ struct HydraProtocol {
   double evaluate_seconds = 30.0;  ///< per evaluation regime
   double settle_pixels = 5.0;      ///< |error| within which a fixation counts as settled
   double recover_seconds = 1.0;    ///< out of view this long, the target is moved back into view
+  /// A run "fixates and pursues" when, with learning off, its RMS error is within these on static targets
+  /// (under half the random controller's) and on the swinging target (below the random controller's,
+  /// about 82 px), with the target in view of its cameras this fraction of the swing, and every included
+  /// joint moving (angle standard deviation over both evaluations of at least `joint_used_rad`).
+  double competent_static_px = 40.0, competent_swing_px = 70.0, competent_in_view = 0.75, joint_used_rad = 0.01;
   bool realtime = false;
   Delays delays;                   ///< the camera's delay in actions; encoders read faster (Delays::faster)
   /// Actions in a reported block of training (10 s).
