@@ -53,8 +53,8 @@ target_link_libraries(wirefit-client-tests PRIVATE wirefit::client wirefit::serv
 gtest_discover_tests(wirefit-client-tests DISCOVERY_TIMEOUT 60)
 
 # Multi-process client/server tests: real wirefit-server and wirefit-sim processes on loopback.
-add_executable(wirefit-integration-tests integration/client_server_test.cpp)
-target_link_libraries(wirefit-integration-tests PRIVATE wirefit::client GTest::gtest_main
+add_executable(wirefit-integration-tests integration/client_server_test.cpp integration/durability_test.cpp)
+target_link_libraries(wirefit-integration-tests PRIVATE wirefit::client wirefit::server GTest::gtest_main
                       nlohmann_json::nlohmann_json Boost::headers wirefit_options)
 target_compile_definitions(wirefit-integration-tests PRIVATE
   WIREFIT_SERVER_BIN="$<TARGET_FILE:wirefit-server>" WIREFIT_SIM_BIN="$<TARGET_FILE:wirefit-sim>")

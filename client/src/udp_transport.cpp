@@ -34,9 +34,11 @@ class UdpTransport final : public Transport {
         socket_(io_),
         flush_timer_(io_),
         hello_timer_(io_) {
-    const std::size_t record = proto::experience_record_size(o.state_size, o.action_size);
+    record_bytes_ = proto::experience_record_size(o.state_size, o.action_size);
     per_datagram_ = std::min<std::size_t>(
-        0xffff, (o.max_datagram - proto::kOverhead - proto::kBatchHeaderSize) / record);
+        0xffff, (o.max_datagram - proto::kOverhead - proto::kBatchHeaderSize) / record_bytes_);
+    ring_capacity_ = std::max(o.resend_capacity, per_datagram_);
+    ring_.assign(ring_capacity_ * record_bytes_, 0);  // allocated once
     udp::resolver resolver(io_);
     for (const std::string& url : o.servers) {
       proto::Endpoint e;
@@ -83,6 +85,12 @@ class UdpTransport final : public Transport {
 
   void fill(ClientStats& s) const noexcept override {
     s.experiences_sent = experiences_sent_.load(std::memory_order_relaxed);
+    s.experiences_resent = resent_.load(std::memory_order_relaxed);
+    s.durable_acknowledged = durable_all_.load(std::memory_order_relaxed);
+    s.unacknowledged = s.experiences_sent - std::min(s.experiences_sent, s.durable_acknowledged);
+    s.unacknowledged_overwritten = overwritten_.load(std::memory_order_relaxed);
+    s.resend_skipped = skipped_.load(std::memory_order_relaxed);
+    s.resend_rewinds = rewinds_.load(std::memory_order_relaxed);
     s.datagrams_sent = datagrams_sent_.load(std::memory_order_relaxed);
     s.send_errors = send_errors_.load(std::memory_order_relaxed);
     s.datagrams_received = received_.load(std::memory_order_relaxed);
@@ -107,34 +115,116 @@ class UdpTransport final : public Transport {
     std::int64_t heard_ns = 0;   // last valid datagram
     std::uint32_t sender = 0;    // its sender id (new with every start)
     bool compatible = true;      // its HELLO agreed with ours
+    std::uint64_t cursor = 0;    // the number of the next experience to send it
+    std::uint64_t durable = 0;   // it keeps every experience numbered below this (PROTOCOL.md §6)
+    std::int64_t progress_ns = 0;  // when `durable` last moved (or the cursor was last rewound)
   };
 
-  void send(proto::MessageType type, std::span<const std::uint8_t> payload) {
-    proto::encode_message(type, options_.session, id_, sequence_++, payload, datagram_);
-    for (const Server& server : servers_) {
-      boost::system::error_code ec;
-      socket_.send_to(asio::buffer(datagram_), server.endpoint, 0, ec);
-      if (ec) {
-        send_errors_.fetch_add(1, std::memory_order_relaxed);
-      } else {
-        datagrams_sent_.fetch_add(1, std::memory_order_relaxed);
-      }
+  // The lowest experience number still in the resend buffer.
+  std::uint64_t oldest_held() const noexcept {
+    return next_number_ > ring_capacity_ ? next_number_ - ring_capacity_ : 0;
+  }
+
+  // Go-back-N (PROTOCOL.md §6): a live server whose durable mark has not moved for a while although
+  // it has been sent more is missing something (a datagram lost on the way): send again from its mark.
+  void rewind_stalled() {
+    const std::int64_t now = now_ns();
+    const std::int64_t after = 2 * std::chrono::duration_cast<std::chrono::nanoseconds>(options_.hello_interval).count();
+    for (Server& server : servers_) {
+      if (!server.compatible || !alive(server, now) || server.durable >= server.cursor) continue;
+      if (server.progress_ns == 0) server.progress_ns = now;  // first heard of: give it time
+      if (now - server.progress_ns < after) continue;
+      server.cursor = std::max(server.durable, oldest_held());
+      server.progress_ns = now;
+      rewinds_.fetch_add(1, std::memory_order_relaxed);
     }
   }
 
-  // Drain the queue into as few datagrams as fit.
-  void send_batches() {
-    while (true) {
-      writer_.begin(payload_, static_cast<std::uint16_t>(options_.state_size),
-                    static_cast<std::uint16_t>(options_.action_size));
-      while (writer_.count() < per_datagram_ && host_->next_experience(record_)) {
-        writer_.add(record_.view());
-      }
-      if (writer_.count() == 0) return;
-      send(proto::MessageType::experience_batch, payload_);
-      experiences_sent_.fetch_add(writer_.count(), std::memory_order_relaxed);
-      if (writer_.count() < per_datagram_) return;
+  void send_to(const udp::endpoint& to) {
+    boost::system::error_code ec;
+    socket_.send_to(asio::buffer(datagram_), to, 0, ec);
+    if (ec) {
+      send_errors_.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      datagrams_sent_.fetch_add(1, std::memory_order_relaxed);
     }
+  }
+
+  void send(proto::MessageType type, std::span<const std::uint8_t> payload) {
+    proto::encode_message(type, options_.session, id_, sequence_++, payload, datagram_);
+    for (const Server& server : servers_) send_to(server.endpoint);
+  }
+
+  // The experiences numbered [from, to), all in the resend buffer, as records.
+  void add_from_ring(std::uint64_t from, std::uint64_t to) {
+    while (from < to) {
+      const std::size_t slot = static_cast<std::size_t>(from % ring_capacity_);
+      const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(to - from, ring_capacity_ - slot));
+      writer_.add_encoded(std::span<const std::uint8_t>(ring_).subspan(slot * record_bytes_, n * record_bytes_),
+                          static_cast<std::uint16_t>(n));
+      from += n;
+    }
+  }
+
+  // Number the queued experiences into the resend buffer, then send every server what it has not had
+  // (PROTOCOL.md §6): new experiences to the servers that are caught up, in as few datagrams as fit,
+  // one datagram for all of them; a server that restarted gets what it may have lost, from its last
+  // durable mark on, at most `kResendPerTick` datagrams per call so that it is not flooded.
+  void send_batches() {
+    while (host_->next_experience(record_)) {
+      const std::uint64_t number = next_number_++;
+      if (number >= ring_capacity_) {
+        const std::uint64_t gone = number - ring_capacity_;  // overwritten now
+        for (Server& server : servers_) {
+          if (server.cursor <= gone) {
+            skipped_.fetch_add(gone + 1 - server.cursor, std::memory_order_relaxed);
+            server.cursor = gone + 1;
+          }
+        }
+        if (gone >= durable_all_.load(std::memory_order_relaxed)) overwritten_.fetch_add(1, std::memory_order_relaxed);
+      }
+      encoded_.clear();
+      proto::append_experience_record(encoded_, static_cast<std::size_t>(options_.state_size),
+                                      static_cast<std::size_t>(options_.action_size), record_.view());
+      std::copy(encoded_.begin(), encoded_.end(),
+                ring_.begin() + static_cast<std::ptrdiff_t>((number % ring_capacity_) * record_bytes_));
+    }
+    rewind_stalled();
+    int resent_datagrams = 0;
+    while (true) {
+      // The servers furthest behind first; those at the same place share a datagram. Past the resend
+      // limit, only what was never sent goes out.
+      std::uint64_t from = next_number_;
+      for (const Server& server : servers_) {
+        if (server.cursor < first_unsent_ && resent_datagrams >= kResendPerTick) continue;
+        from = std::min(from, server.cursor);
+      }
+      if (from == next_number_) break;
+      const std::uint64_t to = std::min<std::uint64_t>(next_number_, from + per_datagram_);
+      writer_.begin(payload_, static_cast<std::uint16_t>(options_.state_size),
+                    static_cast<std::uint16_t>(options_.action_size), from);
+      add_from_ring(from, to);
+      proto::encode_message(proto::MessageType::experience_batch, options_.session, id_, sequence_++, payload_,
+                            datagram_);
+      for (Server& server : servers_) {
+        if (server.cursor != from) continue;
+        send_to(server.endpoint);
+        server.cursor = to;
+      }
+      if (from < first_unsent_) {
+        resent_.fetch_add(std::min(to, first_unsent_) - from, std::memory_order_relaxed);
+        ++resent_datagrams;
+      }
+      first_unsent_ = std::max(first_unsent_, to);
+    }
+    experiences_sent_.store(first_unsent_, std::memory_order_relaxed);
+  }
+
+  // The smallest durable mark over the servers: what may leave the resend buffer.
+  void update_durable() {
+    std::uint64_t all = next_number_;
+    for (const Server& server : servers_) all = std::min(all, server.durable);
+    durable_all_.store(all, std::memory_order_relaxed);
   }
 
   void on_flush_timer(const boost::system::error_code& ec) {
@@ -147,8 +237,8 @@ class UdpTransport final : public Transport {
   void on_hello_timer(const boost::system::error_code& ec) {
     if (ec) return;
     send(proto::MessageType::hello, hello_payload_);
-    proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), experiences_sent_.load(),
-                        host_->applied_id()};
+    proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), experiences_sent_.load(), host_->applied_id(),
+                        oldest_held()};
     proto::encode_heartbeat(hb, payload_);
     send(proto::MessageType::heartbeat, payload_);
     fail_over();
@@ -217,6 +307,12 @@ class UdpTransport final : public Transport {
         follow(index);
         restarts_.fetch_add(1, std::memory_order_relaxed);
       }
+      if (server.sender != 0) {
+        // What the old instance had not made durable may be lost: send it again from its last
+        // durable mark (the new instance skips what it kept, by our numbering).
+        server.cursor = std::min(server.cursor, std::max(server.durable, oldest_held()));
+        server.progress_ns = now_ns();
+      }
       server.sender = d.header.sender;
     }
     switch (d.header.type) {
@@ -245,6 +341,9 @@ class UdpTransport final : public Transport {
           return reject(e);
         }
         if (index == followed_) host_->acknowledged(hb.experiences, hb.snapshot_id);
+        if (hb.durable != server.durable) server.progress_ns = now_ns();
+        server.durable = std::min(hb.durable, next_number_);
+        update_durable();
         break;
       }
       case proto::MessageType::snapshot_chunk: {
@@ -282,6 +381,11 @@ class UdpTransport final : public Transport {
   std::uint32_t id_;
   TransportHost* host_ = nullptr;
   std::size_t per_datagram_ = 1;
+  static constexpr int kResendPerTick = 64;  // datagrams of resend per flush
+  std::size_t record_bytes_ = 0, ring_capacity_ = 1;
+  std::vector<std::uint8_t> ring_, encoded_;  // the resend buffer: experience number n at slot n % capacity
+  std::uint64_t next_number_ = 0;             // experiences numbered so far (I/O thread)
+  std::uint64_t first_unsent_ = 0;            // experiences numbered below this were sent at least once
   ExperienceRecord record_;
   asio::io_context io_;
   udp::socket socket_;
@@ -297,6 +401,7 @@ class UdpTransport final : public Transport {
   udp::endpoint from_;
   std::uint64_t sequence_ = 0;
   std::atomic<std::uint64_t> abandoned_before_{0};
+  std::atomic<std::uint64_t> resent_{0}, durable_all_{0}, overwritten_{0}, skipped_{0}, rewinds_{0};
   std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},
       ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0};
   std::atomic<std::int64_t> followed_heard_ns_{0};

@@ -165,7 +165,7 @@ DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
 }
 
 void ExperienceBatchWriter::begin(std::vector<std::uint8_t>& out, std::uint16_t state_size,
-                                  std::uint16_t action_size) {
+                                  std::uint16_t action_size, std::uint64_t first) {
   out.clear();
   out_ = &out;
   state_ = state_size;
@@ -175,6 +175,7 @@ void ExperienceBatchWriter::begin(std::vector<std::uint8_t>& out, std::uint16_t 
   w.u16(state_size);
   w.u16(action_size);
   w.u16(0);  // count, patched by add
+  w.u64(first);
 }
 
 void append_experience_record(std::vector<std::uint8_t>& out, std::size_t state_size,
@@ -208,11 +209,19 @@ void ExperienceBatchWriter::add(const ExperienceView& e) {
   (*out_)[5] = static_cast<std::uint8_t>(count_ >> 8);
 }
 
+void ExperienceBatchWriter::add_encoded(std::span<const std::uint8_t> records, std::uint16_t n) {
+  out_->insert(out_->end(), records.begin(), records.end());
+  count_ = static_cast<std::uint16_t>(count_ + n);
+  (*out_)[4] = static_cast<std::uint8_t>(count_);
+  (*out_)[5] = static_cast<std::uint8_t>(count_ >> 8);
+}
+
 DecodeError ExperienceBatchView::decode(std::span<const std::uint8_t> p) noexcept {
   if (p.size() < kBatchHeaderSize) return DecodeError::malformed;
   ByteReader r(p);
   const std::uint16_t state = r.u16(), action = r.u16(), count = r.u16();
-  if (state == 0 || action == 0 || count == 0) return DecodeError::malformed;
+  const std::uint64_t first = r.u64();
+  if (state == 0 || action == 0 || count == 0 || first > ~0ULL - count) return DecodeError::malformed;
   const std::size_t record = experience_record_size(state, action);
   if (p.size() != kBatchHeaderSize + record * count) return DecodeError::malformed;
   for (std::size_t i = 0; i < count; ++i) {
@@ -224,12 +233,17 @@ DecodeError ExperienceBatchView::decode(std::span<const std::uint8_t> p) noexcep
   state_ = state;
   action_ = action;
   count_ = count;
+  first_ = first;
   return DecodeError::ok;
 }
 
 void ExperienceBatchView::read(std::size_t i, ExperienceRecord& out) const noexcept {
-  const std::size_t record = experience_record_size(state_, action_);
-  read_experience_record(payload_.subspan(kBatchHeaderSize + i * record, record), out);
+  read_experience_record(record(i), out);
+}
+
+std::span<const std::uint8_t> ExperienceBatchView::record(std::size_t i) const noexcept {
+  const std::size_t size = experience_record_size(state_, action_);
+  return payload_.subspan(kBatchHeaderSize + i * size, size);
 }
 
 void encode_snapshot_chunk(const SnapshotChunk& c, std::vector<std::uint8_t>& out) {
@@ -278,6 +292,7 @@ void encode_heartbeat(const Heartbeat& h, std::vector<std::uint8_t>& out) {
   w.u64(h.time_ns);
   w.u64(h.experiences);
   w.u64(h.snapshot_id);
+  w.u64(h.durable);
 }
 
 DecodeError decode_heartbeat(std::span<const std::uint8_t> p, Heartbeat& out) noexcept {
@@ -286,6 +301,7 @@ DecodeError decode_heartbeat(std::span<const std::uint8_t> p, Heartbeat& out) no
   out.time_ns = r.u64();
   out.experiences = r.u64();
   out.snapshot_id = r.u64();
+  out.durable = r.u64();
   return DecodeError::ok;
 }
 

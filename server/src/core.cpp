@@ -6,13 +6,16 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <charconv>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
 #include "wirefit/common/think_engine.hpp"
 #include "wirefit/common/sanity.hpp"
+#include "wirefit/server/disk.hpp"
 #include "wirefit/server/experience_log.hpp"
 
 namespace wirefit::server {
@@ -73,6 +76,77 @@ struct Session {
       torn_bytes{0}, restored_snapshot{0}, persisted_snapshot{0}, snapshot_id{0};
   std::atomic<bool> publish_due{false};
 
+  // Per client (its sender id), by the client's own numbering (PROTOCOL.md §6): one past the highest
+  // number received, and a cap on what may be called durable once the log refused one of its
+  // experiences (a full buffer on a failing disk). Guarded by `io_mutex`; bounded by kMaxClients.
+  struct ClientMark {
+    std::uint64_t next = 0;  // every number below this was received (or given up on)
+    std::map<std::uint64_t, std::uint64_t> ahead;  // ranges [first, end) received above `next`
+    std::uint64_t held = ~0ULL;
+    /// Ranges kept per client; beyond it the highest is forgotten (see `add`).
+    static constexpr std::size_t kMaxRanges = 1024;
+    bool has(std::uint64_t n) const {
+      if (n < next) return true;
+      auto it = ahead.upper_bound(n);
+      return it != ahead.begin() && n < (--it)->second;
+    }
+    /// Note number n received (not had). With too many gaps the highest range is forgotten rather
+    /// than a gap given up: the durable mark never passes a number that is not kept, and a resend of
+    /// a forgotten one is stored again. Returns how many numbers were forgotten.
+    std::uint64_t add(std::uint64_t n) {
+      // n is not had (has() said so): a range of its own, merged with its neighbours.
+      const auto at = ahead.emplace(n, n + 1).first;
+      if (const auto after = std::next(at); after != ahead.end() && after->first == at->second) {
+        at->second = after->second;
+        ahead.erase(after);
+      }
+      if (at != ahead.begin()) {
+        if (const auto before = std::prev(at); before->second == at->first) {
+          before->second = at->second;
+          ahead.erase(at);
+        }
+      }
+      settle();
+      std::uint64_t forgotten = 0;
+      if (ahead.size() > kMaxRanges) {
+        const auto last = std::prev(ahead.end());
+        forgotten = last->second - last->first;
+        ahead.erase(last);
+      }
+      return forgotten;
+    }
+    /// The client can no longer send numbers below `n`: stop waiting for them.
+    std::uint64_t forget_below(std::uint64_t n) {
+      if (n <= next) return 0;
+      std::uint64_t gaps = 0, at = next;
+      while (!ahead.empty() && ahead.begin()->first < n) {
+        gaps += ahead.begin()->first - at;
+        at = std::max(at, ahead.begin()->second);
+        next = std::max(next, ahead.begin()->second);
+        ahead.erase(ahead.begin());
+      }
+      if (at < n) gaps += n - at;
+      next = std::max(next, n);
+      settle();
+      return gaps;
+    }
+    void settle() {
+      while (!ahead.empty() && ahead.begin()->first <= next) {
+        next = std::max(next, ahead.begin()->second);
+        ahead.erase(ahead.begin());
+      }
+    }
+  };
+  static constexpr std::size_t kMaxClients = 1024;
+  std::map<std::uint32_t, ClientMark> clients;
+  // What the latest commit made durable, per client: guarded by `durable_mutex`.
+  mutable std::mutex durable_mutex;
+  std::map<std::uint32_t, std::uint64_t> durable;
+  std::atomic<std::uint64_t> duplicates{0}, missing{0}, forgotten{0}, damaged_records{0}, snapshot_errors{0};
+  std::atomic<bool> snapshot_failing{false};
+  std::string restored_from;  // the snapshot file a restore used ("" none); set before threads run
+  std::vector<std::string> set_aside;  // files a restore moved aside; set before threads run
+
   /// Refusals at ingest and by the learner, by Status.
   std::uint64_t refused(std::size_t reason) const noexcept {
     return rejected[reason].load() + engine.counters().refused[reason];
@@ -88,6 +162,24 @@ Core::Core(const ServerOptions& o) : options_(o) {
   if (!o.data_dir.empty()) restore_all();
 }
 
+namespace {
+
+// The data directory must take a file, its fsync and a rename now, or the server cannot keep what it
+// acknowledges: refuse to start rather than run without persistence (exit status 1).
+void probe_data_dir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("the data directory " + dir + " cannot be created: " + ec.message());
+  const std::string probe = dir + "/.wirefit-probe";
+  const std::uint8_t byte = 0;
+  if (!replace_file(probe, std::span<const std::uint8_t>(&byte, 1), false)) {
+    throw std::runtime_error("the data directory " + dir + " cannot be written: " + std::strerror(errno));
+  }
+  disk().unlink(probe.c_str());
+}
+
+}  // namespace
+
 Core::~Core() {
   stop();
   // Before the sessions go: their logs flush in their destructors.
@@ -102,6 +194,7 @@ void Core::start(Delivery& delivery) {
     // the machine; normal (the default) suits a dedicated think server.
     if (options_.think_priority != ThinkPriority::normal) set_think_priority(thinkers_.back(), options_.think_priority);
   }
+  committer_ = std::thread([this] { commit_loop(); });
   if (!options_.data_dir.empty()) {
     persister_ = std::thread([this] {
       std::unique_lock lock(persist_mutex_);
@@ -124,8 +217,12 @@ void Core::stop() {
     persist_wake_.notify_all();
   }
   if (persister_.joinable()) persister_.join();
-  // Flush and write the final snapshot of every session.
-  for (std::size_t i = 0; i < session_count_.load(); ++i) persist(*slots_[i]);
+  if (committer_.joinable()) committer_.join();
+  // Commit the logs and write the final snapshot of every session.
+  for (std::size_t i = 0; i < session_count_.load(); ++i) {
+    commit(*slots_[i]);
+    persist(*slots_[i]);
+  }
   if (!options_.data_dir.empty()) spdlog::info("{} session(s) saved", session_count_.load());
 }
 
@@ -146,13 +243,24 @@ namespace {
 void write_hello(const std::string& dir, const proto::Hello& hello) {
   std::vector<std::uint8_t> payload;
   proto::encode_hello(hello, payload);
-  const std::string path = dir + "/session.hello", tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f.write(reinterpret_cast<const char*>(payload.data()), static_cast<std::streamsize>(payload.size()));
-    if (!f) throw std::runtime_error("cannot write " + tmp);
+  const std::string path = dir + "/session.hello";
+  if (!replace_file(path, payload, false)) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+}
+
+/// The newest snapshot that decodes: `snapshot.bin`, else the one kept before it. Returns the file
+/// used ("" when neither). A damaged file is moved aside (`set_aside`), so that it never becomes the
+/// kept previous one; `problems` says why each was passed over.
+std::string load_newest_snapshot(const std::string& dir, Snapshot& out, std::vector<std::string>& problems,
+                                 std::vector<std::string>& set_aside) {
+  for (const std::string name : {"snapshot.bin", "snapshot.bin.1"}) {
+    const std::string path = dir + "/" + name;
+    if (::access(path.c_str(), F_OK) != 0) continue;
+    const SnapshotError e = load_snapshot(path, out);
+    if (e == SnapshotError::ok) return name;
+    problems.push_back(name + " is damaged (" + std::string(to_string(e)) + ")");
+    if (const std::string to = move_aside(path, "damaged"); !to.empty()) set_aside.push_back(to);
   }
-  std::filesystem::rename(tmp, path);
+  return {};
 }
 
 }  // namespace
@@ -168,12 +276,32 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
     std::filesystem::create_directories(dir);
     if (!from_disk) write_hello(dir, hello);
     Snapshot snap;
-    const bool have_snapshot = load_snapshot(dir + "/snapshot.bin", snap) == SnapshotError::ok;
+    std::vector<std::string> snapshot_problems;
+    std::vector<std::string> snapshots_aside;
+    s.restored_from = load_newest_snapshot(dir, snap, snapshot_problems, snapshots_aside);
+    for (const auto& p : snapshot_problems) spdlog::error("session {}: {}; not used", id, p);
+    const bool have_snapshot = !s.restored_from.empty();
     LogRestore restore;
     s.log = std::make_unique<ExperienceLog>(
         dir, s.state_size, s.action_size, hello.parameters.replay_capacity, restore,
-        [&s](std::uint64_t, const ExperienceView& e) { s.engine.learner().replay().add(e); });
+        [&s](std::uint64_t, std::uint32_t, std::uint64_t, const ExperienceView& e) { s.engine.learner().replay().add(e); });
     s.next_index = restore.next_index;
+    for (const auto& [client, ranges] : restore.clients) {
+      // From the client's lowest logged number (older ones may have rotated out of the log).
+      Session::ClientMark& mark = s.clients[client];
+      mark.next = ranges.front().second;
+      for (std::size_t r = 1; r < ranges.size(); ++r) mark.ahead.emplace(ranges[r].first, ranges[r].second);
+      s.durable[client] = mark.next;
+    }
+    s.damaged_records.store(restore.damaged_records);
+    s.set_aside = restore.set_aside;
+    s.set_aside.insert(s.set_aside.end(), snapshots_aside.begin(), snapshots_aside.end());
+    if (restore.damaged_records > 0) {
+      spdlog::error("session {}: {} damaged record(s) in the experience log skipped; the others restored", id,
+                    restore.damaged_records);
+    }
+    if (restore.header_repaired) spdlog::error("session {}: the experience log's header was damaged and rewritten", id);
+    for (const auto& f : restore.set_aside) spdlog::error("session {}: {} kept aside (unreadable or damaged)", id, f);
     if (have_snapshot) {
       snap.experiences = std::max(snap.experiences, restore.next_index);
       if (s.engine.learner().restore(snap) != SnapshotError::ok) {
@@ -193,7 +321,8 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
     s.torn_bytes.store(restore.torn_bytes);
     if (restore.records > 0 || have_snapshot) {
       spdlog::info("session {}: restored {} experiences (next index {}) and snapshot {}", id, restore.records,
-                   restore.next_index, have_snapshot ? std::to_string(snap.snapshot_id) : "none");
+                   restore.next_index,
+                   have_snapshot ? std::to_string(snap.snapshot_id) + " from " + s.restored_from : "none");
     }
     if (restore.torn) {
       spdlog::warn("session {}: cut {} bytes of a torn or damaged record off the experience log", id,
@@ -213,7 +342,7 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
 }
 
 void Core::restore_all() {
-  std::filesystem::create_directories(options_.data_dir);
+  probe_data_dir(options_.data_dir);
   for (const auto& entry : std::filesystem::directory_iterator(options_.data_dir)) {
     const std::string name = entry.path().filename().string();
     if (!entry.is_directory() || name.rfind("session-", 0) != 0) continue;
@@ -274,7 +403,8 @@ std::vector<std::uint32_t> Core::sessions() const {
   return ids;
 }
 
-proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchView& batch, std::uint64_t& accepted) {
+proto::DecodeError Core::ingest(std::uint32_t id, std::uint32_t client, const proto::ExperienceBatchView& batch,
+                                std::uint64_t& accepted) {
   accepted = 0;
   Session* found = find(id);
   if (found == nullptr) return proto::DecodeError::unknown_session;
@@ -282,10 +412,21 @@ proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchVi
   if (batch.state_size() != s.state_size || batch.action_size() != s.action_size) {
     return proto::DecodeError::wrong_shape;
   }
+  std::uint64_t next = 0;
   {
     std::lock_guard lock(s.io_mutex);
+    if (s.clients.size() >= Session::kMaxClients && s.clients.find(client) == s.clients.end()) {
+      s.clients.erase(s.clients.begin());  // bounded: a client unheard of for long loses its dedup mark
+    }
+    Session::ClientMark& mark = s.clients[client];
     std::size_t chunk = 0;
     for (std::size_t i = 0; i < batch.count(); ++i) {
+      const std::uint64_t number = batch.first() + i;
+      if (mark.has(number)) {
+        s.duplicates.fetch_add(1, std::memory_order_relaxed);  // resent: kept already
+        continue;
+      }
+      if (const std::uint64_t n = mark.add(number)) s.forgotten.fetch_add(n, std::memory_order_relaxed);
       ExperienceRecord& r = s.incoming[chunk];
       batch.read(i, r);
       const ExperienceView e = r.view();
@@ -294,7 +435,9 @@ proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchVi
         s.rejected[static_cast<std::size_t>(st)].fetch_add(1, std::memory_order_relaxed);
         continue;
       }
-      if (s.log) s.log->append(s.next_index, e);
+      if (s.log && !s.log->append_record(s.next_index, client, number, batch.record(i))) {
+        mark.held = std::min(mark.held, number);
+      }
       ++s.next_index;
       s.incoming_views[chunk++] = e;
       ++accepted;
@@ -304,20 +447,88 @@ proto::DecodeError Core::ingest(std::uint32_t id, const proto::ExperienceBatchVi
       }
     }
     if (chunk > 0) s.engine.submit_all(std::span<const ExperienceView>(s.incoming_views.data(), chunk));
+    next = mark.next;
+  }
+  if (!s.log) {
+    std::lock_guard lock(s.durable_mutex);  // without a data directory, received is all there is
+    s.durable[client] = next;
   }
   s.accepted.fetch_add(accepted, std::memory_order_relaxed);
   wake_.notify_one();
   return proto::DecodeError::ok;
 }
 
-// Flush the log and write the snapshot file.
+void Core::forget_below(std::uint32_t id, std::uint32_t client, std::uint64_t lowest) {
+  Session* s = find(id);
+  if (s == nullptr) return;
+  std::uint64_t next = 0;
+  {
+    std::lock_guard lock(s->io_mutex);
+    const auto it = s->clients.find(client);
+    if (it == s->clients.end()) return;
+    if (const std::uint64_t gaps = it->second.forget_below(lowest)) s->missing.fetch_add(gaps, std::memory_order_relaxed);
+    next = it->second.next;
+  }
+  if (!s->log) {
+    std::lock_guard lock(s->durable_mutex);
+    s->durable[client] = next;
+  }
+}
+
+std::uint64_t Core::durable(std::uint32_t id, std::uint32_t client) const {
+  const Session* s = find(id);
+  if (s == nullptr) return 0;
+  std::lock_guard lock(s->durable_mutex);
+  const auto it = s->durable.find(client);
+  return it == s->durable.end() ? 0 : it->second;
+}
+
+// Group commit (PROTOCOL.md §6): close the group of records logged so far, write and fsync it, and
+// only then call their clients' experiences durable.
+bool Core::commit(Session& s) {
+  if (!s.log) return true;
+  std::map<std::uint32_t, std::uint64_t> marks;
+  {
+    std::lock_guard lock(s.io_mutex);
+    s.log->seal();
+    for (const auto& [client, mark] : s.clients) marks.emplace(client, std::min(mark.next, mark.held));
+  }
+  const bool was_failing = s.log->failing();
+  if (!s.log->commit()) {
+    if (!was_failing) {
+      spdlog::error("session {}: cannot write its experience log ({}); acknowledging nothing new and retrying",
+                    s.id, std::strerror(s.log->last_errno()));
+    }
+    return false;
+  }
+  if (was_failing) spdlog::info("session {}: its experience log is written again", s.id);
+  s.persisted.store(s.log->durable());
+  bool advanced = false;
+  {
+    std::lock_guard lock(s.durable_mutex);
+    for (const auto& [client, mark] : marks) {
+      auto& d = s.durable[client];
+      if (mark > d) d = mark, advanced = true;
+    }
+  }
+  if (advanced && delivery_ != nullptr) delivery_->durable_soon(s.id);
+  return true;
+}
+
+void Core::commit_loop() {
+  while (running_.load(std::memory_order_acquire)) {
+    std::this_thread::sleep_for(options_.commit_interval);
+    for (std::size_t i = 0; i < session_count_.load(std::memory_order_acquire); ++i) commit(*slots_[i]);
+  }
+}
+
+// Write the snapshot file (the log is the commit thread's). The previous one is kept as
+// snapshot.bin.1, so that a damaged newest one still leaves good weights (SnapshotError on load).
 void Core::persist(Session& s) {
   if (!s.log) return;
   std::uint64_t snapshot_id = 0;
   {
     std::lock_guard lock(s.io_mutex);
-    s.log->flush();
-    s.persisted.store(s.next_index - (s.log->appended() - s.log->flushed()));
     snapshot_id = s.last_snapshot_id;
   }
   Snapshot snap;
@@ -326,11 +537,27 @@ void Core::persist(Session& s) {
     snap = s.engine.learner().snapshot();
   }
   snap.snapshot_id = snapshot_id;
-  if (save_snapshot(session_dir(s.id) + "/snapshot.bin", snap) != SnapshotError::ok) {
-    spdlog::error("session {}: cannot write its snapshot", s.id);
+  if (!replace_file(session_dir(s.id) + "/snapshot.bin", encode_snapshot(snap), true)) {
+    s.snapshot_errors.fetch_add(1, std::memory_order_relaxed);
+    if (!s.snapshot_failing.exchange(true)) {
+      spdlog::error("session {}: cannot write its snapshot ({}); retrying", s.id, std::strerror(errno));
+    }
   } else {
+    if (s.snapshot_failing.exchange(false)) spdlog::info("session {}: its snapshot is written again", s.id);
     s.persisted_snapshot.store(snap.snapshot_id);
   }
+}
+
+bool Core::healthy(std::string& why) const {
+  why.clear();
+  for (std::size_t i = 0; i < session_count_.load(std::memory_order_acquire); ++i) {
+    const Session& s = *slots_[i];
+    if (s.log && s.log->failing()) {
+      why += "session " + std::to_string(s.id) + ": experience log: " + std::strerror(s.log->last_errno()) + "; ";
+    }
+    if (s.snapshot_failing.load()) why += "session " + std::to_string(s.id) + ": snapshot cannot be written; ";
+  }
+  return why.empty();
 }
 
 // ---- publishing -------------------------------------------------------------
@@ -415,7 +642,18 @@ void Core::write_metrics(std::ostream& m) const {
   static const Field fields[] = {
       {"wirefit_session_experiences_total", "counter", "experiences accepted", &Session::accepted},
       {"wirefit_session_snapshots_total", "counter", "snapshots published", &Session::published},
-      {"wirefit_session_persisted_experiences", "gauge", "experiences on disk", &Session::persisted},
+      {"wirefit_session_persisted_experiences", "gauge", "experiences on disk (fsynced)", &Session::persisted},
+      {"wirefit_session_duplicates_total", "counter", "resent experiences the session had already",
+       &Session::duplicates},
+      {"wirefit_session_missing_total", "counter",
+       "experiences a client numbered that never arrived and it can no longer send", &Session::missing},
+      {"wirefit_session_forgotten_total", "counter",
+       "experiences received ahead of too many gaps whose receipt was forgotten (a resend stores them again)",
+       &Session::forgotten},
+      {"wirefit_session_damaged_records_total", "counter", "damaged experience-log records skipped on restore",
+       &Session::damaged_records},
+      {"wirefit_session_snapshot_errors_total", "counter", "snapshot files that could not be written",
+       &Session::snapshot_errors},
   };
   const auto id = [this](std::size_t i) { return slots_[i]->id; };
   for (const auto& f : fields) {
@@ -440,6 +678,26 @@ void Core::write_metrics(std::ostream& m) const {
     prometheus::per_session(m, f.name, "counter", f.help, n, id,
                             [&](std::size_t i) { return slots_[i]->engine.counters().*f.field; });
   }
+  struct LogField {
+    const char* name;
+    const char* help;
+    std::uint64_t (ExperienceLog::*get)() const noexcept;
+  };
+  static const LogField log_fields[] = {
+      {"wirefit_session_log_errors_total", "experience-log writes, fsyncs or renames that failed", &ExperienceLog::errors},
+      {"wirefit_session_log_refused_total", "experiences not logged: the write buffer was full on a failing disk",
+       &ExperienceLog::refused},
+  };
+  for (const auto& f : log_fields) {
+    prometheus::per_session(m, f.name, "counter", f.help, n, id, [&](std::size_t i) {
+      return slots_[i]->log ? ((*slots_[i]->log).*f.get)() : std::uint64_t{0};
+    });
+  }
+  prometheus::per_session(m, "wirefit_session_can_persist", "gauge", "1 while the session's log and snapshot are written",
+                          n, id, [&](std::size_t i) {
+                            const Session& s = *slots_[i];
+                            return std::uint64_t{!(s.log && s.log->failing()) && !s.snapshot_failing.load()};
+                          });
   prometheus::family(m, "wirefit_session_experiences_rejected_total", "counter", "experiences refused, by reason");
   for (std::size_t i = 0; i < n; ++i) {
     for (int r = 1; r < status_count; ++r) {
@@ -474,7 +732,18 @@ nlohmann::json Core::status() const {
                         {"persisted", s.persisted.load()}, {"restored_experiences", s.restored.load()},
                         {"restored_snapshot_id", s.restored_snapshot.load()},
                         {"persisted_snapshot_id", s.persisted_snapshot.load()},
-                        {"torn_bytes", s.torn_bytes.load()}});
+                        {"torn_bytes", s.torn_bytes.load()},
+                        {"duplicates", s.duplicates.load()}, {"missing", s.missing.load()},
+                        {"forgotten", s.forgotten.load()},
+                        {"damaged_records", s.damaged_records.load()},
+                        {"restored_snapshot_file", s.restored_from}, {"set_aside", s.set_aside},
+                        {"log_errors", s.log ? s.log->errors() : 0}, {"log_refused", s.log ? s.log->refused() : 0},
+                        {"health", !(s.log && s.log->failing()) && !s.snapshot_failing.load()
+                                       ? std::string("ok")
+                                       : std::string("cannot persist") +
+                                             (s.log && s.log->failing()
+                                                  ? std::string(": ") + std::strerror(s.log->last_errno())
+                                                  : std::string())}});
   }
   return sessions;
 }

@@ -39,6 +39,9 @@ class Delivery {
   /// Thinking met the budget of `session`: call Core::publish for it soon on
   /// the delivering thread. Called from a think thread; must not block.
   virtual void publish_soon(std::uint32_t session) = 0;
+  /// More of `session`'s experiences became durable (Core::durable): tell its
+  /// clients soon. Called from the commit thread; must not block.
+  virtual void durable_soon(std::uint32_t session) = 0;
 };
 
 class Core {
@@ -59,12 +62,24 @@ class Core {
   Open open(std::uint32_t session, const proto::Hello& hello);
   /// The HELLO a server answers for a known session; false if unknown.
   bool answer(std::uint32_t session, proto::Hello& out) const;
-  /// Check, log and queue a batch for the thinkers. `accepted` is how many
-  /// experiences passed the checks (refusals are counted by Status).
-  /// Returns unknown_session or wrong_shape when the batch cannot be used.
-  /// Experiences of one session come from one thread at a time.
-  proto::DecodeError ingest(std::uint32_t session, const proto::ExperienceBatchView& batch,
+  /// Check, log and queue a batch from client `client` (its sender id) for
+  /// the thinkers. Experiences the session already has from that client (by
+  /// the client's numbering: a resend after a restart) are skipped and
+  /// counted as duplicates. `accepted` is how many passed the checks
+  /// (refusals are counted by Status). Returns unknown_session or
+  /// wrong_shape when the batch cannot be used. Experiences of one session
+  /// come from one thread at a time.
+  proto::DecodeError ingest(std::uint32_t session, std::uint32_t client, const proto::ExperienceBatchView& batch,
                             std::uint64_t& accepted);
+  /// PROTOCOL.md §6: every experience of `client` numbered below this that
+  /// the session received is durable (fsynced into its log; without a data
+  /// directory, received).
+  std::uint64_t durable(std::uint32_t session, std::uint32_t client) const;
+  /// The client can no longer send its numbers below `lowest` (its HEARTBEAT): stop waiting for the
+  /// missing ones (counted).
+  void forget_below(std::uint32_t session, std::uint32_t client, std::uint64_t lowest);
+  /// Whether every session can persist now; otherwise why not (for /healthz).
+  bool healthy(std::string& why) const;
   /// Publish `session`'s weights through `delivery` if they changed.
   void publish(std::uint32_t session, Delivery& delivery);
   void publish_all(Delivery& delivery);
@@ -81,6 +96,8 @@ class Core {
   Session* create(std::uint32_t id, proto::Hello hello, bool from_disk);
   void restore_all();
   void persist(Session& s);
+  bool commit(Session& s);
+  void commit_loop();
   void think_loop(int thread);
   bool think_once(Session& s);
   std::string session_dir(std::uint32_t id) const;
@@ -93,7 +110,7 @@ class Core {
   mutable std::mutex index_mutex_;                // guards index_ and session creation
   std::map<std::uint32_t, Session*> index_;
   std::vector<std::thread> thinkers_;
-  std::thread persister_;
+  std::thread persister_, committer_;
   std::atomic<bool> running_{false};
   std::mutex wake_mutex_;
   std::condition_variable wake_;

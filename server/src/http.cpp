@@ -18,11 +18,16 @@ using tcp = asio::ip::tcp;
 namespace {
 
 constexpr auto kDeadline = std::chrono::seconds(5);
+/// Connections served at once; more are closed on arrival (each costs a descriptor).
+constexpr int kMaxConnections = 64;
 
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Connection(tcp::socket socket, const HttpServer::Handler& handler)
-      : stream_(std::move(socket)), handler_(handler) {}
+  Connection(tcp::socket socket, const HttpServer::Handler& handler, int& live)
+      : stream_(std::move(socket)), handler_(handler), live_(live) {
+    ++live_;
+  }
+  ~Connection() { --live_; }  // on the I/O thread, as the constructor
 
   void run() {
     stream_.expires_after(kDeadline);
@@ -56,6 +61,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
   beast::tcp_stream stream_;
   const HttpServer::Handler& handler_;
+  int& live_;
   beast::flat_buffer buffer_;
   http::request<http::string_body> request_;
   http::response<http::string_body> response_;
@@ -66,7 +72,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
 class HttpServer::Impl {
  public:
   Impl(const std::string& host, std::uint16_t port, Handler handler)
-      : handler_(std::move(handler)), acceptor_(io_) {
+      : handler_(std::move(handler)), acceptor_(io_), backoff_(io_) {
     beast::error_code ec;
     const auto address = asio::ip::make_address(host, ec);
     if (ec) throw std::runtime_error("--http: '" + host + "' is not an IP address");
@@ -90,6 +96,7 @@ class HttpServer::Impl {
     asio::post(io_, [this] {
       beast::error_code ignored;
       acceptor_.close(ignored);
+      backoff_.cancel();
       io_.stop();
     });
     thread_.join();
@@ -101,7 +108,21 @@ class HttpServer::Impl {
   void accept() {
     acceptor_.async_accept([this](beast::error_code ec, tcp::socket socket) {
       if (ec == asio::error::operation_aborted) return;
-      if (!ec) std::make_shared<Connection>(std::move(socket), handler_)->run();
+      if (ec) {
+        // Out of descriptors (EMFILE, ENFILE) or another failure: wait before accepting again rather
+        // than spin, and never end the process for it.
+        backoff_.expires_after(std::chrono::milliseconds(100));
+        backoff_.async_wait([this](beast::error_code e) {
+          if (!e) accept();
+        });
+        return;
+      }
+      if (live_ >= kMaxConnections) {
+        beast::error_code ignored;
+        socket.close(ignored);  // at the cap: the client may retry
+      } else {
+        std::make_shared<Connection>(std::move(socket), handler_, live_)->run();
+      }
       accept();
     });
   }
@@ -109,6 +130,8 @@ class HttpServer::Impl {
   Handler handler_;
   asio::io_context io_;
   tcp::acceptor acceptor_;
+  asio::steady_timer backoff_;
+  int live_ = 0;  // connections open (I/O thread)
   std::thread thread_;
   std::uint16_t port_ = 0;
 };

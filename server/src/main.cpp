@@ -42,7 +42,11 @@ int main(int argc, char** argv) {
   int persist_ms = static_cast<int>(o.persist_interval.count());
   int client_timeout_ms = static_cast<int>(o.client_timeout.count());
   app.add_option("--publish-ms", publish_ms, "snapshot interval, ms")->capture_default_str()->check(CLI::Range(1, 3600000));
-  app.add_option("--persist-ms", persist_ms, "log flush and snapshot file interval, ms")->capture_default_str()->check(CLI::Range(1, 3600000));
+  app.add_option("--persist-ms", persist_ms, "snapshot file interval, ms")->capture_default_str()->check(CLI::Range(1, 3600000));
+  double commit_ms = std::chrono::duration<double, std::milli>(o.commit_interval).count();
+  app.add_option("--commit-ms", commit_ms,
+                 "group commit: experiences are written, fsynced and then acknowledged as durable this often, ms")
+      ->capture_default_str()->check(CLI::Range(0.1, 1000.0));
   app.add_option("--client-timeout-ms", client_timeout_ms, "silence after which a client gets no snapshots, ms")
       ->capture_default_str()->check(CLI::Range(1, 86400000));
   app.add_option("--max-sessions", o.max_sessions, "sessions at most")->capture_default_str();
@@ -60,6 +64,7 @@ int main(int argc, char** argv) {
   }
   o.publish_interval = std::chrono::milliseconds(publish_ms);
   o.persist_interval = std::chrono::milliseconds(persist_ms);
+  o.commit_interval = std::chrono::microseconds(static_cast<long>(commit_ms * 1000.0));
   o.client_timeout = std::chrono::milliseconds(client_timeout_ms);
   // Logs go to stderr (journald under systemd); stdout carries only the ports line.
   spdlog::set_default_logger(spdlog::stderr_color_mt("wirefit-server"));
@@ -68,6 +73,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wirefit-server: %s\n", problem.c_str());
     return 2;
   }
+  // A file-size limit (RLIMIT_FSIZE) makes writes fail with EFBIG, which persistence reports and
+  // retries, instead of killing the process.
+  std::signal(SIGXFSZ, SIG_IGN);
   // Block the signals in every thread; this one waits for them.
   sigset_t signals;
   sigemptyset(&signals);

@@ -29,6 +29,9 @@ std::string ServerOptions::validate() const {
   if (publish_interval.count() < 1 || heartbeat_interval.count() < 1 || persist_interval.count() < 1) {
     return "intervals must be at least 1 ms";
   }
+  if (commit_interval.count() < 100 || commit_interval.count() > 1000000) {
+    return "the commit interval must be in [0.1, 1000] ms";
+  }
   if (max_sessions < 1 || max_clients_per_session < 1 || queue_capacity < 1 || max_replay_capacity < 1) {
     return "limits must be positive";
   }
@@ -98,6 +101,10 @@ class Server::Impl {
     j["budgeted"] = options_.budgeted;
     j["think_priority"] = think_priority_name(options_.think_priority);
     j["data_dir"] = options_.data_dir;
+    std::string why;
+    j["can_persist"] = core_.healthy(why);
+    j["persist_problem"] = why;
+    j["commit_interval_ms"] = std::chrono::duration<double, std::milli>(options_.commit_interval).count();
     j["thinks"] = thinks;
     j["sessions"] = sessions;
     return j.dump();
@@ -120,8 +127,19 @@ class Server::Impl {
       body = status();
       return 200;
     }
+    if (target == "/healthz") {
+      // 200 while every session can persist (or there is no data directory); 503 and why otherwise.
+      type = "text/plain";
+      std::string why;
+      if (core_.healthy(why)) {
+        body = "ok\n";
+        return 200;
+      }
+      body = "cannot persist: " + why + "\n";
+      return 503;
+    }
     type = "text/plain";
-    body = "not found: try /metrics or /status\n";
+    body = "not found: try /metrics, /status or /healthz\n";
     return 404;
   }
 

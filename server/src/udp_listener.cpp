@@ -29,9 +29,10 @@ struct ClientEntry {
   std::int64_t heard_ns = 0;
   std::uint64_t next_sequence = 0;
   std::uint64_t datagrams = 0;
-  std::uint64_t experiences = 0;      // accepted from this client
-  std::uint64_t acked = 0;            // of those, how many acked_snapshot was trained on
+  std::uint64_t numbered = 0;         // one past the highest of this client's experience numbers received
+  std::uint64_t acked = 0;            // of those, how many acked_snapshot was trained on (client numbering)
   std::uint64_t acked_snapshot = 0;
+  std::uint64_t durable_sent = 0;     // the durable mark last told to this client
 };
 
 /// This transport's view of one session, readable from the HTTP thread.
@@ -90,7 +91,7 @@ class UdpListener::Impl {
         send_to(session, proto::MessageType::snapshot_chunk, payload_, c.endpoint);
       }
       if (complete) {
-        c.acked = c.experiences;
+        c.acked = c.numbered;
         c.acked_snapshot = snapshot_id;
         send_heartbeat(session, c);
       }
@@ -99,6 +100,18 @@ class UdpListener::Impl {
 
   void publish_soon(std::uint32_t session) {
     asio::post(io_, [this, session] { core_.publish(session, *owner_); });
+  }
+
+  // More of `session` is durable: tell each live client whose mark moved (PROTOCOL.md §6).
+  void durable_soon(std::uint32_t session) {
+    asio::post(io_, [this, session] {
+      const std::int64_t now = now_ns();
+      for (ClientEntry& c : link_of(session).clients) {
+        if (now - c.heard_ns <= timeout_ns() && core_.durable(session, c.sender) != c.durable_sent) {
+          send_heartbeat(session, c);
+        }
+      }
+    });
   }
 
   void set_owner(Delivery* owner) { owner_ = owner; }
@@ -251,12 +264,14 @@ class UdpListener::Impl {
         proto::ExperienceBatchView batch;
         if (const auto e = batch.decode(d.payload); e != proto::DecodeError::ok) return reject(e);
         std::uint64_t accepted = 0;
-        if (const auto e = core_.ingest(session, batch, accepted); e != proto::DecodeError::ok) return reject(e);
+        if (const auto e = core_.ingest(session, d.header.sender, batch, accepted); e != proto::DecodeError::ok) {
+          return reject(e);
+        }
         SessionLink& link = link_of(session);
         ClientEntry* c = client_of(link, d.header.sender);
         if (c != nullptr) {
           heard(link, *c, d.header.sequence);
-          c->experiences += accepted;
+          c->numbered = std::max(c->numbered, batch.first() + batch.count());
         }
         link.datagrams.fetch_add(1, std::memory_order_relaxed);
         experiences_.fetch_add(batch.count(), std::memory_order_relaxed);
@@ -269,6 +284,7 @@ class UdpListener::Impl {
         if (!core_.answer(session, known)) return reject(proto::DecodeError::unknown_session);
         SessionLink& link = link_of(session);
         if (ClientEntry* c = client_of(link, d.header.sender)) heard(link, *c, d.header.sequence);
+        core_.forget_below(session, d.header.sender, hb.durable);  // a client's lowest number it still holds
         return;
       }
       case proto::MessageType::snapshot_chunk:
@@ -291,8 +307,9 @@ class UdpListener::Impl {
 
   // PROTOCOL.md §4: to a client, a HEARTBEAT acknowledges how many of its
   // experiences the snapshot `snapshot_id` was trained on.
-  void send_heartbeat(std::uint32_t session, const ClientEntry& c) {
-    const proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), c.acked, c.acked_snapshot};
+  void send_heartbeat(std::uint32_t session, ClientEntry& c) {
+    c.durable_sent = core_.durable(session, c.sender);
+    const proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), c.acked, c.acked_snapshot, c.durable_sent};
     proto::encode_heartbeat(hb, payload_);
     send_to(session, proto::MessageType::heartbeat, payload_, c.endpoint);
   }
@@ -308,7 +325,7 @@ class UdpListener::Impl {
     if (ec) return;
     const std::int64_t now = now_ns();
     for (const std::uint32_t session : core_.sessions()) {
-      for (const ClientEntry& c : link_of(session).clients) {
+      for (ClientEntry& c : link_of(session).clients) {
         if (now - c.heard_ns <= timeout_ns()) send_heartbeat(session, c);
       }
     }
@@ -350,6 +367,7 @@ void UdpListener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std:
   impl_->deliver(session, snapshot_id, snapshot, complete);
 }
 void UdpListener::publish_soon(std::uint32_t session) { impl_->publish_soon(session); }
+void UdpListener::durable_soon(std::uint32_t session) { impl_->durable_soon(session); }
 void UdpListener::write_metrics(std::ostream& out) const { impl_->write_metrics(out); }
 nlohmann::json UdpListener::status() const { return impl_->status(); }
 void UdpListener::decorate(nlohmann::json& sessions) const { impl_->decorate(sessions); }

@@ -32,6 +32,7 @@ class UdpListener final : public Delivery {
   void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
                bool complete) override;
   void publish_soon(std::uint32_t session) override;
+  void durable_soon(std::uint32_t session) override;
 
   void write_metrics(std::ostream& out) const;
   /// Transport-wide fields of /status.

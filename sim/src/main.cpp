@@ -84,7 +84,9 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"queue_dropped", c.queue_dropped}, {"stored", c.stored},
           {"replay_overwritten", c.replay_overwritten}, {"replays", c.replays},
           {"divergence_resets", c.divergence_resets}, {"remote", c.remote},
-          {"experiences_sent", c.experiences_sent}, {"snapshots_applied", c.snapshots_applied},
+          {"experiences_sent", c.experiences_sent}, {"experiences_resent", c.experiences_resent},
+          {"durable_acknowledged", c.durable_acknowledged},
+          {"unacknowledged_overwritten", c.unacknowledged_overwritten}, {"snapshots_applied", c.snapshots_applied},
           {"snapshots_refused", c.snapshots_refused}, {"weight_wait_timeouts", c.weight_wait_timeouts}};
 }
 

@@ -3,9 +3,12 @@
 // arrive, and a 15 Hz control loop against a busy server.
 #include "transport_bench.hpp"
 
+#include <stdlib.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <thread>
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
 #include <boost/asio.hpp>
@@ -61,10 +64,19 @@ server::ServerOptions server_options() {
 }
 
 // Ingest: one client's learn() at a paced rate through its queue and I/O
-// thread to the server; received = what the server accepted.
-nlohmann::json ingest(double rate, double seconds) {
+// thread to the server; received = what the server accepted. With `durable`,
+// the server keeps a data directory (group commit, PROTOCOL.md §6) and the
+// acknowledgement delay is timed: from the learn() of the last experience of
+// each block of 1,024 until the client hears that the block is durable.
+nlohmann::json ingest(double rate, double seconds, bool durable) {
   server::ServerOptions so = server_options();
   so.queue_capacity = 1 << 18;
+  std::string data;
+  if (durable) {
+    char name[] = "/tmp/wirefit-bench-XXXXXX";
+    data = ::mkdtemp(name) != nullptr ? name : "/tmp/wirefit-bench";
+    so.data_dir = data;
+  }
   server::Server server(so);
   server.start();
   ClientOptions o = client_options(server.udp_port(), 1);
@@ -77,6 +89,22 @@ nlohmann::json ingest(double rate, double seconds) {
   for (auto& v : s) v = rng.uniform(-1, 1);
   for (auto& v : n) v = rng.uniform(-1, 1);
   const std::uint64_t total = static_cast<std::uint64_t>(rate * seconds);
+  const std::size_t blocks = static_cast<std::size_t>(total / 1024);
+  std::vector<std::atomic<std::int64_t>> learned_ns(blocks + 1);  // when block b's last experience was learned
+  std::vector<double> ack_ms;
+  std::atomic<bool> polling{durable};
+  std::thread poller([&] {
+    std::size_t next = 0;
+    while (polling.load() && next < blocks) {
+      const std::uint64_t acked = client.stats().durable_acknowledged;
+      const std::int64_t now = Clock::now().time_since_epoch().count();
+      for (; next < blocks && acked >= (next + 1) * 1024; ++next) {
+        const std::int64_t at = learned_ns[next].load();
+        if (at > 0) ack_ms.push_back(static_cast<double>(now - at) / 1e6);
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+  });
   const auto start = Clock::now();
   for (std::uint64_t i = 0; i < total; ++i) {
     if ((i & 1023) == 0) {  // pace in blocks of 1024
@@ -87,13 +115,25 @@ nlohmann::json ingest(double rate, double seconds) {
     a[0] = rng.uniform(-1, 1);
     a[1] = rng.uniform(-1, 1);
     client.learn({s, a, n, -0.5});
+    if ((i & 1023) == 1023) learned_ns[i / 1024].store(Clock::now().time_since_epoch().count());
   }
   const double sent_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the last datagrams land
+  polling.store(false);
+  poller.join();
   const std::uint64_t received = session_experiences(server);
   const ClientStats c = client.stats();
   server.stop();
-  return {{"offered_per_second", static_cast<double>(total) / sent_seconds},
+  if (durable) std::filesystem::remove_all(data);
+  nlohmann::json durability = nullptr;
+  if (durable) {
+    durability = {{"durable_acknowledged", c.durable_acknowledged},
+                  {"ack_delay_ms", {{"p50", percentile(ack_ms, 0.5)}, {"p99", percentile(ack_ms, 0.99)},
+                                    {"max", percentile(ack_ms, 1.0)}, {"blocks", ack_ms.size()}}},
+                  {"resent", c.experiences_resent}, {"rewinds", c.resend_rewinds}};
+  }
+  return {{"durable", durability},
+          {"offered_per_second", static_cast<double>(total) / sent_seconds},
           {"received_per_second", static_cast<double>(received) / sent_seconds},
           {"offered", total}, {"received", received},
           {"client_queue_dropped", c.queue_dropped}, {"datagrams_sent", c.datagrams_sent},
@@ -298,11 +338,23 @@ nlohmann::json loop(double seconds, double hz, int state, int action) {
 
 nlohmann::json transport_figures(const TransportBenchOptions& o) {
   nlohmann::json out;
-  std::vector<nlohmann::json> ingests;
-  for (int r = 0; r < o.runs; ++r) ingests.push_back(ingest(o.ingest_rate, o.ingest_seconds));
-  std::vector<double> received;
+  // In memory and with a data directory (durable acknowledgement), alternating, in one invocation.
+  std::vector<nlohmann::json> ingests, durable_ingests;
+  for (int r = 0; r < o.runs; ++r) {
+    ingests.push_back(ingest(o.ingest_rate, o.ingest_seconds, false));
+    durable_ingests.push_back(ingest(o.ingest_rate, o.ingest_seconds, true));
+  }
+  std::vector<double> received, durable_received, p50, p99;
   for (const auto& i : ingests) received.push_back(i["received_per_second"]);
+  for (const auto& i : durable_ingests) {
+    durable_received.push_back(i["received_per_second"]);
+    p50.push_back(i["durable"]["ack_delay_ms"]["p50"]);
+    p99.push_back(i["durable"]["ack_delay_ms"]["p99"]);
+  }
   out["ingest"] = {{"received_per_second_median", median(received)}, {"runs", ingests}};
+  out["ingest_durable"] = {{"received_per_second_median", median(durable_received)},
+                           {"ack_delay_ms_p50_median", median(p50)}, {"ack_delay_ms_p99_median", median(p99)},
+                           {"runs", durable_ingests}};
   out["propagation"] = propagation(o.propagation_samples);
   out["act_with_snapshots"] = act_while_publishing(o.acts, 100.0);
   if (o.loop_seconds > 0) {

@@ -19,6 +19,15 @@
 namespace wirefit {
 namespace {
 
+// A think server in this process on a loopback port, one think thread, no HTTP.
+server::ServerOptions loopback_server() {
+  server::ServerOptions so;
+  so.listen = "127.0.0.1:0";
+  so.http = "";
+  so.think_threads = 1;
+  return so;
+}
+
 ClientOptions options(int state = 3, int action = 2) {
   ClientOptions o;
   o.state_size = state;
@@ -229,10 +238,7 @@ namespace {
 // machine's load do not enter; the stretch is long enough that reading the
 // two counters a few milliseconds apart cannot tilt the ratio.
 TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
-  server::ServerOptions so;
-  so.listen = "127.0.0.1:0";
-  so.http = "";
-  so.think_threads = 1;
+  server::ServerOptions so = loopback_server();
   server::Server server(so);
   server.start();
   std::vector<std::unique_ptr<Client>> clients;
@@ -285,10 +291,7 @@ std::uint64_t session_field(const server::Server& s, const char* field) {
 // accepted is either stored or counted as dropped from its bounded queue,
 // and everything the client was given is sent or counted as dropped.
 TEST(Server, AFloodIsBoundedAndEveryExperienceIsAccountedFor) {
-  server::ServerOptions so;
-  so.listen = "127.0.0.1:0";
-  so.http = "";
-  so.think_threads = 1;
+  server::ServerOptions so = loopback_server();
   so.queue_capacity = 32;  // tiny, so that the flood overruns it
   server::Server server(so);
   server.start();
@@ -325,6 +328,50 @@ TEST(Server, AFloodIsBoundedAndEveryExperienceIsAccountedFor) {
               static_cast<unsigned long long>(c.queue_dropped), static_cast<unsigned long long>(c.experiences_sent),
               static_cast<unsigned long long>(accepted), static_cast<unsigned long long>(stored),
               static_cast<unsigned long long>(dropped));
+}
+
+// PROTOCOL.md §7 from the client's side: what every server has acknowledged as durable may leave
+// the resend buffer; what the bounded buffer overwrites before that is counted, never silent.
+TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted) {
+  server::ServerOptions so = loopback_server();
+  server::Server server(so);
+  server.start();
+  const std::string live = "udp://127.0.0.1:" + std::to_string(server.udp_port());
+  const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  {
+    // One live server and one that never answers: nothing is durable at every server.
+    ClientOptions o = options(3, 1);
+    o.servers = {live, "udp://127.0.0.1:9"};
+    o.session = 5;
+    o.resend_capacity = 64;
+    Client client(o);
+    ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
+    for (int i = 0; i < 1000; ++i) {
+      ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+      if (i % 50 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    ASSERT_TRUE(testing::eventually(std::chrono::seconds(5), [&] { return client.stats().experiences_sent == 1000; }));
+    const ClientStats c = client.stats();
+    EXPECT_EQ(c.durable_acknowledged, 0u);
+    EXPECT_EQ(c.unacknowledged, 1000u);
+    EXPECT_EQ(c.unacknowledged_overwritten, 1000u - 64u);  // numbers 0..935 overwritten by 64..999
+  }
+  {
+    // The live server alone (no data directory: it keeps what it received): all acknowledged.
+    ClientOptions o = options(3, 1);
+    o.servers = {live};
+    o.session = 6;
+    Client client(o);
+    ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
+    for (int i = 0; i < 500; ++i) ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+    ASSERT_TRUE(testing::eventually(std::chrono::seconds(5), [&] {
+      const ClientStats c = client.stats();
+      return c.experiences_sent == 500 && c.durable_acknowledged == 500;
+    }));
+    EXPECT_EQ(client.stats().unacknowledged, 0u);
+    EXPECT_EQ(client.stats().unacknowledged_overwritten, 0u);
+  }
+  server.stop();
 }
 
 }  // namespace

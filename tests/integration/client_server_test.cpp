@@ -126,7 +126,7 @@ TEST(ClientServer, GracefulStopWritesEverythingAndARestartRestoresIt) {
     }));
   }
   const auto before = session_of(status_of(*server), 12);
-  EXPECT_EQ(before["persisted"], 0);  // nothing flushed yet: --persist-ms is long
+  EXPECT_EQ(before["persisted_snapshot_id"], 0);  // no snapshot file yet: --persist-ms is long
   server->child().signal(SIGTERM);
   EXPECT_EQ(server->child().wait(), 0);
   server.reset();
@@ -370,7 +370,7 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   for (int i = 0; i < 4; ++i) send(std::vector<std::uint8_t>(datagram.begin(), datagram.begin() + 10 + i));
   for (int i = 0; i < 3; ++i) {
     proto::Header v = h;
-    v.version = static_cast<std::uint16_t>(2 + i);
+    v.version = static_cast<std::uint16_t>(i == 0 ? 1 : 2 + i);  // version 1, and versions to come
     std::vector<std::uint8_t> d;
     proto::encode_datagram(v, payload, d);
     send(d);

@@ -33,7 +33,7 @@ TEST(Datagram, HeaderLayoutByHand) {
   const auto d = sample_datagram();
   ASSERT_EQ(d.size(), kOverhead + 37);
   const std::vector<std::uint8_t> head(d.begin(), d.begin() + 28);
-  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 1, 0, 2, 0,
+  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 2, 0, 2, 0,
                                        0x04, 0x03, 0x02, 0x01, 0xd0, 0xc0, 0xb0, 0xa0,
                                        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,
                                        37, 0, 0, 0};
@@ -86,10 +86,13 @@ void reseal(std::vector<std::uint8_t>& d) {
 
 TEST(Datagram, FieldBoundariesAndReasons) {
   DatagramView v;
+  for (std::uint8_t version : {1, 3}) {  // version 1 (before durable acknowledgements) and a future one
+    auto d = sample_datagram();
+    d[4] = version;
+    reseal(d);
+    EXPECT_EQ(decode_datagram(d, v), DecodeError::unsupported_version);
+  }
   auto d = sample_datagram();
-  d[4] = 2;  // version 2
-  reseal(d);
-  EXPECT_EQ(decode_datagram(d, v), DecodeError::unsupported_version);
   for (int type : {0, 5, 255}) {
     d = sample_datagram();
     d[6] = static_cast<std::uint8_t>(type);

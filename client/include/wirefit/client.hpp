@@ -72,6 +72,10 @@ struct ClientOptions {
 
   // Transport tuning (remote only).
   std::size_t queue_capacity = 4096;  ///< experiences waiting for the I/O thread (drop-oldest)
+  /// Experiences kept after sending until every server says they are durable (PROTOCOL.md §6), and
+  /// resent to a server that restarted; bytes: this times the record size (1 + 8 + 8(2S + A)). At
+  /// least one datagram's worth is kept.
+  std::size_t resend_capacity = 16384;
   std::size_t max_datagram = 1472;    ///< bytes per datagram (fits a 1500-byte MTU)
   std::chrono::microseconds flush_interval{1000};  ///< how often queued experiences are sent
   std::chrono::milliseconds hello_interval{250};   ///< HELLO and HEARTBEAT to every server
@@ -91,7 +95,15 @@ struct ClientStats {
   std::uint64_t vetoes = 0;           ///< learn_vetoed calls that learned both experiences
   std::uint64_t queue_dropped = 0;    ///< oldest dropped because the queue was full
   // Remote only.
-  std::uint64_t experiences_sent = 0; ///< experiences put in datagrams (to each server)
+  std::uint64_t experiences_sent = 0; ///< experiences numbered and put in datagrams (to each server)
+  std::uint64_t experiences_resent = 0;  ///< sent again to a server that restarted
+  std::uint64_t durable_acknowledged = 0;  ///< every server says the experiences numbered below this are durable
+  std::uint64_t unacknowledged = 0;       ///< sent, not yet durable at every server (in the resend buffer)
+  /// Overwritten in the full resend buffer before every server said they were durable: a restart
+  /// of such a server could lose them (counted, never silent).
+  std::uint64_t unacknowledged_overwritten = 0;
+  std::uint64_t resend_skipped = 0;       ///< gone from the resend buffer before a restarted server got them
+  std::uint64_t resend_rewinds = 0;       ///< a live server's durable mark stalled: sent again from it (go-back-N)
   std::uint64_t datagrams_sent = 0;
   std::uint64_t send_errors = 0;      ///< datagrams the socket refused (counted, not retried)
   std::uint64_t datagrams_received = 0;

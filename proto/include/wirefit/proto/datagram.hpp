@@ -17,7 +17,7 @@
 namespace wirefit::proto {
 
 inline constexpr std::uint32_t kMagic = 0x47444657;  ///< "WFDG" in byte order
-inline constexpr std::uint16_t kVersion = 1;
+inline constexpr std::uint16_t kVersion = 2;
 inline constexpr std::size_t kHeaderSize = 28;
 inline constexpr std::size_t kTrailerSize = 4;       ///< the CRC-32
 inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
@@ -108,7 +108,7 @@ inline constexpr std::uint8_t kTerminal = 1, kInvalid = 2, kIrrelevant = 4;
 constexpr std::size_t experience_record_size(std::size_t state, std::size_t action) noexcept {
   return 1 + 8 + 8 * (2 * state + action);
 }
-inline constexpr std::size_t kBatchHeaderSize = 6;
+inline constexpr std::size_t kBatchHeaderSize = 14;
 
 /// Append one experience record (the EXPERIENCE_BATCH record layout, also
 /// used by the server's experience log). A terminal experience's next state
@@ -122,11 +122,15 @@ bool read_experience_record(std::span<const std::uint8_t> record, ExperienceReco
 /// Builds an EXPERIENCE_BATCH payload in a caller-owned buffer.
 class ExperienceBatchWriter {
  public:
-  /// Start a batch for these sizes in `out` (cleared; capacity reused).
-  void begin(std::vector<std::uint8_t>& out, std::uint16_t state_size, std::uint16_t action_size);
+  /// Start a batch for these sizes in `out` (cleared; capacity reused) whose
+  /// first experience is the sender's experience number `first` (from 0).
+  void begin(std::vector<std::uint8_t>& out, std::uint16_t state_size, std::uint16_t action_size,
+             std::uint64_t first = 0);
   /// Append one experience (sizes are the caller's to check; a terminal
   /// experience's next state may be empty and is sent as zeros).
   void add(const ExperienceView& e);
+  /// Append records already in the record layout (`append_experience_record`), `n` of them.
+  void add_encoded(std::span<const std::uint8_t> records, std::uint16_t n);
   std::uint16_t count() const noexcept { return count_; }
 
  private:
@@ -141,12 +145,17 @@ class ExperienceBatchView {
   std::uint16_t state_size() const noexcept { return state_; }
   std::uint16_t action_size() const noexcept { return action_; }
   std::uint16_t count() const noexcept { return count_; }
+  /// The sender's number of the batch's first experience; experience i is `first() + i`.
+  std::uint64_t first() const noexcept { return first_; }
   /// Copy experience i into `out` (sized for this batch's state and action sizes).
   void read(std::size_t i, ExperienceRecord& out) const noexcept;
+  /// Experience i's bytes, in the record layout (`append_experience_record`).
+  std::span<const std::uint8_t> record(std::size_t i) const noexcept;
 
  private:
   std::span<const std::uint8_t> payload_;
   std::uint16_t state_ = 0, action_ = 0, count_ = 0;
+  std::uint64_t first_ = 0;
 };
 
 // ---- SNAPSHOT_CHUNK ----------------------------------------------------
@@ -166,10 +175,16 @@ std::vector<SnapshotChunk> split_snapshot(std::span<const std::uint8_t> snapshot
 // ---- HEARTBEAT ---------------------------------------------------------
 struct Heartbeat {
   std::uint64_t time_ns = 0;        ///< sender's steady clock
-  std::uint64_t experiences = 0;    ///< sender's running experience count (sent or stored)
+  /// Client: experiences it has numbered (sent). Server: the snapshot `snapshot_id` covers this
+  /// client's experiences numbered below this (the training acknowledgement).
+  std::uint64_t experiences = 0;
   std::uint64_t snapshot_id = 0;    ///< newest snapshot the sender has (applied or published)
+  /// Server: this client's experiences numbered below this are all kept (on disk, fsynced, when it
+  /// has a data directory; PROTOCOL.md §6). Client: the lowest number it can still send (its resend
+  /// buffer's oldest), below which a server stops waiting for what it is missing.
+  std::uint64_t durable = 0;
 };
-inline constexpr std::size_t kHeartbeatSize = 24;
+inline constexpr std::size_t kHeartbeatSize = 32;
 void encode_heartbeat(const Heartbeat& heartbeat, std::vector<std::uint8_t>& out);
 DecodeError decode_heartbeat(std::span<const std::uint8_t> payload, Heartbeat& out) noexcept;
 

@@ -35,7 +35,10 @@ struct ServerOptions {
   ThinkPriority think_priority = ThinkPriority::normal;
   std::chrono::milliseconds publish_interval{50};   ///< snapshots to every client of a session
   std::chrono::milliseconds heartbeat_interval{250};
-  std::chrono::milliseconds persist_interval{200};  ///< log flush and snapshot file
+  std::chrono::milliseconds persist_interval{200};  ///< snapshot file
+  /// Group commit: how often the experiences logged since the last commit are written, fsynced and
+  /// then acknowledged as durable (PROTOCOL.md §6). Bounds the acknowledgement delay.
+  std::chrono::microseconds commit_interval{5000};
   std::chrono::milliseconds client_timeout{10000};  ///< silent clients stop receiving snapshots
   std::size_t max_sessions = 64;
   std::size_t max_clients_per_session = 256;
