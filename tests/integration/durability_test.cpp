@@ -257,6 +257,55 @@ TEST(Durability, AFileSizeLimitIsReportedNotFatalAndNothingUnwrittenIsAcknowledg
   std::filesystem::remove_all(data);
 }
 
+// Out of descriptors (RLIMIT_NOFILE 64, via prlimit, and 150 idle HTTP connections held open): the
+// server backs off instead of spinning or aborting, ingest and the log's rotation go on failing
+// and retrying, nothing unwritten is acknowledged, and once the connections close it serves again.
+TEST(Durability, RunningOutOfDescriptorsEndsNothing) {
+  namespace asio = boost::asio;
+  const std::string data = testing::temp_dir("nofile");
+  testing::Child child({"/usr/bin/prlimit", "--nofile=64:64", WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:0", "--http",
+                        "127.0.0.1:0", "--log-level", "error", "--data-dir", data, "--think-threads", "1"});
+  std::uint16_t udp = 0, http = 0;
+  const auto l = child.line(10s);
+  ASSERT_TRUE(l && std::sscanf(l->c_str(), "listening udp %hu http %hu", &udp, &http) == 2) << l.value_or("");
+  ClientOptions o = small_client("udp://127.0.0.1:" + std::to_string(udp), 33);
+  o.parameters.replay_capacity = 50;  // the log rotates every 50 records: it needs new descriptors
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(5s));
+  asio::io_context io;
+  std::vector<std::unique_ptr<asio::ip::tcp::socket>> idle;
+  for (int i = 0; i < 150; ++i) {
+    auto socket = std::make_unique<asio::ip::tcp::socket>(io);
+    boost::system::error_code ec;
+    socket->connect({asio::ip::make_address("127.0.0.1"), http}, ec);
+    if (!ec) idle.push_back(std::move(socket));
+  }
+  // The server has taken every descriptor it may (prlimit execs it: the same process).
+  const auto descriptors = [&] {
+    std::size_t n = 0;
+    for ([[maybe_unused]] const auto& e :
+         std::filesystem::directory_iterator("/proc/" + std::to_string(child.pid()) + "/fd")) {
+      ++n;
+    }
+    return n;
+  };
+  ASSERT_TRUE(testing::eventually(5s, [&] { return descriptors() >= 62; })) << descriptors();
+  learn_some(client, 1000);
+  std::this_thread::sleep_for(300ms);
+  const std::uint64_t durable_while_starved = client.stats().durable_acknowledged;
+  idle.clear();  // the descriptors come back
+  ASSERT_TRUE(testing::eventually(10s, [&] {
+    const auto s = session_status(http, 33);
+    return !s.is_null() && s["experiences"] == 1000 && client.stats().durable_acknowledged == 1000;
+  })) << client.stats().durable_acknowledged << " durable; " << durable_while_starved << " while starved";
+  EXPECT_EQ(testing::http_get(http, "/healthz"), "ok\n");
+  child.signal(SIGTERM);
+  EXPECT_EQ(child.wait(), 0);  // it lived through it
+  const Logged on_disk = logged(data, 33);
+  for (std::uint64_t n = 950; n < 1000; ++n) EXPECT_TRUE(on_disk.numbers.count(n)) << n;  // the newest 50..100 kept
+  std::filesystem::remove_all(data);
+}
+
 TEST(Durability, AnUnusableDataDirectoryStopsTheServerWithStatusOne) {
   const std::string data = testing::temp_dir("readonly");
   if (::geteuid() == 0) GTEST_SKIP() << "root writes anywhere: the permission check cannot fail";

@@ -95,6 +95,7 @@ class Child {
   }
 
   void signal(int sig) { if (pid_ > 0) kill(pid_, sig); }
+  pid_t pid() const { return pid_; }
   /// Wait for exit after a signal; the exit status (or -signal).
   int wait() {
     int status = 0;
