@@ -111,6 +111,14 @@ class LocalBackend final : public Client::Backend {
     s.replays = c.replays;
     s.divergence_resets = c.divergence_resets;
     s.snapshots_applied = c.swapped_in;
+    // As a remote client reports them: the id (here, the count) of the weights published to the act
+    // side, and how long ago that was (or since the client started).
+    s.snapshot_id = c.published;
+    const auto now = std::chrono::steady_clock::now();
+    const auto from = c.published_at_ns > 0
+                          ? std::chrono::steady_clock::time_point(std::chrono::nanoseconds(c.published_at_ns))
+                          : start_;
+    s.weights_age_seconds = std::chrono::duration<double>(now - from).count();
   }
   bool set_replay_transform(const ReplayTransform* transform) override {
     learner_.set_replay_transform(transform);
@@ -120,6 +128,7 @@ class LocalBackend final : public Client::Backend {
 
  private:
   mutable ThreadedLearner learner_;
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
 // ---- remote: act here, think on servers --------------------------------------
@@ -200,18 +209,16 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
 
   bool wait_for_weights(std::chrono::milliseconds timeout) override {
     transport_->flush();
-    const std::uint64_t wanted = learned_.load() - queue_.dropped() - lag_;
+    // In the client's numbering (PROTOCOL.md §4): a lost datagram does not hold the acknowledgement
+    // back (its numbers are passed and resent), so a timeout says nothing about the next call.
+    const std::uint64_t wanted = learned_.load() - queue_.dropped();
     std::unique_lock lock(mutex_);
     // Done when the server has acknowledged every experience this client
     // sent in a snapshot that thought about all of them, and it is applied.
     const bool done = applied_cv_.wait_for(lock, timeout, [&] {
       return acked_experiences_ >= wanted && applied_.snapshot_id >= acked_snapshot_;
     });
-    if (!done) {
-      // Experiences lost on the way are never acknowledged: wait for what did arrive from here on.
-      if (acked_experiences_ < wanted) lag_ += wanted - acked_experiences_;
-      timeouts_.fetch_add(1, std::memory_order_relaxed);
-    }
+    if (!done) timeouts_.fetch_add(1, std::memory_order_relaxed);
     return done;
   }
 
@@ -311,7 +318,6 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
   proto::Hello hello_;
   std::unique_ptr<Transport> transport_;
   std::chrono::steady_clock::time_point start_;
-  std::uint64_t lag_ = 0;          // guarded by the wait_for_weights caller
   std::uint64_t acked_experiences_ = 0, acked_snapshot_ = 0;  // guarded by mutex_
   std::atomic<std::int64_t> published_at_ns_{0};
   std::atomic<std::int64_t> taken_at_ns_{0};

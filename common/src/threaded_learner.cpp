@@ -69,6 +69,7 @@ void ThreadedLearner::submit(const ExperienceView& experience) noexcept { engine
 void ThreadedLearner::publish_locked() noexcept {
   mailbox_.publish(engine_.learner().network().parameters());
   engine_.published();
+  published_at_ns_.store(std::chrono::steady_clock::now().time_since_epoch().count(), std::memory_order_relaxed);
 }
 
 void ThreadedLearner::think_loop() {
@@ -129,6 +130,7 @@ ThreadedCounters ThreadedLearner::counters() const noexcept {
   }
   c.published = mailbox_.published();
   c.swapped_in = mailbox_.taken();
+  c.published_at_ns = published_at_ns_.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -374,5 +374,43 @@ TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted)
   server.stop();
 }
 
+// A wait_for_weights that times out (no server yet) does not change what the next call waits for:
+// with a server, the next call returns only once every experience learned so far is in the applied
+// weights. In process, the statistics carry a snapshot id and a weight age as the remote ones do.
+TEST(Client, AWaitThatTimesOutDoesNotShortenTheNext) {
+  server::ServerOptions so = loopback_server();
+  so.budgeted = true;
+  server::Server server(so);
+  server.start();
+  ClientOptions o = options(3, 1);
+  o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+  o.session = 7;
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
+  const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  // A wait with no time to wait times out while the experiences are on their way (none is lost).
+  std::uint64_t learned = 0;
+  bool timed_out = false;
+  for (int attempt = 0; attempt < 5 && !timed_out; ++attempt) {
+    for (int i = 0; i < 20; ++i, ++learned) ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+    timed_out = !client.wait_for_weights(std::chrono::milliseconds(0));
+  }
+  ASSERT_TRUE(timed_out);
+  EXPECT_GE(client.stats().weight_wait_timeouts, 1u);
+  for (int i = 0; i < 200; ++i, ++learned) ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+  ASSERT_TRUE(client.wait_for_weights(std::chrono::seconds(10)));
+  // The next wait waited for all of them: the applied weights were trained on every one.
+  EXPECT_EQ(client.stats().stored, learned);
+  server.stop();
+
+  Client local(options(3, 1));
+  for (int i = 0; i < 20; ++i) ASSERT_EQ(local.learn({s, a, s, -0.1}), Status::ok);
+  ASSERT_TRUE(local.wait_for_weights());
+  ASSERT_TRUE(testing::eventually(std::chrono::seconds(5), [&] { return local.stats().snapshot_id > 0; }));
+  const ClientStats ls = local.stats();
+  EXPECT_GE(ls.weights_age_seconds, 0.0);
+  EXPECT_LT(ls.weights_age_seconds, 60.0);
+}
+
 }  // namespace
 }  // namespace wirefit

@@ -298,7 +298,9 @@ TEST(Durability, RunningOutOfDescriptorsEndsNothing) {
     const auto s = session_status(http, 33);
     return !s.is_null() && s["experiences"] == 1000 && client.stats().durable_acknowledged == 1000;
   })) << client.stats().durable_acknowledged << " durable; " << durable_while_starved << " while starved";
-  EXPECT_EQ(testing::http_get(http, "/healthz"), "ok\n");
+  // Health comes back with the next snapshot written (every --persist-ms) if one failed meanwhile.
+  EXPECT_TRUE(testing::eventually(5s, [&] { return testing::http_get(http, "/healthz") == "ok\n"; }))
+      << testing::http_get(http, "/healthz");
   child.signal(SIGTERM);
   EXPECT_EQ(child.wait(), 0);  // it lived through it
   const Logged on_disk = logged(data, 33);

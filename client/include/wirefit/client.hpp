@@ -117,8 +117,8 @@ struct ClientStats {
   std::uint64_t datagrams_ignored = 0;     ///< valid, but from no configured server, another session or a server not followed
   std::uint64_t server_restarts = 0;       ///< the followed server came back without its snapshots
   std::uint64_t weight_wait_timeouts = 0;  ///< wait_for_weights calls that timed out
-  std::uint64_t snapshot_id = 0;           ///< id of the weights acted on (0: initial)
-  double weights_age_seconds = 0.0;        ///< since those weights were applied (or the client started)
+  std::uint64_t snapshot_id = 0;           ///< id of the weights acted on (0: initial; in process: the count published)
+  double weights_age_seconds = 0.0;        ///< since those weights were applied (in process: published), or the client started
   bool server_alive = false;               ///< the followed server spoke within server_timeout
   int followed_server = -1;                ///< index in ClientOptions::servers of the server followed (-1: none yet)
   // The learner's counts (remote: as of the applied snapshot).
@@ -186,6 +186,9 @@ class Client {
   /// until the learner has thought about everything given so far and its
   /// weights are the ones `act` uses. Never call it in a real-time loop.
   /// Returns false on timeout (remote) or when the think thread is not running.
+  /// Each call waits for everything learned up to it, up to its own
+  /// `timeout`; a timeout is counted (`weight_wait_timeouts`) and does not
+  /// change what a later call waits for.
   bool wait_for_weights(std::chrono::milliseconds timeout = std::chrono::seconds(2));
   /// Block until a compatible server has answered (true at once in process).
   /// For start-up checks; never call it in a real-time loop.

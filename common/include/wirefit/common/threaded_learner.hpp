@@ -69,6 +69,8 @@ struct ThreadedCounters : ThinkCounters {
   std::array<std::uint64_t, status_count> rejected{};  ///< refused by `learn`, by Status
   std::uint64_t published = 0;         ///< weight sets published by the think side
   std::uint64_t swapped_in = 0;        ///< weight sets taken by the act thread
+  /// Steady-clock time (ns since its epoch) of the latest publish; 0 before any.
+  std::int64_t published_at_ns = 0;
 };
 
 /// The local think thread is itself an ExperienceSink: `learn` checks, then
@@ -139,6 +141,7 @@ class ThreadedLearner final : public ExperienceSink {
   std::mutex learner_mutex_;      // guards the engine's consumer side
   ThinkEngine engine_;
   WeightMailbox mailbox_;
+  std::atomic<std::int64_t> published_at_ns_{0};
   Actor actor_;                   // act-thread-owned
 
   std::thread thread_;
