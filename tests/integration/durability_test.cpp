@@ -76,8 +76,10 @@ void kill_nine_rounds(int per_second, std::uint32_t session, std::uint64_t seed)
     std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
     double owed = 0.0;
     std::uint64_t i = 0;
+    // At most 300,000 in all, so that the log never rotates (at the replay capacity, 400,000) and
+    // every number stays on disk however long a loaded machine makes the rounds.
     while (feeding.load()) {
-      for (owed += per_second / 1000.0; owed >= 1.0; owed -= 1.0) {
+      for (owed += per_second / 1000.0; owed >= 1.0 && i < 300000; owed -= 1.0) {
         s[0] = static_cast<double>(i++ % 1000) * 1e-3;
         client.learn({s, a, s, -0.1});
       }
