@@ -216,8 +216,8 @@ class UdpTransport final : public Transport {
         ++resent_datagrams;
       }
       first_unsent_ = std::max(first_unsent_, to);
+      experiences_sent_.store(first_unsent_, std::memory_order_relaxed);
     }
-    experiences_sent_.store(first_unsent_, std::memory_order_relaxed);
   }
 
   // The smallest durable mark over the servers: what may leave the resend buffer.

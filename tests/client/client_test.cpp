@@ -312,7 +312,9 @@ TEST(Server, AFloodIsBoundedAndEveryExperienceIsAccountedFor) {
     accepted = session_field(server, "experiences");
     stored = session_field(server, "stored");
     dropped = session_field(server, "queue_dropped");
-  } while (stored + dropped != accepted && std::chrono::steady_clock::now() < until);
+  } while ((stored + dropped != accepted ||
+            client.stats().experiences_sent + client.stats().queue_dropped != client.stats().learned) &&
+           std::chrono::steady_clock::now() < until);
   // The session's replay buffer keeps 16; the rest were overwritten, and counted.
   const std::uint64_t overwritten = session_field(server, "replay_overwritten");
   const ClientStats c = client.stats();
