@@ -51,7 +51,9 @@ LearnerController::LearnerController(int state_size, int action_size,
   options.local.thinks_per_experience = parameters.thinks;
   options.local.publish_every = parameters.thinks;
   client_ = std::make_unique<Client>(options);
-  if (client_->remote() && !client_->wait_for_server(std::chrono::seconds(3))) {
+  const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(
+      std::chrono::duration<double>(agent.server_wait_seconds));
+  if (client_->remote() && !client_->wait_for_server(wait)) {
     throw std::runtime_error("no think server answered at " + agent.servers.front() +
                              " (is wirefit-server running there?)");
   }

@@ -113,6 +113,10 @@ int main(int argc, char** argv) {
   std::uint32_t session = 0;
   app.add_option("--session", session, "with udp://: the session of the first run; run i uses session + i "
                                         "(default: the seed)");
+  double server_wait = 30.0;
+  app.add_option("--server-wait", server_wait, "with udp://: seconds to wait for the first server's answer")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
   app.add_flag("--realtime", o.realtime, "step at the task's control period");
   app.add_option("--out", out_dir, "write per-run CSV, summary.json and final snapshots here");
   app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
@@ -368,6 +372,7 @@ int main(int argc, char** argv) {
     return kUsageError;
   }
   if (session == 0) session = static_cast<std::uint32_t>(seed);
+  where.server_wait_seconds = server_wait;
   p.exploration.probability = exploration;
   p.exploration.kind = exploration_kind.empty() ? spec->learner_setup(o, 0).exploration
                                                 : exploration_kinds.at(exploration_kind);

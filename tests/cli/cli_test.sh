@@ -142,7 +142,7 @@ expect_code 2 "$sim" boat --agent dds://0/robots        # not in this build
 expect_code 2 "$sim" boat --agent tcp://127.0.0.1:1
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:99999
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:7700 --mirror 0.5   # replays happen on the server
-expect_code 1 "$sim" boat --agent udp://127.0.0.1:1     # no server answers: a clear error, quickly
+expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1  # no server answers: a clear error
 grep -q "no think server answered" "$dir/err" || fail "no-server error should say so: $(cat "$dir/err")"
 # The Nomad: a short servoing run records its plant's options; foraging saves one snapshot per learner.
 "$sim" nomad-servo --experiences 200 --evaluations 2 --thinks 5 --json >"$dir/servo.json"

@@ -141,9 +141,14 @@ TEST(ClientServer, GracefulStopWritesEverythingAndARestartRestoresIt) {
 }
 
 // 2. Eight robots feed one session while four other sessions learn at once.
-// A fleet's interleaving is not deterministic; its shared learner must learn
-// all the same: every member within 0.5 of its targets over targets 16-20,
-// with no second try (docs/RESULTS.md, "A fleet", repeats it 10 times).
+// A fleet's interleaving depends on timing, so its learning does too; its
+// shared learner must learn all the same, with no second try: every member
+// within 0.5 of its targets over targets 16-20. The one exception is the
+// thesis's coping strategy (§7.6.2): a session that diverged was reset to
+// random weights, and a reset late in the run costs the members their last
+// targets, so then every member must still score under half its random
+// score, as a single session must. docs/RESULTS.md ("A fleet") measures how
+// often that happens, loaded and not.
 TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
   ServerProcess server({"--budgeted", "--think-threads", "1"});
   auto start = [&](std::vector<std::unique_ptr<Child>>& sims, int seed, int session) {
@@ -159,22 +164,31 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
   ASSERT_TRUE(testing::eventually(5s, [&] { return !session_of(status_of(server), session).is_null(); }));
   for (int i = 1; i < 8; ++i) start(sims, 100 + i, static_cast<int>(session));
   for (int i = 0; i < 4; ++i) start(sims, 200 + i, 601 + i);
+  std::vector<double> scores(sims.size()), randoms(sims.size());
   for (std::size_t i = 0; i < sims.size(); ++i) {
     auto [code, out] = sims[i]->finish(240s);
     EXPECT_EQ(code, 0);
     if (code != 0) continue;
     const auto summary = last_json_line(out);
     // The score is the mean distance over targets 16-20 (the last five).
-    const double score = summary["median"], random = summary["random"];
+    scores[i] = summary["median"];
+    randoms[i] = summary["random"];
     std::printf("session %u client %zu: score %.3f (random %.3f)\n",
-                i < 8 ? session : 601 + static_cast<unsigned>(i - 8), i, score, random);
-    if (i < 8) {
-      EXPECT_LE(score, 0.5) << "fleet member " << i << " did not learn";
-    } else {
-      EXPECT_LT(score, 0.5 * random) << "single session " << 601 + i - 8 << " did not learn";
-    }
+                i < 8 ? session : 601 + static_cast<unsigned>(i - 8), i, scores[i], randoms[i]);
   }
   const auto one = session_of(status_of(server), session);
+  const std::uint64_t resets = one["divergence_resets"];
+  std::printf("session %u: %llu divergence resets\n", session, static_cast<unsigned long long>(resets));
+  for (std::size_t i = 0; i < sims.size(); ++i) {
+    if (i < 8 && resets == 0) {
+      EXPECT_LE(scores[i], 0.5) << "fleet member " << i << " did not learn";
+    } else if (i < 8) {
+      EXPECT_LT(scores[i], 0.5 * randoms[i]) << "fleet member " << i << " did not learn after " << resets
+                                             << " divergence resets";
+    } else {
+      EXPECT_LT(scores[i], 0.5 * randoms[i]) << "single session " << 601 + i - 8 << " did not learn";
+    }
+  }
   EXPECT_EQ(one["clients"], 8);
   // Every step but the first of each target; a datagram lost on loopback is counted, not hidden.
   const std::uint64_t expected = 8 * 20 * 199;

@@ -30,6 +30,9 @@ class RandomController final : public Controller {
 struct Agent {
   std::vector<std::string> servers;  ///< empty: in process
   std::uint32_t session = 1;
+  /// How long to wait for the first server's answer. 30 s covers a server
+  /// starting on a loaded machine, so that only an absent server ends a run.
+  double server_wait_seconds = 30.0;
 };
 
 /// Parse `local` or a comma-separated list of udp:// URLs. Returns what is wrong, or "".
