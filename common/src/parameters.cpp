@@ -24,17 +24,16 @@ const char* derivative_mode_name(DerivativeMode mode) noexcept {
 std::string LearnerParameters::validate() const {
   if (!(advantage_k > 0.0 && advantage_k <= 1.0)) return range_message("k", advantage_k, "(0, 1]");
   if (!(gamma >= 0.0 && gamma < 1.0)) return range_message("gamma", gamma, "[0, 1)");
-  if (!(alpha > 0.0 && std::isfinite(alpha))) return range_message("alpha", alpha, "(0, inf)");
+  // The upper bounds are far beyond any useful setting (§4.4: alpha 0.25,
+  // c 0.01, epsilon 1e-4); they keep a HELLO from making the training
+  // overflow (a smoothing of 1e308 made every weight NaN).
+  if (!(alpha > 0.0 && alpha <= 10.0)) return range_message("alpha", alpha, "(0, 10]");
   if (hidden < 1 || hidden > 4096) return range_message("hidden", hidden, "[1, 4096]");
   if (wires < 1 || wires > 256) return range_message("wires", wires, "[1, 256]");
-  if (thinks < 0) return range_message("thinks", thinks, "[0, inf)");
-  if (!(smoothing >= 0.0 && std::isfinite(smoothing))) {
-    return range_message("smoothing", smoothing, "[0, inf)");
-  }
-  if (!(epsilon > 0.0 && std::isfinite(epsilon))) return range_message("epsilon", epsilon, "(0, inf)");
-  if (!(init_scale >= 0.0 && std::isfinite(init_scale))) {
-    return range_message("init_scale", init_scale, "[0, inf)");
-  }
+  if (thinks < 0 || thinks > 1'000'000) return range_message("thinks", thinks, "[0, 1000000]");
+  if (!(smoothing >= 0.0 && smoothing <= 100.0)) return range_message("smoothing", smoothing, "[0, 100]");
+  if (!(epsilon > 0.0 && epsilon <= 1.0)) return range_message("epsilon", epsilon, "(0, 1]");
+  if (!(init_scale >= 0.0 && init_scale <= 10.0)) return range_message("init_scale", init_scale, "[0, 10]");
   if (!(wire_bound >= 0.0 && wire_bound <= 1.0)) return range_message("wire_bound", wire_bound, "[0, 1]");
   if (replay_capacity < 1) return "replay_capacity must be at least 1";
   if (!(exploration.probability >= 0.0 && exploration.probability <= 1.0)) {
@@ -54,7 +53,10 @@ std::string LearnerParameters::validate() const {
     return range_message("exploration retune probability", exploration.retune_probability, "[0, 1]");
   }
   if (divergence.window < 1) return range_message("divergence window", divergence.window, "[1, inf)");
-  if (!std::isfinite(divergence.threshold)) return "divergence threshold must be finite";
+  if (!(divergence.threshold >= -2.0 && divergence.threshold <= 2.0)) {
+    // The network's values lie in [-1, 1] (§3.3): -2 makes every act suspicious, 2 none.
+    return range_message("divergence threshold", divergence.threshold, "[-2, 2]");
+  }
   return {};
 }
 

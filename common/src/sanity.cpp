@@ -27,6 +27,9 @@ Status check_state(std::span<const double> state, int expected_size,
   for (double v : state) {
     if (!std::isfinite(v)) return Status::not_finite;
   }
+  for (double v : state) {
+    if (std::abs(v) > max_state_magnitude) return Status::out_of_limits;
+  }
   for (std::size_t i = 0; i < limits.lower.size(); ++i) {
     if (state[i] < limits.lower[i]) return Status::out_of_limits;
   }

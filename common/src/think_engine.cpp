@@ -4,6 +4,7 @@
 #include <sched.h>
 
 #include <algorithm>
+#include <cmath>
 
 namespace wirefit {
 
@@ -42,6 +43,7 @@ ThinkEngine::ThinkEngine(int state_size, int action_size, const LearnerParameter
       queue_(state_size, action_size, std::max<std::size_t>(1, queue_capacity)),
       scratch_(state_size, action_size),
       greedy_(static_cast<std::size_t>(action_size)) {
+  remember_weights();
   publish_counts();
 }
 
@@ -81,6 +83,7 @@ ThinkEngine::Round ThinkEngine::step() noexcept {
     round.worked = true;
     since_publish_ += static_cast<std::uint64_t>(replayed);
   }
+  if (round.worked) keep_finite();
   const bool budget_met = options_.budgeted() && learner_.counters().replays >= budget_;
   round.publish_due = reset_pending_ || since_publish_ >= static_cast<std::uint64_t>(options_.publish_every) ||
                       (budget_met && since_publish_ > 0);
@@ -112,6 +115,7 @@ SnapshotError ThinkEngine::restore(const Snapshot& snapshot) noexcept {
   const std::uint64_t owed = budget_ > done ? budget_ - done : 0;
   const SnapshotError e = learner_.restore(snapshot);
   if (e == SnapshotError::ok) {
+    remember_weights();
     budget_ = learner_.counters().replays + owed;
     reset_pending_ = true;  // publish the restored weights
   }
@@ -127,8 +131,30 @@ void ThinkEngine::settle_budget() noexcept {
 void ThinkEngine::reset_weights() noexcept {
   learner_.reset_weights();
   monitor_.reset();
+  remember_weights();
   reset_pending_ = true;  // publish the fresh weights at once
   publish_counts();
+}
+
+void ThinkEngine::remember_weights() noexcept {
+  const std::span<const double> w = learner_.network().parameters();
+  last_finite_.assign(w.begin(), w.end());  // the size never changes: no allocation after the first
+}
+
+void ThinkEngine::keep_finite() noexcept {
+  const std::span<double> w = learner_.network().parameters();
+  if (std::all_of(w.begin(), w.end(), [](double v) { return std::isfinite(v); })) {
+    std::copy(w.begin(), w.end(), last_finite_.begin());
+    return;
+  }
+  // A reward or state far outside what the network can represent (a raw
+  // reward of 1e308 with the transform off) overflowed the training. Acting
+  // on, publishing or saving such weights would be worse than losing this
+  // round's learning.
+  std::copy(last_finite_.begin(), last_finite_.end(), w.begin());
+  monitor_.reset();
+  ++nonfinite_restores_;
+  reset_pending_ = true;  // publish the restored weights
 }
 
 void ThinkEngine::publish_counts() noexcept {
@@ -138,6 +164,7 @@ void ThinkEngine::publish_counts() noexcept {
   replays_.store(c.replays, std::memory_order_relaxed);
   budget_seen_.store(budget_, std::memory_order_relaxed);
   resets_.store(c.divergence_resets, std::memory_order_relaxed);
+  nonfinite_.store(nonfinite_restores_, std::memory_order_relaxed);
 }
 
 ThinkCounters ThinkEngine::counters() const noexcept {
@@ -149,6 +176,7 @@ ThinkCounters ThinkEngine::counters() const noexcept {
   c.replays = replays_.load(std::memory_order_relaxed);
   c.budget = budget_seen_.load(std::memory_order_relaxed);
   c.divergence_resets = resets_.load(std::memory_order_relaxed);
+  c.nonfinite_restores = nonfinite_.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -672,6 +672,9 @@ void Core::write_metrics(std::ostream& m) const {
       {"wirefit_session_thinks_total", "experience replays", &ThinkCounters::replays},
       {"wirefit_session_divergence_resets_total", "weight resets after divergence",
        &ThinkCounters::divergence_resets},
+      {"wirefit_session_nonfinite_restores_total",
+       "training rounds that left a weight non-finite, undone (nothing non-finite is published)",
+       &ThinkCounters::nonfinite_restores},
       {"wirefit_session_queue_dropped_total", "experiences dropped from a full queue", &ThinkCounters::queue_dropped},
   };
   for (const auto& f : engine_fields) {
@@ -728,6 +731,7 @@ nlohmann::json Core::status() const {
                         {"replay_overwritten", c.replay_overwritten},
                         {"thinks", c.replays}, {"snapshot_id", s.snapshot_id.load()},
                         {"snapshots", s.published.load()}, {"divergence_resets", c.divergence_resets},
+                        {"nonfinite_restores", c.nonfinite_restores},
                         {"queue_dropped", c.queue_dropped}, {"rejected", rejected},
                         {"persisted", s.persisted.load()}, {"restored_experiences", s.restored.load()},
                         {"restored_snapshot_id", s.restored_snapshot.load()},

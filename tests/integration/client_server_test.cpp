@@ -140,6 +140,50 @@ TEST(ClientServer, GracefulStopWritesEverythingAndARestartRestoresIt) {
   std::filesystem::remove_all(data);
 }
 
+// A robot whose reward is not scaled (the transform off, targets unbounded)
+// sends a reward of 1e308: the server undoes the overflowing training and
+// counts it, every snapshot it publishes or saves has finite weights (the
+// decoder refuses any other), and the session keeps learning.
+TEST(ClientServer, AnOverflowingRewardNeverReachesAPublishedOrSavedSnapshot) {
+  const std::string data = testing::temp_dir("overflow");
+  ServerProcess server({"--data-dir", data, "--budgeted", "--think-threads", "1", "--persist-ms", "50"});
+  ClientOptions o;
+  o.state_size = 2;
+  o.action_size = 1;
+  o.servers = {server.url()};
+  o.session = 31;
+  o.parameters.reward_transform = false;
+  o.parameters.wire_bound = 0.0;
+  o.parameters.thinks = 20;
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
+  std::vector<double> s{0.1, -0.2}, n{0.2, -0.1}, a{0.3};
+  for (int i = 0; i < 300; ++i) {
+    s[0] = std::sin(0.1 * i);
+    n[0] = std::sin(0.1 * i + 0.1);
+    const double reward = i == 100 ? 1e308 : -0.1 * std::abs(s[0]);
+    ASSERT_EQ(client.learn({s, a, n, reward}), Status::ok);
+    if (i % 50 == 49) client.wait_for_weights(std::chrono::seconds(5));  // pacing only
+  }
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const auto st = session_of(status_of(server), 31);
+    return !st.is_null() && st["experiences"] == 300 && st["persisted_snapshot_id"].get<std::uint64_t>() > 0 &&
+           st["persisted_snapshot_id"] == st["snapshot_id"];
+  }));
+  const auto st = session_of(status_of(server), 31);
+  EXPECT_GE(st["nonfinite_restores"].get<std::uint64_t>(), 1u);
+  EXPECT_EQ(st["stored"], 300);
+  // The client acts on the session's newest weights: they decoded (finite).
+  EXPECT_TRUE(testing::eventually(30s, [&] {
+    return client.stats().snapshot_id == session_of(status_of(server), 31)["snapshot_id"].get<std::uint64_t>();
+  }));
+  EXPECT_EQ(client.stats().snapshots_refused, 0u);
+  Snapshot saved;
+  ASSERT_EQ(load_snapshot(data + "/session-31/snapshot.bin", saved), SnapshotError::ok);
+  for (const double w : saved.weights) ASSERT_TRUE(std::isfinite(w));
+  std::filesystem::remove_all(data);
+}
+
 // 2. Eight robots feed one session while four other sessions learn at once.
 // A fleet's interleaving depends on timing, so its learning does too; its
 // shared learner must learn all the same, with no second try: every member

@@ -86,9 +86,9 @@ void reseal(std::vector<std::uint8_t>& d) {
 
 TEST(Datagram, FieldBoundariesAndReasons) {
   DatagramView v;
-  for (std::uint8_t version : {1, 3}) {  // version 1 (before durable acknowledgements) and a future one
+  for (const int version : {1, 3}) {  // version 1 (before durable acknowledgements) and a future one
     auto d = sample_datagram();
-    d[4] = version;
+    d[4] = static_cast<std::uint8_t>(version);
     reseal(d);
     EXPECT_EQ(decode_datagram(d, v), DecodeError::unsupported_version);
   }

@@ -203,6 +203,49 @@ TEST(Learner, BoundedTargetsClampTheMovedWiresBeforeBackpropagation) {
   }
 }
 
+// Without limits a state still has to be finite and within ±1e6
+// (max_state_magnitude), next states of non-terminal experiences included.
+TEST(Learner, StatesBeyondTheMagnitudeLimitAreRefusedWithoutLimits) {
+  Learner l(2, 1);
+  const std::vector<double> s = {0.1, 0.2}, a = {0.3}, edge = {1e6, -1e6}, beyond = {0.0, -1.000001e6};
+  EXPECT_EQ(l.learn({edge, a, s, -0.1}), Status::ok);
+  EXPECT_EQ(l.learn({beyond, a, s, -0.1}), Status::out_of_limits);
+  EXPECT_EQ(l.learn({s, a, beyond, -0.1}), Status::out_of_limits);
+  ExperienceView terminal{s, a, beyond, -0.1};
+  terminal.terminal = true;  // a terminal experience's next state is not used, nor checked
+  EXPECT_EQ(l.learn(terminal), Status::ok);
+  EXPECT_EQ(l.counters().experiences_stored, 2u);
+  std::vector<double> action(1);
+  EXPECT_EQ(l.act(beyond, action), Status::out_of_limits);
+}
+
+// Parameters that make the training overflow are refused before a learner
+// exists (a HELLO carrying them is malformed).
+TEST(Learner, ParametersBeyondTheirRangesAreRefused) {
+  const auto refused = [](auto set) {
+    LearnerParameters p;
+    set(p);
+    return !p.validate().empty();
+  };
+  EXPECT_TRUE(refused([](LearnerParameters& p) { p.smoothing = 1e308; }));
+  EXPECT_TRUE(refused([](LearnerParameters& p) { p.alpha = 10.5; }));
+  EXPECT_TRUE(refused([](LearnerParameters& p) { p.epsilon = 2.0; }));
+  EXPECT_TRUE(refused([](LearnerParameters& p) { p.init_scale = 11.0; }));
+  EXPECT_TRUE(refused([](LearnerParameters& p) { p.thinks = 1'000'001; }));
+  EXPECT_TRUE(refused([](LearnerParameters& p) { p.divergence.threshold = 3.0; }));
+  EXPECT_FALSE(refused([](LearnerParameters& p) {
+    p.alpha = 10.0;
+    p.smoothing = 100.0;
+    p.epsilon = 1.0;
+    p.init_scale = 10.0;
+    p.thinks = 1'000'000;
+    p.divergence.threshold = -2.0;
+  }));
+  LearnerParameters p;
+  p.smoothing = 1e308;
+  EXPECT_THROW(Learner(2, 1, p), std::invalid_argument);
+}
+
 TEST(Learner, TheBoundIsValidatedAndRecorded) {
   LearnerParameters p;
   p.wire_bound = 1.5;

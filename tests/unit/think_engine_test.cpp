@@ -9,7 +9,9 @@
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <thread>
 #include <vector>
 
@@ -124,6 +126,45 @@ TEST(ThinkEngine, DivergenceIsWatchedOnTheStatesActedIn) {
   EXPECT_NE(weights(engine.learner()), before);
   EXPECT_EQ(engine.counters().divergence_resets, 1u);
   EXPECT_EQ(engine.counters().stored, 5u);
+}
+
+// A raw reward of 1e308 (the reward transform off, targets unbounded)
+// overflows the training. The engine puts back the weights the last finite
+// round left, counts it, and publishes only finite weights; the snapshot
+// decodes and the learning on ordinary experiences goes on.
+TEST(ThinkEngine, NonFiniteWeightsAreUndoneCountedAndNeverPublished) {
+  LearnerParameters p = small();
+  p.reward_transform = false;
+  p.wire_bound = 0.0;
+  ThinkOptions o;
+  o.thinks_per_experience = 10;
+  o.think_batch = 5;
+  ThinkEngine engine(3, 1, p, o, 64);
+  const Stream s = stream(30, 17);
+  for (std::size_t i = 0; i < 10; ++i) engine.submit(at(s, i));
+  engine.run_until_idle();
+  ASSERT_EQ(engine.counters().nonfinite_restores, 0u);
+  ExperienceView huge = at(s, 10);
+  huge.reward = 1e308;
+  engine.submit(huge);
+  bool due = false;
+  do {
+    due = engine.step().publish_due || due;
+    for (double w : weights(engine.learner())) ASSERT_TRUE(std::isfinite(w));
+  } while (!engine.idle());
+  EXPECT_TRUE(due);
+  EXPECT_GE(engine.counters().nonfinite_restores, 1u);
+  EXPECT_EQ(engine.counters().stored, 11u);
+  const Snapshot snap = engine.learner().snapshot();
+  Snapshot decoded;
+  EXPECT_EQ(decode_snapshot(encode_snapshot(snap), decoded), SnapshotError::ok);
+  // Without the guard the same experience leaves NaN weights: the test can fail.
+  Learner bare(3, 1, p);
+  for (std::size_t i = 0; i < 10; ++i) ASSERT_EQ(bare.learn(at(s, i)), Status::ok);
+  ASSERT_EQ(bare.learn(huge), Status::ok);
+  bare.think(200);
+  const auto raw = weights(bare);
+  EXPECT_FALSE(std::all_of(raw.begin(), raw.end(), [](double w) { return std::isfinite(w); }));
 }
 
 // A restored snapshot brings its own replay count; replays the budget still

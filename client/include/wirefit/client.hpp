@@ -126,6 +126,9 @@ struct ClientStats {
   std::uint64_t replay_overwritten = 0; ///< local: stored experiences overwritten, oldest first, by a full replay buffer (a server reports its own)
   std::uint64_t replays = 0;
   std::uint64_t divergence_resets = 0;
+  /// local: training rounds that left a weight non-finite and were undone
+  /// (ThinkCounters::nonfinite_restores; a server reports its own)
+  std::uint64_t nonfinite_restores = 0;
 };
 
 /// Extra outcome of `Client::act`.

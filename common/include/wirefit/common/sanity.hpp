@@ -13,8 +13,13 @@
 
 namespace wirefit {
 
+/// Whatever the limits, a state component beyond ±1e6 is `out_of_limits`:
+/// the network's inputs are meant to be scaled to about ±1, and training on
+/// values this far outside overflows the weights.
+inline constexpr double max_state_magnitude = 1e6;
+
 /// Per-component inclusive bounds on a state vector. Empty vectors mean
-/// "finite is enough".
+/// "finite and within ±max_state_magnitude is enough".
 struct SanityLimits {
   std::vector<double> lower;
   std::vector<double> upper;
@@ -23,7 +28,8 @@ struct SanityLimits {
   std::string validate(int size) const;
 };
 
-/// ok, wrong_size, not_finite or out_of_limits. Real-time safe.
+/// ok, wrong_size, not_finite or out_of_limits (the limits, or beyond
+/// ±max_state_magnitude). Real-time safe.
 Status check_state(std::span<const double> state, int expected_size,
                    const SanityLimits& limits) noexcept;
 

@@ -9,8 +9,9 @@
 /// One round (`step`) is: drain the experience queue; for each experience,
 /// watch for divergence on the state it was acted in (§7.6.2), store it
 /// (Fig 3.7 step i) and add its thinks to the budget; then replay one batch
-/// (Figs 3.8, 3.9) within the budget; then say whether the weights are due
-/// to be published. What the engine learns depends only on the order of the
+/// (Figs 3.8, 3.9) within the budget; then check that every weight is
+/// finite (else put back the last round's, counted); then say whether the
+/// weights are due to be published. What the engine learns depends only on the order of the
 /// experiences it is given and on how many replays its budget allows, never
 /// on which thread runs a round or when.
 ///
@@ -67,6 +68,10 @@ struct ThinkCounters {
   std::uint64_t replays = 0;             ///< experiences trained on
   std::uint64_t budget = 0;              ///< replays allowed so far (budgeted)
   std::uint64_t divergence_resets = 0;   ///< weight resets after detected divergence (§7.6.2)
+  /// Rounds whose training left a weight NaN or infinite; the weights were
+  /// put back as the last finite round left them, so no non-finite weight is
+  /// ever acted on, published or saved.
+  std::uint64_t nonfinite_restores = 0;
 };
 
 class ThinkEngine {
@@ -122,6 +127,10 @@ class ThinkEngine {
 
  private:
   void publish_counts() noexcept;
+  /// After training: keep a copy of finite weights, or put the copy back.
+  void keep_finite() noexcept;
+  /// The weights as they are now are the ones to fall back on.
+  void remember_weights() noexcept;
 
   ThinkOptions options_;
   Learner learner_;
@@ -129,11 +138,14 @@ class ThinkEngine {
   ExperienceQueue queue_;
   ExperienceRecord scratch_;
   std::vector<double> greedy_;
+  std::vector<double> last_finite_;  ///< the weights after the last round that left them finite
+  std::uint64_t nonfinite_restores_ = 0;
   std::uint64_t budget_ = 0;
   std::uint64_t since_publish_ = 0;
   bool reset_pending_ = false;
   // Mirrors of the consumer's counts for other threads.
-  std::atomic<std::uint64_t> stored_{0}, overwritten_{0}, replays_{0}, budget_seen_{0}, resets_{0};
+  std::atomic<std::uint64_t> stored_{0}, overwritten_{0}, replays_{0}, budget_seen_{0}, resets_{0},
+      nonfinite_{0};
   std::array<std::atomic<std::uint64_t>, status_count> refused_{};
 };
 
