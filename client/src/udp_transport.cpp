@@ -13,6 +13,8 @@
 #include <vector>
 
 #include "wirefit/client/transport.hpp"
+#include "wirefit/common/learner.hpp"
+#include "wirefit/common/snapshot.hpp"
 #include "wirefit/proto/endpoint.hpp"
 #include "wirefit/proto/snapshot_assembler.hpp"
 
@@ -101,6 +103,7 @@ class UdpTransport final : public Transport {
     s.chunks_received = chunks_.load(std::memory_order_relaxed);
     s.snapshots_completed = completed_.load(std::memory_order_relaxed);
     s.snapshots_abandoned = abandoned_.load(std::memory_order_relaxed) + abandoned_before_.load(std::memory_order_relaxed);
+    s.chunks_wrong_size = wrong_size_.load(std::memory_order_relaxed);
     s.server_switches = switches_.load(std::memory_order_relaxed);
     s.server_restarts = restarts_.load(std::memory_order_relaxed);
     s.followed_server = followed_index_.load(std::memory_order_relaxed);
@@ -269,7 +272,7 @@ class UdpTransport final : public Transport {
     followed_ = index;
     followed_index_.store(index, std::memory_order_relaxed);
     abandoned_before_.fetch_add(assembler_.counters().abandoned, std::memory_order_relaxed);
-    assembler_ = proto::SnapshotAssembler{};  // ids of another server are not comparable
+    assembler_ = exact_assembler();  // ids of another server are not comparable
     abandoned_.store(0);
     followed_heard_ns_.store(servers_[static_cast<std::size_t>(index)].heard_ns);
   }
@@ -361,9 +364,15 @@ class UdpTransport final : public Transport {
           break;
         }
         chunks_.fetch_add(1, std::memory_order_relaxed);
-        if (assembler_.add(chunk) == proto::SnapshotAssembler::Result::complete) {
-          completed_.fetch_add(1, std::memory_order_relaxed);
-          host_->offer_snapshot(assembler_.bytes());
+        switch (assembler_.add(chunk)) {
+          case proto::SnapshotAssembler::Result::complete:
+            completed_.fetch_add(1, std::memory_order_relaxed);
+            host_->offer_snapshot(assembler_.bytes());
+            break;
+          case proto::SnapshotAssembler::Result::wrong_size:
+            wrong_size_.fetch_add(1, std::memory_order_relaxed);
+            break;
+          default: break;
         }
         abandoned_.store(assembler_.counters().abandoned, std::memory_order_relaxed);
         break;
@@ -394,7 +403,12 @@ class UdpTransport final : public Transport {
   std::thread thread_;
   std::vector<Server> servers_;
   int followed_ = -1;
-  proto::SnapshotAssembler assembler_;
+  /// Only snapshots of the size this client's network gives are assembled.
+  proto::SnapshotAssembler exact_assembler() const {
+    const NetworkShape shape = learner_shape(options_.state_size, options_.action_size, options_.parameters);
+    return proto::SnapshotAssembler::exactly(encoded_snapshot_size(shape.parameter_count()));
+  }
+  proto::SnapshotAssembler assembler_ = exact_assembler();
   proto::ExperienceBatchWriter writer_;
   std::vector<std::uint8_t> payload_, hello_payload_, datagram_;
   std::array<std::uint8_t, 65536> buffer_{};
@@ -403,7 +417,7 @@ class UdpTransport final : public Transport {
   std::atomic<std::uint64_t> abandoned_before_{0};
   std::atomic<std::uint64_t> resent_{0}, durable_all_{0}, overwritten_{0}, skipped_{0}, rewinds_{0};
   std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},
-      ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0};
+      ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0}, wrong_size_{0};
   std::atomic<std::int64_t> followed_heard_ns_{0};
   std::atomic<int> followed_index_{-1};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};

@@ -80,13 +80,14 @@ const LearnerParameters& validated(int state_size, int action_size,
 
 }  // namespace
 
-Learner::Learner(int state_size, int action_size, const LearnerParameters& parameters)
+Learner::Learner(int state_size, int action_size, const LearnerParameters& parameters,
+                 ReplayGrowth replay_growth)
     : state_size_(state_size),
       action_size_(action_size),
       parameters_(validated(state_size, action_size, parameters)),
       network_(learner_shape(state_size, action_size, parameters), parameters.fast_tanh),
       actor_(state_size, action_size, parameters, parameters.seed ^ kActorStream),
-      replay_(state_size, action_size, parameters.replay_capacity),
+      replay_(state_size, action_size, parameters.replay_capacity, replay_growth),
       weight_rng_(parameters.seed),
       replay_rng_(parameters.seed ^ kReplayStream),
       workspace_(network_.shape()),

@@ -46,9 +46,13 @@ std::uint64_t Snapshot::expected_weight_count() const noexcept {
   return h * i + h + o * h + o;
 }
 
+std::size_t encoded_snapshot_size(std::size_t weights) noexcept {
+  return kHeaderSize + kFixedBodySize + 8 * weights + kCrcSize;
+}
+
 std::vector<std::uint8_t> encode_snapshot(const Snapshot& s) {
   std::vector<std::uint8_t> out;
-  out.reserve(kHeaderSize + kFixedBodySize + 8 * s.weights.size() + kCrcSize);
+  out.reserve(encoded_snapshot_size(s.weights.size()));
   ByteWriter w(out);
   w.bytes(kMagic);
   w.u32(snapshot_format_version);

@@ -38,7 +38,7 @@ ThinkEngine::ThinkEngine(int state_size, int action_size, const LearnerParameter
         o.publish_every = std::max(1, o.publish_every);
         return o;
       }()),
-      learner_(state_size, action_size, parameters),
+      learner_(state_size, action_size, parameters, options.replay_growth),
       monitor_(parameters.divergence),
       queue_(state_size, action_size, std::max<std::size_t>(1, queue_capacity)),
       scratch_(state_size, action_size),
@@ -165,6 +165,7 @@ void ThinkEngine::publish_counts() noexcept {
   budget_seen_.store(budget_, std::memory_order_relaxed);
   resets_.store(c.divergence_resets, std::memory_order_relaxed);
   nonfinite_.store(nonfinite_restores_, std::memory_order_relaxed);
+  replay_bytes_.store(learner_.replay().bytes(), std::memory_order_relaxed);
 }
 
 ThinkCounters ThinkEngine::counters() const noexcept {
@@ -177,6 +178,7 @@ ThinkCounters ThinkEngine::counters() const noexcept {
   c.budget = budget_seen_.load(std::memory_order_relaxed);
   c.divergence_resets = resets_.load(std::memory_order_relaxed);
   c.nonfinite_restores = nonfinite_.load(std::memory_order_relaxed);
+  c.replay_bytes = replay_bytes_.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -23,6 +23,10 @@ SnapshotAssembler::Result SnapshotAssembler::add(const SnapshotChunk& c) {
     ++counters_.stale;
     return Result::stale;
   }
+  if (exact_ && c.total_size != max_total_) {
+    ++counters_.wrong_size;
+    return Result::wrong_size;
+  }
   if (!active_ || c.snapshot_id > id_) {
     if (c.total_size > max_total_) {
       ++counters_.too_large;

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cstring>
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -28,7 +29,19 @@ ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h
   ThinkOptions t;
   t.think_batch = o.think_batch;
   t.thinks_per_experience = o.budgeted ? h.parameters.thinks : ThinkOptions::unlimited;
+  t.replay_growth = ReplayGrowth::lazy;  // memory follows what is stored, not what a HELLO asks for
   return t;
+}
+
+std::size_t record_bytes(const proto::Hello& h) noexcept {
+  return (2 * static_cast<std::size_t>(h.state_size) + h.action_size + 2) * sizeof(double);
+}
+
+// Half the machine's memory, the default budget of all sessions together.
+std::size_t half_the_memory() noexcept {
+  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
+  if (pages <= 0 || page <= 0) return std::size_t{4} << 30;
+  return static_cast<std::size_t>(pages) / 2 * static_cast<std::size_t>(page);
 }
 
 }  // namespace
@@ -36,12 +49,14 @@ ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h
 /// One learning session: a think engine (learner, replay buffer, queue,
 /// divergence watch), fed by any number of clients.
 struct Session {
-  Session(std::uint32_t session_id, const proto::Hello& h, const ServerOptions& o)
+  Session(std::uint32_t session_id, const proto::Hello& h, const ServerOptions& o, std::size_t queue_capacity,
+          std::size_t reservation)
       : id(session_id),
         hello(h),
         state_size(static_cast<int>(h.state_size)),
         action_size(static_cast<int>(h.action_size)),
-        engine(state_size, action_size, h.parameters, session_think_options(o, h), o.queue_capacity),
+        reserved(reservation),
+        engine(state_size, action_size, h.parameters, session_think_options(o, h), queue_capacity),
         incoming(kIngestChunk, ExperienceRecord(state_size, action_size)) {
     hello.role = 1;
   }
@@ -53,6 +68,7 @@ struct Session {
   const std::uint32_t id;
   proto::Hello hello;  // as the server answers it
   const int state_size, action_size;
+  const std::size_t reserved;  // bytes held against ServerOptions::memory (Core::reservation)
 
   // Think side: guarded by `mutex` (the engine's producer side by `io_mutex`).
   std::mutex mutex;
@@ -153,7 +169,7 @@ struct Session {
   }
 };
 
-Core::Core(const ServerOptions& o) : options_(o) {
+Core::Core(const ServerOptions& o) : options_(o), memory_budget_(o.memory > 0 ? o.memory : half_the_memory()) {
   slots_.resize(o.max_sessions);
   think_threads_ = o.think_threads;
   if (think_threads_ == 0) {
@@ -265,11 +281,42 @@ std::string load_newest_snapshot(const std::string& dir, Snapshot& out, std::vec
 
 }  // namespace
 
+std::size_t Core::queue_capacity(const proto::Hello& hello) const noexcept {
+  return std::clamp<std::size_t>(options_.queue_bytes / record_bytes(hello), 1, options_.queue_capacity);
+}
+
+std::size_t Core::reservation(const proto::Hello& hello) const noexcept {
+  const std::uint32_t capacity = std::min(hello.parameters.replay_capacity, options_.max_replay_capacity);
+  const std::size_t replay = ReplayBuffer::bytes_at_capacity(static_cast<int>(hello.state_size),
+                                                             static_cast<int>(hello.action_size), capacity);
+  const std::size_t queue = queue_capacity(hello) * record_bytes(hello);
+  const std::size_t log = options_.data_dir.empty() ? 0 : ExperienceLog::kDefaultBufferBytes;
+  // The weights, their last finite copy, gradients, the snapshot being encoded and its chunks.
+  const NetworkShape shape = learner_shape(static_cast<int>(hello.state_size), static_cast<int>(hello.action_size),
+                                           hello.parameters);
+  const std::size_t network = 16 * shape.parameter_count() * sizeof(double);
+  return replay + queue + log + network + (std::size_t{256} << 10);
+}
+
 // Called with index_mutex_ held (or before any thread runs).
-Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
+Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk, Open& why) {
+  why = Open::full;
   if (session_count_.load() >= slots_.size()) return nullptr;
+  // Bounded cost: what a session may cost is known from its HELLO, and is
+  // checked before anything is allocated.
+  const std::size_t bytes = reservation(hello);
+  if (bytes > options_.session_memory || reserved_.load() + bytes > memory_budget_) {
+    why = Open::over_budget;
+    const std::uint64_t n = refused_memory_.fetch_add(1, std::memory_order_relaxed) + 1;
+    if ((n & (n - 1)) == 0) {  // logged at the 1st, 2nd, 4th, 8th, ... refusal: bounded
+      spdlog::warn("session {}: not created: it would reserve {} MiB (a session may have {} MiB; {} of {} MiB "
+                   "reserved); {} refused for memory so far",
+                   id, bytes >> 20, options_.session_memory >> 20, reserved_.load() >> 20, memory_budget_ >> 20, n);
+    }
+    return nullptr;
+  }
   hello.parameters.replay_capacity = std::min(hello.parameters.replay_capacity, options_.max_replay_capacity);
-  auto session = std::make_unique<Session>(id, hello, options_);
+  auto session = std::make_unique<Session>(id, hello, options_, queue_capacity(hello), bytes);
   Session& s = *session;
   if (!options_.data_dir.empty()) {
     const std::string dir = session_dir(id);
@@ -336,6 +383,7 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk) {
   const std::size_t slot = session_count_.load();
   slots_[slot] = std::move(session);
   index_[id] = raw;
+  reserved_.fetch_add(bytes, std::memory_order_relaxed);
   session_count_.store(slot + 1, std::memory_order_release);
   if (!from_disk) spdlog::info("session {}: created ({} states, {} actions)", id, s.state_size, s.action_size);
   return raw;
@@ -361,7 +409,11 @@ void Core::restore_all() {
     }
     try {
       std::lock_guard lock(index_mutex_);
-      if (create(id, hello, true) == nullptr) spdlog::error("session {}: too many sessions to restore", id);
+      Open why = Open::full;
+      if (create(id, hello, true, why) == nullptr) {
+        spdlog::error("session {}: not restored: {}", id,
+                      why == Open::full ? "too many sessions" : "over the memory budget (--memory-mb, --session-memory-mb)");
+      }
     } catch (const std::exception& e) {
       spdlog::error("session {}: not restored: {}", id, e.what());
     }
@@ -373,7 +425,8 @@ Core::Open Core::open(std::uint32_t id, const proto::Hello& hello) {
   const auto it = index_.find(id);
   if (it == index_.end()) {
     try {
-      return create(id, hello, false) != nullptr ? Open::created : Open::full;
+      Open why = Open::full;
+      return create(id, hello, false, why) != nullptr ? Open::created : why;
     } catch (const std::exception& e) {
       spdlog::error("session {}: cannot create: {}", id, e.what());
       return Open::failed;
@@ -633,6 +686,13 @@ void Core::write_metrics(std::ostream& m) const {
   const std::size_t n = session_count_.load(std::memory_order_acquire);
   prometheus::family(m, "wirefit_sessions", "gauge", "sessions");
   m << "wirefit_sessions " << n << '\n';
+  prometheus::family(m, "wirefit_memory_budget_bytes", "gauge", "memory all sessions may reserve");
+  m << "wirefit_memory_budget_bytes " << memory_budget_ << '\n';
+  prometheus::family(m, "wirefit_memory_reserved_bytes", "gauge", "memory the sessions reserve");
+  m << "wirefit_memory_reserved_bytes " << reserved_.load() << '\n';
+  prometheus::family(m, "wirefit_sessions_refused_memory_total", "counter",
+                     "HELLOs that would have created a session over the memory budget");
+  m << "wirefit_sessions_refused_memory_total " << refused_memory_.load() << '\n';
   struct Field {
     const char* name;
     const char* type;
@@ -681,6 +741,8 @@ void Core::write_metrics(std::ostream& m) const {
     prometheus::per_session(m, f.name, "counter", f.help, n, id,
                             [&](std::size_t i) { return slots_[i]->engine.counters().*f.field; });
   }
+  prometheus::per_session(m, "wirefit_session_replay_bytes", "gauge", "memory the replay buffer holds", n, id,
+                          [&](std::size_t i) { return slots_[i]->engine.counters().replay_bytes; });
   struct LogField {
     const char* name;
     const char* help;
@@ -732,6 +794,7 @@ nlohmann::json Core::status() const {
                         {"thinks", c.replays}, {"snapshot_id", s.snapshot_id.load()},
                         {"snapshots", s.published.load()}, {"divergence_resets", c.divergence_resets},
                         {"nonfinite_restores", c.nonfinite_restores},
+                        {"memory_reserved_bytes", s.reserved}, {"replay_bytes", c.replay_bytes},
                         {"queue_dropped", c.queue_dropped}, {"rejected", rejected},
                         {"persisted", s.persisted.load()}, {"restored_experiences", s.restored.load()},
                         {"restored_snapshot_id", s.restored_snapshot.load()},

@@ -56,7 +56,7 @@ class Core {
   /// Stop thinking, flush every log and write every snapshot. Idempotent.
   void stop();
 
-  enum class Open : std::uint8_t { known, created, wrong_shape, full, failed };
+  enum class Open : std::uint8_t { known, created, wrong_shape, full, over_budget, failed };
   /// A client HELLO for `session`: create the session with its parameters,
   /// or check it against the session's (PROTOCOL.md §4).
   Open open(std::uint32_t session, const proto::Hello& hello);
@@ -90,10 +90,19 @@ class Core {
   /// One JSON object per session.
   nlohmann::json status() const;
   int think_threads() const noexcept { return think_threads_; }
+  /// What a session with this HELLO would reserve, in bytes (ServerOptions::session_memory).
+  std::size_t reservation(const proto::Hello& hello) const noexcept;
+  /// The memory budget of all sessions, what they reserve, and HELLOs refused for memory.
+  std::size_t memory_budget() const noexcept { return memory_budget_; }
+  std::size_t memory_reserved() const noexcept { return reserved_.load(std::memory_order_relaxed); }
+  std::uint64_t refused_for_memory() const noexcept { return refused_memory_.load(std::memory_order_relaxed); }
 
  private:
   Session* find(std::uint32_t id) const;
-  Session* create(std::uint32_t id, proto::Hello hello, bool from_disk);
+  /// nullptr with `why` full or over_budget when no session may be made.
+  Session* create(std::uint32_t id, proto::Hello hello, bool from_disk, Open& why);
+  /// Experiences a session's queue holds (ServerOptions::queue_capacity and queue_bytes).
+  std::size_t queue_capacity(const proto::Hello& hello) const noexcept;
   void restore_all();
   void persist(Session& s);
   bool commit(Session& s);
@@ -103,6 +112,9 @@ class Core {
   std::string session_dir(std::uint32_t id) const;
 
   ServerOptions options_;
+  std::size_t memory_budget_ = 0;
+  std::atomic<std::size_t> reserved_{0};
+  std::atomic<std::uint64_t> refused_memory_{0};
   int think_threads_ = 1;
   Delivery* delivery_ = nullptr;
   std::vector<std::unique_ptr<Session>> slots_;   // fixed size; filled in order, never removed

@@ -53,6 +53,16 @@ int main(int argc, char** argv) {
   app.add_option("--max-clients", o.max_clients_per_session, "clients per session at most")->capture_default_str();
   app.add_option("--max-replay", o.max_replay_capacity, "replay buffer capacity cap per session")->capture_default_str();
   app.add_option("--queue", o.queue_capacity, "experiences waiting per session (drop-oldest)")->capture_default_str();
+  double queue_mb = static_cast<double>(o.queue_bytes) / (1 << 20);
+  app.add_option("--queue-mb", queue_mb, "a session's queue in MiB at most (wide experiences get fewer places)")
+      ->capture_default_str()->check(CLI::Range(0.0625, 65536.0));
+  double session_mb = static_cast<double>(o.session_memory) / (1 << 20);
+  app.add_option("--session-memory-mb", session_mb,
+                 "memory one session may reserve (replay buffer at capacity, queue, log buffer, network), MiB")
+      ->capture_default_str()->check(CLI::Range(1.0, 1048576.0));
+  double memory_mb = 0;
+  app.add_option("--memory-mb", memory_mb, "memory all sessions may reserve together, MiB (0: half the machine's)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1048576.0 * 64));
   app.add_option("--chunk-bytes", o.chunk_bytes, "snapshot bytes per datagram")->capture_default_str();
   app.add_option("--max-datagram", o.max_datagram, "larger datagrams are refused as oversize")->capture_default_str();
   std::string level = "info";
@@ -62,6 +72,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wirefit-server: the DDS transport is not available in this build (available: udp)\n");
     return 2;
   }
+  o.queue_bytes = static_cast<std::size_t>(queue_mb * (1 << 20));
+  o.session_memory = static_cast<std::size_t>(session_mb * (1 << 20));
+  o.memory = static_cast<std::size_t>(memory_mb * (1 << 20));
   o.publish_interval = std::chrono::milliseconds(publish_ms);
   o.persist_interval = std::chrono::milliseconds(persist_ms);
   o.commit_interval = std::chrono::microseconds(static_cast<long>(commit_ms * 1000.0));

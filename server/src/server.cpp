@@ -35,6 +35,9 @@ std::string ServerOptions::validate() const {
   if (max_sessions < 1 || max_clients_per_session < 1 || queue_capacity < 1 || max_replay_capacity < 1) {
     return "limits must be positive";
   }
+  if (queue_bytes < (std::size_t{64} << 10) || session_memory < (std::size_t{1} << 20)) {
+    return "the queue needs at least 64 KiB and a session at least 1 MiB";
+  }
   if (chunk_bytes < 64 || chunk_bytes + proto::kOverhead + proto::kChunkHeaderSize > proto::kMaxDatagram) {
     return "chunk bytes must be in [64, " +
            std::to_string(proto::kMaxDatagram - proto::kOverhead - proto::kChunkHeaderSize) + "]";
@@ -106,6 +109,9 @@ class Server::Impl {
     j["persist_problem"] = why;
     j["commit_interval_ms"] = std::chrono::duration<double, std::milli>(options_.commit_interval).count();
     j["thinks"] = thinks;
+    j["memory_budget_bytes"] = core_.memory_budget();
+    j["memory_reserved_bytes"] = core_.memory_reserved();
+    j["sessions_refused_memory"] = core_.refused_for_memory();
     j["sessions"] = sessions;
     return j.dump();
   }

@@ -246,6 +246,7 @@ class UdpListener::Impl {
           case Core::Open::created: break;
           case Core::Open::wrong_shape: return reject(proto::DecodeError::wrong_shape);
           case Core::Open::full:
+          case Core::Open::over_budget:
           case Core::Open::failed:
             sessions_refused_.fetch_add(1, std::memory_order_relaxed);
             return reject(proto::DecodeError::unknown_session);

@@ -7,6 +7,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -399,6 +400,75 @@ TEST(ClientServer, ExperiencesFanOutAndTheClientFailsOverToAnotherServer) {
 }
 
 // 4. Damaged datagrams are dropped, counted by reason, and the server keeps serving.
+// The resident memory of a process, from /proc/PID/status (VmRSS), in bytes.
+std::size_t resident_bytes(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string key;
+  std::size_t kib = 0;
+  while (in >> key) {
+    if (key == "VmRSS:") {
+      in >> kib;
+      return kib << 10;
+    }
+  }
+  return 0;
+}
+
+// Bounded cost: what a session may cost is known from its HELLO and checked
+// before anything is allocated. A HELLO asking for a 2.4 GB replay buffer
+// creates nothing; 200 small sessions fill the memory budget and the rest
+// are refused and counted; the replay buffers grow with what they store, so
+// the server's resident memory stays under its budget.
+TEST(ClientServer, HellosBeyondTheMemoryBudgetCreateNothing) {
+  ServerProcess server({"--think-threads", "1", "--session-memory-mb", "64", "--memory-mb", "256"});
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::udp::socket socket(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
+  const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
+  const std::size_t rss_before = resident_bytes(server.child().pid());
+  auto hello = [&](std::uint32_t session, std::uint32_t state_size, std::uint32_t capacity) {
+    proto::Hello h;
+    h.state_size = state_size;
+    h.action_size = 1;
+    h.parameters.replay_capacity = capacity;
+    std::vector<std::uint8_t> payload, datagram;
+    proto::encode_hello(h, payload);
+    proto::Header header;
+    header.type = proto::MessageType::hello;
+    header.session = session;
+    header.sender = 1000 + session;
+    proto::encode_datagram(header, payload, datagram);
+    socket.send_to(asio::buffer(datagram), to);
+  };
+  hello(1, 150, 1'000'000);  // (2*150 + 1 + 2) * 8 bytes * 1,000,000: 2.4 GB
+  for (std::uint32_t s = 100; s < 300; ++s) {
+    hello(s, 3, 100'000);  // about 12 MB each, mostly the replay buffer at capacity
+    if (s % 50 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));  // no burst beyond the socket's buffer
+  }
+  nlohmann::json status;
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    status = status_of(server);
+    return status["sessions"].size() + status["sessions_refused_memory"].get<std::size_t>() == 201;
+  })) << status.dump();
+  EXPECT_TRUE(session_of(status, 1).is_null());
+  const std::size_t budget = std::size_t{256} << 20;
+  EXPECT_EQ(status["memory_budget_bytes"], budget);
+  std::size_t reserved = 0;
+  for (const auto& s : status["sessions"]) {
+    EXPECT_LE(s["memory_reserved_bytes"].get<std::size_t>(), std::size_t{64} << 20);
+    EXPECT_LT(s["replay_bytes"].get<std::size_t>(), std::size_t{1} << 20);  // nothing stored yet: lazy
+    reserved += s["memory_reserved_bytes"].get<std::size_t>();
+  }
+  EXPECT_EQ(status["memory_reserved_bytes"], reserved);
+  EXPECT_LE(reserved, budget);
+  EXPECT_GT(reserved + (std::size_t{12} << 20), budget);  // the budget, not another limit, stopped it
+  EXPECT_GE(status["sessions"].size(), 10u);
+  const std::size_t rss = resident_bytes(server.child().pid());
+  std::printf("sessions %zu, reserved %zu MiB, resident %zu MiB (%zu MiB before)\n", status["sessions"].size(),
+              reserved >> 20, rss >> 20, rss_before >> 20);
+  EXPECT_LT(rss, budget);
+}
+
 TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   ServerProcess server({"--think-threads", "1", "--max-datagram", "2048"});
   namespace asio = boost::asio;
@@ -533,7 +603,7 @@ TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
     else if (!wrong_shape) sent[id] = s.weights;
     return bytes;
   };
-  std::uint64_t id = 100, corrupt_sent = 0, wrong_sent = 0;
+  std::uint64_t id = 100, corrupt_sent = 0, wrong_chunks = 0;
   for (int trial = 0; trial < 40; ++trial) {
     std::vector<std::vector<std::uint8_t>> pieces;
     std::vector<std::vector<std::uint8_t>> encoded;
@@ -541,7 +611,6 @@ TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
     encoded.push_back(make(id++, kind == 2, kind == 3));
     if (kind < 2) encoded.push_back(make(id++, false, false));
     if (kind == 2) ++corrupt_sent;
-    if (kind == 3) ++wrong_sent;
     for (std::size_t k = 0; k < encoded.size(); ++k) {
       const auto chunks = proto::split_snapshot(encoded[k], id - encoded.size() + k, 200);
       for (const auto& c : chunks) {
@@ -553,6 +622,7 @@ TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
         if (fate > 0.8) pieces.push_back(p);   // duplicated
       }
     }
+    if (kind == 3) wrong_chunks += pieces.size();
     std::shuffle(pieces.begin(), pieces.end(), rng);  // reordered and interleaved
     for (const auto& p : pieces) send(proto::MessageType::snapshot_chunk, p);
     std::this_thread::sleep_for(15ms);
@@ -566,7 +636,9 @@ TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
   }
   const ClientStats s = client.stats();
   EXPECT_GT(s.snapshots_applied, 5u);
-  EXPECT_EQ(s.snapshots_refused, corrupt_sent + wrong_sent);  // every whole bad one was refused
+  EXPECT_EQ(s.snapshots_refused, corrupt_sent);  // every whole corrupt one was refused
+  // A snapshot of another shape has another size: its chunks are never assembled.
+  EXPECT_EQ(s.chunks_wrong_size, wrong_chunks);
   EXPECT_GT(s.snapshots_abandoned, 0u);
 }
 

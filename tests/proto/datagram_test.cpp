@@ -354,5 +354,28 @@ TEST(Assembler, InconsistentAndOversizeChunksAreRefused) {
   EXPECT_EQ(small.add({9, 2, 0, 3, std::span(two).first(1)}), SnapshotAssembler::Result::inconsistent);
 }
 
+// A client's assembler takes only snapshots of its own network's size
+// (encoded_snapshot_size): a flood of chunks announcing newer ids of any
+// other size neither abandons the snapshot being assembled nor allocates.
+TEST(Assembler, AnExactSizeAssemblerIgnoresEveryOtherSize) {
+  const auto snap = encoded_snapshot(1);
+  LearnerParameters p;
+  ASSERT_EQ(snap.size(), encoded_snapshot_size(learner_shape(7, 2, p).parameter_count()));
+  auto a = SnapshotAssembler::exactly(snap.size());
+  const auto chunks = split_snapshot(snap, 7, 200);
+  ASSERT_GT(chunks.size(), 2u);
+  ASSERT_EQ(a.add(chunks[0]), SnapshotAssembler::Result::incomplete);
+  std::vector<std::uint8_t> other(snap.size() + 8, 0);
+  for (std::uint64_t id = 8; id < 1008; ++id) {
+    const auto flood = split_snapshot(other, id, 200);
+    EXPECT_EQ(a.add(flood[0]), SnapshotAssembler::Result::wrong_size);
+  }
+  for (std::size_t i = 1; i < chunks.size(); ++i) a.add(chunks[i]);
+  EXPECT_EQ(a.counters().completed, 1u);
+  EXPECT_EQ(a.counters().abandoned, 0u);
+  EXPECT_EQ(a.counters().wrong_size, 1000u);
+  EXPECT_TRUE(std::equal(a.bytes().begin(), a.bytes().end(), snap.begin(), snap.end()));
+}
+
 }  // namespace
 }  // namespace wirefit::proto

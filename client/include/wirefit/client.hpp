@@ -113,6 +113,7 @@ struct ClientStats {
   std::uint64_t snapshots_applied = 0;     ///< decoded, shape-checked and swapped in
   std::uint64_t snapshots_refused = 0;     ///< complete but corrupt or of the wrong shape
   std::uint64_t snapshots_abandoned = 0;   ///< partial snapshots overtaken by newer ones
+  std::uint64_t chunks_wrong_size = 0;     ///< chunks of a snapshot not of the size this client's network gives (ignored)
   std::uint64_t server_switches = 0;       ///< failovers to another server
   std::uint64_t datagrams_ignored = 0;     ///< valid, but from no configured server, another session or a server not followed
   std::uint64_t server_restarts = 0;       ///< the followed server came back without its snapshots

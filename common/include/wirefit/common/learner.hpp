@@ -76,7 +76,8 @@ bool same_shape(const Snapshot& snapshot, int state_size, int action_size,
 class Learner {
  public:
   /// Throws std::invalid_argument, naming the bad value, when sizes or parameters are invalid.
-  Learner(int state_size, int action_size, const LearnerParameters& parameters = {});
+  Learner(int state_size, int action_size, const LearnerParameters& parameters = {},
+          ReplayGrowth replay_growth = ReplayGrowth::eager);
 
   // ---- Part 1: acting (real-time safe) -----------------------------------
   /// Greedy action with exploration (Fig 3.7 c-e). Errors leave `action` unchanged.

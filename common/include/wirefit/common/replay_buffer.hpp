@@ -21,13 +21,23 @@ struct StoredExperience {
   bool terminal;
 };
 
-/// Fixed-capacity ring of experiences; all memory is allocated at construction.
+/// How a replay buffer gets its memory. `eager` allocates the whole
+/// capacity at construction, so that adding never allocates (a learner on
+/// the robot's real-time path); `lazy` starts small and doubles while it
+/// fills, so that memory follows the experiences stored (a think server's
+/// sessions, whose capacity a client chooses).
+enum class ReplayGrowth : std::uint8_t { eager, lazy };
+
+/// Bounded ring of experiences.
 class ReplayBuffer {
  public:
-  ReplayBuffer(int state_size, int action_size, std::uint32_t capacity);
+  ReplayBuffer(int state_size, int action_size, std::uint32_t capacity,
+               ReplayGrowth growth = ReplayGrowth::eager);
 
   /// Copy an experience in (sizes are the caller's to check). Overwrites the
-  /// oldest when full and counts it. Allocates nothing.
+  /// oldest when full and counts it. Eager: allocates nothing. Lazy: may
+  /// grow; if the memory cannot be had, the capacity shrinks to what is
+  /// allocated (counted in `growth_failures`) and the oldest is overwritten.
   void add(const ExperienceView& experience) noexcept;
 
   /// Experience at position `index` (0 = oldest kept), index < size().
@@ -41,6 +51,14 @@ class ReplayBuffer {
 
   std::size_t size() const noexcept { return size_; }
   std::size_t capacity() const noexcept { return capacity_; }
+  /// Experiences the allocated memory holds (the capacity, when eager).
+  std::size_t allocated() const noexcept { return slots_; }
+  /// Bytes of experience storage allocated.
+  std::size_t bytes() const noexcept { return storage_.size() * sizeof(double); }
+  /// Bytes of experience storage at full capacity.
+  static std::size_t bytes_at_capacity(int state_size, int action_size, std::uint32_t capacity) noexcept;
+  /// Times a lazy buffer could not grow.
+  std::uint64_t growth_failures() const noexcept { return growth_failures_; }
   int state_size() const noexcept { return state_size_; }
   int action_size() const noexcept { return action_size_; }
   /// Experiences ever added.
@@ -51,15 +69,19 @@ class ReplayBuffer {
  private:
   double* record(std::size_t slot) noexcept { return storage_.data() + slot * stride_; }
   const double* record(std::size_t slot) const noexcept { return storage_.data() + slot * stride_; }
+  /// Lazy: make room for one more before the ring is full; false if none could be had.
+  bool grow() noexcept;
 
   int state_size_;
   int action_size_;
   std::size_t stride_;      // state, action, next_state, reward, terminal
   std::size_t capacity_;
+  std::size_t slots_;       // records allocated: capacity_ when eager
   std::size_t size_ = 0;
   std::size_t head_ = 0;    // slot of the oldest experience
   std::uint64_t added_ = 0;
   std::uint64_t overwritten_ = 0;
+  std::uint64_t growth_failures_ = 0;
   std::vector<double> storage_;
 };
 

@@ -69,6 +69,9 @@ struct Snapshot {
 /// Serialise (always succeeds for a snapshot whose weights match its shape).
 std::vector<std::uint8_t> encode_snapshot(const Snapshot& snapshot);
 
+/// The size `encode_snapshot` gives a snapshot of `weights` weights.
+std::size_t encoded_snapshot_size(std::size_t weights) noexcept;
+
 /// Parse and check bytes; on any error `out` is unchanged.
 SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out);
 

@@ -56,6 +56,9 @@ struct ThinkOptions {
   int thinks_per_experience = unlimited;
   static constexpr int unlimited = -1;
   bool budgeted() const noexcept { return thinks_per_experience >= 0; }
+  /// How the replay buffer gets its memory: eager by default (storing never
+  /// allocates); a think server's sessions grow theirs lazily.
+  ReplayGrowth replay_growth = ReplayGrowth::eager;
 };
 
 /// The think side's counts: one record for the in-process learner and for
@@ -72,6 +75,7 @@ struct ThinkCounters {
   /// put back as the last finite round left them, so no non-finite weight is
   /// ever acted on, published or saved.
   std::uint64_t nonfinite_restores = 0;
+  std::uint64_t replay_bytes = 0;        ///< memory the replay buffer holds now
 };
 
 class ThinkEngine {
@@ -145,7 +149,7 @@ class ThinkEngine {
   bool reset_pending_ = false;
   // Mirrors of the consumer's counts for other threads.
   std::atomic<std::uint64_t> stored_{0}, overwritten_{0}, replays_{0}, budget_seen_{0}, resets_{0},
-      nonfinite_{0};
+      nonfinite_{0}, replay_bytes_{0};
   std::array<std::atomic<std::uint64_t>, status_count> refused_{};
 };
 

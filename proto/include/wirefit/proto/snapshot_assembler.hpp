@@ -22,9 +22,22 @@ class SnapshotAssembler {
     stale,         ///< an older snapshot than the one being assembled or last completed
     inconsistent,  ///< disagrees with earlier chunks of the same id (size, count, length)
     too_large,     ///< the snapshot would exceed the configured limit
+    wrong_size,    ///< an exact-size assembler: the snapshot is not of the one size it accepts
   };
 
+  /// Accepts snapshots of up to `max_total_size` bytes.
   explicit SnapshotAssembler(std::size_t max_total_size = 64u << 20) : max_total_(max_total_size) {}
+
+  /// Accepts only snapshots of exactly `total_size` bytes: a client knows the
+  /// size its own network's snapshot has, so chunks announcing any other
+  /// cannot make it allocate or abandon the snapshot it is assembling. The
+  /// buffer is allocated here, once.
+  static SnapshotAssembler exactly(std::size_t total_size) {
+    SnapshotAssembler a(total_size);
+    a.exact_ = true;
+    a.buffer_.reserve(total_size);
+    return a;
+  }
 
   Result add(const SnapshotChunk& chunk);
   /// The completed snapshot (valid after `complete`, until the next add).
@@ -33,13 +46,14 @@ class SnapshotAssembler {
 
   struct Counters {
     std::uint64_t chunks = 0, completed = 0, abandoned = 0, duplicates = 0, stale = 0,
-                  inconsistent = 0, too_large = 0;
+                  inconsistent = 0, too_large = 0, wrong_size = 0;
   };
   const Counters& counters() const noexcept { return counters_; }
 
  private:
   void start(const SnapshotChunk& chunk);
   std::size_t max_total_;
+  bool exact_ = false;       // only snapshots of max_total_ bytes
   bool active_ = false;      // assembling id_
   bool done_ = false;        // id_ completed
   std::uint64_t id_ = 0;

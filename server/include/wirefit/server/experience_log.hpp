@@ -62,6 +62,8 @@ struct LogRestore {
 
 class ExperienceLog {
  public:
+  /// The write buffer's default bound: what a failing disk may hold back.
+  static constexpr std::size_t kDefaultBufferBytes = std::size_t{64} << 20;
   using Visitor = std::function<void(std::uint64_t index, std::uint32_t client, std::uint64_t client_index,
                                      const ExperienceView& experience)>;
 
@@ -69,7 +71,7 @@ class ExperienceLog {
   /// for every good record, oldest first. Throws std::runtime_error only when
   /// the directory cannot be written at all (the session cannot persist).
   ExperienceLog(const std::string& directory, int state_size, int action_size, std::uint64_t rotate_after,
-                LogRestore& restore, const Visitor& visit, std::size_t max_buffer_bytes = 64u << 20);
+                LogRestore& restore, const Visitor& visit, std::size_t max_buffer_bytes = kDefaultBufferBytes);
   ~ExperienceLog();
   ExperienceLog(const ExperienceLog&) = delete;
   ExperienceLog& operator=(const ExperienceLog&) = delete;

@@ -44,6 +44,14 @@ struct ServerOptions {
   std::size_t max_clients_per_session = 256;
   std::uint32_t max_replay_capacity = 1000000;  ///< a session's replay buffer is capped here
   std::size_t queue_capacity = 65536;           ///< experiences waiting per session (drop-oldest)
+  /// The queue's bound in bytes: wide experiences get fewer places.
+  std::size_t queue_bytes = std::size_t{32} << 20;
+  /// Memory a session may reserve at most: its replay buffer at full
+  /// capacity, its queue, its log's write buffer and its network. A HELLO
+  /// asking for more creates nothing (counted, `sessions_refused_memory`).
+  std::size_t session_memory = std::size_t{1} << 30;
+  /// Memory all sessions may reserve together; 0: half the machine's memory.
+  std::size_t memory = 0;
   std::size_t chunk_bytes = 1400;               ///< snapshot bytes per SNAPSHOT_CHUNK
   std::size_t max_datagram = 65507;             ///< larger datagrams are refused as oversize
   /// Sender id; 0 picks a random one. It must change at every start: that is how clients notice a restart.
