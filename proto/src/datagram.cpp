@@ -19,6 +19,7 @@ std::string_view to_string(DecodeError e) noexcept {
     case DecodeError::bad_flags: return "bad_flags";
     case DecodeError::malformed: return "malformed";
     case DecodeError::unknown_session: return "unknown_session";
+    case DecodeError::not_admitted: return "not_admitted";
     case DecodeError::wrong_shape: return "wrong_shape";
   }
   return "unknown";

@@ -60,6 +60,7 @@ class Core {
   /// A client HELLO for `session`: create the session with its parameters,
   /// or check it against the session's (PROTOCOL.md §4).
   Open open(std::uint32_t session, const proto::Hello& hello);
+  bool known(std::uint32_t session) const { return find(session) != nullptr; }
   /// The HELLO a server answers for a known session; false if unknown.
   bool answer(std::uint32_t session, proto::Hello& out) const;
   /// Check, log and queue a batch from client `client` (its sender id) for

@@ -199,6 +199,22 @@ class UdpListener::Impl {
 
   void reject(proto::DecodeError e) { rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed); }
 
+  // A client admitted by its HELLO (same sender id, same address); nullptr otherwise.
+  ClientEntry* admitted(std::uint32_t session, std::uint32_t sender) {
+    SessionLink* link = nullptr;
+    {
+      std::lock_guard lock(links_mutex_);
+      const auto it = links_.find(session);
+      if (it == links_.end()) return nullptr;
+      link = it->second.get();
+    }
+    for (ClientEntry& c : link->clients) {
+      if (c.sender == sender && c.endpoint == from_) return &c;
+    }
+    return nullptr;
+  }
+
+  // Admission at a HELLO: the client's entry, made if need be.
   ClientEntry* client_of(SessionLink& link, std::uint32_t sender) {
     for (ClientEntry& c : link.clients) {
       if (c.sender == sender && c.endpoint == from_) return &c;
@@ -264,16 +280,18 @@ class UdpListener::Impl {
       case proto::MessageType::experience_batch: {
         proto::ExperienceBatchView batch;
         if (const auto e = batch.decode(d.payload); e != proto::DecodeError::ok) return reject(e);
+        // HELLO before anything: a sender the session has not admitted creates no state.
+        ClientEntry* c = admitted(session, d.header.sender);
+        if (c == nullptr) {
+          return reject(core_.known(session) ? proto::DecodeError::not_admitted : proto::DecodeError::unknown_session);
+        }
         std::uint64_t accepted = 0;
         if (const auto e = core_.ingest(session, d.header.sender, batch, accepted); e != proto::DecodeError::ok) {
           return reject(e);
         }
         SessionLink& link = link_of(session);
-        ClientEntry* c = client_of(link, d.header.sender);
-        if (c != nullptr) {
-          heard(link, *c, d.header.sequence);
-          c->numbered = std::max(c->numbered, batch.first() + batch.count());
-        }
+        heard(link, *c, d.header.sequence);
+        c->numbered = std::max(c->numbered, batch.first() + batch.count());
         link.datagrams.fetch_add(1, std::memory_order_relaxed);
         experiences_.fetch_add(batch.count(), std::memory_order_relaxed);
         return;
@@ -281,10 +299,10 @@ class UdpListener::Impl {
       case proto::MessageType::heartbeat: {
         proto::Heartbeat hb;
         if (const auto e = proto::decode_heartbeat(d.payload, hb); e != proto::DecodeError::ok) return reject(e);
-        proto::Hello known;
-        if (!core_.answer(session, known)) return reject(proto::DecodeError::unknown_session);
-        SessionLink& link = link_of(session);
-        if (ClientEntry* c = client_of(link, d.header.sender)) heard(link, *c, d.header.sequence);
+        if (!core_.known(session)) return reject(proto::DecodeError::unknown_session);
+        ClientEntry* c = admitted(session, d.header.sender);
+        if (c == nullptr) return reject(proto::DecodeError::not_admitted);
+        heard(link_of(session), *c, d.header.sequence);
         core_.forget_below(session, d.header.sender, hb.durable);  // a client's lowest number it still holds
         return;
       }

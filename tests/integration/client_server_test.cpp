@@ -469,6 +469,57 @@ TEST(ClientServer, HellosBeyondTheMemoryBudgetCreateNothing) {
   EXPECT_LT(rss, budget);
 }
 
+// HELLO before anything: experiences and heartbeats from a sender that has
+// sent no HELLO for the session from its address are refused and counted
+// (not_admitted), store nothing and get no reply; once it has sent its HELLO
+// the same experiences are taken.
+TEST(ClientServer, NothingIsTakenFromASenderBeforeItsHello) {
+  ServerProcess server({"--think-threads", "1"});
+  ClientOptions o;
+  o.state_size = 3;
+  o.action_size = 1;
+  o.servers = {server.url()};
+  o.session = 41;
+  Client robot(o);  // creates the session
+  ASSERT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::udp::socket socket(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
+  const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
+  std::uint64_t sequence = 0;
+  auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) {
+    std::vector<std::uint8_t> d;
+    proto::encode_message(type, 41, 777, sequence++, payload, d);
+    socket.send_to(asio::buffer(d), to);
+  };
+  std::vector<std::uint8_t> batch;
+  proto::ExperienceBatchWriter w;
+  w.begin(batch, 3, 1);
+  const std::vector<double> s(3, 0.1), a(1, 0.2);
+  for (int i = 0; i < 10; ++i) w.add({s, a, s, -0.5});
+  std::vector<std::uint8_t> heartbeat;
+  proto::encode_heartbeat({1, 10, 0, 0}, heartbeat);
+  for (int i = 0; i < 5; ++i) send(proto::MessageType::experience_batch, batch);
+  for (int i = 0; i < 3; ++i) send(proto::MessageType::heartbeat, heartbeat);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return status_of(server)["datagrams_rejected"]["not_admitted"] == 8; }));
+  auto session = session_of(status_of(server), 41);
+  EXPECT_EQ(session["experiences"], 0);
+  EXPECT_EQ(session["clients"], 1);  // the robot only
+  EXPECT_EQ(socket.available(), 0u);   // no reply of any size
+  proto::Hello hello;
+  hello.state_size = 3;
+  hello.action_size = 1;
+  hello.parameters = o.parameters;
+  std::vector<std::uint8_t> payload;
+  proto::encode_hello(hello, payload);
+  send(proto::MessageType::hello, payload);
+  send(proto::MessageType::experience_batch, batch);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(server), 41)["experiences"] == 10; }));
+  session = session_of(status_of(server), 41);
+  EXPECT_EQ(session["clients"], 2);
+  EXPECT_EQ(status_of(server)["datagrams_rejected"]["not_admitted"], 8);
+}
+
 TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   ServerProcess server({"--think-threads", "1", "--max-datagram", "2048"});
   namespace asio = boost::asio;

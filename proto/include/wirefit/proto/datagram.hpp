@@ -45,8 +45,9 @@ enum class DecodeError : std::uint8_t {
   malformed = 9,            ///< the payload does not match its message type
   unknown_session = 10,     ///< (receiver side) no such session
   wrong_shape = 11,         ///< (receiver side) sizes disagree with the session
+  not_admitted = 12,        ///< (receiver side) the sender has sent no HELLO for the session from this address
 };
-inline constexpr int decode_error_count = 12;
+inline constexpr int decode_error_count = 13;
 std::string_view to_string(DecodeError e) noexcept;
 
 struct Header {
