@@ -37,6 +37,10 @@ std::size_t record_bytes(const proto::Hello& h) noexcept {
   return (2 * static_cast<std::size_t>(h.state_size) + h.action_size + 2) * sizeof(double);
 }
 
+// Repeated refusals are logged at the 1st, 2nd, 4th, 8th, ... so that a flood of bad HELLOs
+// cannot flood the log; `n` counts from 1.
+bool worth_logging(std::uint64_t n) noexcept { return (n & (n - 1)) == 0; }
+
 // Half the machine's memory, the default budget of all sessions together.
 std::size_t half_the_memory() noexcept {
   const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
@@ -308,7 +312,7 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk, Open
   if (bytes > options_.session_memory || reserved_.load() + bytes > memory_budget_) {
     why = Open::over_budget;
     const std::uint64_t n = refused_memory_.fetch_add(1, std::memory_order_relaxed) + 1;
-    if ((n & (n - 1)) == 0) {  // logged at the 1st, 2nd, 4th, 8th, ... refusal: bounded
+    if (worth_logging(n)) {
       spdlog::warn("session {}: not created: it would reserve {} MiB (a session may have {} MiB; {} of {} MiB "
                    "reserved); {} refused for memory so far",
                    id, bytes >> 20, options_.session_memory >> 20, reserved_.load() >> 20, memory_budget_ >> 20, n);
@@ -428,7 +432,8 @@ Core::Open Core::open(std::uint32_t id, const proto::Hello& hello) {
       Open why = Open::full;
       return create(id, hello, false, why) != nullptr ? Open::created : why;
     } catch (const std::exception& e) {
-      spdlog::error("session {}: cannot create: {}", id, e.what());
+      const std::uint64_t n = failed_creations_.fetch_add(1, std::memory_order_relaxed) + 1;
+      if (worth_logging(n)) spdlog::error("session {}: cannot create: {} ({} failed so far)", id, e.what(), n);
       return Open::failed;
     }
   }

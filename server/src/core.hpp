@@ -116,6 +116,7 @@ class Core {
   std::size_t memory_budget_ = 0;
   std::atomic<std::size_t> reserved_{0};
   std::atomic<std::uint64_t> refused_memory_{0};
+  std::atomic<std::uint64_t> failed_creations_{0};
   int think_threads_ = 1;
   Delivery* delivery_ = nullptr;
   std::vector<std::unique_ptr<Session>> slots_;   // fixed size; filled in order, never removed
