@@ -56,6 +56,11 @@ Status check_experience(const ExperienceView& e, int state_size, int action_size
   if (Status s = check_action(e.action, action_size); s != Status::ok) return s;
   if (!e.terminal) {
     if (Status s = check_state(e.next_state, state_size, limits); s != Status::ok) return s;
+  } else if (!e.next_state.empty()) {
+    // Not learned from, but not garbage either: finite and within the magnitude
+    // limit. The sanity limits do not apply (a plant often ends an episode
+    // because its state left them).
+    if (Status s = check_state(e.next_state, state_size, SanityLimits{}); s != Status::ok) return s;
   }
   if (!std::isfinite(e.reward)) return Status::not_finite;
   return Status::ok;

@@ -211,9 +211,22 @@ TEST(Learner, StatesBeyondTheMagnitudeLimitAreRefusedWithoutLimits) {
   EXPECT_EQ(l.learn({edge, a, s, -0.1}), Status::ok);
   EXPECT_EQ(l.learn({beyond, a, s, -0.1}), Status::out_of_limits);
   EXPECT_EQ(l.learn({s, a, beyond, -0.1}), Status::out_of_limits);
+  // A terminal experience's next state is not learned from: only its size,
+  // finiteness and magnitude are checked, never the sanity limits.
   ExperienceView terminal{s, a, beyond, -0.1};
-  terminal.terminal = true;  // a terminal experience's next state is not used, nor checked
+  terminal.terminal = true;
+  EXPECT_EQ(l.learn(terminal), Status::out_of_limits);
+  const std::vector<double> nan_next = {0.0, std::numeric_limits<double>::quiet_NaN()};
+  terminal.next_state = nan_next;
+  EXPECT_EQ(l.learn(terminal), Status::not_finite);
+  terminal.next_state = {};
   EXPECT_EQ(l.learn(terminal), Status::ok);
+  Learner limited(2, 1);
+  ASSERT_TRUE(limited.actor().set_limits({{-1.0, -1.0}, {1.0, 1.0}}).empty());
+  const std::vector<double> fallen = {0.0, 5.0};  // beyond the limits: why the episode ended
+  ExperienceView ended{s, a, fallen, -1.0};
+  ended.terminal = true;
+  EXPECT_EQ(limited.learn(ended), Status::ok);
   EXPECT_EQ(l.counters().experiences_stored, 2u);
   std::vector<double> action(1);
   EXPECT_EQ(l.act(beyond, action), Status::out_of_limits);

@@ -37,8 +37,9 @@ Status check_state(std::span<const double> state, int expected_size,
 Status check_action(std::span<const double> action, int expected_size) noexcept;
 
 /// Every check an experience must pass before it is learned from, in order:
-/// invalid_data, irrelevant, then state, action, next state (unless
-/// terminal) and a finite reward. Real-time safe.
+/// invalid_data, irrelevant, then state, action, next state (of a terminal
+/// experience, if given: its size, finiteness and magnitude only) and a
+/// finite reward. Real-time safe.
 Status check_experience(const ExperienceView& experience, int state_size, int action_size,
                         const SanityLimits& limits) noexcept;
 
