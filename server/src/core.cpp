@@ -274,7 +274,7 @@ std::string load_newest_snapshot(const std::string& dir, Snapshot& out, std::vec
                                  std::vector<std::string>& set_aside) {
   for (const std::string name : {"snapshot.bin", "snapshot.bin.1"}) {
     const std::string path = dir + "/" + name;
-    if (::access(path.c_str(), F_OK) != 0) continue;
+    if (!file_exists(path)) continue;
     const SnapshotError e = load_snapshot(path, out);
     if (e == SnapshotError::ok) return name;
     problems.push_back(name + " is damaged (" + std::string(to_string(e)) + ")");

@@ -63,6 +63,8 @@ bool sync_directory(const std::string& directory) {
   return ok;
 }
 
+bool file_exists(const std::string& path) noexcept { return ::access(path.c_str(), F_OK) == 0; }
+
 bool replace_file(const std::string& path, std::span<const std::uint8_t> bytes, bool keep_previous) {
   const std::string temporary = path + ".tmp";
   const int fd = disk().open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -71,7 +73,7 @@ bool replace_file(const std::string& path, std::span<const std::uint8_t> bytes, 
   bool ok = write_all(fd, bytes, written) && disk().fsync(fd) == 0;
   int saved = errno;
   disk().close(fd);
-  if (ok && keep_previous && ::access(path.c_str(), F_OK) == 0) {
+  if (ok && keep_previous && file_exists(path)) {
     // The previous file stays as `.1`: a damaged new one still leaves a good one.
     ok = disk().rename(path.c_str(), (path + ".1").c_str()) == 0;
     saved = errno;
@@ -91,7 +93,7 @@ bool replace_file(const std::string& path, std::span<const std::uint8_t> bytes, 
 std::string move_aside(const std::string& path, const char* why) {
   for (int n = 1;; ++n) {
     const std::string to = path + "." + why + "-" + std::to_string(n);
-    if (::access(to.c_str(), F_OK) == 0) continue;
+    if (file_exists(to)) continue;
     return disk().rename(path.c_str(), to.c_str()) == 0 ? to : std::string();
   }
 }

@@ -30,8 +30,6 @@ std::vector<std::uint8_t> header_bytes(int state_size, int action_size) {
   return header;
 }
 
-bool exists(const std::string& path) { return ::access(path.c_str(), F_OK) == 0; }
-
 }  // namespace
 
 std::size_t ExperienceLog::record_size(int state_size, int action_size, std::uint16_t version) noexcept {
@@ -54,16 +52,16 @@ ExperienceLog::ExperienceLog(const std::string& directory, int state_size, int a
   // rename into place had not happened (the current file is still there, and
   // `.new` holds only a header) or the full file had become `.1` already.
   const std::string fresh = path_ + ".new";
-  if (exists(fresh)) {
-    if (exists(path_)) {
+  if (file_exists(fresh)) {
+    if (file_exists(path_)) {
       disk().unlink(fresh.c_str());
     } else if (disk().rename(fresh.c_str(), path_.c_str()) != 0) {
       throw std::runtime_error("cannot rename " + fresh + ": " + std::strerror(errno));
     }
   }
   const std::string older = path_ + ".1";
-  if (exists(older)) read_file(older, false, restore, visit);
-  if (exists(path_)) read_file(path_, true, restore, visit);
+  if (file_exists(older)) read_file(older, false, restore, visit);
+  if (file_exists(path_)) read_file(path_, true, restore, visit);
   // Sort and merge each client's ranges (resends and reordering interleave them in the file).
   for (auto& [client, ranges] : restore.clients) {
     std::sort(ranges.begin(), ranges.end());
@@ -203,7 +201,7 @@ bool ExperienceLog::write_header(int fd) {
 }
 
 bool ExperienceLog::open_current() {
-  const bool create = !exists(path_);
+  const bool create = !file_exists(path_);
   if (create) {
     // Through `.new` and a rename, so that the file never exists without its header.
     const std::string fresh = path_ + ".new";

@@ -43,6 +43,8 @@ bool sync_directory(const std::string& directory);
 /// `path.1` when `keep_previous`), rename, fsync the directory. False with
 /// errno set when any step failed (the old file is then untouched).
 bool replace_file(const std::string& path, std::span<const std::uint8_t> bytes, bool keep_previous);
+/// Whether something exists at `path`.
+bool file_exists(const std::string& path) noexcept;
 /// Rename `path` to `path.WHY-N` (the first N not taken), keeping a file that cannot be used for
 /// inspection instead of deleting it. Returns the new name, or "" with errno set.
 std::string move_aside(const std::string& path, const char* why);
