@@ -325,9 +325,7 @@ class UdpTransport final : public Transport {
           return reject(e);
         }
         const proto::Hello& ours = host_->hello();
-        server.compatible = hello.state_size == ours.state_size &&
-                            hello.action_size == ours.action_size &&
-                            hello.parameter_digest == ours.parameter_digest;
+        server.compatible = proto::same_learner(hello, ours);  // the server may have capped the replay capacity
         if (!server.compatible) {
           reject(proto::DecodeError::wrong_shape);
           if (followed_ == index) {

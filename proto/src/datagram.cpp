@@ -97,6 +97,14 @@ constexpr std::size_t kParameterBlock = 4 + 4 + 6 * 8 + 4 + 4 + 4 + 8 + 4 + 8 + 
 
 }  // namespace
 
+bool same_learner(const Hello& a, const Hello& b) {
+  if (a.state_size != b.state_size || a.action_size != b.action_size) return false;
+  if (a.parameters.replay_capacity == b.parameters.replay_capacity) return a.parameter_digest == b.parameter_digest;
+  LearnerParameters p = a.parameters;
+  p.replay_capacity = b.parameters.replay_capacity;
+  return parameter_digest(p) == b.parameter_digest;
+}
+
 std::uint32_t parameter_digest(const LearnerParameters& parameters) {
   std::vector<std::uint8_t> block;
   ByteWriter w(block);

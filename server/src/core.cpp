@@ -320,6 +320,7 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk, Open
     return nullptr;
   }
   hello.parameters.replay_capacity = std::min(hello.parameters.replay_capacity, options_.max_replay_capacity);
+  hello.parameter_digest = proto::parameter_digest(hello.parameters);  // as answered and written
   auto session = std::make_unique<Session>(id, hello, options_, queue_capacity(hello), bytes);
   Session& s = *session;
   if (!options_.data_dir.empty()) {
@@ -438,8 +439,7 @@ Core::Open Core::open(std::uint32_t id, const proto::Hello& hello) {
     }
   }
   Session& s = *it->second;
-  if (hello.state_size != s.hello.state_size || hello.action_size != s.hello.action_size ||
-      hello.parameter_digest != s.hello.parameter_digest) {
+  if (!proto::same_learner(hello, s.hello)) {
     // PROTOCOL.md §4: another shape or parameters for a known session is refused.
     if (!s.warned) spdlog::warn("session {}: a client announced another shape or other parameters; refused", id);
     s.warned = true;

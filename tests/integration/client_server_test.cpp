@@ -141,6 +141,47 @@ TEST(ClientServer, GracefulStopWritesEverythingAndARestartRestoresIt) {
   std::filesystem::remove_all(data);
 }
 
+// PROTOCOL.md §4: a server may cap the replay capacity. Its answer then
+// differs from the client's HELLO in that field alone, and the client still
+// follows it; after a restart the session (written with the capped
+// capacity) still takes that client's HELLO.
+TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) {
+  const std::string data = testing::temp_dir("capped");
+  auto server = std::make_unique<ServerProcess>(
+      std::vector<std::string>{"--data-dir", data, "--think-threads", "1", "--max-replay", "5000"});
+  ClientOptions o;
+  o.state_size = 3;
+  o.action_size = 1;
+  o.servers = {server->url()};
+  o.session = 51;
+  o.parameters.replay_capacity = 100'000;
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
+  const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  for (int i = 0; i < 100; ++i) ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return client.stats().durable_acknowledged == 100; }));
+  EXPECT_EQ(client.stats().received_rejected[static_cast<std::size_t>(proto::DecodeError::wrong_shape)], 0u);
+  server->child().signal(SIGKILL);
+  server->child().wait();
+  server = std::make_unique<ServerProcess>(
+      std::vector<std::string>{"--data-dir", data, "--think-threads", "1", "--max-replay", "5000"});
+  // The client finds its server again on another port only if told; here it keeps learning
+  // against the restarted server through a fresh client with the same HELLO.
+  ClientOptions again = o;
+  again.servers = {server->url()};
+  Client second(again);
+  ASSERT_TRUE(second.wait_for_server(std::chrono::seconds(30)));
+  for (int i = 0; i < 50; ++i) ASSERT_EQ(second.learn({s, a, s, -0.1}), Status::ok);
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const auto st = session_of(status_of(*server), 51);
+    return !st.is_null() && st["experiences"] == 150;
+  }));
+  const auto status = status_of(*server);
+  EXPECT_EQ(status["datagrams_rejected"]["wrong_shape"], 0);
+  EXPECT_EQ(session_of(status, 51)["stored"], 150);
+  std::filesystem::remove_all(data);
+}
+
 // A robot whose reward is not scaled (the transform off, targets unbounded)
 // sends a reward of 1e308: the server undoes the overflowing training and
 // counts it, every snapshot it publishes or saves has finite weights (the

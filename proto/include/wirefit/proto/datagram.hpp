@@ -100,6 +100,9 @@ inline constexpr std::size_t kHelloSize = 111;
 /// CRC-32 of the parameter block of HELLO for these parameters (the session's digest).
 std::uint32_t parameter_digest(const LearnerParameters& parameters);
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out);
+/// Whether two HELLOs describe one learner: the same sizes and parameter
+/// block, except the replay capacity, which a server may cap (PROTOCOL.md §4).
+bool same_learner(const Hello& a, const Hello& b);
 /// Checks the size, the digest, non-zero sizes and LearnerParameters::validate.
 DecodeError decode_hello(std::span<const std::uint8_t> payload, Hello& out) noexcept;
 
