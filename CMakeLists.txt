@@ -81,6 +81,7 @@ install(TARGETS wirefit-server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY common/include/ proto/include/ client/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES proto/PROTOCOL.md proto/SNAPSHOT.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES deploy/wirefit-server.conf DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/wirefit)
+install(FILES deploy/wirefit-server.service DESTINATION lib/systemd/system)
 install(EXPORT wirefitTargets NAMESPACE wirefit:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
 include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/wirefitConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake
@@ -89,3 +90,24 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/wirefitConfigVersio
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
+
+# The Debian package: cpack -G DEB --config build/release/CPackConfig.cmake
+# (README, "Debian package"). Everything above, laid out for Debian
+# (cmake/deb-layout.cmake): /usr/bin, /usr/include, /usr/lib/cmake/wirefit,
+# /etc/wirefit (a conffile), /usr/lib/systemd/system.
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME wirefit)
+set(CPACK_PACKAGE_VENDOR wirefit)
+set(CPACK_PACKAGE_CONTACT "wirefit maintainers <wirefit@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
+    "Q-learning of continuous robot controllers (WFNN): think server, act client library, simulators")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+# The programs' shared libraries, found by dpkg-shlibdeps; the static
+# libraries and headers a robot project builds against need these.
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.3), libboost-dev (>= 1.74), zlib1g-dev")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/deploy/debian/conffiles)
+set(CPACK_PRE_BUILD_SCRIPTS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/deb-layout.cmake)
+include(CPack)

@@ -11,6 +11,7 @@ export DEBIAN_FRONTEND=noninteractive
 packages=(
   # toolchain
   build-essential cmake ninja-build pkg-config git
+  dpkg-dev               # dpkg-shlibdeps, for the Debian package's dependencies
   # libraries (ARCHITECTURE §4: every dependency through find_package)
   libeigen3-dev          # linear algebra for the network
   zlib1g-dev             # CRC-32 for snapshots and datagrams

@@ -67,4 +67,9 @@ if(NOT WIREFIT_SANITIZE)
   add_test(NAME install.find_package_example
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
   set_tests_properties(install.find_package_example PROPERTIES TIMEOUT 300)
+  add_test(NAME install.debian_package
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/deb_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+  set_tests_properties(install.debian_package PROPERTIES TIMEOUT 300)
+  # Both install from this build tree.
+  set_tests_properties(install.find_package_example install.debian_package PROPERTIES RESOURCE_LOCK install)
 endif()

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The Debian package: cpack builds wirefit_<version>_<arch>.deb from this
+# build tree; its files follow Debian's layout, its dependencies are
+# declared, its configuration is a conffile, its systemd unit runs the
+# packaged daemon, and the CMake package works from the package's layout
+# (the out-of-tree example builds against the unpacked tree and learns).
+set -euo pipefail
+build=$1
+source=$2
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+quiet() {  # run, showing the output only if it fails
+  "$@" >"$dir/log" 2>&1 || { cat "$dir/log"; fail "$*"; }
+}
+quiet cpack -G DEB --config "$build/CPackConfig.cmake" -B "$dir/out"
+debs=("$dir"/out/wirefit_*.deb)
+[ ${#debs[@]} -eq 1 ] || fail "expected one package, got ${debs[*]}"
+deb=${debs[0]}
+[[ $(basename "$deb") =~ ^wirefit_[0-9]+\.[0-9]+\.[0-9]+_[a-z0-9]+\.deb$ ]] || fail "package name $(basename "$deb")"
+dpkg-deb -c "$deb" | awk '{print $6}' >"$dir/contents"
+for f in ./usr/bin/wirefit-server ./usr/bin/wirefit-sim ./usr/bin/wirefit-inspect \
+         ./etc/wirefit/wirefit-server.conf ./usr/lib/systemd/system/wirefit-server.service \
+         ./usr/include/wirefit/client.hpp ./usr/lib/cmake/wirefit/wirefitConfig.cmake \
+         ./usr/lib/libwirefit-client.a ./usr/share/doc/wirefit/PROTOCOL.md ./usr/share/wirefit/maps/office.map; do
+  grep -qx "$f" "$dir/contents" || fail "$f is not in the package"
+done
+if grep -q '^\./usr/etc\|^\./usr/local' "$dir/contents"; then fail "files outside Debian's layout"; fi
+depends=$(dpkg-deb -f "$deb" Depends)
+for d in libeigen3-dev libboost-dev zlib1g-dev libspdlog libfmt libc6 libstdc++6; do
+  [[ $depends == *"$d"* ]] || fail "Depends lacks $d: $depends"
+done
+dpkg-deb -e "$deb" "$dir/control"
+grep -qx /etc/wirefit/wirefit-server.conf "$dir/control/conffiles" || fail "the configuration is not a conffile"
+dpkg-deb -x "$deb" "$dir/root"
+grep -qx 'ExecStart=/usr/bin/wirefit-server --config /etc/wirefit/wirefit-server.conf' \
+  "$dir/root/usr/lib/systemd/system/wirefit-server.service" || fail "the unit does not run the packaged daemon"
+# The packaged daemon takes the packaged configuration (with a writable data directory and free ports).
+sed -e "s|/var/lib/wirefit|$dir/data|" -e 's|127.0.0.1:7700|127.0.0.1:0|' -e 's|127.0.0.1:7780|127.0.0.1:0|' \
+  "$dir/root/etc/wirefit/wirefit-server.conf" >"$dir/test.conf"
+"$dir/root/usr/bin/wirefit-server" --config "$dir/test.conf" >"$dir/server.out" 2>"$dir/server.err" &
+pid=$!
+for _ in $(seq 200); do grep -q "^listening" "$dir/server.out" && break; sleep 0.05; done
+grep -q "^listening udp [0-9]* http [0-9]*" "$dir/server.out" || { cat "$dir/server.err"; fail "the packaged server did not start"; }
+kill -TERM $pid
+wait $pid || fail "SIGTERM did not stop the packaged server cleanly"
+# A robot project against the package's layout.
+quiet cmake -S "$source/client/example" -B "$dir/example" -G Ninja -DCMAKE_PREFIX_PATH="$dir/root/usr"
+quiet cmake --build "$dir/example"
+"$dir/example/robot_loop" 4000 || fail "the example built against the package did not learn"
+echo "debian package: ok ($(basename "$deb"))"
