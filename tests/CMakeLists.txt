@@ -70,6 +70,10 @@ if(NOT WIREFIT_SANITIZE)
   add_test(NAME install.debian_package
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/deb_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
   set_tests_properties(install.debian_package PROPERTIES TIMEOUT 300)
+  add_test(NAME install.monitoring_dashboard
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/monitoring_test.sh $<TARGET_FILE:wirefit-server>
+                   $<TARGET_FILE:wirefit-sim> ${CMAKE_SOURCE_DIR})
+  set_tests_properties(install.monitoring_dashboard PROPERTIES TIMEOUT 300)
   # Both install from this build tree.
   set_tests_properties(install.find_package_example install.debian_package PROPERTIES RESOURCE_LOCK install)
 endif()
