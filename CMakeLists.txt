@@ -71,6 +71,14 @@ if(WIREFIT_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+# The Python module for analysis (not in sanitizer builds: Python would need the sanitizer runtime).
+if(NOT WIREFIT_SANITIZE)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, with python3-numpy
+  endif()
+  add_subdirectory(python)
+endif()
+
 # Install: headers, the libraries a robot embeds, the daemon, and a CMake
 # package so that a robot project does find_package(wirefit) and links
 # wirefit::client (client/example is such a project).
@@ -82,6 +90,7 @@ install(DIRECTORY common/include/ proto/include/ client/include/ DESTINATION ${C
 install(FILES proto/PROTOCOL.md proto/SNAPSHOT.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES deploy/wirefit-server.conf DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/wirefit)
 install(FILES deploy/wirefit-server.service DESTINATION lib/systemd/system)
+install(DIRECTORY deploy/monitoring/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/monitoring)
 install(EXPORT wirefitTargets NAMESPACE wirefit:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
 include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/wirefitConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake
@@ -107,7 +116,7 @@ set(CPACK_DEBIAN_PACKAGE_SECTION science)
 # The programs' shared libraries, found by dpkg-shlibdeps; the static
 # libraries and headers a robot project builds against need these.
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.3), libboost-dev (>= 1.74), zlib1g-dev")
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.3), libboost-dev (>= 1.74), zlib1g-dev, python3 (>= 3.11), python3 (<< 3.12), python3-numpy")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/deploy/debian/conffiles)
 set(CPACK_PRE_BUILD_SCRIPTS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/deb-layout.cmake)
 include(CPack)

@@ -1,4 +1,4 @@
-wirefit_add_library(common
+set(WIREFIT_COMMON_SOURCES
   src/actor.cpp
   src/byte_io.cpp
   src/experience_queue.cpp
@@ -13,8 +13,17 @@ wirefit_add_library(common
   src/threaded_learner.cpp
   src/wire_fitter.cpp
 )
+wirefit_add_library(common ${WIREFIT_COMMON_SOURCES})
 target_link_libraries(wirefit_common
   PUBLIC Threads::Threads
   PRIVATE Eigen3::Eigen ZLIB::ZLIB)
+# A position-independent twin for the Python module (a shared object), built
+# only when the module is. The programs keep the default code generation:
+# PIC changes what the compiler inlines and fuses, and with it the learning's
+# last bits (the learned results are chaotic in them).
+add_library(wirefit_common_pic STATIC EXCLUDE_FROM_ALL ${WIREFIT_COMMON_SOURCES})
+set_target_properties(wirefit_common_pic PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(wirefit_common_pic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(wirefit_common_pic PUBLIC Threads::Threads PRIVATE Eigen3::Eigen ZLIB::ZLIB wirefit_options)
 # GCC 12 reports false positives inside Eigen's AVX-512 kernels.
 set_source_files_properties(src/network.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")

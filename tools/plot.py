@@ -4,7 +4,7 @@
     tools/plot.py boxes    DIR OUT.png [--title T]     box and whisker per target/unit across runs (Fig 4.2)
     tools/plot.py trace    DIR OUT.png [--run N]       boat trajectory (Fig 3.11) or 1-D tracking (Fig A.2)
     tools/plot.py attempts DIR OUT.png                 cart-pole steps per attempt, every run (Fig 4.12)
-    tools/plot.py surface  SNAPSHOT OUT.png --state a,b,... [--inspect PATH]
+    tools/plot.py surface  SNAPSHOT OUT.png --state a,b,... [--python DIR]
                                                        action values of one state (Fig 3.14)
     tools/plot.py nomad-path    DIR OUT.png [--run N]  the Nomad's path over its map, true and odometry (Fig 6.9)
     tools/plot.py nomad-targets DIR OUT.png [--run N]  target trajectories in image space (Fig 6.12)
@@ -20,7 +20,8 @@
                                                        static models (Figs 7.19, 7.22)
 
 DIR is a `wirefit-sim --out DIR` directory (summary.json, run_N.csv, run_N_trace.csv
-with --trace, run_N.wfs). Needs python3-matplotlib (Debian package).
+with --trace, run_N.wfs). Needs python3-matplotlib (Debian package); `surface` uses the
+wirefit Python module (build/release/python, or installed).
 """
 import argparse
 import csv
@@ -110,32 +111,41 @@ def attempts(args):
     fig.savefig(args.out, dpi=110)
 
 
+def load_wirefit(path):
+    """The wirefit Python module: from PATH (a build tree's python/ directory) or where it is installed."""
+    if path:
+        sys.path.insert(0, path)
+    import wirefit
+    return wirefit
+
+
 def surface(args):
-    out = subprocess.run([args.inspect, "surface", args.snapshot, "--state", args.state,
-                          "--steps", str(args.steps), "--json"], check=True, capture_output=True, text=True)
-    points = json.loads(out.stdout)["points"]
-    wires = json.loads(subprocess.run([args.inspect, "wires", args.snapshot, "--state", args.state, "--json"],
-                                      check=True, capture_output=True, text=True).stdout)["wires"]
-    n = args.steps
+    """Fig 3.14 through the wirefit module: Q over the first two action components (the others 0)."""
     import numpy as np
 
-    if len(points[0]["action"]) == 1:
+    snap = load_wirefit(args.python).Snapshot.load(args.snapshot)
+    state = np.array([float(v) for v in args.state.split(",")])
+    n = args.steps
+    grid = np.linspace(-1, 1, n)
+    wires = snap.wires(state)[0]  # (wires, action_size + 1): each wire's action, then its q
+    if snap.action_size == 1:
+        q = snap.q(np.repeat(state[None, :], n, axis=0), grid[:, None])
         fig, ax = plt.subplots(figsize=(7, 4))
-        ax.plot([p["action"][0] for p in points], [p["q"] for p in points])
-        ax.plot([w["action"][0] for w in wires], [w["q"] for w in wires], "o", mfc="none")
+        ax.plot(grid, q)
+        ax.plot(wires[:, 0], wires[:, -1], "o", mfc="none")
         ax.set_xlabel("u")
         ax.set_ylabel("Q")
     else:
-        q = np.array([p["q"] for p in points]).reshape(n, n)
-        u = np.linspace(-1, 1, n)
-        a, b = np.meshgrid(u, u, indexing="ij")
+        a, b = np.meshgrid(grid, grid, indexing="ij")
+        u = np.zeros((n * n, snap.action_size))
+        u[:, 0], u[:, 1] = a.ravel(), b.ravel()
+        q = snap.q(np.repeat(state[None, :], n * n, axis=0), u).reshape(n, n)
         fig = plt.figure(figsize=(7, 5.5))
         ax = fig.add_subplot(projection="3d")
         ax.plot_surface(a, b, q, cmap="viridis", linewidth=0, antialiased=True, alpha=0.9)
-        ax.scatter([w["action"][0] for w in wires], [w["action"][1] for w in wires],
-                   [w["q"] for w in wires], color="k", marker="o")
-        ax.set_xlabel("left thrust" if len(points[0]["action"]) == 2 else "u0")
-        ax.set_ylabel("right thrust" if len(points[0]["action"]) == 2 else "u1")
+        ax.scatter(wires[:, 0], wires[:, 1], wires[:, -1], color="k", marker="o")
+        ax.set_xlabel("left thrust" if snap.action_size == 2 else "u0")
+        ax.set_ylabel("right thrust" if snap.action_size == 2 else "u1")
         ax.set_zlabel("Q")
     ax.set_title(args.title or f"action values for state ({args.state})")
     fig.tight_layout()
@@ -399,7 +409,8 @@ def main():
     p.add_argument("out")
     p.add_argument("--state", required=True)
     p.add_argument("--steps", type=int, default=41)
-    p.add_argument("--inspect", default="build/release/tools/wirefit-inspect")
+    p.add_argument("--python", default="build/release/python",
+                   help="the wirefit Python module's directory ('' for the installed one)")
     p.add_argument("--title")
     p.set_defaults(func=surface)
     for name, func in [("hydra-time", hydra_time), ("hydra-joints", hydra_joints)]:

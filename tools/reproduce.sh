@@ -82,7 +82,7 @@ stop_server
   --title "boat, hand-coded controller drives targets 1-20, learner 21-40"
 "$py" tools/plot.py trace "$out/boat-default" "$figures/boat_trajectory.png" --run 0 --first 1 --last 10
 "$py" tools/plot.py trace "$out/boat-default" "$figures/boat_trajectory_late.png" --run 0 --first 31 --last 40
-"$py" tools/plot.py surface "$out/boat-default/run_0.wfs" "$figures/boat_surface.png" --inspect "$inspect" \
+"$py" tools/plot.py surface "$out/boat-default/run_0.wfs" "$figures/boat_surface.png" \
   --state 0.5,0.5,0,0,0,0,0 --title "boat, learned action values, target ahead-left (0.5, 0.5)"
 "$py" tools/plot.py attempts "$out/cartpole" "$figures/cartpole_attempts.png"
 "$py" tools/plot.py attempts "$out/cartpole-best" "$figures/cartpole_attempts_best.png" \

@@ -22,12 +22,14 @@ dpkg-deb -c "$deb" | awk '{print $6}' >"$dir/contents"
 for f in ./usr/bin/wirefit-server ./usr/bin/wirefit-sim ./usr/bin/wirefit-inspect \
          ./etc/wirefit/wirefit-server.conf ./usr/lib/systemd/system/wirefit-server.service \
          ./usr/include/wirefit/client.hpp ./usr/lib/cmake/wirefit/wirefitConfig.cmake \
-         ./usr/lib/libwirefit-client.a ./usr/share/doc/wirefit/PROTOCOL.md ./usr/share/wirefit/maps/office.map; do
+         ./usr/lib/libwirefit-client.a ./usr/share/doc/wirefit/PROTOCOL.md ./usr/share/wirefit/maps/office.map \
+         ./usr/lib/python3/dist-packages/wirefit/__init__.py ./usr/share/doc/wirefit/monitoring/grafana-dashboard.json; do
   grep -qx "$f" "$dir/contents" || fail "$f is not in the package"
 done
 if grep -q '^\./usr/etc\|^\./usr/local' "$dir/contents"; then fail "files outside Debian's layout"; fi
 depends=$(dpkg-deb -f "$deb" Depends)
-for d in libeigen3-dev libboost-dev zlib1g-dev libspdlog libfmt libc6 libstdc++6; do
+grep -q '^\./usr/lib/python3/dist-packages/wirefit/_core.*\.so$' "$dir/contents" || fail "the Python module is not in the package"
+for d in libeigen3-dev libboost-dev zlib1g-dev python3-numpy libspdlog libfmt libc6 libstdc++6; do
   [[ $depends == *"$d"* ]] || fail "Depends lacks $d: $depends"
 done
 dpkg-deb -e "$deb" "$dir/control"
@@ -44,6 +46,9 @@ for _ in $(seq 200); do grep -q "^listening" "$dir/server.out" && break; sleep 0
 grep -q "^listening udp [0-9]* http [0-9]*" "$dir/server.out" || { cat "$dir/server.err"; fail "the packaged server did not start"; }
 kill -TERM $pid
 wait $pid || fail "SIGTERM did not stop the packaged server cleanly"
+# The Python module from the package's layout: /usr/lib/python3/dist-packages is on Debian's path.
+PYTHONPATH="$dir/root/usr/lib/python3/dist-packages" /usr/bin/python3 -c "import wirefit; wirefit.Snapshot" ||
+  fail "import wirefit from the package"
 # A robot project against the package's layout.
 quiet cmake -S "$source/client/example" -B "$dir/example" -G Ninja -DCMAKE_PREFIX_PATH="$dir/root/usr"
 quiet cmake --build "$dir/example"

@@ -16,6 +16,12 @@ quiet cmake --build "$dir/example"
 # The example exits 3 unless it holds its targets better than doing nothing would.
 "$dir/example/robot_loop" 4000 || { echo "FAIL: the example did not learn"; exit 1; }
 [ -x "$dir/prefix/bin/wirefit-server" ] || { echo "FAIL: wirefit-server not installed"; exit 1; }
+# The Python module, from the documented path under the prefix.
+if [ -d "$build/python" ]; then
+  PYTHONPATH="$dir/prefix/lib/python3/dist-packages" /usr/bin/python3 -c \
+    "import wirefit, sys; s = wirefit.Snapshot.__name__; print('python module:', wirefit.__file__)" \
+    | grep -q "$dir/prefix/lib/python3/dist-packages/wirefit/__init__.py" || { echo "FAIL: import wirefit"; exit 1; }
+fi
 conf="$dir/prefix/etc/wirefit/wirefit-server.conf"
 [ -s "$conf" ] || { echo "FAIL: config not installed"; exit 1; }
 # The shipped config parses (with a writable data directory and free ports).

@@ -9,7 +9,13 @@ sim=$2
 source=$3
 dir=$(mktemp -d)
 pid=
-cleanup() { [ -z "$pid" ] || kill "$pid" 2>/dev/null || true; rm -rf "$dir"; }
+cleanup() {
+  if [ -n "$pid" ]; then
+    kill "$pid" 2>/dev/null || true
+    wait "$pid" 2>/dev/null || true  # it writes its last snapshot on the way out
+  fi
+  rm -rf "$dir"
+}
 trap cleanup EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 "$server" --listen 127.0.0.1:0 --http 127.0.0.1:0 --data-dir "$dir/data" --budgeted --log-level warn \
