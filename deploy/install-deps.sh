@@ -22,6 +22,8 @@ packages=(
   nlohmann-json3-dev     # JSON output (round-trip doubles)
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # the dashboard's browser test
+  chromium
   # plots and the Python module
   python3 python3-matplotlib python3-numpy python3-dev pybind11-dev python3-pytest
 )

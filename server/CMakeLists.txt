@@ -1,5 +1,6 @@
 wirefit_add_library(server
   src/core.cpp
+  src/dashboard.cpp
   src/disk.cpp
   src/experience_log.cpp
   src/http.cpp

@@ -70,6 +70,10 @@ if(NOT WIREFIT_SANITIZE)
   add_test(NAME install.debian_package
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/deb_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
   set_tests_properties(install.debian_package PROPERTIES TIMEOUT 300)
+  add_test(NAME server.dashboard_in_a_browser
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/dashboard_test.sh $<TARGET_FILE:wirefit-server>
+                   $<TARGET_FILE:wirefit-sim> ${CMAKE_BINARY_DIR}/dashboard.png)
+  set_tests_properties(server.dashboard_in_a_browser PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   add_test(NAME install.monitoring_dashboard
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/monitoring_test.sh $<TARGET_FILE:wirefit-server>
                    $<TARGET_FILE:wirefit-sim> ${CMAKE_SOURCE_DIR})

@@ -91,6 +91,10 @@ struct Session {
 
   // Counters, readable from any thread (the think side's are the engine's).
   std::atomic<std::uint64_t> accepted{0};       // experiences that passed the ingest checks
+  // The raw reward the clients report, averaged over about the last 1,000 accepted experiences
+  // (an exponential average; the dashboard's "reward"). Written under io_mutex.
+  std::atomic<double> recent_reward{0.0};
+  bool reward_seen = false;
   std::array<std::atomic<std::uint64_t>, status_count> rejected{};  // refused at ingest
   std::atomic<std::uint64_t> published{0}, persisted{0}, restored{0},
       torn_bytes{0}, restored_snapshot{0}, persisted_snapshot{0}, snapshot_id{0};
@@ -497,6 +501,9 @@ proto::DecodeError Core::ingest(std::uint32_t id, std::uint32_t client, const pr
         mark.held = std::min(mark.held, number);
       }
       ++s.next_index;
+      const double average = s.reward_seen ? s.recent_reward.load(std::memory_order_relaxed) : e.reward;
+      s.recent_reward.store(average + 0.001 * (e.reward - average), std::memory_order_relaxed);
+      s.reward_seen = true;
       s.incoming_views[chunk++] = e;
       ++accepted;
       if (chunk == Session::kIngestChunk) {
@@ -800,6 +807,7 @@ nlohmann::json Core::status() const {
                         {"snapshots", s.published.load()}, {"divergence_resets", c.divergence_resets},
                         {"nonfinite_restores", c.nonfinite_restores},
                         {"memory_reserved_bytes", s.reserved}, {"replay_bytes", c.replay_bytes},
+                        {"recent_reward", s.recent_reward.load(std::memory_order_relaxed)},
                         {"queue_dropped", c.queue_dropped}, {"rejected", rejected},
                         {"persisted", s.persisted.load()}, {"restored_experiences", s.restored.load()},
                         {"restored_snapshot_id", s.restored_snapshot.load()},

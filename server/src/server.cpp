@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "core.hpp"
+#include "dashboard.hpp"
 #include "http.hpp"
 #include "udp_listener.hpp"
 #include "wirefit/proto/datagram.hpp"
@@ -123,6 +124,11 @@ class Server::Impl {
   }
 
   int route(const std::string& target, std::string& type, std::string& body) {
+    if (target == "/" || target == "/index.html") {
+      type = "text/html; charset=utf-8";
+      body = dashboard_html();
+      return 200;
+    }
     if (target == "/metrics") {
       type = "text/plain; version=0.0.4";
       body = metrics();
@@ -145,7 +151,7 @@ class Server::Impl {
       return 503;
     }
     type = "text/plain";
-    body = "not found: try /metrics, /status or /healthz\n";
+    body = "not found: try /, /metrics, /status or /healthz\n";
     return 404;
   }
 

@@ -1,0 +1,10 @@
+#pragma once
+/// @file
+/// The operator's page served at GET / (README, "The think server").
+
+namespace wirefit::server {
+
+/// The whole HTML document; it reads /status itself.
+const char* dashboard_html() noexcept;
+
+}  // namespace wirefit::server
