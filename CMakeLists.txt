@@ -72,7 +72,7 @@ if(WIREFIT_BUILD_TESTS)
 endif()
 
 # The Python module for analysis (not in sanitizer builds: Python would need the sanitizer runtime).
-if(NOT WIREFIT_SANITIZE)
+if(NOT WIREFIT_SANITIZE AND NOT WIREFIT_TSAN)
   if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
     set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, with python3-numpy
   endif()
