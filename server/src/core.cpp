@@ -28,7 +28,7 @@ namespace {
 ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h) {
   ThinkOptions t;
   t.think_batch = o.think_batch;
-  t.thinks_per_experience = o.budgeted ? h.parameters.thinks : ThinkOptions::unlimited;
+  t.thinks_per_experience = o.budgeted ? h.parameters.thinks : (o.think_cap >= 0 ? o.think_cap : ThinkOptions::unlimited);
   t.replay_growth = ReplayGrowth::lazy;  // memory follows what is stored, not what a HELLO asks for
   return t;
 }

@@ -182,6 +182,31 @@ TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) 
   std::filesystem::remove_all(data);
 }
 
+// A real-time thinking cap (--think-cap): a robot that never waits gets at
+// most the cap's replays per stored experience, however idle the server is.
+TEST(ClientServer, TheThinkCapBoundsReplaysPerExperience) {
+  ServerProcess server({"--think-threads", "1", "--think-cap", "7"});
+  ClientOptions o;
+  o.state_size = 3;
+  o.action_size = 1;
+  o.servers = {server.url()};
+  o.session = 61;
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
+  std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  for (int i = 0; i < 300; ++i) {
+    s[0] = std::sin(0.1 * i);
+    ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+  }
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const auto st = session_of(status_of(server), 61);
+    return !st.is_null() && st["stored"] == 300 && st["thinks"] == 7 * 300;
+  }));
+  std::this_thread::sleep_for(200ms);  // an idle server with nothing owed thinks no further
+  EXPECT_EQ(session_of(status_of(server), 61)["thinks"], 7 * 300);
+  EXPECT_EQ(status_of(server)["think_cap"], 7);
+}
+
 // A robot whose reward is not scaled (the transform off, targets unbounded)
 // sends a reward of 1e308: the server undoes the overflowing training and
 // counts it, every snapshot it publishes or saves has finite weights (the

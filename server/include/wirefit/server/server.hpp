@@ -29,6 +29,9 @@ struct ServerOptions {
   /// fixed thinks per action; for simulations), publishing as soon as that
   /// budget is met, instead of as fast as the cores allow.
   bool budgeted = false;
+  /// Without `budgeted`: replays per stored experience at most (a real-time
+  /// thinking cap; -1, the default, thinks as fast as the cores allow).
+  int think_cap = -1;
   /// Scheduling of the think threads: `normal` (the default) for a
   /// dedicated think server or a lockstep simulation; `idle` (SCHED_IDLE)
   /// to think only on cycles nothing else on the machine wants.
