@@ -33,8 +33,9 @@ ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h
   return t;
 }
 
+// One experience as the replay buffer and the queue hold it.
 std::size_t record_bytes(const proto::Hello& h) noexcept {
-  return (2 * static_cast<std::size_t>(h.state_size) + h.action_size + 2) * sizeof(double);
+  return ReplayBuffer::bytes_at_capacity(static_cast<int>(h.state_size), static_cast<int>(h.action_size), 1);
 }
 
 // Repeated refusals are logged at the 1st, 2nd, 4th, 8th, ... so that a flood of bad HELLOs

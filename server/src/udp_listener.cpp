@@ -199,6 +199,14 @@ class UdpListener::Impl {
 
   void reject(proto::DecodeError e) { rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed); }
 
+  // The entry of this sender at this address, if it has one.
+  ClientEntry* find_client(SessionLink& link, std::uint32_t sender) {
+    for (ClientEntry& c : link.clients) {
+      if (c.sender == sender && c.endpoint == from_) return &c;
+    }
+    return nullptr;
+  }
+
   // A client admitted by its HELLO (same sender id, same address); nullptr otherwise.
   ClientEntry* admitted(std::uint32_t session, std::uint32_t sender) {
     SessionLink* link = nullptr;
@@ -208,17 +216,12 @@ class UdpListener::Impl {
       if (it == links_.end()) return nullptr;
       link = it->second.get();
     }
-    for (ClientEntry& c : link->clients) {
-      if (c.sender == sender && c.endpoint == from_) return &c;
-    }
-    return nullptr;
+    return find_client(*link, sender);
   }
 
   // Admission at a HELLO: the client's entry, made if need be.
   ClientEntry* client_of(SessionLink& link, std::uint32_t sender) {
-    for (ClientEntry& c : link.clients) {
-      if (c.sender == sender && c.endpoint == from_) return &c;
-    }
+    if (ClientEntry* c = find_client(link, sender)) return c;
     if (link.clients.size() >= options_.max_clients_per_session) {
       // Replace the client heard from least recently if it has gone quiet.
       auto oldest = std::min_element(link.clients.begin(), link.clients.end(),

@@ -101,17 +101,23 @@ TEST(ClientServer, EveryTaskRunsThroughTheServerWithTheInProcessScores) {
   }
 }
 
+// A client of 3 states and 1 action for session `session` of the server at `url`.
+ClientOptions small_client(const std::string& url, std::uint32_t session) {
+  ClientOptions o;
+  o.state_size = 3;
+  o.action_size = 1;
+  o.servers = {url};
+  o.session = session;
+  return o;
+}
+
 // SIGTERM: the server stops cleanly, having written every experience and its
 // final snapshot; a restart restores exactly that.
 TEST(ClientServer, GracefulStopWritesEverythingAndARestartRestoresIt) {
   const std::string data = testing::temp_dir("stop");
   auto server = std::make_unique<ServerProcess>(
       std::vector<std::string>{"--data-dir", data, "--think-threads", "1", "--persist-ms", "100000"});
-  ClientOptions o;
-  o.state_size = 3;
-  o.action_size = 1;
-  o.servers = {server->url()};
-  o.session = 12;
+  ClientOptions o = small_client(server->url(), 12);
   {
     Client client(o);
     ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
@@ -149,11 +155,7 @@ TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) 
   const std::string data = testing::temp_dir("capped");
   auto server = std::make_unique<ServerProcess>(
       std::vector<std::string>{"--data-dir", data, "--think-threads", "1", "--max-replay", "5000"});
-  ClientOptions o;
-  o.state_size = 3;
-  o.action_size = 1;
-  o.servers = {server->url()};
-  o.session = 51;
+  ClientOptions o = small_client(server->url(), 51);
   o.parameters.replay_capacity = 100'000;
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
@@ -186,11 +188,7 @@ TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) 
 // most the cap's replays per stored experience, however idle the server is.
 TEST(ClientServer, TheThinkCapBoundsReplaysPerExperience) {
   ServerProcess server({"--think-threads", "1", "--think-cap", "7"});
-  ClientOptions o;
-  o.state_size = 3;
-  o.action_size = 1;
-  o.servers = {server.url()};
-  o.session = 61;
+  ClientOptions o = small_client(server.url(), 61);
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
   std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
@@ -541,11 +539,7 @@ TEST(ClientServer, HellosBeyondTheMemoryBudgetCreateNothing) {
 // the same experiences are taken.
 TEST(ClientServer, NothingIsTakenFromASenderBeforeItsHello) {
   ServerProcess server({"--think-threads", "1"});
-  ClientOptions o;
-  o.state_size = 3;
-  o.action_size = 1;
-  o.servers = {server.url()};
-  o.session = 41;
+  ClientOptions o = small_client(server.url(), 41);
   Client robot(o);  // creates the session
   ASSERT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
   namespace asio = boost::asio;

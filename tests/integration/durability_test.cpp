@@ -230,11 +230,9 @@ TEST(Durability, ADamagedOrMissingSnapshotFallsBackToThePreviousOne) {
 // only what reached the disk.
 TEST(Durability, AFileSizeLimitIsReportedNotFatalAndNothingUnwrittenIsAcknowledged) {
   const std::string data = testing::temp_dir("fsize");
-  testing::Child child({"/usr/bin/prlimit", "--fsize=24000", WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:0", "--http",
-                        "127.0.0.1:0", "--log-level", "warn", "--data-dir", data, "--think-threads", "1"});
-  std::uint16_t udp = 0, http = 0;
-  const auto l = child.line(10s);
-  ASSERT_TRUE(l && std::sscanf(l->c_str(), "listening udp %hu http %hu", &udp, &http) == 2) << l.value_or("");
+  testing::ServerProcess server({"--data-dir", data, "--think-threads", "1"}, 0, {"/usr/bin/prlimit", "--fsize=24000"});
+  testing::Child& child = server.child();
+  const std::uint16_t udp = server.udp(), http = server.http();
   EXPECT_EQ(testing::http_get(http, "/healthz"), "ok\n");
   Client client(small_client("udp://127.0.0.1:" + std::to_string(udp), 32));
   ASSERT_TRUE(client.wait_for_server(5s));
@@ -265,11 +263,10 @@ TEST(Durability, AFileSizeLimitIsReportedNotFatalAndNothingUnwrittenIsAcknowledg
 TEST(Durability, RunningOutOfDescriptorsEndsNothing) {
   namespace asio = boost::asio;
   const std::string data = testing::temp_dir("nofile");
-  testing::Child child({"/usr/bin/prlimit", "--nofile=64:64", WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:0", "--http",
-                        "127.0.0.1:0", "--log-level", "error", "--data-dir", data, "--think-threads", "1"});
-  std::uint16_t udp = 0, http = 0;
-  const auto l = child.line(10s);
-  ASSERT_TRUE(l && std::sscanf(l->c_str(), "listening udp %hu http %hu", &udp, &http) == 2) << l.value_or("");
+  testing::ServerProcess server({"--data-dir", data, "--think-threads", "1"}, 0, {"/usr/bin/prlimit", "--nofile=64:64"},
+                                "error");
+  testing::Child& child = server.child();
+  const std::uint16_t udp = server.udp(), http = server.http();
   ClientOptions o = small_client("udp://127.0.0.1:" + std::to_string(udp), 33);
   o.parameters.replay_capacity = 50;  // the log rotates every 50 records: it needs new descriptors
   Client client(o);

@@ -126,9 +126,15 @@ class Child {
 /// wirefit-server on loopback, with the ports it picked.
 class ServerProcess {
  public:
-  explicit ServerProcess(std::vector<std::string> extra, std::uint16_t udp_port = 0) {
-    std::vector<std::string> argv{WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:" + std::to_string(udp_port),
-                                  "--http", "127.0.0.1:0", "--log-level", "warn"};
+  /// `prefix` runs the server under another command (e.g. prlimit with its options).
+  explicit ServerProcess(std::vector<std::string> extra, std::uint16_t udp_port = 0,
+                         std::vector<std::string> prefix = {}, const std::string& log_level = "warn") {
+    std::vector<std::string> argv = std::move(prefix);
+    for (std::string a : {std::string(WIREFIT_SERVER_BIN), std::string("--listen"),
+                          "127.0.0.1:" + std::to_string(udp_port), std::string("--http"), std::string("127.0.0.1:0"),
+                          std::string("--log-level"), log_level}) {
+      argv.push_back(std::move(a));
+    }
     argv.insert(argv.end(), extra.begin(), extra.end());
     child_ = std::make_unique<Child>(argv);
     const auto l = child_->line(std::chrono::seconds(10));
