@@ -24,6 +24,8 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)  # datagram tags and keys
 
 # Warnings and options shared by every target of the project (not exported).
 add_library(wirefit_options INTERFACE)
@@ -85,7 +87,7 @@ endif()
 install(TARGETS wirefit_common wirefit_proto wirefit_client EXPORT wirefitTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(TARGETS wirefit-server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS wirefit-server wirefit-keygen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY common/include/ proto/include/ client/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES proto/PROTOCOL.md proto/SNAPSHOT.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES deploy/wirefit-server.conf DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/wirefit)
@@ -116,7 +118,8 @@ set(CPACK_DEBIAN_PACKAGE_SECTION science)
 # The programs' shared libraries, found by dpkg-shlibdeps; the static
 # libraries and headers a robot project builds against need these.
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.3), libboost-dev (>= 1.74), zlib1g-dev, python3 (>= 3.11), python3 (<< 3.12), python3-numpy")
-set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/deploy/debian/conffiles)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.3), libboost-dev (>= 1.74), zlib1g-dev, libsodium-dev, python3 (>= 3.11), python3 (<< 3.12), python3-numpy")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/deploy/debian/conffiles
+    ${CMAKE_CURRENT_SOURCE_DIR}/deploy/debian/postinst)
 set(CPACK_PRE_BUILD_SCRIPTS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/deb-layout.cmake)
 include(CPack)

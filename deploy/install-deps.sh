@@ -15,6 +15,7 @@ packages=(
   # libraries (ARCHITECTURE §4: every dependency through find_package)
   libeigen3-dev          # linear algebra for the network
   zlib1g-dev             # CRC-32 for snapshots and datagrams
+  libsodium-dev          # datagram authentication (keyed BLAKE2b) and keys
   libspdlog-dev libfmt-dev
   libboost-dev           # Boost.Asio / Beast (header-only parts)
   cyclonedds-dev cyclonedds-tools

@@ -15,3 +15,6 @@ target_include_directories(wirefit_server PRIVATE src)
 add_executable(wirefit-server src/main.cpp)
 target_link_libraries(wirefit-server PRIVATE wirefit::server wirefit_command_line spdlog::spdlog
                       $<BUILD_INTERFACE:wirefit_options>)
+
+add_executable(wirefit-keygen src/keygen.cpp)
+target_link_libraries(wirefit-keygen PRIVATE wirefit::proto wirefit_command_line $<BUILD_INTERFACE:wirefit_options>)

@@ -38,12 +38,13 @@ gtest_discover_tests(wirefit-sim-tests DISCOVERY_TIMEOUT 60)
 # Command-line contracts of the programs (exit codes, JSON keys).
 add_test(NAME cli.sim_and_inspect
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh
-                 $<TARGET_FILE:wirefit-sim> $<TARGET_FILE:wirefit-inspect> $<TARGET_FILE:wirefit-server>)
+                 $<TARGET_FILE:wirefit-sim> $<TARGET_FILE:wirefit-inspect> $<TARGET_FILE:wirefit-server>
+                 $<TARGET_FILE:wirefit-keygen>)
 set_tests_properties(cli.sim_and_inspect PROPERTIES TIMEOUT 300)
 
 # The wire format and snapshot reassembly.
-add_executable(wirefit-proto-tests proto/datagram_test.cpp)
-target_link_libraries(wirefit-proto-tests PRIVATE wirefit::proto GTest::gtest_main wirefit_options)
+add_executable(wirefit-proto-tests proto/datagram_test.cpp proto/auth_test.cpp)
+target_link_libraries(wirefit-proto-tests PRIVATE wirefit::proto PkgConfig::SODIUM GTest::gtest_main wirefit_options)
 gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60)
 
 # The act client on its own, and the server's experience log.

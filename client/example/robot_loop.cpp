@@ -1,7 +1,7 @@
 // A robot's control loop embedding wirefit::Client: a 1-D plant (Appendix A,
 // dp/dt = 0.2u) that must hold a target, learned while it runs.
 //
-//   robot_loop [STEPS] [udp://HOST:PORT]   without a server it learns in process
+//   robot_loop [STEPS] [udp://HOST:PORT KEY_FILE]   without a server it learns in process
 #include <wirefit/client.hpp>
 
 #include <algorithm>
@@ -22,7 +22,17 @@ int main(int argc, char** argv) {
   // (with a server, run it --budgeted). A real robot leaves both out.
   options.parameters.thinks = 200;
   options.local.thinks_per_experience = options.parameters.thinks;
-  if (argc > 2) options.servers = {argv[2]};
+  if (argc > 2) {
+    options.servers = {argv[2]};
+    // The session's pre-shared key (the server's --key; wirefit-keygen makes one).
+    wirefit::proto::Key key{};
+    const std::string problem = argc > 3 ? wirefit::proto::read_key_file(argv[3], key) : "no key file given";
+    if (!problem.empty()) {
+      std::fprintf(stderr, "robot_loop: %s\n", problem.c_str());
+      return 2;
+    }
+    options.key = key;
+  }
   wirefit::Client client(options);
 
   std::mt19937 rng(1);

@@ -346,7 +346,12 @@ Client::Client(const ClientOptions& options)
   if (const std::string problem = filter_.validate(action_size_); !problem.empty()) {
     throw std::invalid_argument(problem);
   }
-  if (options.max_datagram < proto::kOverhead + proto::kBatchHeaderSize +
+  if (!options.servers.empty() && options.key.has_value() == options.insecure) {
+    throw std::invalid_argument(options.insecure ? "a key and insecure exclude each other"
+                                                 : "a remote client needs the session's key (ClientOptions::key) "
+                                                   "or insecure on a trusted network");
+  }
+  if (options.max_datagram < proto::kOverhead + proto::kTagSize + proto::kBatchHeaderSize +
                                  proto::experience_record_size(options.state_size, options.action_size) ||
       options.max_datagram > proto::kMaxDatagram) {
     throw std::invalid_argument("max_datagram must hold at least one experience and at most " +

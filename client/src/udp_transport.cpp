@@ -3,6 +3,7 @@
 // announces the session with HELLO and HEARTBEAT, and reassembles the
 // SNAPSHOT_CHUNKs of the server it follows.
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
@@ -38,7 +39,7 @@ class UdpTransport final : public Transport {
         hello_timer_(io_) {
     record_bytes_ = proto::experience_record_size(o.state_size, o.action_size);
     per_datagram_ = std::min<std::size_t>(
-        0xffff, (o.max_datagram - proto::kOverhead - proto::kBatchHeaderSize) / record_bytes_);
+        0xffff, (o.max_datagram - proto::kOverhead - proto::kTagSize - proto::kBatchHeaderSize) / record_bytes_);
     ring_capacity_ = std::max(o.resend_capacity, per_datagram_);
     ring_.assign(ring_capacity_ * record_bytes_, 0);  // allocated once
     udp::resolver resolver(io_);
@@ -52,7 +53,7 @@ class UdpTransport final : public Transport {
       if (ec || results.empty()) {
         throw std::runtime_error("cannot resolve '" + url + "': " + ec.message());
       }
-      servers_.push_back(Server{results.begin()->endpoint()});
+      servers_.emplace_back().endpoint = results.begin()->endpoint();
     }
     socket_.open(udp::v4());
     socket_.bind(udp::endpoint(udp::v4(), 0));
@@ -121,7 +122,21 @@ class UdpTransport final : public Transport {
     std::uint64_t cursor = 0;    // the number of the next experience to send it
     std::uint64_t durable = 0;   // it keeps every experience numbered below this (PROTOCOL.md §6)
     std::int64_t progress_ns = 0;  // when `durable` last moved (or the cursor was last rewound)
+    proto::ReplayWindow window;  // the sequence numbers seen from this sender (PROTOCOL.md §8)
+    // The sender ids of its earlier instances: their datagrams, replayed, are refused.
+    std::array<std::uint32_t, 8> retired_ids{};
+    std::size_t retired_next = 0;
+    bool retired(std::uint32_t id) const noexcept {
+      return id != 0 && std::find(retired_ids.begin(), retired_ids.end(), id) != retired_ids.end();
+    }
+    void retire(std::uint32_t id) noexcept {
+      if (id == 0) return;
+      retired_ids[retired_next] = id;
+      retired_next = (retired_next + 1) % retired_ids.size();
+    }
   };
+
+  const proto::Key* key() const noexcept { return options_.key ? &*options_.key : nullptr; }
 
   // The lowest experience number still in the resend buffer.
   std::uint64_t oldest_held() const noexcept {
@@ -154,7 +169,7 @@ class UdpTransport final : public Transport {
   }
 
   void send(proto::MessageType type, std::span<const std::uint8_t> payload) {
-    proto::encode_message(type, options_.session, id_, sequence_++, payload, datagram_);
+    proto::encode_message(type, options_.session, id_, sequence_++, payload, datagram_, key());
     for (const Server& server : servers_) send_to(server.endpoint);
   }
 
@@ -208,7 +223,7 @@ class UdpTransport final : public Transport {
                     static_cast<std::uint16_t>(options_.action_size), from);
       add_from_ring(from, to);
       proto::encode_message(proto::MessageType::experience_batch, options_.session, id_, sequence_++, payload_,
-                            datagram_);
+                            datagram_, key());
       for (Server& server : servers_) {
         if (server.cursor != from) continue;
         send_to(server.endpoint);
@@ -302,7 +317,10 @@ class UdpTransport final : public Transport {
       ignored_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
+    // PROTOCOL.md §8: nothing is used before its tag is checked, nor twice.
+    if (const auto e = proto::authenticate(d, key()); e != proto::DecodeError::ok) return reject(e);
     Server& server = servers_[static_cast<std::size_t>(index)];
+    if (server.retired(d.header.sender)) return reject(proto::DecodeError::replayed);  // an old instance's
     if (server.sender != d.header.sender) {
       // A server picks a new sender id when it starts: this one restarted, and
       // its snapshot ids need not continue the old ones.
@@ -316,8 +334,11 @@ class UdpTransport final : public Transport {
         server.cursor = std::min(server.cursor, std::max(server.durable, oldest_held()));
         server.progress_ns = now_ns();
       }
+      server.retire(server.sender);
       server.sender = d.header.sender;
+      server.window = {};
     }
+    if (!server.window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
     switch (d.header.type) {
       case proto::MessageType::hello: {
         proto::Hello hello;
@@ -411,7 +432,7 @@ class UdpTransport final : public Transport {
   std::vector<std::uint8_t> payload_, hello_payload_, datagram_;
   std::array<std::uint8_t, 65536> buffer_{};
   udp::endpoint from_;
-  std::uint64_t sequence_ = 0;
+  std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
   std::atomic<std::uint64_t> abandoned_before_{0};
   std::atomic<std::uint64_t> resent_{0}, durable_all_{0}, overwritten_{0}, skipped_{0}, rewinds_{0};
   std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},

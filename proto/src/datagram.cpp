@@ -21,24 +21,37 @@ std::string_view to_string(DecodeError e) noexcept {
     case DecodeError::unknown_session: return "unknown_session";
     case DecodeError::not_admitted: return "not_admitted";
     case DecodeError::wrong_shape: return "wrong_shape";
+    case DecodeError::unauthenticated: return "unauthenticated";
+    case DecodeError::bad_tag: return "bad_tag";
+    case DecodeError::replayed: return "replayed";
   }
   return "unknown";
 }
 
 void encode_datagram(const Header& h, std::span<const std::uint8_t> payload,
-                     std::vector<std::uint8_t>& out) {
+                     std::vector<std::uint8_t>& out, const Key* key) {
   out.clear();
   ByteWriter w(out);
   w.u32(kMagic);
   w.u16(h.version);
   w.u8(static_cast<std::uint8_t>(h.type));
-  w.u8(h.flags);
+  w.u8(key != nullptr ? static_cast<std::uint8_t>(h.flags | kAuthenticated) : h.flags);
   w.u32(h.session);
   w.u32(h.sender);
   w.u64(h.sequence);
   w.u32(static_cast<std::uint32_t>(payload.size()));
   w.bytes(payload);
+  if (key != nullptr) {
+    const Tag tag = tag_of(out, *key);
+    w.bytes(tag);
+  }
   w.u32(crc32_of(out));
+}
+
+DecodeError authenticate(const DatagramView& d, const Key* key) noexcept {
+  if (key == nullptr) return d.authenticated() ? DecodeError::bad_tag : DecodeError::ok;
+  if (!d.authenticated()) return DecodeError::unauthenticated;
+  return tag_matches(d.covered, d.tag, *key) ? DecodeError::ok : DecodeError::bad_tag;
 }
 
 DecodeError decode_datagram(std::span<const std::uint8_t> d, DatagramView& out,
@@ -56,15 +69,18 @@ DecodeError decode_datagram(std::span<const std::uint8_t> d, DatagramView& out,
   h.sender = r.u32();
   h.sequence = r.u64();
   const std::uint32_t length = r.u32();
-  if (static_cast<std::uint64_t>(length) + kOverhead != d.size()) return DecodeError::length_mismatch;
+  const std::size_t tag = (h.flags & kAuthenticated) != 0 ? kTagSize : 0;
+  if (static_cast<std::uint64_t>(length) + tag + kOverhead != d.size()) return DecodeError::length_mismatch;
   ByteReader trailer(d.subspan(d.size() - kTrailerSize));
   if (trailer.u32() != crc32_of(d.first(d.size() - kTrailerSize))) return DecodeError::checksum_mismatch;
   if (h.version != kVersion) return DecodeError::unsupported_version;
   if (type < 1 || type > 4) return DecodeError::unknown_type;
-  if (h.flags != 0) return DecodeError::bad_flags;
+  if ((h.flags & ~kAuthenticated) != 0) return DecodeError::bad_flags;
   h.type = static_cast<MessageType>(type);
   out.header = h;
   out.payload = d.subspan(kHeaderSize, length);
+  out.covered = d.first(kHeaderSize + length);
+  out.tag = d.subspan(kHeaderSize + length, tag);
   return DecodeError::ok;
 }
 

@@ -8,9 +8,11 @@
 // 1 the sockets or the data directory could not be used.
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
 #include <boost/asio.hpp>
+#include <charconv>
 #include <csignal>
-#include <map>
 #include <cstdio>
+#include <map>
+#include <vector>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -68,9 +70,42 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(0.0, 1048576.0 * 64));
   app.add_option("--chunk-bytes", o.chunk_bytes, "snapshot bytes per datagram")->capture_default_str();
   app.add_option("--max-datagram", o.max_datagram, "larger datagrams are refused as oversize")->capture_default_str();
+  std::string key_file;
+  std::vector<std::string> session_key_files;
+  app.add_option("--key", key_file, "the pre-shared key of every session (PROTOCOL.md §8; wirefit-keygen makes one)");
+  app.add_option("--session-key", session_key_files,
+                 "ID:FILE, repeatable: session ID's own key; without --key only these sessions are served");
+  app.add_flag("--insecure", o.insecure, "no keys: take untagged datagrams from anyone (a trusted lab network only)");
   std::string level = "info";
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")->capture_default_str();
   if (const auto status = wirefit::parse_command_line(app, argc, argv, 2)) return *status;
+  if (!key_file.empty()) {
+    wirefit::proto::Key key{};
+    if (const std::string problem = wirefit::proto::read_key_file(key_file, key); !problem.empty()) {
+      std::fprintf(stderr, "wirefit-server: --key %s\n", problem.c_str());
+      return 2;
+    }
+    o.key = key;
+  }
+  for (const std::string& entry : session_key_files) {
+    const auto colon = entry.find(':');
+    std::uint32_t id = 0;
+    const char* end = entry.data() + (colon == std::string::npos ? 0 : colon);
+    if (colon == std::string::npos || std::from_chars(entry.data(), end, id).ptr != end || colon == 0 ||
+        colon + 1 == entry.size()) {
+      std::fprintf(stderr, "wirefit-server: --session-key '%s': expected ID:FILE\n", entry.c_str());
+      return 2;
+    }
+    wirefit::proto::Key key{};
+    if (const std::string problem = wirefit::proto::read_key_file(entry.substr(colon + 1), key); !problem.empty()) {
+      std::fprintf(stderr, "wirefit-server: --session-key %s\n", problem.c_str());
+      return 2;
+    }
+    if (!o.session_keys.emplace(id, key).second) {
+      std::fprintf(stderr, "wirefit-server: --session-key: session %u given twice\n", id);
+      return 2;
+    }
+  }
   if (app.count("--dds") > 0) {
     std::fprintf(stderr, "wirefit-server: the DDS transport is not available in this build (available: udp)\n");
     return 2;
@@ -98,6 +133,10 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  if (o.insecure) {
+    spdlog::warn("INSECURE: no keys; anyone who can reach udp://{} can train these sessions and send weights "
+                 "to their robots (a trusted lab network only)", o.listen);
+  }
   try {
     wirefit::server::Server server(o);
     server.start();

@@ -40,12 +40,16 @@ std::string ServerOptions::validate() const {
   if (queue_bytes < (std::size_t{64} << 10) || session_memory < (std::size_t{1} << 20)) {
     return "the queue needs at least 64 KiB and a session at least 1 MiB";
   }
-  if (chunk_bytes < 64 || chunk_bytes + proto::kOverhead + proto::kChunkHeaderSize > proto::kMaxDatagram) {
-    return "chunk bytes must be in [64, " +
-           std::to_string(proto::kMaxDatagram - proto::kOverhead - proto::kChunkHeaderSize) + "]";
+  constexpr std::size_t chunk_overhead = proto::kOverhead + proto::kTagSize + proto::kChunkHeaderSize;
+  if (chunk_bytes < 64 || chunk_bytes + chunk_overhead > proto::kMaxDatagram) {
+    return "chunk bytes must be in [64, " + std::to_string(proto::kMaxDatagram - chunk_overhead) + "]";
   }
   if (max_datagram < proto::kOverhead || max_datagram > proto::kMaxDatagram) {
     return "max datagram must be in [32, 65507]";
+  }
+  if (insecure && (key || !session_keys.empty())) return "--insecure and keys exclude each other";
+  if (!insecure && !key && session_keys.empty()) {
+    return "no key: give --key FILE (wirefit-keygen makes one), or --insecure on a trusted network";
   }
   return {};
 }

@@ -33,6 +33,7 @@ struct ClientEntry {
   std::uint64_t acked = 0;            // of those, how many acked_snapshot was trained on (client numbering)
   std::uint64_t acked_snapshot = 0;
   std::uint64_t durable_sent = 0;     // the durable mark last told to this client
+  proto::ReplayWindow window;         // its sequence numbers seen (PROTOCOL.md §8)
 };
 
 /// This transport's view of one session, readable from the HTTP thread.
@@ -155,7 +156,8 @@ class UdpListener::Impl {
       rejected[std::string(proto::to_string(static_cast<proto::DecodeError>(i)))] =
           rejected_[static_cast<std::size_t>(i)].load();
     }
-    return {{"server_id", id_}, {"udp_port", port_}, {"datagrams_received", received_.load()},
+    return {{"server_id", id_}, {"udp_port", port_}, {"authentication", options_.insecure ? "off" : "keyed"},
+            {"datagrams_received", received_.load()},
             {"datagrams_rejected", rejected}, {"datagrams_unexpected", unexpected_.load()},
             {"experiences_received", experiences_.load()}};
   }
@@ -227,10 +229,14 @@ class UdpListener::Impl {
       auto oldest = std::min_element(link.clients.begin(), link.clients.end(),
                                      [](const auto& a, const auto& b) { return a.heard_ns < b.heard_ns; });
       if (now_ns() - oldest->heard_ns < timeout_ns()) return nullptr;
-      *oldest = ClientEntry{from_, sender};
+      *oldest = ClientEntry{};
+      oldest->endpoint = from_;
+      oldest->sender = sender;
       return &*oldest;
     }
-    link.clients.push_back(ClientEntry{from_, sender});
+    ClientEntry& added = link.clients.emplace_back();
+    added.endpoint = from_;
+    added.sender = sender;
     link.client_count.store(link.clients.size());
     return &link.clients.back();
   }
@@ -255,6 +261,11 @@ class UdpListener::Impl {
       return reject(e);
     }
     const std::uint32_t session = d.header.session;
+    // PROTOCOL.md §8: nothing is read, created or answered before the tag is checked.
+    if (!options_.insecure && options_.key_for(session) == nullptr) return reject(proto::DecodeError::bad_tag);
+    if (const auto e = proto::authenticate(d, options_.key_for(session)); e != proto::DecodeError::ok) {
+      return reject(e);
+    }
     switch (d.header.type) {
       case proto::MessageType::hello: {
         proto::Hello hello;
@@ -271,8 +282,15 @@ class UdpListener::Impl {
             return reject(proto::DecodeError::unknown_session);
         }
         SessionLink& link = link_of(session);
+        // A HELLO seen before, from whatever address (a replay sent with a spoofed source), is refused.
+        for (const ClientEntry& e : link.clients) {
+          if (e.sender == d.header.sender && !e.window.fresh(d.header.sequence)) {
+            return reject(proto::DecodeError::replayed);
+          }
+        }
         ClientEntry* c = client_of(link, d.header.sender);
         if (c == nullptr) return reject(proto::DecodeError::unknown_session);
+        c->window.accept(d.header.sequence);
         heard(link, *c, d.header.sequence);
         proto::Hello answer;
         core_.answer(session, answer);
@@ -288,6 +306,7 @@ class UdpListener::Impl {
         if (c == nullptr) {
           return reject(core_.known(session) ? proto::DecodeError::not_admitted : proto::DecodeError::unknown_session);
         }
+        if (!c->window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
         std::uint64_t accepted = 0;
         if (const auto e = core_.ingest(session, d.header.sender, batch, accepted); e != proto::DecodeError::ok) {
           return reject(e);
@@ -305,6 +324,7 @@ class UdpListener::Impl {
         if (!core_.known(session)) return reject(proto::DecodeError::unknown_session);
         ClientEntry* c = admitted(session, d.header.sender);
         if (c == nullptr) return reject(proto::DecodeError::not_admitted);
+        if (!c->window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
         heard(link_of(session), *c, d.header.sequence);
         core_.forget_below(session, d.header.sender, hb.durable);  // a client's lowest number it still holds
         return;
@@ -317,7 +337,7 @@ class UdpListener::Impl {
 
   void send_to(std::uint32_t session, proto::MessageType type, std::span<const std::uint8_t> payload,
                const udp::endpoint& to) {
-    proto::encode_message(type, session, id_, sequence_++, payload, datagram_);
+    proto::encode_message(type, session, id_, sequence_++, payload, datagram_, options_.key_for(session));
     boost::system::error_code ec;
     socket_.send_to(asio::buffer(datagram_), to, 0, ec);
     if (ec) {
@@ -369,7 +389,7 @@ class UdpListener::Impl {
   std::array<std::uint8_t, 65536> buffer_{};
   udp::endpoint from_;
   std::vector<std::uint8_t> payload_, datagram_;
-  std::uint64_t sequence_ = 0;
+  std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
   std::atomic<std::uint64_t> received_{0}, experiences_{0}, sent_{0}, send_errors_{0}, unexpected_{0},
       sessions_refused_{0};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};

@@ -48,6 +48,8 @@ LearnerController::LearnerController(int state_size, int action_size,
   options.parameters = parameters;
   options.servers = agent.servers;
   options.session = agent.session;
+  options.key = agent.key;
+  options.insecure = !agent.key.has_value();
   options.local.thinks_per_experience = parameters.thinks;
   options.local.publish_every = parameters.thinks;
   client_ = std::make_unique<Client>(options);

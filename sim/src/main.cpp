@@ -118,6 +118,10 @@ int main(int argc, char** argv) {
   app.add_option("--server-wait", server_wait, "with udp://: seconds to wait for the first server's answer")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
+  std::string key_file;
+  bool insecure = false;
+  app.add_option("--key", key_file, "with udp://: the session's key file (wirefit-keygen; PROTOCOL.md §8)");
+  app.add_flag("--insecure", insecure, "with udp://: no key (a server run with --insecure, trusted network only)");
   app.add_flag("--realtime", o.realtime, "step at the task's control period");
   app.add_option("--out", out_dir, "write per-run CSV, summary.json and final snapshots here");
   app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
@@ -371,6 +375,20 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "wirefit-sim: --phantom and --mirror rewrite replays, which happen on the server; "
                          "they need --agent local\n");
     return kUsageError;
+  }
+  if (!where.servers.empty()) {
+    if (key_file.empty() == !insecure) {
+      std::fprintf(stderr, "wirefit-sim: with udp:// give the session's key (--key FILE) or --insecure\n");
+      return kUsageError;
+    }
+    if (!key_file.empty()) {
+      proto::Key key{};
+      if (const std::string problem = proto::read_key_file(key_file, key); !problem.empty()) {
+        std::fprintf(stderr, "wirefit-sim: --key %s\n", problem.c_str());
+        return kUsageError;
+      }
+      where.key = key;
+    }
   }
   if (session == 0) session = static_cast<std::uint32_t>(seed);
   where.server_wait_seconds = server_wait;

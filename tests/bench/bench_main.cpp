@@ -25,6 +25,7 @@
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/threaded_learner.hpp"
+#include "wirefit/proto/datagram.hpp"
 #include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/controllers.hpp"
 #include "transport_bench.hpp"
@@ -189,6 +190,36 @@ void BM_BoatLockstep(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<std::int64_t>(replays));
 }
 BENCHMARK(BM_BoatLockstep)->Unit(benchmark::kMillisecond);
+
+// PROTOCOL.md §8: what a tag costs per datagram. A full experience batch of
+// the boat (1,472-byte datagrams: 6 records of 7 states and 2 actions),
+// encoded by a client and checked by a server, tagged or not.
+void BM_ExperienceDatagram(benchmark::State& state, bool keyed) {
+  const proto::Key key = proto::random_key();
+  const proto::Key* k = keyed ? &key : nullptr;
+  std::vector<std::uint8_t> payload, datagram;
+  proto::ExperienceBatchWriter w;
+  w.begin(payload, 7, 2);
+  const std::vector<double> s(7, 0.1), a(2, 0.2);
+  const std::size_t per = (1472 - proto::kOverhead - proto::kTagSize - proto::kBatchHeaderSize) /
+                          proto::experience_record_size(7, 2);
+  for (std::size_t i = 0; i < per; ++i) w.add({s, a, s, -0.5});
+  std::uint64_t sequence = 0;
+  for (auto _ : state) {
+    proto::encode_message(proto::MessageType::experience_batch, 1, 2, sequence++, payload, datagram, k);
+    proto::DatagramView v;
+    if (proto::decode_datagram(datagram, v) != proto::DecodeError::ok ||
+        proto::authenticate(v, k) != proto::DecodeError::ok) {
+      state.SkipWithError("refused");
+      break;
+    }
+    benchmark::DoNotOptimize(v.payload.data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(per));
+  state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(datagram.size()));
+}
+BENCHMARK_CAPTURE(BM_ExperienceDatagram, untagged, false);
+BENCHMARK_CAPTURE(BM_ExperienceDatagram, tagged, true);
 
 BENCHMARK_CAPTURE(BM_Think, boat_fast_tanh, kBoat, true);
 BENCHMARK_CAPTURE(BM_Think, boat_std_tanh, kBoat, false);

@@ -14,6 +14,7 @@
 #include <boost/asio.hpp>
 #include <vector>
 
+#include "../support/keys.hpp"
 #include "wirefit/client.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/random.hpp"
@@ -27,6 +28,8 @@ namespace {
 namespace asio = boost::asio;
 using Clock = std::chrono::steady_clock;
 constexpr int kState = 7, kAction = 2;  // the boat's sizes
+// PROTOCOL.md §8: every datagram tagged (the default) or the --insecure mode, for the figures side by side.
+bool g_keyed = true;
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -48,12 +51,16 @@ ClientOptions client_options(std::uint16_t port, std::uint32_t session, int stat
   o.action_size = action_size;
   o.parameters.replay_capacity = 100000;
   o.servers = {"udp://127.0.0.1:" + std::to_string(port)};
+  if (g_keyed) o.key = wirefit::testing::test_key();
+  o.insecure = !g_keyed;
   o.session = session;
   return o;
 }
 
 server::ServerOptions server_options() {
   server::ServerOptions so;
+  if (g_keyed) so.key = wirefit::testing::test_key();
+  so.insecure = !g_keyed;
   so.listen = "127.0.0.1:0";
   so.http = "";
   so.think_threads = 1;
@@ -191,7 +198,8 @@ class Publisher {
 
  private:
   void send(proto::MessageType type, const std::vector<std::uint8_t>& payload) {
-    proto::encode_message(type, session_, 7, sequence_++, payload, datagram_);
+    proto::encode_message(type, session_, 7, sequence_++, payload, datagram_,
+                          g_keyed ? &wirefit::testing::test_key() : nullptr);
     socket_.send_to(asio::buffer(datagram_), client_);
   }
   asio::io_context io_;
@@ -339,24 +347,38 @@ nlohmann::json loop(double seconds, double hz, int state, int action) {
 nlohmann::json transport_figures(const TransportBenchOptions& o) {
   nlohmann::json out;
   // In memory and with a data directory (durable acknowledgement), alternating, in one invocation.
-  std::vector<nlohmann::json> ingests, durable_ingests;
+  // Keyed (the default) and insecure alternate too (PROTOCOL.md §8).
+  std::vector<nlohmann::json> ingests, durable_ingests, insecure_ingests, insecure_durable_ingests;
   for (int r = 0; r < o.runs; ++r) {
+    g_keyed = true;
     ingests.push_back(ingest(o.ingest_rate, o.ingest_seconds, false));
     durable_ingests.push_back(ingest(o.ingest_rate, o.ingest_seconds, true));
+    g_keyed = false;
+    insecure_ingests.push_back(ingest(o.ingest_rate, o.ingest_seconds, false));
+    insecure_durable_ingests.push_back(ingest(o.ingest_rate, o.ingest_seconds, true));
   }
-  std::vector<double> received, durable_received, p50, p99;
+  g_keyed = true;
+  std::vector<double> received, durable_received, p50, p99, insecure_received, insecure_durable_received;
   for (const auto& i : ingests) received.push_back(i["received_per_second"]);
+  for (const auto& i : insecure_ingests) insecure_received.push_back(i["received_per_second"]);
+  for (const auto& i : insecure_durable_ingests) insecure_durable_received.push_back(i["received_per_second"]);
   for (const auto& i : durable_ingests) {
     durable_received.push_back(i["received_per_second"]);
     p50.push_back(i["durable"]["ack_delay_ms"]["p50"]);
     p99.push_back(i["durable"]["ack_delay_ms"]["p99"]);
   }
   out["ingest"] = {{"received_per_second_median", median(received)}, {"runs", ingests}};
+  out["ingest_insecure"] = {{"received_per_second_median", median(insecure_received)}, {"runs", insecure_ingests}};
+  out["ingest_durable_insecure"] = {{"received_per_second_median", median(insecure_durable_received)},
+                                    {"runs", insecure_durable_ingests}};
   out["ingest_durable"] = {{"received_per_second_median", median(durable_received)},
                            {"ack_delay_ms_p50_median", median(p50)}, {"ack_delay_ms_p99_median", median(p99)},
                            {"runs", durable_ingests}};
   out["propagation"] = propagation(o.propagation_samples);
   out["act_with_snapshots"] = act_while_publishing(o.acts, 100.0);
+  g_keyed = false;
+  out["act_with_snapshots_insecure"] = act_while_publishing(o.acts, 100.0);
+  g_keyed = true;
   if (o.loop_seconds > 0) {
     out["loop"] = loop(o.loop_seconds, 15.0, kState, kAction);
     out["loop_hydra4x4"] = loop(o.loop_seconds, 15.0, 16, 4);  // the 4-joint, 4-axis head (Fig 7.8b)

@@ -6,6 +6,7 @@ set -euo pipefail
 sim=$1
 inspect=$2
 server=${3:-}
+keygen=${4:-}
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
@@ -142,7 +143,26 @@ expect_code 2 "$sim" boat --agent dds://0/robots        # not in this build
 expect_code 2 "$sim" boat --agent tcp://127.0.0.1:1
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:99999
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:7700 --mirror 0.5   # replays happen on the server
-expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1  # no server answers: a clear error
+key=""
+if [ -n "$keygen" ]; then
+  # wirefit-keygen: a new owner-only key file; never overwrites; bad usage exits 2.
+  expect_code 0 "$keygen" "$dir/session.key"
+  [ "$(stat -c %a "$dir/session.key")" = 600 ] || fail "the key file is not mode 600"
+  grep -Eqx '[0-9a-f]{64}' "$dir/session.key" || fail "the key file is not 64 hexadecimal digits"
+  before=$(cat "$dir/session.key")
+  expect_code 1 "$keygen" "$dir/session.key"
+  [ "$(cat "$dir/session.key")" = "$before" ] || fail "wirefit-keygen overwrote a key"
+  expect_code 2 "$keygen"
+  key="$dir/session.key"
+  expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1 --key "$key"  # no server answers: a clear error
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1               # neither a key nor --insecure
+  grep -q "key" "$dir/err" || fail "a missing key not explained: $(cat "$dir/err")"
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --key "$key" --insecure
+  cp "$key" "$dir/open.key"; chmod 644 "$dir/open.key"
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --key "$dir/open.key"      # readable by others
+  grep -q "readable by group or others" "$dir/err" || fail "an open key not explained: $(cat "$dir/err")"
+fi
+expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1 --insecure  # no server answers: a clear error
 grep -q "no think server answered" "$dir/err" || fail "no-server error should say so: $(cat "$dir/err")"
 # The Nomad: a short servoing run records its plant's options; foraging saves one snapshot per learner.
 "$sim" nomad-servo --experiences 200 --evaluations 2 --thinks 5 --json >"$dir/servo.json"
@@ -241,15 +261,27 @@ if [ -n "$server" ]; then
   expect_code 2 "$server" --listen 127.0.0.1:0 --dds 0/robots
   expect_code 2 "$server" --listen 127.0.0.1:0 --chunk-bytes 10
   expect_code 2 "$server" --listen 127.0.0.1:0 --think-priority realtime
-  expect_code 1 "$server" --listen 10.255.255.1:0 --http ""   # not an address of this machine
+  expect_code 1 "$server" --listen 10.255.255.1:0 --http "" --insecure  # not an address of this machine
   touch "$dir/file"
-  expect_code 1 "$server" --listen 127.0.0.1:0 --http "" --data-dir "$dir/file/sub"
-  # A port already taken: the second server cannot bind it.
-  "$server" --listen 127.0.0.1:0 --http "" >"$dir/first" 2>/dev/null &
+  expect_code 1 "$server" --listen 127.0.0.1:0 --http "" --insecure --data-dir "$dir/file/sub"
+  # Keys (PROTOCOL.md §8): required unless --insecure; files must be owner-only.
+  expect_code 2 "$server" --listen 127.0.0.1:0 --http ""
+  grep -q "no key" "$dir/err" || fail "a missing key not explained: $(cat "$dir/err")"
+  if [ -n "$key" ]; then
+    expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$dir/open.key"
+    grep -q "readable by group or others" "$dir/err" || fail "an open key not explained: $(cat "$dir/err")"
+    expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$key" --insecure
+    expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --session-key "7=$key"
+    expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --session-key "7:$key" --session-key "7:$key"
+    expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$dir/missing.key"
+  fi
+  # A port already taken: the second server cannot bind it. --insecure is loud.
+  "$server" --listen 127.0.0.1:0 --http "" --insecure >"$dir/first" 2>"$dir/first.err" &
   first=$!
   for _ in $(seq 100); do grep -q "^listening" "$dir/first" && break; sleep 0.05; done
+  grep -q "INSECURE" "$dir/first.err" || fail "--insecure is not in the log: $(cat "$dir/first.err")"
   port=$(awk '/^listening/ {print $3}' "$dir/first")
-  expect_code 1 "$server" --listen "127.0.0.1:$port" --http ""
+  expect_code 1 "$server" --listen "127.0.0.1:$port" --http "" --insecure
   grep -q "cannot bind" "$dir/err" || fail "a taken port not explained: $(cat "$dir/err")"
   kill -TERM $first; wait $first || fail "SIGTERM should stop the server with status 0"
 fi

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "../support/eventually.hpp"
+#include "../support/keys.hpp"
 #include "wirefit/client.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/server/server.hpp"
@@ -22,6 +23,7 @@ namespace {
 // A think server in this process on a loopback port, one think thread, no HTTP.
 server::ServerOptions loopback_server() {
   server::ServerOptions so;
+  so.key = wirefit::testing::test_key();
   so.listen = "127.0.0.1:0";
   so.http = "";
   so.think_threads = 1;
@@ -75,6 +77,7 @@ TEST(Client, BadOptionsAreRefusedAtConstruction) {
   EXPECT_THROW(Client{o}, std::invalid_argument);
   o = options();
   o.servers = {"tcp://127.0.0.1:1"};
+  o.key = wirefit::testing::test_key();
   EXPECT_THROW(Client{o}, std::invalid_argument);
   o = options();
   o.initial_snapshot = "/nonexistent/weights.wfs";
@@ -85,6 +88,18 @@ TEST(Client, BadOptionsAreRefusedAtConstruction) {
   o = options();
   o.max_datagram = 40;  // cannot hold one experience
   EXPECT_THROW(Client{o}, std::invalid_argument);
+  // PROTOCOL.md §8: a remote client needs the session's key or an explicit insecure, not both.
+  o = options();
+  o.servers = {"udp://127.0.0.1:9"};
+  EXPECT_THROW(Client{o}, std::invalid_argument);
+  o.key = wirefit::testing::test_key();
+  o.insecure = true;
+  EXPECT_THROW(Client{o}, std::invalid_argument);
+  o.key.reset();
+  EXPECT_NO_THROW(Client{o});
+  o = options();
+  o.insecure = false;  // in process no key is needed
+  EXPECT_NO_THROW(Client{o});
 }
 
 TEST(Client, SafetyFilterLimitsAndRateLimitsWhatIsExecuted) {
@@ -139,6 +154,7 @@ TEST(Client, InProcessAndRemoteActIdenticallyOnTheSameWeights) {
   ClientOptions o = options(7, 2);
   Client local(o);
   o.servers = {"udp://127.0.0.1:9"};  // nobody there: acts on the initial weights
+  o.key = wirefit::testing::test_key();
   Client remote(o);
   EXPECT_TRUE(remote.remote());
   EXPECT_FALSE(local.remote());
@@ -168,6 +184,7 @@ TEST(Client, GreedyIsThePolicyWithoutExploration) {
   for (bool remote : {false, true}) {
     ClientOptions c = o;
     if (remote) c.servers = {"udp://127.0.0.1:9"};
+    c.key = wirefit::testing::test_key();
     Client client(c);
     std::vector<double> a(2), explored(2);
     ClientActResult r;
@@ -213,6 +230,7 @@ TEST(Client, StartsFromASavedSnapshot) {
     o.initial_snapshot = path;
     o.parameters.exploration.kind = ExplorationKind::none;
     if (remote) o.servers = {"udp://127.0.0.1:9"};
+    o.key = wirefit::testing::test_key();
     Client c(o);
     EXPECT_EQ(c.snapshot().weights, saved.weights) << remote;
     ASSERT_EQ(c.act(state, action), Status::ok);
@@ -245,6 +263,7 @@ TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
   for (std::uint32_t session : {21u, 22u}) {
     ClientOptions o = options(3, 1);
     o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+    o.key = wirefit::testing::test_key();
     o.session = session;
     clients.push_back(std::make_unique<Client>(o));
     ASSERT_TRUE(clients.back()->wait_for_server(std::chrono::seconds(5)));
@@ -297,6 +316,7 @@ TEST(Server, AFloodIsBoundedAndEveryExperienceIsAccountedFor) {
   server.start();
   ClientOptions o = options(3, 1);
   o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+  o.key = wirefit::testing::test_key();
   o.queue_capacity = 1024;
   o.parameters.replay_capacity = 16;
   Client client(o);
@@ -344,6 +364,7 @@ TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted)
     // One live server and one that never answers: nothing is durable at every server.
     ClientOptions o = options(3, 1);
     o.servers = {live, "udp://127.0.0.1:9"};
+    o.key = wirefit::testing::test_key();
     o.session = 5;
     o.resend_capacity = 64;
     Client client(o);
@@ -362,6 +383,7 @@ TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted)
     // The live server alone (no data directory: it keeps what it received): all acknowledged.
     ClientOptions o = options(3, 1);
     o.servers = {live};
+    o.key = wirefit::testing::test_key();
     o.session = 6;
     Client client(o);
     ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
@@ -386,6 +408,7 @@ TEST(Client, AWaitThatTimesOutDoesNotShortenTheNext) {
   server.start();
   ClientOptions o = options(3, 1);
   o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+  o.key = wirefit::testing::test_key();
   o.session = 7;
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));

@@ -19,7 +19,7 @@ debs=("$dir"/out/wirefit_*.deb)
 deb=${debs[0]}
 [[ $(basename "$deb") =~ ^wirefit_[0-9]+\.[0-9]+\.[0-9]+_[a-z0-9]+\.deb$ ]] || fail "package name $(basename "$deb")"
 dpkg-deb -c "$deb" | awk '{print $6}' >"$dir/contents"
-for f in ./usr/bin/wirefit-server ./usr/bin/wirefit-sim ./usr/bin/wirefit-inspect \
+for f in ./usr/bin/wirefit-server ./usr/bin/wirefit-sim ./usr/bin/wirefit-inspect ./usr/bin/wirefit-keygen \
          ./etc/wirefit/wirefit-server.conf ./usr/lib/systemd/system/wirefit-server.service \
          ./usr/include/wirefit/client.hpp ./usr/lib/cmake/wirefit/wirefitConfig.cmake \
          ./usr/lib/libwirefit-client.a ./usr/share/doc/wirefit/PROTOCOL.md ./usr/share/wirefit/maps/office.map \
@@ -29,18 +29,30 @@ done
 if grep -q '^\./usr/etc\|^\./usr/local' "$dir/contents"; then fail "files outside Debian's layout"; fi
 depends=$(dpkg-deb -f "$deb" Depends)
 grep -q '^\./usr/lib/python3/dist-packages/wirefit/_core.*\.so$' "$dir/contents" || fail "the Python module is not in the package"
-for d in libeigen3-dev libboost-dev zlib1g-dev python3-numpy libspdlog libfmt libc6 libstdc++6; do
+for d in libeigen3-dev libboost-dev zlib1g-dev libsodium-dev libsodium23 python3-numpy libspdlog libfmt libc6 libstdc++6; do
   [[ $depends == *"$d"* ]] || fail "Depends lacks $d: $depends"
 done
 dpkg-deb -e "$deb" "$dir/control"
 grep -qx /etc/wirefit/wirefit-server.conf "$dir/control/conffiles" || fail "the configuration is not a conffile"
 dpkg-deb -x "$deb" "$dir/root"
-grep -qx 'ExecStart=/usr/bin/wirefit-server --config /etc/wirefit/wirefit-server.conf' \
+grep -qx 'ExecStart=/usr/bin/wirefit-server --config /etc/wirefit/wirefit-server.conf --key ${CREDENTIALS_DIRECTORY}/session.key' \
   "$dir/root/usr/lib/systemd/system/wirefit-server.service" || fail "the unit does not run the packaged daemon"
+grep -qx 'LoadCredential=session.key:/etc/wirefit/session.key' \
+  "$dir/root/usr/lib/systemd/system/wirefit-server.service" || fail "the unit does not load the session key"
+# postinst makes the session key once, owner-only, and keeps an existing one.
+[ -x "$dir/control/postinst" ] || fail "no postinst"
+mkdir -p "$dir/etc"
+sed -e "s|/etc/wirefit/session.key|$dir/etc/session.key|" -e "s|wirefit-keygen |$dir/root/usr/bin/wirefit-keygen |" \
+  "$dir/control/postinst" >"$dir/postinst"
+bash "$dir/postinst" configure || fail "postinst failed"
+[ "$(stat -c %a "$dir/etc/session.key")" = 600 ] || fail "postinst made no owner-only key"
+before=$(cat "$dir/etc/session.key")
+bash "$dir/postinst" configure || fail "postinst failed the second time"
+[ "$(cat "$dir/etc/session.key")" = "$before" ] || fail "postinst replaced an existing key"
 # The packaged daemon takes the packaged configuration (with a writable data directory and free ports).
 sed -e "s|/var/lib/wirefit|$dir/data|" -e 's|127.0.0.1:7700|127.0.0.1:0|' -e 's|127.0.0.1:7780|127.0.0.1:0|' \
   "$dir/root/etc/wirefit/wirefit-server.conf" >"$dir/test.conf"
-"$dir/root/usr/bin/wirefit-server" --config "$dir/test.conf" >"$dir/server.out" 2>"$dir/server.err" &
+"$dir/root/usr/bin/wirefit-server" --config "$dir/test.conf" --key "$dir/etc/session.key" >"$dir/server.out" 2>"$dir/server.err" &
 pid=$!
 for _ in $(seq 200); do grep -q "^listening" "$dir/server.out" && break; sleep 0.05; done
 grep -q "^listening udp [0-9]* http [0-9]*" "$dir/server.out" || { cat "$dir/server.err"; fail "the packaged server did not start"; }

@@ -27,7 +27,8 @@ conf="$dir/prefix/etc/wirefit/wirefit-server.conf"
 # The shipped config parses (with a writable data directory and free ports).
 sed -e "s|/var/lib/wirefit|$dir/data|" -e 's|127.0.0.1:7700|127.0.0.1:0|' -e 's|127.0.0.1:7780|127.0.0.1:0|' \
   "$conf" > "$dir/test.conf"
-"$dir/prefix/bin/wirefit-server" --config "$dir/test.conf" >"$dir/server.out" 2>"$dir/server.err" &
+"$dir/prefix/bin/wirefit-keygen" "$dir/session.key" || { echo "FAIL: wirefit-keygen"; exit 1; }
+"$dir/prefix/bin/wirefit-server" --config "$dir/test.conf" --key "$dir/session.key" >"$dir/server.out" 2>"$dir/server.err" &
 pid=$!
 for _ in $(seq 100); do grep -q "^listening" "$dir/server.out" && break; sleep 0.05; done
 grep -q "^listening udp [0-9]* http [0-9]*" "$dir/server.out" || { cat "$dir/server.err"; echo "FAIL: server did not start"; exit 1; }

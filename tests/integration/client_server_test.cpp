@@ -36,6 +36,10 @@ nlohmann::json last_json_line(const std::string& out) {
 nlohmann::json run_sim(const std::vector<std::string>& args, std::chrono::seconds timeout = 120s) {
   std::vector<std::string> argv{WIREFIT_SIM_BIN};
   argv.insert(argv.end(), args.begin(), args.end());
+  if (std::find(args.begin(), args.end(), "--agent") != args.end() &&
+      std::find(args.begin(), args.end(), "--insecure") == args.end()) {
+    argv.insert(argv.end(), {"--key", testing::test_key_file()});
+  }
   argv.push_back("--json");
   Child sim(argv);
   auto [code, out] = sim.finish(timeout);
@@ -108,6 +112,7 @@ ClientOptions small_client(const std::string& url, std::uint32_t session) {
   o.state_size = 3;
   o.action_size = 1;
   o.servers = {url};
+  o.key = wirefit::testing::test_key();
   o.session = session;
   return o;
 }
@@ -172,6 +177,7 @@ TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) 
   // against the restarted server through a fresh client with the same HELLO.
   ClientOptions again = o;
   again.servers = {server->url()};
+  again.key = wirefit::testing::test_key();
   Client second(again);
   ASSERT_TRUE(second.wait_for_server(std::chrono::seconds(30)));
   for (int i = 0; i < 50; ++i) ASSERT_EQ(second.learn({s, a, s, -0.1}), Status::ok);
@@ -217,6 +223,7 @@ TEST(ClientServer, AnOverflowingRewardNeverReachesAPublishedOrSavedSnapshot) {
   o.state_size = 2;
   o.action_size = 1;
   o.servers = {server.url()};
+  o.key = wirefit::testing::test_key();
   o.session = 31;
   o.parameters.reward_transform = false;
   o.parameters.wire_bound = 0.0;
@@ -264,7 +271,7 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
   auto start = [&](std::vector<std::unique_ptr<Child>>& sims, int seed, int session) {
     sims.push_back(std::make_unique<Child>(std::vector<std::string>{
         WIREFIT_SIM_BIN, "boat", "--targets", "20", "--seed", std::to_string(seed),
-        "--agent", server.url(), "--session", std::to_string(session), "--json"}));
+        "--agent", server.url(), "--session", std::to_string(session), "--key", testing::test_key_file(), "--json"}));
   };
   // A fleet of 8 in session 500 and 4 single sessions beside it. The first
   // robot creates the session (its seed seeds the shared learner); seven join it.
@@ -379,6 +386,7 @@ ClientOptions boat_sized(const std::string& url, std::uint32_t session) {
   o.state_size = 7;
   o.action_size = 2;
   o.servers = {url};
+  o.key = wirefit::testing::test_key();
   o.session = session;
   o.parameters.replay_capacity = 5000;
   o.parameters.divergence.enabled = false;
@@ -512,7 +520,7 @@ TEST(ClientServer, HellosBeyondTheMemoryBudgetCreateNothing) {
     header.type = proto::MessageType::hello;
     header.session = session;
     header.sender = 1000 + session;
-    proto::encode_datagram(header, payload, datagram);
+    proto::encode_datagram(header, payload, datagram, &testing::test_key());
     socket.send_to(asio::buffer(datagram), to);
   };
   hello(1, 150, 1'000'000);  // (2*150 + 1 + 2) * 8 bytes * 1,000,000: 2.4 GB
@@ -560,7 +568,7 @@ TEST(ClientServer, NothingIsTakenFromASenderBeforeItsHello) {
   std::uint64_t sequence = 0;
   auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) {
     std::vector<std::uint8_t> d;
-    proto::encode_message(type, 41, 777, sequence++, payload, d);
+    proto::encode_message(type, 41, 777, sequence++, payload, d, &testing::test_key());
     socket.send_to(asio::buffer(d), to);
   };
   std::vector<std::uint8_t> batch;
@@ -608,7 +616,7 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   h.type = proto::MessageType::hello;
   h.session = 77;
   h.sender = 5;
-  proto::encode_datagram(h, payload, datagram);
+  proto::encode_datagram(h, payload, datagram, &testing::test_key());
   const std::map<std::string, int> sent{{"checksum_mismatch", 5}, {"truncated", 4}, {"unsupported_version", 3},
                                         {"unknown_session", 2}, {"oversize", 6}, {"bad_magic", 1},
                                         {"unknown_type", 2}, {"length_mismatch", 1}};
@@ -620,9 +628,9 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   for (int i = 0; i < 4; ++i) send(std::vector<std::uint8_t>(datagram.begin(), datagram.begin() + 10 + i));
   for (int i = 0; i < 3; ++i) {
     proto::Header v = h;
-    v.version = static_cast<std::uint16_t>(i == 0 ? 1 : 2 + i);  // version 1, and versions to come
+    v.version = static_cast<std::uint16_t>(i == 2 ? 4 : i + 1);  // versions 1 and 2, and one to come
     std::vector<std::uint8_t> d;
-    proto::encode_datagram(v, payload, d);
+    proto::encode_datagram(v, payload, d, &testing::test_key());
     send(d);
   }
   for (int i = 0; i < 2; ++i) {  // experiences for a session nobody announced
@@ -634,7 +642,7 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
     w.begin(batch, 7, 2);
     const std::vector<double> s(7, 0.1), a(2, 0.2);
     w.add({s, a, s, 0.5});
-    proto::encode_datagram(e, batch, d);
+    proto::encode_datagram(e, batch, d, &testing::test_key());
     send(d);
   }
   for (int i = 0; i < 6; ++i) send(std::vector<std::uint8_t>(3000, 0x41));
@@ -675,39 +683,62 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
 
 // 5. Lost, duplicated and reordered chunks, corrupt and wrong-shape snapshots:
 // the client only ever applies a whole snapshot that was sent.
+// A stand-in for a think server on a loopback port: it learns a client's
+// address from the client's (keyed) HELLO and sends it datagrams.
+class FakeServer {
+ public:
+  FakeServer() : socket_(io_, udp::endpoint(boost::asio::ip::make_address("127.0.0.1"), 0)) { socket_.non_blocking(true); }
+  std::string url() const { return "udp://127.0.0.1:" + std::to_string(socket_.local_endpoint().port()); }
+  /// A boat-shaped client of session 3 with a small network (hidden 6, wires 4), following this server.
+  ClientOptions client_options() const {
+    ClientOptions o = boat_sized(url(), 3);
+    o.parameters.hidden = 6;
+    o.parameters.wires = 4;
+    return o;
+  }
+  bool heard_hello() {
+    return testing::eventually(3s, [&] {
+      boost::system::error_code ec;
+      const std::size_t n = socket_.receive_from(boost::asio::buffer(buffer_), client_at_, 0, ec);
+      proto::DatagramView d;
+      return !ec && proto::decode_datagram(std::span(buffer_.data(), n), d) == proto::DecodeError::ok &&
+             proto::authenticate(d, &testing::test_key()) == proto::DecodeError::ok &&
+             d.header.type == proto::MessageType::hello;
+    });
+  }
+  void send(const std::vector<std::uint8_t>& datagram) { socket_.send_to(boost::asio::buffer(datagram), client_at_); }
+  /// A server's answer to the client's HELLO for a boat-shaped learner with these parameters.
+  static std::vector<std::uint8_t> answer(const LearnerParameters& parameters) {
+    proto::Hello answer;
+    answer.state_size = 7;
+    answer.action_size = 2;
+    answer.role = 1;
+    answer.parameters = parameters;
+    std::vector<std::uint8_t> payload;
+    proto::encode_hello(answer, payload);
+    return payload;
+  }
+
+ private:
+  using udp = boost::asio::ip::udp;
+  boost::asio::io_context io_;
+  udp::socket socket_;
+  udp::endpoint client_at_;
+  std::array<std::uint8_t, 65536> buffer_{};
+};
+
 TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
-  namespace asio = boost::asio;
-  asio::io_context io;
-  asio::ip::udp::socket fake(io, asio::ip::udp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
-  fake.non_blocking(true);
-  ClientOptions o = boat_sized("udp://127.0.0.1:" + std::to_string(fake.local_endpoint().port()), 3);
-  o.parameters.hidden = 6;
-  o.parameters.wires = 4;
+  FakeServer fake;
+  const ClientOptions o = fake.client_options();
   Client client(o);
-  // Learn the client's address from its HELLO; answer as a server would.
-  std::array<std::uint8_t, 65536> buffer{};
-  asio::ip::udp::endpoint client_at;
-  ASSERT_TRUE(testing::eventually(3s, [&] {
-    boost::system::error_code ec;
-    const std::size_t n = fake.receive_from(asio::buffer(buffer), client_at, 0, ec);
-    proto::DatagramView d;
-    return !ec && proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok &&
-           d.header.type == proto::MessageType::hello;
-  }));
+  ASSERT_TRUE(fake.heard_hello());
   std::uint64_t sequence = 0;
   auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) {
     std::vector<std::uint8_t> d;
-    proto::encode_message(type, 3, 42, sequence++, payload, d);
-    fake.send_to(asio::buffer(d), client_at);
+    proto::encode_message(type, 3, 42, sequence++, payload, d, &testing::test_key());
+    fake.send(d);
   };
-  proto::Hello answer;
-  answer.state_size = 7;
-  answer.action_size = 2;
-  answer.role = 1;
-  answer.parameters = o.parameters;
-  std::vector<std::uint8_t> payload;
-  proto::encode_hello(answer, payload);
-  send(proto::MessageType::hello, payload);
+  send(proto::MessageType::hello, FakeServer::answer(o.parameters));
 
   LearnerParameters shape = o.parameters;
   shape.replay_capacity = 1;
@@ -762,6 +793,160 @@ TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
   // A snapshot of another shape has another size: its chunks are never assembled.
   EXPECT_EQ(s.chunks_wrong_size, wrong_chunks);
   EXPECT_GT(s.snapshots_abandoned, 0u);
+}
+
+// PROTOCOL.md §8, against an attacker on the network who has no key: its
+// HELLOs, experiences and heartbeats (untagged, or tagged with another key)
+// create nothing and get no reply of any size, so they cannot fill the
+// session table and the amplification before authentication is 0. A keyed
+// datagram sent again (from its own address or another) is a replay, taken
+// once and answered once.
+TEST(ClientServer, WithoutTheKeyNothingIsCreatedOrAnswered) {
+  ServerProcess server({"--think-threads", "1", "--max-sessions", "4"});
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::udp::socket attacker(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0)),
+      elsewhere(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
+  const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
+  const proto::Key wrong = proto::random_key();
+  std::uint64_t sequence = 0;
+  auto datagram = [&](proto::MessageType type, std::uint32_t session, const std::vector<std::uint8_t>& payload,
+                      const proto::Key* key) {
+    std::vector<std::uint8_t> d;
+    proto::encode_message(type, session, 900, sequence++, payload, d, key);
+    return d;
+  };
+  proto::Hello hello;
+  hello.state_size = 3;
+  hello.action_size = 1;
+  std::vector<std::uint8_t> hello_payload, batch, heartbeat;
+  proto::encode_hello(hello, hello_payload);
+  proto::ExperienceBatchWriter w;
+  w.begin(batch, 3, 1);
+  const std::vector<double> s(3, 0.1), a(1, 0.2);
+  for (int i = 0; i < 10; ++i) w.add({s, a, s, -0.5});
+  proto::encode_heartbeat({1, 10, 0, 0}, heartbeat);
+  // 100 sessions' HELLOs and their experiences and heartbeats, half untagged, half under another key.
+  for (std::uint32_t session = 1; session <= 100; ++session) {
+    const proto::Key* key = session % 2 == 0 ? &wrong : nullptr;
+    for (const auto& [type, payload] : {std::pair{proto::MessageType::hello, &hello_payload},
+                                        std::pair{proto::MessageType::experience_batch, &batch},
+                                        std::pair{proto::MessageType::heartbeat, &heartbeat}}) {
+      attacker.send_to(asio::buffer(datagram(type, session, *payload, key)), to);
+    }
+  }
+  nlohmann::json status;
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    status = status_of(server);
+    return status["datagrams_rejected"]["unauthenticated"] == 150 && status["datagrams_rejected"]["bad_tag"] == 150;
+  })) << status.dump();
+  EXPECT_EQ(status["sessions"].size(), 0u);
+  EXPECT_EQ(status["authentication"], "keyed");
+  EXPECT_EQ(attacker.available(), 0u);  // not a byte back
+  // A keyed robot still gets a session: the table was not touched.
+  Client robot(small_client(server.url(), 60));
+  ASSERT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
+  // Replays of keyed datagrams: taken and answered once, from wherever they come.
+  const auto keyed_hello = datagram(proto::MessageType::hello, 61, hello_payload, &testing::test_key());
+  const auto keyed_batch = datagram(proto::MessageType::experience_batch, 61, batch, &testing::test_key());
+  attacker.send_to(asio::buffer(keyed_hello), to);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return attacker.available() > 0; }));
+  attacker.send_to(asio::buffer(keyed_batch), to);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(server), 61)["experiences"] == 10; }));
+  for (int i = 0; i < 3; ++i) {
+    attacker.send_to(asio::buffer(keyed_hello), to);
+    elsewhere.send_to(asio::buffer(keyed_hello), to);  // a replay with another source address
+    attacker.send_to(asio::buffer(keyed_batch), to);
+  }
+  ASSERT_TRUE(testing::eventually(30s, [&] { return status_of(server)["datagrams_rejected"]["replayed"] == 9; }));
+  EXPECT_EQ(session_of(status_of(server), 61)["experiences"], 10);
+  EXPECT_EQ(session_of(status_of(server), 61)["clients"], 1);
+  EXPECT_EQ(elsewhere.available(), 0u);
+}
+
+// PROTOCOL.md §8, at the client: snapshots with no tag, another key's tag,
+// or sent again are never applied and are counted; so are datagrams of a
+// server instance the client has seen replaced (an old sender id replayed).
+TEST(ClientServer, ASpoofedOrReplayedSnapshotIsNeverApplied) {
+  FakeServer fake;
+  const ClientOptions o = fake.client_options();
+  Client client(o);
+  ASSERT_TRUE(fake.heard_hello());
+  const proto::Key wrong = proto::random_key();
+  std::map<std::uint32_t, std::uint64_t> sequences;
+  // The datagrams of a snapshot from `sender` under `key`: a HELLO, then its chunks.
+  auto snapshot = [&](std::uint32_t sender, std::uint64_t id, const proto::Key* key) {
+    std::vector<std::vector<std::uint8_t>> out;
+    std::vector<std::uint8_t> payload = FakeServer::answer(o.parameters);
+    out.emplace_back();
+    proto::encode_message(proto::MessageType::hello, 3, sender, sequences[sender]++, payload, out.back(), key);
+    LearnerParameters p = o.parameters;
+    p.seed = id;
+    Snapshot s = Learner(7, 2, p).snapshot();
+    s.snapshot_id = id;
+    const std::vector<std::uint8_t> bytes = encode_snapshot(s);
+    for (const auto& c : proto::split_snapshot(bytes, id, 1000)) {
+      proto::encode_snapshot_chunk(c, payload);
+      out.emplace_back();
+      proto::encode_message(proto::MessageType::snapshot_chunk, 3, sender, sequences[sender]++, payload, out.back(), key);
+    }
+    return std::pair{out, s.weights};
+  };
+  auto send_all = [&](const std::vector<std::vector<std::uint8_t>>& datagrams) {
+    for (const auto& d : datagrams) fake.send(d);
+  };
+  const auto [real, real_weights] = snapshot(42, 5, &testing::test_key());
+  send_all(real);
+  ASSERT_TRUE(testing::eventually(10s, [&] { return client.stats().snapshots_applied == 1; }))
+      << "refused " << client.stats().snapshots_refused << ", wrong size " << client.stats().chunks_wrong_size
+      << ", ignored " << client.stats().datagrams_ignored << ", replayed "
+      << client.stats().received_rejected[static_cast<std::size_t>(proto::DecodeError::replayed)] << ", bad tag "
+      << client.stats().received_rejected[static_cast<std::size_t>(proto::DecodeError::bad_tag)];
+  EXPECT_EQ(client.snapshot().weights, real_weights);
+  const std::size_t datagrams = real.size();
+  const auto rejected = [&](proto::DecodeError e) { return client.stats().received_rejected[static_cast<std::size_t>(e)]; };
+  // Weight injection: the highest id there is, untagged and under another key.
+  send_all(snapshot(42, ~std::uint64_t{0}, nullptr).first);
+  send_all(snapshot(42, ~std::uint64_t{0}, &wrong).first);
+  send_all(snapshot(77, ~std::uint64_t{0}, &wrong).first);  // posing as a restarted server
+  ASSERT_TRUE(testing::eventually(10s, [&] {
+    return rejected(proto::DecodeError::unauthenticated) == datagrams &&
+           rejected(proto::DecodeError::bad_tag) == 2 * datagrams;
+  })) << rejected(proto::DecodeError::unauthenticated) << " " << rejected(proto::DecodeError::bad_tag) << " of "
+      << datagrams << "; replayed " << rejected(proto::DecodeError::replayed);
+  send_all(real);  // the real server's datagrams again
+  ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::replayed) == datagrams; }));
+  // The server restarts (a new sender id): its snapshot is applied; the old instance's, replayed, never again.
+  const auto [restarted, restarted_weights] = snapshot(43, 1, &testing::test_key());
+  send_all(restarted);
+  ASSERT_TRUE(testing::eventually(10s, [&] { return client.stats().snapshots_applied == 2; }));
+  const auto [old_again, unused] = snapshot(42, 6, &testing::test_key());  // new numbers, a retired sender
+  send_all(real);
+  send_all(old_again);
+  ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::replayed) == 3 * datagrams; }));
+  const ClientStats s = client.stats();
+  EXPECT_EQ(s.snapshots_applied, 2u);
+  EXPECT_EQ(s.server_restarts, 1u);
+  EXPECT_EQ(client.snapshot().weights, restarted_weights);
+  EXPECT_EQ(client.snapshot().snapshot_id, 1u);
+}
+
+// --insecure (a trusted lab network): untagged both ways, said in /status;
+// a keyed client takes nothing from such a server.
+TEST(ClientServer, AnInsecureServerServesOnlyInsecureClients) {
+  ServerProcess server({"--think-threads", "1", "--insecure"});
+  EXPECT_EQ(status_of(server)["authentication"], "off");
+  ClientOptions plain = small_client(server.url(), 70);
+  plain.key.reset();
+  plain.insecure = true;
+  Client open(plain);
+  ASSERT_TRUE(open.wait_for_server(std::chrono::seconds(30)));
+  Client keyed(small_client(server.url(), 71));
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    return status_of(server)["datagrams_rejected"]["bad_tag"].get<std::uint64_t>() >= 2;
+  }));
+  EXPECT_FALSE(keyed.wait_for_server(std::chrono::milliseconds(300)));
+  EXPECT_TRUE(session_of(status_of(server), 71).is_null());
 }
 
 }  // namespace

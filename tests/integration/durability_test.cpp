@@ -60,6 +60,7 @@ void kill_nine_rounds(int per_second, std::uint32_t session, std::uint64_t seed)
   o.state_size = 3;
   o.action_size = 1;
   o.servers = {server->url()};
+  o.key = wirefit::testing::test_key();
   o.session = session;
   o.client_id = kClient;
   o.parameters.replay_capacity = 400000;  // the log keeps them all (it rotates at the replay capacity)
@@ -166,6 +167,7 @@ ClientOptions small_client(const std::string& url, std::uint32_t session) {
   o.state_size = 3;
   o.action_size = 1;
   o.servers = {url};
+  o.key = wirefit::testing::test_key();
   o.session = session;
   o.client_id = kClient;
   o.parameters.divergence.enabled = false;
@@ -311,7 +313,8 @@ TEST(Durability, AnUnusableDataDirectoryStopsTheServerWithStatusOne) {
   const std::string data = testing::temp_dir("readonly");
   if (::geteuid() == 0) GTEST_SKIP() << "root writes anywhere: the permission check cannot fail";
   ASSERT_EQ(::chmod(data.c_str(), 0500), 0);
-  testing::Child server({WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:0", "--http", "", "--data-dir", data});
+  testing::Child server({WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:0", "--http", "", "--data-dir", data, "--key",
+                        testing::test_key_file()});
   auto [code, out] = server.finish(10s);
   EXPECT_EQ(code, 1);
   ::chmod(data.c_str(), 0700);
@@ -321,7 +324,8 @@ TEST(Durability, AnUnusableDataDirectoryStopsTheServerWithStatusOne) {
 TEST(Durability, ADataDirectoryThatIsAFileStopsTheServerWithStatusOne) {
   const std::string data = testing::temp_dir("notadir") + "/file";
   { std::ofstream(data) << "x"; }
-  testing::Child server({WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:0", "--http", "", "--data-dir", data});
+  testing::Child server({WIREFIT_SERVER_BIN, "--listen", "127.0.0.1:0", "--http", "", "--data-dir", data, "--key",
+                        testing::test_key_file()});
   auto [code, out] = server.finish(10s);
   EXPECT_EQ(code, 1);
 }

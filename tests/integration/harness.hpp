@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -24,6 +25,7 @@
 #include <vector>
 
 #include "../support/eventually.hpp"
+#include "../support/keys.hpp"
 
 extern char** environ;
 
@@ -136,6 +138,11 @@ class ServerProcess {
       argv.push_back(std::move(a));
     }
     argv.insert(argv.end(), extra.begin(), extra.end());
+    // Keyed (PROTOCOL.md §8) with the tests' key unless told otherwise.
+    const auto given = [&](const char* option) { return std::find(extra.begin(), extra.end(), option) != extra.end(); };
+    if (!given("--insecure") && !given("--key") && !given("--session-key")) {
+      argv.insert(argv.end(), {"--key", test_key_file()});
+    }
     child_ = std::make_unique<Child>(argv);
     const auto l = child_->line(std::chrono::seconds(10));
     if (!l || std::sscanf(l->c_str(), "listening udp %hu http %hu", &udp_, &http_) != 2) {

@@ -33,7 +33,7 @@ TEST(Datagram, HeaderLayoutByHand) {
   const auto d = sample_datagram();
   ASSERT_EQ(d.size(), kOverhead + 37);
   const std::vector<std::uint8_t> head(d.begin(), d.begin() + 28);
-  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 2, 0, 2, 0,
+  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 3, 0, 2, 0,
                                        0x04, 0x03, 0x02, 0x01, 0xd0, 0xc0, 0xb0, 0xa0,
                                        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,
                                        37, 0, 0, 0};
@@ -70,7 +70,7 @@ TEST(Datagram, EverySingleBitFlipIsRefused) {
     const std::size_t byte = bit / 8;
     if (byte < 4) {
       EXPECT_EQ(e, DecodeError::bad_magic) << bit;
-    } else if (byte >= 24 && byte < 28) {
+    } else if ((byte >= 24 && byte < 28) || bit == 7 * 8) {  // the length, or the tag's flag (§8)
       EXPECT_EQ(e, DecodeError::length_mismatch) << bit;
     } else {
       EXPECT_EQ(e, DecodeError::checksum_mismatch) << bit;
@@ -86,7 +86,7 @@ void reseal(std::vector<std::uint8_t>& d) {
 
 TEST(Datagram, FieldBoundariesAndReasons) {
   DatagramView v;
-  for (const int version : {1, 3}) {  // version 1 (before durable acknowledgements) and a future one
+  for (const int version : {1, 2, 4}) {  // 1 (no durable acknowledgements), 2 (no tags) and a future one
     auto d = sample_datagram();
     d[4] = static_cast<std::uint8_t>(version);
     reseal(d);

@@ -10,6 +10,7 @@
 #include <thread>
 #include <vector>
 
+#include "../support/keys.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/client.hpp"
 #include "wirefit/common/threaded_learner.hpp"
@@ -120,6 +121,7 @@ TEST(Allocation, ThreadedActAndLearnAllocateNothing) {
 // (the I/O thread may allocate; the control loop's thread must not).
 TEST(Allocation, RemoteClientActAndLearnAllocateNothingWhileSnapshotsArrive) {
   server::ServerOptions so;
+  so.key = wirefit::testing::test_key();
   so.listen = "127.0.0.1:0";
   so.http = "";
   so.think_threads = 1;
@@ -131,6 +133,7 @@ TEST(Allocation, RemoteClientActAndLearnAllocateNothingWhileSnapshotsArrive) {
   o.action_size = 2;
   o.parameters.replay_capacity = 1000;
   o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+  o.key = wirefit::testing::test_key();
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
   std::vector<double> s(7, 0.1), n(7, 0.2), a(2);

@@ -7,6 +7,7 @@
 ///     options.state_size = 6;
 ///     options.action_size = 2;
 ///     options.servers = {"udp://127.0.0.1:7700"};   // empty: learn in-process
+///     proto::read_key_file("session.key", options.key.emplace());  // PROTOCOL.md §8
 ///     wirefit::Client client(options);
 ///     ...
 ///     client.act(state, action);                    // real-time safe
@@ -27,6 +28,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -65,6 +67,12 @@ struct ClientOptions {
   std::vector<std::string> servers;
   std::uint32_t session = 1;     ///< the learning session this robot feeds
   std::uint32_t client_id = 0;   ///< sender id on the wire; 0 picks a random one
+  /// With servers: the session's pre-shared key (PROTOCOL.md §8; proto::read_key_file).
+  /// Every datagram is tagged with it, and only datagrams tagged with it are taken.
+  std::optional<proto::Key> key;
+  /// With servers and no key: send and take untagged datagrams (a trusted
+  /// lab network only). A remote client needs one of `key` and `insecure`.
+  bool insecure = false;
   /// Start from this snapshot file (same shape); empty starts from random weights.
   std::string initial_snapshot;
   SanityLimits state_limits;     ///< §6.7.1: states outside are refused with out_of_limits

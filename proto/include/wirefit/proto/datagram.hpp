@@ -13,15 +13,18 @@
 #include "wirefit/common/experience.hpp"
 #include "wirefit/common/experience_queue.hpp"
 #include "wirefit/common/parameters.hpp"
+#include "wirefit/proto/auth.hpp"
 
 namespace wirefit::proto {
 
 inline constexpr std::uint32_t kMagic = 0x47444657;  ///< "WFDG" in byte order
-inline constexpr std::uint16_t kVersion = 2;
+inline constexpr std::uint16_t kVersion = 3;
 inline constexpr std::size_t kHeaderSize = 28;
 inline constexpr std::size_t kTrailerSize = 4;       ///< the CRC-32
 inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
 inline constexpr std::size_t kMaxDatagram = 65507;   ///< the largest UDP payload over IPv4
+/// Header flag: a 16-byte tag (auth.hpp) follows the payload (PROTOCOL.md §8).
+inline constexpr std::uint8_t kAuthenticated = 0x01;
 
 enum class MessageType : std::uint8_t {
   hello = 1,             ///< a session's shape and parameter digest
@@ -46,13 +49,16 @@ enum class DecodeError : std::uint8_t {
   unknown_session = 10,     ///< (receiver side) no such session
   wrong_shape = 11,         ///< (receiver side) sizes disagree with the session
   not_admitted = 12,        ///< (receiver side) the sender has sent no HELLO for the session from this address
+  unauthenticated = 13,     ///< (receiver side) no tag, and the receiver requires one
+  bad_tag = 14,             ///< (receiver side) the tag is not the datagram's under the session's key (or no key)
+  replayed = 15,            ///< (receiver side) the sender's sequence number was seen already or is too old
 };
-inline constexpr int decode_error_count = 13;
+inline constexpr int decode_error_count = 16;
 std::string_view to_string(DecodeError e) noexcept;
 
 struct Header {
   MessageType type = MessageType::heartbeat;
-  std::uint8_t flags = 0;      ///< reserved, must be 0
+  std::uint8_t flags = 0;      ///< kAuthenticated or 0; the other bits are reserved
   std::uint32_t session = 0;   ///< the learning session (one learner, one replay buffer)
   std::uint32_t sender = 0;    ///< the client or server that sent it
   std::uint64_t sequence = 0;  ///< per sender, increasing by one per datagram
@@ -63,23 +69,33 @@ struct Header {
 struct DatagramView {
   Header header;
   std::span<const std::uint8_t> payload;
+  std::span<const std::uint8_t> covered;  ///< header and payload: what the tag covers
+  std::span<const std::uint8_t> tag;      ///< empty unless the kAuthenticated flag is set
+  bool authenticated() const noexcept { return !tag.empty(); }
 };
 
-/// Append header, payload and CRC to `out` (cleared first). Reuses `out`'s capacity.
+/// Append header, payload, the tag under `key` (when given: the
+/// kAuthenticated flag is then set) and the CRC to `out` (cleared first).
+/// Reuses `out`'s capacity.
 void encode_datagram(const Header& header, std::span<const std::uint8_t> payload,
-                     std::vector<std::uint8_t>& out);
+                     std::vector<std::uint8_t>& out, const Key* key = nullptr);
 
-/// encode_datagram for a message of this version with no flags.
+/// encode_datagram for a message of this version, tagged under `key` when one is given.
 inline void encode_message(MessageType type, std::uint32_t session, std::uint32_t sender,
                            std::uint64_t sequence, std::span<const std::uint8_t> payload,
-                           std::vector<std::uint8_t>& out) {
+                           std::vector<std::uint8_t>& out, const Key* key = nullptr) {
   Header h;
   h.type = type;
   h.session = session;
   h.sender = sender;
   h.sequence = sequence;
-  encode_datagram(h, payload, out);
+  encode_datagram(h, payload, out, key);
 }
+
+/// PROTOCOL.md §8: whether a checked datagram may be used by a receiver
+/// with this key for its session (nullptr: the receiver runs without keys,
+/// and takes untagged datagrams only). `ok`, `unauthenticated` or `bad_tag`.
+DecodeError authenticate(const DatagramView& datagram, const Key* key) noexcept;
 
 /// Check a datagram in the order of PROTOCOL.md §3 and expose its parts.
 DecodeError decode_datagram(std::span<const std::uint8_t> datagram, DatagramView& out,

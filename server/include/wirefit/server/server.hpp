@@ -12,10 +12,13 @@
 
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "wirefit/common/think_engine.hpp"
+#include "wirefit/proto/auth.hpp"
 
 namespace wirefit::server {
 
@@ -59,6 +62,20 @@ struct ServerOptions {
   std::size_t max_datagram = 65507;             ///< larger datagrams are refused as oversize
   /// Sender id; 0 picks a random one. It must change at every start: that is how clients notice a restart.
   std::uint32_t server_id = 0;
+  /// PROTOCOL.md §8: the pre-shared key of every session not in `session_keys`.
+  /// Without it only the sessions in `session_keys` are served.
+  std::optional<proto::Key> key;
+  std::map<std::uint32_t, proto::Key> session_keys;  ///< a session's own key
+  /// No keys: untagged datagrams from anyone (a trusted lab network only;
+  /// logged loudly and shown in /status). Without it a key is required.
+  bool insecure = false;
+  /// The key datagrams of this session are tagged with; nullptr when the
+  /// server is insecure or serves no such session.
+  const proto::Key* key_for(std::uint32_t session) const noexcept {
+    if (insecure) return nullptr;
+    if (const auto it = session_keys.find(session); it != session_keys.end()) return &it->second;
+    return key ? &*key : nullptr;
+  }
 
   /// Empty when usable; otherwise what is wrong.
   std::string validate() const;

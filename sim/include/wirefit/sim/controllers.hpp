@@ -5,6 +5,7 @@
 /// (the "no progress" reference of §4.2).
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,7 @@ struct Agent {
   /// How long to wait for the first server's answer. 30 s covers a server
   /// starting on a loaded machine, so that only an absent server ends a run.
   double server_wait_seconds = 30.0;
+  std::optional<proto::Key> key;  ///< the session's key; none: insecure (PROTOCOL.md §8)
 };
 
 /// Parse `local` or a comma-separated list of udp:// URLs. Returns what is wrong, or "".

@@ -1,0 +1,70 @@
+#pragma once
+/// @file
+/// Authentication of datagrams (PROTOCOL.md §8): a 32-byte pre-shared key
+/// per session; over every datagram a 16-byte Poly1305 tag of the
+/// ChaCha20-Poly1305 AEAD (RFC 8439, libsodium's
+/// crypto_aead_chacha20poly1305_ietf) with the datagram as associated data
+/// and its sender and sequence number as the nonce; and a sliding window over
+/// each peer's sequence numbers that refuses replays, as DTLS and WireGuard
+/// keep one. Key files hold the key as 64 hexadecimal digits and must not be
+/// readable by group or others.
+
+#include <array>
+#include <bitset>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+
+namespace wirefit::proto {
+
+inline constexpr std::size_t kKeySize = 32;
+inline constexpr std::size_t kTagSize = 16;
+/// The nonce is the header's sender and sequence fields: bytes 12..23.
+inline constexpr std::size_t kNonceOffset = 12, kNonceSize = 12;
+using Key = std::array<std::uint8_t, kKeySize>;
+using Tag = std::array<std::uint8_t, kTagSize>;
+
+/// The tag of `bytes` (a header and payload) under `key`: ChaCha20-Poly1305
+/// encrypting nothing, `bytes` the associated data, bytes 12..23 the nonce.
+/// A (sender, sequence) pair must never repeat under one key: senders start
+/// their sequence at random_sequence_start().
+Tag tag_of(std::span<const std::uint8_t> bytes, const Key& key) noexcept;
+/// Whether `tag` is the tag of `bytes` under `key` (compared in constant time).
+bool tag_matches(std::span<const std::uint8_t> bytes, std::span<const std::uint8_t> tag, const Key& key) noexcept;
+
+/// A fresh key from the operating system's random source.
+Key random_key();
+/// A sender's first sequence number: random, below 2^62, so that a sender id
+/// used again (a restart, a chosen id) never repeats a nonce under its key.
+std::uint64_t random_sequence_start();
+
+/// Read a key file: 64 hexadecimal digits, an optional final newline, and
+/// nothing else; a regular file not readable or writable by group or others.
+/// Empty when read; otherwise what is wrong (the key is then unchanged).
+std::string read_key_file(const std::string& path, Key& key);
+/// Create a key file (mode 0600) holding `key`; refuses to overwrite. Empty when written.
+std::string write_key_file(const std::string& path, const Key& key);
+
+/// A sliding window over one peer's sequence numbers (RFC 6479's bitmap):
+/// a number is fresh if it is above every number seen, or within the last
+/// `kSize` and not seen yet. Anything older or repeated is a replay.
+class ReplayWindow {
+ public:
+  static constexpr std::uint64_t kSize = 1024;
+  /// Whether `sequence` is fresh; if it is, it is marked seen.
+  bool accept(std::uint64_t sequence) noexcept;
+  /// Whether `sequence` is fresh, marking nothing.
+  bool fresh(std::uint64_t sequence) const noexcept {
+    if (!any_ || sequence > highest_) return true;
+    return highest_ - sequence < kSize && !seen_.test(sequence % kSize);
+  }
+  std::uint64_t highest() const noexcept { return highest_; }
+
+ private:
+  bool any_ = false;
+  std::uint64_t highest_ = 0;
+  std::bitset<kSize> seen_;  // bit (s % kSize) for s in (highest - kSize, highest]
+};
+
+}  // namespace wirefit::proto

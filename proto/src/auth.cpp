@@ -1,0 +1,142 @@
+#include "wirefit/proto/auth.hpp"
+
+#include <fcntl.h>
+#include <sodium.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace wirefit::proto {
+
+namespace {
+
+void ensure_sodium() {
+  static const int ready = sodium_init();  // thread-safe; 1 if already initialised
+  if (ready < 0) throw std::runtime_error("libsodium cannot be initialised");
+}
+
+int hex_value(char c) noexcept {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+}  // namespace
+
+static_assert(kKeySize == crypto_aead_chacha20poly1305_ietf_KEYBYTES);
+static_assert(kTagSize == crypto_aead_chacha20poly1305_ietf_ABYTES);
+static_assert(kNonceSize == crypto_aead_chacha20poly1305_ietf_NPUBBYTES);
+
+Tag tag_of(std::span<const std::uint8_t> bytes, const Key& key) noexcept {
+  // PROTOCOL.md §8: ChaCha20-Poly1305 (RFC 8439) with nothing to encrypt and
+  // the whole of `bytes` as associated data; the nonce is bytes 12..23.
+  static const int ready = sodium_init();  // picks the fastest implementation for this CPU
+  static_cast<void>(ready);
+  Tag tag{};
+  if (bytes.size() < kNonceOffset + kNonceSize) return tag;
+  unsigned long long length = 0;
+  unsigned char nothing = 0;  // no ciphertext (the library wants a pointer all the same)
+  crypto_aead_chacha20poly1305_ietf_encrypt_detached(&nothing, tag.data(), &length, nullptr, 0, bytes.data(),
+                                                     bytes.size(), nullptr, bytes.data() + kNonceOffset, key.data());
+  return tag;
+}
+
+bool tag_matches(std::span<const std::uint8_t> bytes, std::span<const std::uint8_t> tag, const Key& key) noexcept {
+  if (tag.size() != kTagSize || bytes.size() < kNonceOffset + kNonceSize) return false;
+  static const int ready = sodium_init();
+  static_cast<void>(ready);
+  // The library's verification compares in constant time.
+  unsigned char nothing = 0;
+  return crypto_aead_chacha20poly1305_ietf_decrypt_detached(&nothing, nullptr, &nothing, 0, tag.data(), bytes.data(),
+                                                            bytes.size(), bytes.data() + kNonceOffset,
+                                                            key.data()) == 0;
+}
+
+std::uint64_t random_sequence_start() {
+  ensure_sodium();
+  std::uint64_t start = 0;
+  randombytes_buf(&start, sizeof start);
+  return start >> 2;  // below 2^62: no instance ever wraps
+}
+
+Key random_key() {
+  ensure_sodium();
+  Key key{};
+  randombytes_buf(key.data(), key.size());
+  return key;
+}
+
+std::string read_key_file(const std::string& path, Key& key) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+  if (fd < 0) return path + ": " + std::strerror(errno);
+  struct stat st {};
+  std::string error;
+  char text[2 * kKeySize + 2];
+  ssize_t n = 0;
+  if (::fstat(fd, &st) != 0) {
+    error = path + ": " + std::strerror(errno);
+  } else if (!S_ISREG(st.st_mode)) {
+    error = path + ": not a regular file";
+  } else if ((st.st_mode & 077) != 0) {
+    error = path + ": readable by group or others (chmod 600 it)";
+  } else if ((n = ::read(fd, text, sizeof text)) < 0) {
+    error = path + ": " + std::strerror(errno);
+  }
+  ::close(fd);
+  if (!error.empty()) return error;
+  const std::size_t size = static_cast<std::size_t>(n);
+  const bool newline = size == 2 * kKeySize + 1 && text[2 * kKeySize] == '\n';
+  if (size != 2 * kKeySize && !newline) return path + ": not a key (64 hexadecimal digits; wirefit-keygen makes one)";
+  Key read{};
+  for (std::size_t i = 0; i < kKeySize; ++i) {
+    const int hi = hex_value(text[2 * i]), lo = hex_value(text[2 * i + 1]);
+    if (hi < 0 || lo < 0) return path + ": not a key (64 hexadecimal digits; wirefit-keygen makes one)";
+    read[i] = static_cast<std::uint8_t>(hi * 16 + lo);
+  }
+  key = read;
+  return {};
+}
+
+std::string write_key_file(const std::string& path, const Key& key) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
+  if (fd < 0) return path + ": " + std::strerror(errno);
+  static constexpr char digits[] = "0123456789abcdef";
+  char text[2 * kKeySize + 1];
+  for (std::size_t i = 0; i < kKeySize; ++i) {
+    text[2 * i] = digits[key[i] >> 4];
+    text[2 * i + 1] = digits[key[i] & 15];
+  }
+  text[2 * kKeySize] = '\n';
+  std::string error;
+  if (::write(fd, text, sizeof text) != static_cast<ssize_t>(sizeof text) || ::fsync(fd) != 0) {
+    error = path + ": " + std::strerror(errno);
+  }
+  ::close(fd);
+  if (!error.empty()) ::unlink(path.c_str());
+  return error;
+}
+
+bool ReplayWindow::accept(std::uint64_t s) noexcept {
+  if (!any_ || s > highest_) {
+    // Forget the numbers the window slides past, then mark s.
+    const std::uint64_t shift = any_ ? s - highest_ : kSize;
+    if (shift >= kSize) {
+      seen_.reset();
+    } else {
+      for (std::uint64_t k = highest_ + 1; k < s; ++k) seen_.reset(k % kSize);
+    }
+    any_ = true;
+    highest_ = s;
+    seen_.set(s % kSize);
+    return true;
+  }
+  if (!fresh(s)) return false;  // seen, or too old to tell: a replay
+  seen_.set(s % kSize);
+  return true;
+}
+
+}  // namespace wirefit::proto

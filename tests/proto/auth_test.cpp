@@ -1,0 +1,163 @@
+// PROTOCOL.md §8: datagram tags, the replay window and key files, against
+// libsodium's BLAKE2b called directly and hand-worked windows.
+#include <gtest/gtest.h>
+#include <sodium.h>
+#include <sys/stat.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/auth.hpp"
+#include "wirefit/proto/datagram.hpp"
+
+namespace wirefit::proto {
+namespace {
+
+Key key_of(std::uint8_t first) {
+  Key k{};
+  for (std::size_t i = 0; i < k.size(); ++i) k[i] = static_cast<std::uint8_t>(first + i);
+  return k;
+}
+
+std::vector<std::uint8_t> tagged(const Key* key, std::size_t payload_size = 20) {
+  std::vector<std::uint8_t> payload(payload_size);
+  for (std::size_t i = 0; i < payload.size(); ++i) payload[i] = static_cast<std::uint8_t>(3 * i);
+  std::vector<std::uint8_t> out;
+  encode_message(MessageType::heartbeat, 9, 10, 11, payload, out, key);
+  return out;
+}
+
+void reseal(std::vector<std::uint8_t>& d) {
+  const std::uint32_t crc = wirefit::crc32_of(std::span(d).first(d.size() - 4));
+  for (int i = 0; i < 4; ++i) d[d.size() - 4 + i] = static_cast<std::uint8_t>(crc >> (8 * i));
+}
+
+// §8: the flag, the 16-byte tag after the payload: ChaCha20-Poly1305 with
+// nothing encrypted, header and payload as associated data, the sender and
+// sequence fields as the nonce (libsodium called here by hand).
+TEST(Auth, TheTagIsChaCha20Poly1305OverHeaderAndPayload) {
+  const Key key = key_of(1);
+  const auto d = tagged(&key);
+  ASSERT_EQ(d.size(), kOverhead + 20 + kTagSize);
+  EXPECT_EQ(d[7], kAuthenticated);
+  const std::array<std::uint8_t, 12> nonce{10, 0, 0, 0, 11, 0, 0, 0, 0, 0, 0, 0};  // sender 10, sequence 11
+  EXPECT_TRUE(std::equal(nonce.begin(), nonce.end(), d.begin() + kNonceOffset));
+  std::array<std::uint8_t, 16> want{};
+  unsigned long long length = 0;
+  unsigned char nothing = 0;
+  crypto_aead_chacha20poly1305_ietf_encrypt_detached(&nothing, want.data(), &length, nullptr, 0, d.data(),
+                                                     kHeaderSize + 20, nullptr, nonce.data(), key.data());
+  EXPECT_EQ(length, 16u);
+  EXPECT_TRUE(std::equal(want.begin(), want.end(), d.begin() + kHeaderSize + 20));
+  DatagramView v;
+  ASSERT_EQ(decode_datagram(d, v), DecodeError::ok);
+  EXPECT_TRUE(v.authenticated());
+  EXPECT_EQ(v.payload.size(), 20u);
+  EXPECT_EQ(authenticate(v, &key), DecodeError::ok);
+}
+
+TEST(Auth, AWrongKeyAMissingTagOrAnEditedByteIsRefused) {
+  const Key key = key_of(1), other = key_of(2);
+  DatagramView v;
+  auto d = tagged(&key);
+  ASSERT_EQ(decode_datagram(d, v), DecodeError::ok);
+  EXPECT_EQ(authenticate(v, &other), DecodeError::bad_tag);
+  EXPECT_EQ(authenticate(v, nullptr), DecodeError::bad_tag);  // a receiver without keys takes no tags
+  const auto plain = tagged(nullptr);
+  ASSERT_EQ(decode_datagram(plain, v), DecodeError::ok);
+  EXPECT_FALSE(v.authenticated());
+  EXPECT_EQ(authenticate(v, &key), DecodeError::unauthenticated);
+  EXPECT_EQ(authenticate(v, nullptr), DecodeError::ok);
+  // Every byte of header, payload and tag, edited with a valid CRC after it.
+  for (std::size_t i = 0; i < d.size() - 4; ++i) {
+    if (i < 8 || (i >= 24 && i < 28)) continue;  // magic, version, type, flags, length: refused before
+    auto bad = d;
+    bad[i] ^= 0x20;
+    reseal(bad);
+    ASSERT_EQ(decode_datagram(bad, v), DecodeError::ok) << i;
+    EXPECT_EQ(authenticate(v, &key), DecodeError::bad_tag) << i;
+  }
+  // Stripping the tag and the flag leaves an untagged datagram: refused as such.
+  auto stripped = std::vector<std::uint8_t>(d.begin(), d.begin() + kHeaderSize + 20);
+  stripped[7] = 0;
+  stripped.resize(stripped.size() + 4);
+  reseal(stripped);
+  ASSERT_EQ(decode_datagram(stripped, v), DecodeError::ok);
+  EXPECT_EQ(authenticate(v, &key), DecodeError::unauthenticated);
+}
+
+TEST(Auth, TheReplayWindowTakesEachNumberOnceAndNothingTooOld) {
+  ReplayWindow w;
+  EXPECT_TRUE(w.accept(5));
+  EXPECT_FALSE(w.accept(5));
+  EXPECT_TRUE(w.accept(3));  // late, but within the window and new
+  EXPECT_FALSE(w.accept(3));
+  EXPECT_TRUE(w.accept(6));
+  EXPECT_TRUE(w.accept(6 + ReplayWindow::kSize - 1));
+  EXPECT_FALSE(w.fresh(6));                          // seen, still in the window
+  EXPECT_TRUE(w.fresh(7));                           // in the window, never seen
+  EXPECT_FALSE(w.accept(6 + ReplayWindow::kSize - 1 - ReplayWindow::kSize));  // fell out: too old
+  EXPECT_TRUE(w.accept(100000));                     // a jump clears what it slides past
+  EXPECT_TRUE(w.fresh(100000 - 5));
+  EXPECT_FALSE(w.fresh(100000 - ReplayWindow::kSize));
+  EXPECT_FALSE(w.accept(100000));
+  ReplayWindow zero;
+  EXPECT_TRUE(zero.accept(0));
+  EXPECT_FALSE(zero.accept(0));
+}
+
+TEST(Auth, SequencesStartAtRandomBelowTwoToThe62) {
+  std::set<std::uint64_t> starts;
+  for (int i = 0; i < 100; ++i) {
+    const std::uint64_t s = random_sequence_start();
+    EXPECT_LT(s, std::uint64_t{1} << 62);
+    starts.insert(s);
+  }
+  EXPECT_EQ(starts.size(), 100u);
+}
+
+TEST(Auth, KeyFilesAreHexOwnerOnlyAndNeverOverwritten) {
+  const auto dir = std::filesystem::temp_directory_path() / ("wirefit-auth-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "session.key").string();
+  const Key key = random_key();
+  ASSERT_EQ(write_key_file(path, key), "");
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  EXPECT_EQ(std::filesystem::file_size(path), 65u);
+  Key read{};
+  ASSERT_EQ(read_key_file(path, read), "");
+  EXPECT_EQ(read, key);
+  EXPECT_NE(write_key_file(path, key_of(7)), "");  // exists: not overwritten
+  ASSERT_EQ(read_key_file(path, read), "");
+  EXPECT_EQ(read, key);
+  EXPECT_NE(random_key(), key);
+  // Readable by others: refused, and the key given is unchanged.
+  std::filesystem::permissions(path, std::filesystem::perms::others_read, std::filesystem::perm_options::add);
+  Key untouched = key_of(9);
+  EXPECT_NE(read_key_file(path, untouched).find("readable by group or others"), std::string::npos);
+  EXPECT_EQ(untouched, key_of(9));
+  const auto write = [&](const std::string& name, const std::string& text) {
+    const std::string p = (dir / name).string();
+    std::ofstream(p) << text;
+    std::filesystem::permissions(p, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+    return p;
+  };
+  const std::string hex64(64, 'a');
+  EXPECT_EQ(read_key_file(write("upper.key", std::string(64, 'F')), untouched), "");
+  EXPECT_EQ(untouched[0], 0xff);
+  for (const std::string& bad : {hex64.substr(1), hex64 + "a", hex64 + "\n\n", std::string(63, 'a') + "g",
+                                 std::string(), hex64 + " "}) {
+    EXPECT_NE(read_key_file(write("bad.key", bad), untouched), "") << bad;
+  }
+  EXPECT_NE(read_key_file((dir / "missing.key").string(), untouched), "");
+  EXPECT_NE(read_key_file(dir.string(), untouched), "");  // a directory
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace wirefit::proto
