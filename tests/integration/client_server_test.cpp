@@ -864,6 +864,45 @@ TEST(ClientServer, WithoutTheKeyNothingIsCreatedOrAnswered) {
   EXPECT_EQ(elsewhere.available(), 0u);
 }
 
+// Keys per session (--session-key, no --key): a robot holding one
+// session's key cannot create, squat or feed another session, nor any
+// session the server does not list; the keyed robot of each session is served.
+TEST(ClientServer, ASessionKeyOpensThatSessionOnly) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("wirefit-keys-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const proto::Key five = proto::random_key(), six = proto::random_key();
+  ASSERT_EQ(proto::write_key_file((dir / "5.key").string(), five), "");
+  ASSERT_EQ(proto::write_key_file((dir / "6.key").string(), six), "");
+  ServerProcess server({"--think-threads", "1", "--session-key", "5:" + (dir / "5.key").string(), "--session-key",
+                        "6:" + (dir / "6.key").string()});
+  fs::remove_all(dir);
+  auto robot = [&](std::uint32_t session, const proto::Key& key) {
+    ClientOptions o = small_client(server.url(), session);
+    o.key = key;
+    return std::make_unique<Client>(o);
+  };
+  // The robot of session 6 squats session 5, and asks for an unlisted session 7.
+  auto squatter = robot(5, six);
+  auto stranger = robot(7, six);
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    return status_of(server)["datagrams_rejected"]["bad_tag"].get<std::uint64_t>() >= 4;
+  }));
+  EXPECT_EQ(status_of(server)["sessions"].size(), 0u);
+  EXPECT_EQ(squatter->stats().snapshots_applied, 0u);
+  auto five_robot = robot(5, five);
+  auto six_robot = robot(6, six);
+  ASSERT_TRUE(five_robot->wait_for_server(std::chrono::seconds(30)));
+  ASSERT_TRUE(six_robot->wait_for_server(std::chrono::seconds(30)));
+  const auto status = status_of(server);
+  EXPECT_EQ(status["sessions"].size(), 2u);
+  EXPECT_EQ(session_of(status, 5)["clients"], 1);
+  EXPECT_EQ(session_of(status, 6)["clients"], 1);
+  EXPECT_TRUE(session_of(status, 7).is_null());
+  EXPECT_FALSE(squatter->wait_for_server(std::chrono::milliseconds(300)));
+}
+
 // PROTOCOL.md §8, at the client: snapshots with no tag, another key's tag,
 // or sent again are never applied and are counted; so are datagrams of a
 // server instance the client has seen replaced (an old sender id replayed).
