@@ -105,6 +105,7 @@ class UdpTransport final : public Transport {
     s.snapshots_completed = completed_.load(std::memory_order_relaxed);
     s.snapshots_abandoned = abandoned_.load(std::memory_order_relaxed) + abandoned_before_.load(std::memory_order_relaxed);
     s.chunks_wrong_size = wrong_size_.load(std::memory_order_relaxed);
+    s.snapshots_bad_signature = bad_signature_.load(std::memory_order_relaxed);
     s.server_switches = switches_.load(std::memory_order_relaxed);
     s.server_restarts = restarts_.load(std::memory_order_relaxed);
     s.followed_server = followed_index_.load(std::memory_order_relaxed);
@@ -384,10 +385,23 @@ class UdpTransport final : public Transport {
         }
         chunks_.fetch_add(1, std::memory_order_relaxed);
         switch (assembler_.add(chunk)) {
-          case proto::SnapshotAssembler::Result::complete:
+          case proto::SnapshotAssembler::Result::complete: {
             completed_.fetch_add(1, std::memory_order_relaxed);
-            host_->offer_snapshot(assembler_.bytes());
+            std::span<const std::uint8_t> whole = assembler_.bytes();
+            if (options_.server_public_key) {
+              // PROTOCOL.md §8: the snapshot, then the server's signature over it.
+              const auto snapshot = whole.first(whole.size() - proto::kSignatureSize);
+              if (!proto::snapshot_signature_valid(options_.session, assembler_.current_id(), snapshot,
+                                                   whole.last(proto::kSignatureSize), *options_.server_public_key)) {
+                bad_signature_.fetch_add(1, std::memory_order_relaxed);
+                assembler_.refuse();  // a forged id must not make the server's next snapshots stale
+                break;
+              }
+              whole = snapshot;
+            }
+            if (host_->offer_snapshot(whole) != SnapshotError::ok) assembler_.refuse();
             break;
+          }
           case proto::SnapshotAssembler::Result::wrong_size:
             wrong_size_.fetch_add(1, std::memory_order_relaxed);
             break;
@@ -425,7 +439,8 @@ class UdpTransport final : public Transport {
   /// Only snapshots of the size this client's network gives are assembled.
   proto::SnapshotAssembler exact_assembler() const {
     const NetworkShape shape = learner_shape(options_.state_size, options_.action_size, options_.parameters);
-    return proto::SnapshotAssembler::exactly(encoded_snapshot_size(shape.parameter_count()));
+    return proto::SnapshotAssembler::exactly(encoded_snapshot_size(shape.parameter_count()) +
+                                             (options_.server_public_key ? proto::kSignatureSize : 0));
   }
   proto::SnapshotAssembler assembler_ = exact_assembler();
   proto::ExperienceBatchWriter writer_;
@@ -436,7 +451,8 @@ class UdpTransport final : public Transport {
   std::atomic<std::uint64_t> abandoned_before_{0};
   std::atomic<std::uint64_t> resent_{0}, durable_all_{0}, overwritten_{0}, skipped_{0}, rewinds_{0};
   std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},
-      ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0}, wrong_size_{0};
+      ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0}, wrong_size_{0},
+      bad_signature_{0};
   std::atomic<std::int64_t> followed_heard_ns_{0};
   std::atomic<int> followed_index_{-1};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};

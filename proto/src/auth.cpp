@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
@@ -70,7 +71,7 @@ Key random_key() {
   return key;
 }
 
-std::string read_key_file(const std::string& path, Key& key) {
+std::string read_key_file(const std::string& path, Key& key, bool secret) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
   if (fd < 0) return path + ": " + std::strerror(errno);
   struct stat st {};
@@ -81,7 +82,7 @@ std::string read_key_file(const std::string& path, Key& key) {
     error = path + ": " + std::strerror(errno);
   } else if (!S_ISREG(st.st_mode)) {
     error = path + ": not a regular file";
-  } else if ((st.st_mode & 077) != 0) {
+  } else if (secret && (st.st_mode & 077) != 0) {
     error = path + ": readable by group or others (chmod 600 it)";
   } else if ((n = ::read(fd, text, sizeof text)) < 0) {
     error = path + ": " + std::strerror(errno);
@@ -101,8 +102,8 @@ std::string read_key_file(const std::string& path, Key& key) {
   return {};
 }
 
-std::string write_key_file(const std::string& path, const Key& key) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
+std::string write_key_file(const std::string& path, const Key& key, bool secret) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, secret ? 0600 : 0644);
   if (fd < 0) return path + ": " + std::strerror(errno);
   static constexpr char digits[] = "0123456789abcdef";
   char text[2 * kKeySize + 1];
@@ -118,6 +119,53 @@ std::string write_key_file(const std::string& path, const Key& key) {
   ::close(fd);
   if (!error.empty()) ::unlink(path.c_str());
   return error;
+}
+
+SigningKey signing_key_from_seed(const Key& seed) {
+  ensure_sodium();
+  SigningKey k;
+  static_assert(sizeof k.secret == crypto_sign_SECRETKEYBYTES && sizeof k.public_key == crypto_sign_PUBLICKEYBYTES);
+  crypto_sign_seed_keypair(k.public_key.data(), k.secret.data(), seed.data());
+  return k;
+}
+
+namespace {
+
+// The signed message, streamed into the prehash (nothing is concatenated).
+void snapshot_message(crypto_sign_state& state, std::uint32_t session, std::uint64_t id,
+                      std::span<const std::uint8_t> snapshot) noexcept {
+  static constexpr char kContext[] = "wirefit snapshot";
+  std::array<std::uint8_t, 12> ids{};
+  for (int i = 0; i < 4; ++i) ids[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(session >> (8 * i));
+  for (int i = 0; i < 8; ++i) ids[static_cast<std::size_t>(4 + i)] = static_cast<std::uint8_t>(id >> (8 * i));
+  crypto_sign_init(&state);
+  crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(kContext), sizeof kContext - 1);
+  crypto_sign_update(&state, ids.data(), ids.size());
+  crypto_sign_update(&state, snapshot.data(), snapshot.size());
+}
+
+}  // namespace
+
+Signature sign_snapshot(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
+                        const SigningKey& key) noexcept {
+  static_assert(kSignatureSize == crypto_sign_BYTES);
+  crypto_sign_state state;
+  snapshot_message(state, session, id, snapshot);
+  Signature signature{};
+  crypto_sign_final_create(&state, signature.data(), nullptr, key.secret.data());
+  return signature;
+}
+
+bool snapshot_signature_valid(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
+                              std::span<const std::uint8_t> signature, const Key& public_key) noexcept {
+  if (signature.size() != kSignatureSize) return false;
+  static const int ready = sodium_init();
+  static_cast<void>(ready);
+  crypto_sign_state state;
+  snapshot_message(state, session, id, snapshot);
+  Signature copy{};
+  std::copy(signature.begin(), signature.end(), copy.begin());
+  return crypto_sign_final_verify(&state, copy.data(), public_key.data()) == 0;
 }
 
 bool ReplayWindow::accept(std::uint64_t s) noexcept {

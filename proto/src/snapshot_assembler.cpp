@@ -19,6 +19,7 @@ void SnapshotAssembler::start(const SnapshotChunk& c) {
 
 SnapshotAssembler::Result SnapshotAssembler::add(const SnapshotChunk& c) {
   ++counters_.chunks;
+  just_completed_ = false;
   if (active_ && c.snapshot_id < id_) {
     ++counters_.stale;
     return Result::stale;
@@ -64,7 +65,22 @@ SnapshotAssembler::Result SnapshotAssembler::add(const SnapshotChunk& c) {
   if (++received_ < count_) return Result::incomplete;
   done_ = true;
   ++counters_.completed;
+  kept_before_ = kept_;
+  kept_id_before_ = kept_id_;
+  kept_ = true;
+  kept_id_ = id_;
+  just_completed_ = true;
   return Result::complete;
+}
+
+void SnapshotAssembler::refuse() noexcept {
+  if (!just_completed_) return;  // only the snapshot just completed
+  just_completed_ = false;
+  kept_ = kept_before_;
+  kept_id_ = kept_id_before_;
+  active_ = kept_;  // as after the last snapshot kept: its id and older are stale, newer start anew
+  id_ = kept_id_;
+  ++counters_.refused;
 }
 
 }  // namespace wirefit::proto

@@ -75,18 +75,25 @@ int main(int argc, char** argv) {
   app.add_option("--key", key_file, "the pre-shared key of every session (PROTOCOL.md §8; wirefit-keygen makes one)");
   app.add_option("--session-key", session_key_files,
                  "ID:FILE, repeatable: session ID's own key; without --key only these sessions are served");
+  std::string signing_file;
+  app.add_option("--signing-key", signing_file,
+                 "sign every snapshot with this Ed25519 key (wirefit-keygen --signing); robots pin FILE.pub");
   app.add_flag("--insecure", o.insecure, "no keys: take untagged datagrams from anyone (a trusted lab network only)");
   std::string level = "info";
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")->capture_default_str();
   if (const auto status = wirefit::parse_command_line(app, argc, argv, 2)) return *status;
-  if (!key_file.empty()) {
+  // PROTOCOL.md §8: secret key files, refused (exit 2) when missing, malformed or readable by others.
+  const auto read_key = [](const char* option, const std::string& path, std::optional<wirefit::proto::Key>& out) {
     wirefit::proto::Key key{};
-    if (const std::string problem = wirefit::proto::read_key_file(key_file, key); !problem.empty()) {
-      std::fprintf(stderr, "wirefit-server: --key %s\n", problem.c_str());
-      return 2;
+    if (const std::string problem = wirefit::proto::read_key_file(path, key); !problem.empty()) {
+      std::fprintf(stderr, "wirefit-server: %s %s\n", option, problem.c_str());
+      return false;
     }
-    o.key = key;
-  }
+    out = key;
+    return true;
+  };
+  if (!key_file.empty() && !read_key("--key", key_file, o.key)) return 2;
+  if (!signing_file.empty() && !read_key("--signing-key", signing_file, o.signing_seed)) return 2;
   for (const std::string& entry : session_key_files) {
     const auto colon = entry.find(':');
     std::uint32_t id = 0;
@@ -96,12 +103,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "wirefit-server: --session-key '%s': expected ID:FILE\n", entry.c_str());
       return 2;
     }
-    wirefit::proto::Key key{};
-    if (const std::string problem = wirefit::proto::read_key_file(entry.substr(colon + 1), key); !problem.empty()) {
-      std::fprintf(stderr, "wirefit-server: --session-key %s\n", problem.c_str());
-      return 2;
-    }
-    if (!o.session_keys.emplace(id, key).second) {
+    std::optional<wirefit::proto::Key> key;
+    if (!read_key("--session-key", entry.substr(colon + 1), key)) return 2;
+    if (!o.session_keys.emplace(id, *key).second) {
       std::fprintf(stderr, "wirefit-server: --session-key: session %u given twice\n", id);
       return 2;
     }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <random>
 #include <thread>
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
@@ -49,6 +50,7 @@ class UdpListener::Impl {
   Impl(const ServerOptions& o, Core& core)
       : options_(o), core_(core), socket_(io_), publish_timer_(io_), heartbeat_timer_(io_) {
     while (id_ == 0) id_ = o.server_id != 0 ? o.server_id : std::random_device{}();
+    if (o.signing_seed) signing_ = proto::signing_key_from_seed(*o.signing_seed);
     proto::Endpoint e;
     proto::parse_udp_address(o.listen, e);  // checked by ServerOptions::validate
     boost::system::error_code ec;
@@ -83,6 +85,13 @@ class UdpListener::Impl {
   void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
                bool complete) {
     SessionLink& link = link_of(session);
+    if (signing_) {
+      // PROTOCOL.md §8: the snapshot, then the server's signature over it, chunked as one.
+      signed_.assign(snapshot.begin(), snapshot.end());
+      const proto::Signature signature = proto::sign_snapshot(session, snapshot_id, snapshot, *signing_);
+      signed_.insert(signed_.end(), signature.begin(), signature.end());
+      snapshot = signed_;
+    }
     const auto chunks = proto::split_snapshot(snapshot, snapshot_id, options_.chunk_bytes);
     const std::int64_t now = now_ns();
     for (ClientEntry& c : link.clients) {
@@ -157,6 +166,7 @@ class UdpListener::Impl {
           rejected_[static_cast<std::size_t>(i)].load();
     }
     return {{"server_id", id_}, {"udp_port", port_}, {"authentication", options_.insecure ? "off" : "keyed"},
+            {"snapshots_signed", signing_.has_value()},
             {"datagrams_received", received_.load()},
             {"datagrams_rejected", rejected}, {"datagrams_unexpected", unexpected_.load()},
             {"experiences_received", experiences_.load()}};
@@ -389,6 +399,8 @@ class UdpListener::Impl {
   std::array<std::uint8_t, 65536> buffer_{};
   udp::endpoint from_;
   std::vector<std::uint8_t> payload_, datagram_;
+  std::optional<proto::SigningKey> signing_;
+  std::vector<std::uint8_t> signed_;  // a snapshot and its signature
   std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
   std::atomic<std::uint64_t> received_{0}, experiences_{0}, sent_{0}, send_errors_{0}, unexpected_{0},
       sessions_refused_{0};

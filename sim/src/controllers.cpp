@@ -50,6 +50,7 @@ LearnerController::LearnerController(int state_size, int action_size,
   options.session = agent.session;
   options.key = agent.key;
   options.insecure = !agent.key.has_value();
+  options.server_public_key = agent.server_public_key;
   options.local.thinks_per_experience = parameters.thinks;
   options.local.publish_every = parameters.thinks;
   client_ = std::make_unique<Client>(options);

@@ -122,6 +122,9 @@ int main(int argc, char** argv) {
   bool insecure = false;
   app.add_option("--key", key_file, "with udp://: the session's key file (wirefit-keygen; PROTOCOL.md §8)");
   app.add_flag("--insecure", insecure, "with udp://: no key (a server run with --insecure, trusted network only)");
+  std::string server_key_file;
+  app.add_option("--server-key", server_key_file,
+                 "with udp://: apply only snapshots signed by this server public key (wirefit-keygen --signing: FILE.pub)");
   app.add_flag("--realtime", o.realtime, "step at the task's control period");
   app.add_option("--out", out_dir, "write per-run CSV, summary.json and final snapshots here");
   app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
@@ -388,6 +391,14 @@ int main(int argc, char** argv) {
         return kUsageError;
       }
       where.key = key;
+    }
+    if (!server_key_file.empty()) {
+      proto::Key key{};
+      if (const std::string problem = proto::read_key_file(server_key_file, key, false); !problem.empty()) {
+        std::fprintf(stderr, "wirefit-sim: --server-key %s\n", problem.c_str());
+        return kUsageError;
+      }
+      where.server_public_key = key;
     }
   }
   if (session == 0) session = static_cast<std::uint32_t>(seed);

@@ -218,6 +218,24 @@ void BM_ExperienceDatagram(benchmark::State& state, bool keyed) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(per));
   state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(datagram.size()));
 }
+// PROTOCOL.md §8: signing a boat snapshot on the server, verifying it on a pinned client.
+void BM_SnapshotSignature(benchmark::State& state, bool verify) {
+  LearnerParameters p;
+  p.replay_capacity = 1;
+  const std::vector<std::uint8_t> bytes = encode_snapshot(Learner(7, 2, p).snapshot());
+  const proto::SigningKey key = proto::signing_key_from_seed(proto::random_key());
+  const proto::Signature signature = proto::sign_snapshot(1, 2, bytes, key);
+  for (auto _ : state) {
+    if (verify) {
+      if (!proto::snapshot_signature_valid(1, 2, bytes, signature, key.public_key)) state.SkipWithError("invalid");
+    } else {
+      benchmark::DoNotOptimize(proto::sign_snapshot(1, 2, bytes, key));
+    }
+  }
+  state.SetLabel(std::to_string(bytes.size()) + " bytes");
+}
+BENCHMARK_CAPTURE(BM_SnapshotSignature, sign, false)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SnapshotSignature, verify, true)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_ExperienceDatagram, untagged, false);
 BENCHMARK_CAPTURE(BM_ExperienceDatagram, tagged, true);
 

@@ -153,6 +153,14 @@ if [ -n "$keygen" ]; then
   expect_code 1 "$keygen" "$dir/session.key"
   [ "$(cat "$dir/session.key")" = "$before" ] || fail "wirefit-keygen overwrote a key"
   expect_code 2 "$keygen"
+  expect_code 0 "$keygen" --signing "$dir/server.sign"   # a signing key and its public key
+  [ "$(stat -c %a "$dir/server.sign")" = 600 ] || fail "the signing key is not mode 600"
+  [ "$(stat -c %a "$dir/server.sign.pub")" = 644 ] || fail "the public key is not mode 644"
+  grep -Eqx '[0-9a-f]{64}' "$dir/server.sign.pub" || fail "the public key is not 64 hexadecimal digits"
+  rm "$dir/server.sign"
+  expect_code 1 "$keygen" --signing "$dir/server.sign"   # FILE.pub exists: nothing overwritten
+  [ ! -e "$dir/server.sign" ] || fail "wirefit-keygen --signing wrote a key beside an existing FILE.pub"
+  expect_code 0 "$keygen" --signing "$dir/signing.key"
   key="$dir/session.key"
   expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1 --key "$key"  # no server answers: a clear error
   expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1               # neither a key nor --insecure
@@ -274,6 +282,9 @@ if [ -n "$server" ]; then
     expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --session-key "7=$key"
     expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --session-key "7:$key" --session-key "7:$key"
     expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$dir/missing.key"
+    expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$key" --signing-key "$dir/signing.key.pub"  # 0644
+    grep -q "readable by group or others" "$dir/err" || fail "an open signing key not explained: $(cat "$dir/err")"
+    expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --key "$key" --server-key "$dir/missing.pub"
   fi
   # A port already taken: the second server cannot bind it. --insecure is loud.
   "$server" --listen 127.0.0.1:0 --http "" --insecure >"$dir/first" 2>"$dir/first.err" &

@@ -707,6 +707,12 @@ class FakeServer {
     });
   }
   void send(const std::vector<std::uint8_t>& datagram) { socket_.send_to(boost::asio::buffer(datagram), client_at_); }
+  /// A message of session 3 from sender 42, tagged with the tests' key.
+  void send(proto::MessageType type, const std::vector<std::uint8_t>& payload) {
+    std::vector<std::uint8_t> d;
+    proto::encode_message(type, 3, 42, sequence_++, payload, d, &testing::test_key());
+    send(d);
+  }
   /// A server's answer to the client's HELLO for a boat-shaped learner with these parameters.
   static std::vector<std::uint8_t> answer(const LearnerParameters& parameters) {
     proto::Hello answer;
@@ -725,6 +731,7 @@ class FakeServer {
   udp::socket socket_;
   udp::endpoint client_at_;
   std::array<std::uint8_t, 65536> buffer_{};
+  std::uint64_t sequence_ = 0;
 };
 
 TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
@@ -732,12 +739,7 @@ TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
   const ClientOptions o = fake.client_options();
   Client client(o);
   ASSERT_TRUE(fake.heard_hello());
-  std::uint64_t sequence = 0;
-  auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) {
-    std::vector<std::uint8_t> d;
-    proto::encode_message(type, 3, 42, sequence++, payload, d, &testing::test_key());
-    fake.send(d);
-  };
+  const auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) { fake.send(type, payload); };
   send(proto::MessageType::hello, FakeServer::answer(o.parameters));
 
   LearnerParameters shape = o.parameters;
@@ -968,6 +970,67 @@ TEST(ClientServer, ASpoofedOrReplayedSnapshotIsNeverApplied) {
   EXPECT_EQ(s.server_restarts, 1u);
   EXPECT_EQ(client.snapshot().weights, restarted_weights);
   EXPECT_EQ(client.snapshot().snapshot_id, 1u);
+}
+
+// PROTOCOL.md §8: a server with a signing key signs every snapshot; a
+// client that pins its public key applies only those, so another holder of
+// the session key (a compromised robot, the fake server here) cannot drive
+// it. A client pinned to another key applies nothing; one that pins no key
+// does not assemble signed snapshots (their size is not its network's).
+TEST(ClientServer, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
+  namespace fs = std::filesystem;
+  const std::string seed_file = (fs::temp_directory_path() / ("wirefit-sign-" + std::to_string(::getpid()))).string();
+  fs::remove(seed_file);
+  const proto::Key seed = proto::random_key();
+  ASSERT_EQ(proto::write_key_file(seed_file, seed), "");
+  const proto::Key server_key = proto::signing_key_from_seed(seed).public_key;
+  ServerProcess server({"--think-threads", "1", "--signing-key", seed_file});
+  fs::remove(seed_file);
+  EXPECT_EQ(status_of(server)["snapshots_signed"], true);
+  ClientOptions pinned = boat_sized(server.url(), 80);
+  pinned.server_public_key = server_key;
+  ClientOptions wrong = boat_sized(server.url(), 80);
+  wrong.server_public_key = proto::signing_key_from_seed(proto::random_key()).public_key;
+  const ClientOptions unpinned = boat_sized(server.url(), 80);
+  Client a(pinned), b(wrong), c(unpinned);
+  Loop loop(a, 2ms);
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    return a.stats().snapshots_applied >= 3 && b.stats().snapshots_bad_signature >= 3 &&
+           c.stats().chunks_wrong_size >= 3;
+  })) << a.stats().snapshots_applied << " " << b.stats().snapshots_bad_signature << " " << c.stats().chunks_wrong_size;
+  loop.stop();
+  EXPECT_EQ(a.stats().snapshots_bad_signature, 0u);
+  EXPECT_EQ(b.stats().snapshots_applied, 0u);
+  EXPECT_EQ(c.stats().snapshots_applied, 0u);
+
+  // A holder of the session key posing as the server, towards a pinned client.
+  FakeServer fake;
+  ClientOptions o = fake.client_options();
+  o.server_public_key = server_key;
+  Client robot(o);
+  ASSERT_TRUE(fake.heard_hello());
+  const auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) { fake.send(type, payload); };
+  send(proto::MessageType::hello, FakeServer::answer(o.parameters));
+  auto signed_snapshot = [&](std::uint64_t id, const proto::SigningKey& by) {
+    LearnerParameters p = o.parameters;
+    p.seed = id;
+    Snapshot s = Learner(7, 2, p).snapshot();
+    s.snapshot_id = id;
+    std::vector<std::uint8_t> bytes = encode_snapshot(s);
+    const proto::Signature signature = proto::sign_snapshot(3, id, bytes, by);
+    bytes.insert(bytes.end(), signature.begin(), signature.end());
+    for (const auto& chunk : proto::split_snapshot(bytes, id, 1000)) {
+      std::vector<std::uint8_t> payload;
+      proto::encode_snapshot_chunk(chunk, payload);
+      send(proto::MessageType::snapshot_chunk, payload);
+    }
+  };
+  signed_snapshot(~std::uint64_t{0}, proto::signing_key_from_seed(proto::random_key()));
+  ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_bad_signature == 1; }));
+  EXPECT_EQ(robot.stats().snapshots_applied, 0u);
+  signed_snapshot(7, proto::signing_key_from_seed(seed));  // what the real server would send
+  ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_applied == 1; }));
+  EXPECT_EQ(robot.snapshot().snapshot_id, 7u);
 }
 
 // --insecure (a trusted lab network): untagged both ways, said in /status;

@@ -118,6 +118,59 @@ TEST(Auth, SequencesStartAtRandomBelowTwoToThe62) {
   EXPECT_EQ(starts.size(), 100u);
 }
 
+// Ed25519ph as RFC 8032 §7.3 gives it ("abc"), through the calls sign_snapshot makes.
+TEST(Auth, Ed25519phMatchesRfc8032) {
+  const auto hex = [](const std::string& s) {
+    std::vector<std::uint8_t> out;
+    for (std::size_t i = 0; i + 1 < s.size(); i += 2) out.push_back(static_cast<std::uint8_t>(std::stoi(s.substr(i, 2), nullptr, 16)));
+    return out;
+  };
+  Key seed{};
+  const auto seed_bytes = hex("833fe62409237b9d62ec77587520911e9a759cec1d19755b7da901b96dca3d42");
+  std::copy(seed_bytes.begin(), seed_bytes.end(), seed.begin());
+  const SigningKey k = signing_key_from_seed(seed);
+  EXPECT_EQ(std::vector<std::uint8_t>(k.public_key.begin(), k.public_key.end()),
+            hex("ec172b93ad5e563bf4932c70e1245034c35467ef2efd4d64ebf819683467e2bf"));
+  crypto_sign_state state;
+  crypto_sign_init(&state);
+  const unsigned char abc[] = {'a', 'b', 'c'};
+  crypto_sign_update(&state, abc, 3);
+  std::array<std::uint8_t, 64> signature{};
+  crypto_sign_final_create(&state, signature.data(), nullptr, k.secret.data());
+  EXPECT_EQ(std::vector<std::uint8_t>(signature.begin(), signature.end()),
+            hex("98a70222f0b8121aa9d30f813d683f809e462b469c7ff87639499bb94e6dae41"
+                "31f85042463c2a355a2003d062adf5aaa10b8c61e636062aaad11c2a26083406"));
+}
+
+// §8: the signed message is "wirefit snapshot", the session and the id (little-endian), the snapshot.
+TEST(Auth, ASnapshotSignatureCoversSessionIdAndEveryByte) {
+  const SigningKey server = signing_key_from_seed(random_key()), other = signing_key_from_seed(random_key());
+  std::vector<std::uint8_t> snapshot(3000);
+  for (std::size_t i = 0; i < snapshot.size(); ++i) snapshot[i] = static_cast<std::uint8_t>(i * 13);
+  const Signature s = sign_snapshot(0x01020304, 0x1122334455667788ULL, snapshot, server);
+  crypto_sign_state state;
+  crypto_sign_init(&state);
+  const std::string context = "wirefit snapshot";
+  crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(context.data()), context.size());
+  const unsigned char ids[] = {4, 3, 2, 1, 0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11};
+  crypto_sign_update(&state, ids, sizeof ids);
+  crypto_sign_update(&state, snapshot.data(), snapshot.size());
+  Signature by_hand{};
+  crypto_sign_final_create(&state, by_hand.data(), nullptr, server.secret.data());
+  EXPECT_EQ(s, by_hand);  // Ed25519 is deterministic
+  EXPECT_TRUE(snapshot_signature_valid(0x01020304, 0x1122334455667788ULL, snapshot, s, server.public_key));
+  EXPECT_FALSE(snapshot_signature_valid(0x01020304, 0x1122334455667788ULL, snapshot, s, other.public_key));
+  EXPECT_FALSE(snapshot_signature_valid(0x01020305, 0x1122334455667788ULL, snapshot, s, server.public_key));
+  EXPECT_FALSE(snapshot_signature_valid(0x01020304, 0x1122334455667789ULL, snapshot, s, server.public_key));
+  EXPECT_FALSE(snapshot_signature_valid(0x01020304, 0x1122334455667788ULL, snapshot,
+                                        std::span(s).first(63), server.public_key));
+  for (std::size_t i = 0; i < snapshot.size(); i += 97) {
+    auto bad = snapshot;
+    bad[i] ^= 1;
+    EXPECT_FALSE(snapshot_signature_valid(0x01020304, 0x1122334455667788ULL, bad, s, server.public_key)) << i;
+  }
+}
+
 TEST(Auth, KeyFilesAreHexOwnerOnlyAndNeverOverwritten) {
   const auto dir = std::filesystem::temp_directory_path() / ("wirefit-auth-" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
@@ -156,6 +209,14 @@ TEST(Auth, KeyFilesAreHexOwnerOnlyAndNeverOverwritten) {
   }
   EXPECT_NE(read_key_file((dir / "missing.key").string(), untouched), "");
   EXPECT_NE(read_key_file(dir.string(), untouched), "");  // a directory
+  // A public key may be readable by anyone, and is written so.
+  const std::string pub = (dir / "server.pub").string();
+  ASSERT_EQ(write_key_file(pub, key, false), "");
+  ASSERT_EQ(::stat(pub.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0644u);
+  EXPECT_EQ(read_key_file(pub, untouched, false), "");
+  EXPECT_EQ(untouched, key);
+  EXPECT_NE(read_key_file(pub, untouched), "");  // not as a secret
   std::filesystem::remove_all(dir);
 }
 

@@ -308,6 +308,35 @@ TEST(Assembler, ReorderedDuplicatedAndLostChunks) {
   }
 }
 
+// A completed snapshot the receiver refused (a bad signature, §8) is
+// forgotten: ids compare with the last snapshot kept, so a forged high id
+// does not make the real server's next snapshots stale.
+TEST(Assembler, ARefusedSnapshotLeavesNoIdBehind) {
+  const auto bytes = encoded_snapshot(1);
+  const auto complete = [&](SnapshotAssembler& a, std::uint64_t id) {
+    SnapshotAssembler::Result r = SnapshotAssembler::Result::incomplete;
+    for (const auto& c : split_snapshot(bytes, id, 100)) r = a.add(c);
+    return r;
+  };
+  SnapshotAssembler a;
+  ASSERT_EQ(complete(a, 5), SnapshotAssembler::Result::complete);
+  ASSERT_EQ(complete(a, ~std::uint64_t{0}), SnapshotAssembler::Result::complete);
+  a.refuse();
+  EXPECT_EQ(a.counters().refused, 1u);
+  EXPECT_EQ(a.current_id(), 5u);
+  EXPECT_EQ(a.add(split_snapshot(bytes, 4, 100)[0]), SnapshotAssembler::Result::stale);
+  EXPECT_EQ(a.add(split_snapshot(bytes, 5, 100)[0]), SnapshotAssembler::Result::duplicate);  // the one kept
+  EXPECT_EQ(complete(a, 6), SnapshotAssembler::Result::complete);
+  a.refuse();  // refused as well: back to 5
+  a.refuse();  // only the snapshot just completed is forgotten
+  EXPECT_EQ(a.counters().refused, 1u + 1u);
+  EXPECT_EQ(complete(a, 6), SnapshotAssembler::Result::complete);
+  SnapshotAssembler first;  // nothing kept yet: after a refusal any id starts anew
+  ASSERT_EQ(complete(first, 1000), SnapshotAssembler::Result::complete);
+  first.refuse();
+  EXPECT_EQ(complete(first, 1), SnapshotAssembler::Result::complete);
+}
+
 TEST(Assembler, MixedSnapshotsNeverCombine) {
   const auto old_snap = encoded_snapshot(1), new_snap = encoded_snapshot(2);
   ASSERT_EQ(old_snap.size(), new_snap.size());

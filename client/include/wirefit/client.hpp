@@ -70,6 +70,9 @@ struct ClientOptions {
   /// With servers: the session's pre-shared key (PROTOCOL.md §8; proto::read_key_file).
   /// Every datagram is tagged with it, and only datagrams tagged with it are taken.
   std::optional<proto::Key> key;
+  /// With servers: the public key of the server's signing key (wirefit-keygen --signing; FILE.pub,
+  /// proto::read_key_file(path, key, false)). With it only snapshots that server signed are applied.
+  std::optional<proto::Key> server_public_key;
   /// With servers and no key: send and take untagged datagrams (a trusted
   /// lab network only). A remote client needs one of `key` and `insecure`.
   bool insecure = false;
@@ -121,6 +124,7 @@ struct ClientStats {
   std::uint64_t snapshots_applied = 0;     ///< decoded, shape-checked and swapped in
   std::uint64_t snapshots_refused = 0;     ///< complete but corrupt or of the wrong shape
   std::uint64_t snapshots_abandoned = 0;   ///< partial snapshots overtaken by newer ones
+  std::uint64_t snapshots_bad_signature = 0;  ///< complete, but not signed by the pinned server key (never applied)
   std::uint64_t chunks_wrong_size = 0;     ///< chunks of a snapshot not of the size this client's network gives (ignored)
   std::uint64_t server_switches = 0;       ///< failovers to another server
   std::uint64_t datagrams_ignored = 0;     ///< valid, but from no configured server, another session or a server not followed

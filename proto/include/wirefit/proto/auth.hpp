@@ -40,11 +40,29 @@ Key random_key();
 std::uint64_t random_sequence_start();
 
 /// Read a key file: 64 hexadecimal digits, an optional final newline, and
-/// nothing else; a regular file not readable or writable by group or others.
-/// Empty when read; otherwise what is wrong (the key is then unchanged).
-std::string read_key_file(const std::string& path, Key& key);
-/// Create a key file (mode 0600) holding `key`; refuses to overwrite. Empty when written.
-std::string write_key_file(const std::string& path, const Key& key);
+/// nothing else; for a secret (`secret`, the default) a regular file not
+/// readable or writable by group or others. Empty when read; otherwise what
+/// is wrong (the key is then unchanged).
+std::string read_key_file(const std::string& path, Key& key, bool secret = true);
+/// Create a key file (mode 0600, or 0644 for a public key) holding `key`;
+/// refuses to overwrite. Empty when written.
+std::string write_key_file(const std::string& path, const Key& key, bool secret = true);
+
+// ---- Snapshot signatures (PROTOCOL.md §8) -------------------------------
+/// A server's Ed25519 key pair, made from its 32-byte seed (the signing key file).
+struct SigningKey {
+  std::array<std::uint8_t, 64> secret{};
+  Key public_key{};
+};
+SigningKey signing_key_from_seed(const Key& seed);
+inline constexpr std::size_t kSignatureSize = 64;
+using Signature = std::array<std::uint8_t, kSignatureSize>;
+/// Ed25519ph (RFC 8032, the SHA-512 prehash) over "wirefit snapshot",
+/// the session (u32 LE), the snapshot id (u64 LE) and the snapshot's bytes.
+Signature sign_snapshot(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
+                        const SigningKey& key) noexcept;
+bool snapshot_signature_valid(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
+                              std::span<const std::uint8_t> signature, const Key& public_key) noexcept;
 
 /// A sliding window over one peer's sequence numbers (RFC 6479's bitmap):
 /// a number is fresh if it is above every number seen, or within the last

@@ -40,13 +40,17 @@ class SnapshotAssembler {
   }
 
   Result add(const SnapshotChunk& chunk);
+  /// The snapshot just completed was not used (its signature, CRC or shape
+  /// was wrong): forget it, so that its id does not make the snapshots that
+  /// follow it stale. Ids compare again with the last snapshot kept.
+  void refuse() noexcept;
   /// The completed snapshot (valid after `complete`, until the next add).
   std::span<const std::uint8_t> bytes() const noexcept { return buffer_; }
   std::uint64_t current_id() const noexcept { return id_; }
 
   struct Counters {
     std::uint64_t chunks = 0, completed = 0, abandoned = 0, duplicates = 0, stale = 0,
-                  inconsistent = 0, too_large = 0, wrong_size = 0;
+                  inconsistent = 0, too_large = 0, wrong_size = 0, refused = 0;
   };
   const Counters& counters() const noexcept { return counters_; }
 
@@ -57,6 +61,9 @@ class SnapshotAssembler {
   bool active_ = false;      // assembling id_
   bool done_ = false;        // id_ completed
   std::uint64_t id_ = 0;
+  bool kept_ = false, kept_before_ = false;      // a snapshot was completed and kept (before the last)
+  bool just_completed_ = false;                   // the last add completed a snapshot
+  std::uint64_t kept_id_ = 0, kept_id_before_ = 0;
   std::uint32_t total_ = 0;
   std::uint16_t count_ = 0, received_ = 0;
   std::size_t chunk_bytes_ = 0;  // size of every chunk but the last

@@ -66,6 +66,9 @@ struct ServerOptions {
   /// Without it only the sessions in `session_keys` are served.
   std::optional<proto::Key> key;
   std::map<std::uint32_t, proto::Key> session_keys;  ///< a session's own key
+  /// PROTOCOL.md §8: the seed of the server's Ed25519 key (the signing key file). With it every
+  /// snapshot sent carries the server's signature, for clients that pin its public key.
+  std::optional<proto::Key> signing_seed;
   /// No keys: untagged datagrams from anyone (a trusted lab network only;
   /// logged loudly and shown in /status). Without it a key is required.
   bool insecure = false;

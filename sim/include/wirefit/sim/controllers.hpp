@@ -35,6 +35,7 @@ struct Agent {
   /// starting on a loaded machine, so that only an absent server ends a run.
   double server_wait_seconds = 30.0;
   std::optional<proto::Key> key;  ///< the session's key; none: insecure (PROTOCOL.md §8)
+  std::optional<proto::Key> server_public_key;  ///< apply only snapshots this key signed
 };
 
 /// Parse `local` or a comma-separated list of udp:// URLs. Returns what is wrong, or "".
