@@ -14,6 +14,7 @@ option(WIREFIT_BUILD_TESTS "Build the tests" ON)
 option(WIREFIT_BUILD_BENCHMARKS "Build wirefit-bench" ON)
 option(WIREFIT_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(WIREFIT_TSAN "Build with the thread sanitizer" OFF)
+option(WIREFIT_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset)" OFF)
 
 include(GNUInstallDirs)
 
@@ -41,6 +42,11 @@ endif()
 if(WIREFIT_TSAN)
   target_compile_options(wirefit_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
   target_link_options(wirefit_options INTERFACE -fsanitize=thread)
+endif()
+if(WIREFIT_FUZZ)
+  target_compile_options(wirefit_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(wirefit_options INTERFACE -fsanitize=address,undefined)
 endif()
 
 # One library per folder: wirefit_<name>, exported as wirefit::<name>, its
@@ -74,7 +80,12 @@ if(WIREFIT_BUILD_TESTS)
 endif()
 
 # The Python module for analysis (not in sanitizer builds: Python would need the sanitizer runtime).
-if(NOT WIREFIT_SANITIZE AND NOT WIREFIT_TSAN)
+if(WIREFIT_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
+endif()
+
+if(NOT WIREFIT_SANITIZE AND NOT WIREFIT_TSAN AND NOT WIREFIT_FUZZ)
   if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
     set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, with python3-numpy
   endif()

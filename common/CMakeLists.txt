@@ -26,4 +26,6 @@ set_target_properties(wirefit_common_pic PROPERTIES POSITION_INDEPENDENT_CODE ON
 target_include_directories(wirefit_common_pic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wirefit_common_pic PUBLIC Threads::Threads PRIVATE Eigen3::Eigen ZLIB::ZLIB wirefit_options)
 # GCC 12 reports false positives inside Eigen's AVX-512 kernels.
-set_source_files_properties(src/network.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/network.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+endif()

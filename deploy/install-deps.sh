@@ -23,6 +23,7 @@ packages=(
   nlohmann-json3-dev     # JSON output (round-trip doubles)
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang-14 libclang-rt-14-dev  # libFuzzer (the fuzz preset)
   # the dashboard's browser test
   chromium
   # plots and the Python module

@@ -106,6 +106,7 @@ class UdpTransport final : public Transport {
     s.snapshots_abandoned = abandoned_.load(std::memory_order_relaxed) + abandoned_before_.load(std::memory_order_relaxed);
     s.chunks_wrong_size = wrong_size_.load(std::memory_order_relaxed);
     s.snapshots_bad_signature = bad_signature_.load(std::memory_order_relaxed);
+    s.cookies_received = cookies_.load(std::memory_order_relaxed);
     s.server_switches = switches_.load(std::memory_order_relaxed);
     s.server_restarts = restarts_.load(std::memory_order_relaxed);
     s.followed_server = followed_index_.load(std::memory_order_relaxed);
@@ -124,6 +125,7 @@ class UdpTransport final : public Transport {
     std::uint64_t durable = 0;   // it keeps every experience numbered below this (PROTOCOL.md §6)
     std::int64_t progress_ns = 0;  // when `durable` last moved (or the cursor was last rewound)
     proto::ReplayWindow window;  // the sequence numbers seen from this sender (PROTOCOL.md §8)
+    proto::Cookie cookie{};      // what it asked this client to echo in its HELLO
     // The sender ids of its earlier instances: their datagrams, replayed, are refused.
     std::array<std::uint32_t, 8> retired_ids{};
     std::size_t retired_next = 0;
@@ -253,9 +255,17 @@ class UdpTransport final : public Transport {
     flush_timer_.async_wait([this](const boost::system::error_code& e) { on_flush_timer(e); });
   }
 
+  // HELLO to one server, echoing the cookie it gave this client (PROTOCOL.md §8; zeros: none yet).
+  void send_hello(const Server& server) {
+    std::copy(server.cookie.begin(), server.cookie.end(), hello_payload_.end() - proto::kCookieSize);
+    proto::encode_message(proto::MessageType::hello, options_.session, id_, sequence_++, hello_payload_, datagram_,
+                          key());
+    send_to(server.endpoint);
+  }
+
   void on_hello_timer(const boost::system::error_code& ec) {
     if (ec) return;
-    send(proto::MessageType::hello, hello_payload_);
+    for (const Server& server : servers_) send_hello(server);
     proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), experiences_sent_.load(), host_->applied_id(),
                         oldest_held()};
     proto::encode_heartbeat(hb, payload_);
@@ -413,6 +423,16 @@ class UdpTransport final : public Transport {
       case proto::MessageType::experience_batch:
         ignored_.fetch_add(1, std::memory_order_relaxed);  // servers do not send experiences
         return;
+      case proto::MessageType::cookie: {
+        proto::Cookie cookie;
+        if (const auto e = proto::decode_cookie(d.payload, cookie); e != proto::DecodeError::ok) return reject(e);
+        cookies_.fetch_add(1, std::memory_order_relaxed);
+        if (cookie != server.cookie) {  // a new one (first contact, a restart, a rotation): answer at once
+          server.cookie = cookie;
+          send_hello(server);
+        }
+        return;  // not an answer yet: a server is heard from once it has admitted this client
+      }
     }
     server.heard_ns = now_ns();
     if (followed_ < 0 && server.compatible) follow(index);
@@ -452,7 +472,7 @@ class UdpTransport final : public Transport {
   std::atomic<std::uint64_t> resent_{0}, durable_all_{0}, overwritten_{0}, skipped_{0}, rewinds_{0};
   std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},
       ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0}, wrong_size_{0},
-      bad_signature_{0};
+      bad_signature_{0}, cookies_{0};
   std::atomic<std::int64_t> followed_heard_ns_{0};
   std::atomic<int> followed_index_{-1};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};

@@ -64,6 +64,12 @@ std::uint64_t random_sequence_start() {
   return start >> 2;  // below 2^62: no instance ever wraps
 }
 
+std::array<std::uint8_t, 16> cookie_of(std::span<const std::uint8_t> bytes, const Key& secret) noexcept {
+  std::array<std::uint8_t, 16> out{};
+  crypto_generichash(out.data(), out.size(), bytes.data(), bytes.size(), secret.data(), secret.size());
+  return out;
+}
+
 Key random_key() {
   ensure_sodium();
   Key key{};

@@ -74,7 +74,7 @@ DecodeError decode_datagram(std::span<const std::uint8_t> d, DatagramView& out,
   ByteReader trailer(d.subspan(d.size() - kTrailerSize));
   if (trailer.u32() != crc32_of(d.first(d.size() - kTrailerSize))) return DecodeError::checksum_mismatch;
   if (h.version != kVersion) return DecodeError::unsupported_version;
-  if (type < 1 || type > 4) return DecodeError::unknown_type;
+  if (type < 1 || type > 5) return DecodeError::unknown_type;
   if ((h.flags & ~kAuthenticated) != 0) return DecodeError::bad_flags;
   h.type = static_cast<MessageType>(type);
   out.header = h;
@@ -138,10 +138,17 @@ void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out) {
   const std::size_t block = out.size();
   write_parameters(w, hello.parameters);
   w.u32(crc32_of(std::span(out).subspan(block)));
+  w.bytes(hello.cookie);
+}
+
+DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) noexcept {
+  if (payload.size() != kCookieSize) return DecodeError::malformed;
+  std::copy(payload.begin(), payload.end(), out.begin());
+  return DecodeError::ok;
 }
 
 DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
-  static_assert(kHelloSize == 17 + kParameterBlock + 4);
+  static_assert(kHelloSize == 17 + kParameterBlock + 4 + kCookieSize);
   if (p.size() != kHelloSize) return DecodeError::malformed;
   ByteReader r(p);
   Hello h;
@@ -167,6 +174,7 @@ DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
   q.wire_bound = r.f64();
   const std::uint8_t train_newest = r.u8(), rate_counts_bias = r.u8();
   h.parameter_digest = r.u32();
+  for (std::uint8_t& b : h.cookie) b = r.u8();
   if (h.parameter_digest != crc32_of(p.subspan(17, kParameterBlock))) return DecodeError::malformed;
   if (h.role > 1 || h.state_size == 0 || h.action_size == 0 || h.state_size > 0xffff ||
       h.action_size > 0xffff || reward_transform > 1 || derivatives > 2 || fast_tanh > 1 ||

@@ -132,13 +132,13 @@ struct Session {
         }
       }
       settle();
-      std::uint64_t forgotten = 0;
+      std::uint64_t dropped = 0;
       if (ahead.size() > kMaxRanges) {
         const auto last = std::prev(ahead.end());
-        forgotten = last->second - last->first;
+        dropped = last->second - last->first;
         ahead.erase(last);
       }
-      return forgotten;
+      return dropped;
     }
     /// The client can no longer send numbers below `n`: stop waiting for them.
     std::uint64_t forget_below(std::uint64_t n) {

@@ -5,6 +5,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <chrono>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -18,6 +19,26 @@ using tcp = asio::ip::tcp;
 namespace {
 
 constexpr auto kDeadline = std::chrono::seconds(5);
+
+// The answer to one parsed request: GET goes to the handler, anything else is 405.
+void fill_response(const http::request<http::string_body>& request, const HttpServer::Handler& handler,
+                   http::response<http::string_body>& response) {
+  response.version(request.version());
+  response.keep_alive(false);
+  std::string type, body;
+  int status = 405;
+  if (request.method() == http::verb::get) {
+    status = handler(std::string(request.target()), type, body);
+  } else {
+    type = "text/plain";
+    body = "only GET\n";
+  }
+  response.result(static_cast<http::status>(status));
+  response.set(http::field::content_type, type);
+  response.set(http::field::server, "wirefit-server");
+  response.body() = std::move(body);
+  response.prepare_payload();
+}
 /// Connections served at once; more are closed on arrival (each costs a descriptor).
 constexpr int kMaxConnections = 64;
 
@@ -38,21 +59,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
  private:
   void respond(beast::error_code ec) {
     if (ec) return;
-    response_.version(request_.version());
-    response_.keep_alive(false);
-    std::string type, body;
-    int status = 405;
-    if (request_.method() == http::verb::get) {
-      status = handler_(std::string(request_.target()), type, body);
-    } else {
-      type = "text/plain";
-      body = "only GET\n";
-    }
-    response_.result(static_cast<http::status>(status));
-    response_.set(http::field::content_type, type);
-    response_.set(http::field::server, "wirefit-server");
-    response_.body() = std::move(body);
-    response_.prepare_payload();
+    fill_response(request_, handler_, response_);
     http::async_write(stream_, response_, [self = shared_from_this()](beast::error_code, std::size_t) {
       beast::error_code ignored;
       self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
@@ -135,6 +142,29 @@ class HttpServer::Impl {
   std::thread thread_;
   std::uint16_t port_ = 0;
 };
+
+std::string answer_request(std::string_view bytes, const HttpServer::Handler& handler) {
+  http::request_parser<http::string_body> parser;  // the limits http::async_read applies to a connection
+  beast::error_code ec;
+  std::size_t used = 0;
+  while (used < bytes.size() && !parser.is_done()) {
+    const std::size_t n = parser.put(asio::buffer(bytes.data() + used, bytes.size() - used), ec);
+    if (ec == http::error::need_more) break;
+    if (ec) return {};
+    if (n == 0) break;
+    used += n;
+  }
+  if (!parser.is_header_done()) return {};
+  if (!parser.is_done()) {
+    parser.put_eof(ec);
+    if (ec || !parser.is_done()) return {};
+  }
+  http::response<http::string_body> response;
+  fill_response(parser.get(), handler, response);
+  std::ostringstream out;
+  out << response;
+  return out.str();
+}
 
 HttpServer::HttpServer(const std::string& host, std::uint16_t port, Handler handler)
     : impl_(std::make_unique<Impl>(host, port, std::move(handler))) {}

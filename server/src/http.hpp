@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 
 namespace wirefit::server {
 
@@ -26,5 +27,10 @@ class HttpServer {
  private:
   std::unique_ptr<Impl> impl_;
 };
+
+/// One request's bytes answered as a connection answers them: parsed by
+/// Beast with the same limits, GET routed to `handler`, the response
+/// serialised. Empty when the bytes are not one whole valid request.
+std::string answer_request(std::string_view request, const HttpServer::Handler& handler);
 
 }  // namespace wirefit::server

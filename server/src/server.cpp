@@ -123,12 +123,6 @@ class Server::Impl {
     return j.dump();
   }
 
- private:
-  static const ServerOptions& validated(const ServerOptions& o) {
-    if (const std::string problem = o.validate(); !problem.empty()) throw std::invalid_argument(problem);
-    return o;
-  }
-
   int route(const std::string& target, std::string& type, std::string& body) {
     if (target == "/" || target == "/index.html") {
       type = "text/html; charset=utf-8";
@@ -160,6 +154,11 @@ class Server::Impl {
     body = "not found: try /, /metrics, /status or /healthz\n";
     return 404;
   }
+ private:
+  static const ServerOptions& validated(const ServerOptions& o) {
+    if (const std::string problem = o.validate(); !problem.empty()) throw std::invalid_argument(problem);
+    return o;
+  }
 
   ServerOptions options_;
   Core core_;
@@ -176,6 +175,12 @@ void Server::stop() { impl_->stop(); }
 std::uint16_t Server::udp_port() const noexcept { return impl_->udp_port(); }
 std::uint16_t Server::http_port() const noexcept { return impl_->http_port(); }
 std::string Server::metrics() const { return impl_->metrics(); }
+std::string Server::http_answer(std::string_view request) const {
+  return answer_request(request, [this](const std::string& target, std::string& type, std::string& body) {
+    return impl_->route(target, type, body);
+  });
+}
+
 std::string Server::status() const { return impl_->status(); }
 
 }  // namespace wirefit::server

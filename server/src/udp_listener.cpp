@@ -166,7 +166,7 @@ class UdpListener::Impl {
           rejected_[static_cast<std::size_t>(i)].load();
     }
     return {{"server_id", id_}, {"udp_port", port_}, {"authentication", options_.insecure ? "off" : "keyed"},
-            {"snapshots_signed", signing_.has_value()},
+            {"snapshots_signed", signing_.has_value()}, {"cookies_sent", cookies_sent_.load()},
             {"datagrams_received", received_.load()},
             {"datagrams_rejected", rejected}, {"datagrams_unexpected", unexpected_.load()},
             {"experiences_received", experiences_.load()}};
@@ -219,16 +219,17 @@ class UdpListener::Impl {
     return nullptr;
   }
 
+  // This transport's view of a session it knows; nullptr (and nothing made) otherwise.
+  SessionLink* find_link(std::uint32_t session) {
+    std::lock_guard lock(links_mutex_);
+    const auto it = links_.find(session);
+    return it == links_.end() ? nullptr : it->second.get();
+  }
+
   // A client admitted by its HELLO (same sender id, same address); nullptr otherwise.
   ClientEntry* admitted(std::uint32_t session, std::uint32_t sender) {
-    SessionLink* link = nullptr;
-    {
-      std::lock_guard lock(links_mutex_);
-      const auto it = links_.find(session);
-      if (it == links_.end()) return nullptr;
-      link = it->second.get();
-    }
-    return find_client(*link, sender);
+    SessionLink* link = find_link(session);
+    return link == nullptr ? nullptr : find_client(*link, sender);
   }
 
   // Admission at a HELLO: the client's entry, made if need be.
@@ -281,6 +282,21 @@ class UdpListener::Impl {
         proto::Hello hello;
         if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) return reject(e);
         if (hello.role != 0) return reject(proto::DecodeError::malformed);
+        // A HELLO seen before, from whatever address (a replay sent with a spoofed source), is refused.
+        if (SessionLink* known = find_link(session)) {
+          for (const ClientEntry& e : known->clients) {
+            if (e.sender == d.header.sender && !e.window.fresh(d.header.sequence)) {
+              return reject(proto::DecodeError::replayed);
+            }
+          }
+        }
+        // PROTOCOL.md §8: nothing is created or sent beyond a 16-byte cookie until the sender
+        // shows it receives at its address (a stateless cookie, as WireGuard's cookie reply).
+        if (!cookie_valid(hello.cookie, session, d.header.sender)) {
+          const proto::Cookie cookie = cookie_for(cookie_secrets_[0], session, d.header.sender);
+          cookies_sent_.fetch_add(1, std::memory_order_relaxed);
+          return send_to(session, proto::MessageType::cookie, cookie, from_);
+        }
         switch (core_.open(session, hello)) {
           case Core::Open::known:
           case Core::Open::created: break;
@@ -292,12 +308,6 @@ class UdpListener::Impl {
             return reject(proto::DecodeError::unknown_session);
         }
         SessionLink& link = link_of(session);
-        // A HELLO seen before, from whatever address (a replay sent with a spoofed source), is refused.
-        for (const ClientEntry& e : link.clients) {
-          if (e.sender == d.header.sender && !e.window.fresh(d.header.sequence)) {
-            return reject(proto::DecodeError::replayed);
-          }
-        }
         ClientEntry* c = client_of(link, d.header.sender);
         if (c == nullptr) return reject(proto::DecodeError::unknown_session);
         c->window.accept(d.header.sequence);
@@ -340,7 +350,8 @@ class UdpListener::Impl {
         return;
       }
       case proto::MessageType::snapshot_chunk:
-        unexpected_.fetch_add(1, std::memory_order_relaxed);  // servers do not take snapshots
+      case proto::MessageType::cookie:
+        unexpected_.fetch_add(1, std::memory_order_relaxed);  // servers take neither snapshots nor cookies
         return;
     }
   }
@@ -373,9 +384,40 @@ class UdpListener::Impl {
     publish_timer_.async_wait([this](const boost::system::error_code& e) { on_publish_timer(e); });
   }
 
+  // A cookie binds the sender's address, its id and the session under a secret of this
+  // instance; secrets change every two minutes and the previous one is still taken.
+  proto::Cookie cookie_for(const proto::Key& secret, std::uint32_t session, std::uint32_t sender) const {
+    std::array<std::uint8_t, 16 + 2 + 4 + 4> in{};
+    const auto address = from_.address();
+    if (address.is_v4()) {
+      const auto b = address.to_v4().to_bytes();
+      std::copy(b.begin(), b.end(), in.begin());
+    } else {
+      const auto b = address.to_v6().to_bytes();
+      std::copy(b.begin(), b.end(), in.begin());
+    }
+    const std::uint16_t port = from_.port();
+    in[16] = static_cast<std::uint8_t>(port);
+    in[17] = static_cast<std::uint8_t>(port >> 8);
+    for (int i = 0; i < 4; ++i) {
+      in[static_cast<std::size_t>(18 + i)] = static_cast<std::uint8_t>(session >> (8 * i));
+      in[static_cast<std::size_t>(22 + i)] = static_cast<std::uint8_t>(sender >> (8 * i));
+    }
+    return proto::cookie_of(in, secret);
+  }
+  bool cookie_valid(const proto::Cookie& cookie, std::uint32_t session, std::uint32_t sender) const {
+    return cookie == cookie_for(cookie_secrets_[0], session, sender) ||
+           cookie == cookie_for(cookie_secrets_[1], session, sender);
+  }
+
   void on_heartbeat_timer(const boost::system::error_code& ec) {
     if (ec) return;
     const std::int64_t now = now_ns();
+    if (now - cookie_rotated_ns_ > std::int64_t{120'000'000'000}) {
+      cookie_secrets_[1] = cookie_secrets_[0];
+      cookie_secrets_[0] = proto::random_key();
+      cookie_rotated_ns_ = now;
+    }
     for (const std::uint32_t session : core_.sessions()) {
       for (ClientEntry& c : link_of(session).clients) {
         if (now - c.heard_ns <= timeout_ns()) send_heartbeat(session, c);
@@ -400,10 +442,12 @@ class UdpListener::Impl {
   udp::endpoint from_;
   std::vector<std::uint8_t> payload_, datagram_;
   std::optional<proto::SigningKey> signing_;
+  std::array<proto::Key, 2> cookie_secrets_{proto::random_key(), proto::random_key()};  // current, previous
+  std::int64_t cookie_rotated_ns_ = now_ns();
   std::vector<std::uint8_t> signed_;  // a snapshot and its signature
   std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
   std::atomic<std::uint64_t> received_{0}, experiences_{0}, sent_{0}, send_errors_{0}, unexpected_{0},
-      sessions_refused_{0};
+      sessions_refused_{0}, cookies_sent_{0};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
 };
 

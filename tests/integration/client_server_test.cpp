@@ -60,6 +60,37 @@ nlohmann::json session_of(const nlohmann::json& status, std::uint32_t id) {
   return {};
 }
 
+// PROTOCOL.md §8: a raw HELLO as a client sends it from `socket`: the first
+// is answered with the server's cookie, the second echoes it. Returns the
+// datagram that echoed it (empty if no cookie came). Other datagrams that
+// arrive meanwhile are read and dropped.
+std::vector<std::uint8_t> hello_with_cookie(boost::asio::ip::udp::socket& socket,
+                                            const boost::asio::ip::udp::endpoint& to, std::uint32_t session,
+                                            std::uint32_t sender, proto::Hello hello, std::uint64_t& sequence,
+                                            const proto::Key* key = &testing::test_key()) {
+  std::vector<std::uint8_t> payload, datagram;
+  proto::encode_hello(hello, payload);
+  proto::encode_message(proto::MessageType::hello, session, sender, sequence++, payload, datagram, key);
+  socket.send_to(boost::asio::buffer(datagram), to);
+  std::array<std::uint8_t, 65536> buffer{};
+  socket.non_blocking(true);
+  const bool answered = testing::eventually(10s, [&] {
+    boost::system::error_code ec;
+    boost::asio::ip::udp::endpoint from;
+    const std::size_t n = socket.receive_from(boost::asio::buffer(buffer), from, 0, ec);
+    proto::DatagramView d;
+    return !ec && proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok &&
+           d.header.type == proto::MessageType::cookie && d.header.session == session &&
+           proto::decode_cookie(d.payload, hello.cookie) == proto::DecodeError::ok;
+  });
+  socket.non_blocking(false);
+  if (!answered) return {};
+  proto::encode_hello(hello, payload);
+  proto::encode_message(proto::MessageType::hello, session, sender, sequence++, payload, datagram, key);
+  socket.send_to(boost::asio::buffer(datagram), to);
+  return datagram;
+}
+
 // 1. The boat learns through the server as it does in process: with a
 // budgeted server (the thesis's fixed thinks per action) both run the same
 // think engine on the same experiences in the same order, so the scores are
@@ -509,25 +540,16 @@ TEST(ClientServer, HellosBeyondTheMemoryBudgetCreateNothing) {
   asio::ip::udp::socket socket(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
   const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
   const std::size_t rss_before = resident_bytes(server.child().pid());
+  std::uint64_t sequence = 0;
   auto hello = [&](std::uint32_t session, std::uint32_t state_size, std::uint32_t capacity) {
     proto::Hello h;
     h.state_size = state_size;
     h.action_size = 1;
     h.parameters.replay_capacity = capacity;
-    std::vector<std::uint8_t> payload, datagram;
-    proto::encode_hello(h, payload);
-    proto::Header header;
-    header.type = proto::MessageType::hello;
-    header.session = session;
-    header.sender = 1000 + session;
-    proto::encode_datagram(header, payload, datagram, &testing::test_key());
-    socket.send_to(asio::buffer(datagram), to);
+    ASSERT_FALSE(hello_with_cookie(socket, to, session, 1000 + session, h, sequence).empty()) << session;
   };
   hello(1, 150, 1'000'000);  // (2*150 + 1 + 2) * 8 bytes * 1,000,000: 2.4 GB
-  for (std::uint32_t s = 100; s < 300; ++s) {
-    hello(s, 3, 100'000);  // about 12 MB each, mostly the replay buffer at capacity
-    if (s % 50 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));  // no burst beyond the socket's buffer
-  }
+  for (std::uint32_t s = 100; s < 300; ++s) hello(s, 3, 100'000);  // about 12 MB each, mostly the replay buffer
   nlohmann::json status;
   ASSERT_TRUE(testing::eventually(30s, [&] {
     status = status_of(server);
@@ -589,9 +611,7 @@ TEST(ClientServer, NothingIsTakenFromASenderBeforeItsHello) {
   hello.state_size = 3;
   hello.action_size = 1;
   hello.parameters = o.parameters;
-  std::vector<std::uint8_t> payload;
-  proto::encode_hello(hello, payload);
-  send(proto::MessageType::hello, payload);
+  ASSERT_FALSE(hello_with_cookie(socket, to, 41, 777, hello, sequence).empty());
   send(proto::MessageType::experience_batch, batch);
   ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(server), 41)["experiences"] == 10; }));
   session = session_of(status_of(server), 41);
@@ -849,10 +869,11 @@ TEST(ClientServer, WithoutTheKeyNothingIsCreatedOrAnswered) {
   Client robot(small_client(server.url(), 60));
   ASSERT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
   // Replays of keyed datagrams: taken and answered once, from wherever they come.
-  const auto keyed_hello = datagram(proto::MessageType::hello, 61, hello_payload, &testing::test_key());
+  // (A keyed HELLO gets a cookie, 64 bytes against its 175, and only its echo is admitted.)
+  const auto keyed_hello = hello_with_cookie(attacker, to, 61, 900, hello, sequence);
+  ASSERT_FALSE(keyed_hello.empty());
   const auto keyed_batch = datagram(proto::MessageType::experience_batch, 61, batch, &testing::test_key());
-  attacker.send_to(asio::buffer(keyed_hello), to);
-  ASSERT_TRUE(testing::eventually(30s, [&] { return attacker.available() > 0; }));
+  ASSERT_TRUE(testing::eventually(30s, [&] { return attacker.available() > 0; }));  // its HELLO answer
   attacker.send_to(asio::buffer(keyed_batch), to);
   ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(server), 61)["experiences"] == 10; }));
   for (int i = 0; i < 3; ++i) {
@@ -864,6 +885,18 @@ TEST(ClientServer, WithoutTheKeyNothingIsCreatedOrAnswered) {
   EXPECT_EQ(session_of(status_of(server), 61)["experiences"], 10);
   EXPECT_EQ(session_of(status_of(server), 61)["clients"], 1);
   EXPECT_EQ(elsewhere.available(), 0u);
+  // A fresh keyed HELLO that names `elsewhere` (as a spoofed source would): a cookie back, no larger
+  // than the HELLO, and no session until its echo.
+  const auto fresh = datagram(proto::MessageType::hello, 62, hello_payload, &testing::test_key());
+  elsewhere.send_to(asio::buffer(fresh), to);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return elsewhere.available() > 0; }));
+  std::array<std::uint8_t, 65536> reply{};
+  asio::ip::udp::endpoint from;
+  const std::size_t n = elsewhere.receive_from(asio::buffer(reply), from);
+  EXPECT_EQ(n, proto::kOverhead + proto::kTagSize + proto::kCookieSize);
+  EXPECT_LE(n, fresh.size());  // amplification at most 1
+  EXPECT_TRUE(session_of(status_of(server), 62).is_null());
+  EXPECT_GE(status_of(server)["cookies_sent"].get<std::uint64_t>(), 2u);
 }
 
 // Keys per session (--session-key, no --key): a robot holding one
@@ -1031,6 +1064,105 @@ TEST(ClientServer, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
   signed_snapshot(7, proto::signing_key_from_seed(seed));  // what the real server would send
   ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_applied == 1; }));
   EXPECT_EQ(robot.snapshot().snapshot_id, 7u);
+}
+
+// Floods (PROTOCOL.md §8, bounded cost): 40,000 HELLOs without the key,
+// 10,000 keyed HELLOs from as many client ids, 10,000 keyed HELLOs for as
+// many sessions, and 40,000 keyed snapshot chunks of every id and size at a
+// client. The server's resident memory grows by less than 64 MiB (its
+// client and session tables are bounded, nothing unkeyed is kept) and the
+// client's by less than 8 MiB (it assembles only its own size, in a buffer
+// allocated once); the robot of the flooded session is still served.
+TEST(ClientServer, FloodsKeepTheServersAndTheClientsMemoryBounded) {
+  ServerProcess server({"--think-threads", "1", "--max-sessions", "8", "--max-clients", "64"});
+  Client robot(small_client(server.url(), 90));
+  ASSERT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::udp::socket attacker(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
+  const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
+  const std::size_t server_before = resident_bytes(server.child().pid());
+  const proto::Key wrong = proto::random_key();
+  proto::Hello hello;
+  hello.state_size = 3;
+  hello.action_size = 1;
+  hello.parameters = small_client(server.url(), 90).parameters;
+  std::vector<std::uint8_t> payload, d;
+  proto::encode_hello(hello, payload);
+  std::uint64_t sequence = 0;
+  const auto flood = [&](int n, auto&& make) {
+    for (int i = 0; i < n; ++i) {
+      make(i);
+      attacker.send_to(asio::buffer(d), to);
+      if (i % 200 == 199) std::this_thread::sleep_for(1ms);  // as fast as the server takes them, not faster
+    }
+  };
+  flood(40000, [&](int i) {
+    proto::encode_message(proto::MessageType::hello, static_cast<std::uint32_t>(i), 5000, sequence++, payload, d,
+                          i % 2 ? &wrong : nullptr);
+  });
+  flood(10000, [&](int i) {
+    proto::encode_message(proto::MessageType::hello, 90, 10000 + static_cast<std::uint32_t>(i), 0, payload, d,
+                          &testing::test_key());
+  });
+  flood(10000, [&](int i) {
+    proto::encode_message(proto::MessageType::hello, 1000 + static_cast<std::uint32_t>(i), 6000, sequence++, payload,
+                          d, &testing::test_key());
+  });
+  nlohmann::json status;
+  std::uint64_t received = 0;
+  ASSERT_TRUE(testing::eventually(30s, [&] {  // until the server has taken what reached it
+    status = status_of(server);
+    const std::uint64_t now = status["datagrams_received"];
+    const bool settled = now == received;
+    received = now;
+    return settled;
+  }));
+  const std::size_t server_after = resident_bytes(server.child().pid());
+  std::printf("server: %llu datagrams taken, %zu sessions, resident %zu -> %zu KiB\n",
+              static_cast<unsigned long long>(received), status["sessions"].size(), server_before >> 10,
+              server_after >> 10);
+  EXPECT_LE(status["sessions"].size(), 8u);
+  EXPECT_LE(session_of(status, 90)["clients"].get<std::uint64_t>(), 64u);
+  EXPECT_GE(status["datagrams_rejected"]["unauthenticated"].get<std::uint64_t>() +
+                status["datagrams_rejected"]["bad_tag"].get<std::uint64_t>(),
+            20000u);  // most of the 40,000 reached it
+  EXPECT_LT(server_after, server_before + (std::size_t{64} << 20));
+  const std::uint64_t applied = robot.stats().snapshots_applied;
+  std::vector<double> s(3, 0.1), a(1);
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    robot.act(s, a);
+    robot.learn({s, a, s, -0.1});
+    return robot.stats().snapshots_applied > applied;
+  }));
+
+  // A chunk flood at a client, from a holder of the session key.
+  FakeServer fake;
+  const ClientOptions o = fake.client_options();
+  Client client(o);
+  ASSERT_TRUE(fake.heard_hello());
+  fake.send(proto::MessageType::hello, FakeServer::answer(o.parameters));
+  const std::size_t client_before = resident_bytes(::getpid());
+  std::mt19937_64 rng(23);
+  std::vector<std::uint8_t> bytes(1200, 0x5a), chunk;
+  for (int i = 0; i < 40000; ++i) {
+    proto::SnapshotChunk c;
+    c.snapshot_id = rng();
+    c.total_size = static_cast<std::uint32_t>(rng() % (64u << 20)) + 1;
+    c.count = static_cast<std::uint16_t>(rng() % 65535 + 1);
+    c.index = static_cast<std::uint16_t>(rng() % c.count);
+    c.bytes = std::span(bytes).first(std::min<std::size_t>(bytes.size(), c.total_size));
+    proto::encode_snapshot_chunk(c, chunk);
+    fake.send(proto::MessageType::snapshot_chunk, chunk);
+    if (i % 200 == 199) std::this_thread::sleep_for(1ms);
+  }
+  ASSERT_TRUE(testing::eventually(30s, [&] { return client.stats().datagrams_received >= 20000; }));
+  const std::size_t client_after = resident_bytes(::getpid());
+  std::printf("client: %llu chunks of the wrong size, resident %zu -> %zu KiB\n",
+              static_cast<unsigned long long>(client.stats().chunks_wrong_size), client_before >> 10,
+              client_after >> 10);
+  EXPECT_LT(client_after, client_before + (std::size_t{8} << 20));
+  EXPECT_EQ(client.stats().snapshots_applied, 0u);
 }
 
 // --insecure (a trusted lab network): untagged both ways, said in /status;

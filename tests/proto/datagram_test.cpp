@@ -93,13 +93,13 @@ TEST(Datagram, FieldBoundariesAndReasons) {
     EXPECT_EQ(decode_datagram(d, v), DecodeError::unsupported_version);
   }
   auto d = sample_datagram();
-  for (int type : {0, 5, 255}) {
+  for (int type : {0, 6, 255}) {
     d = sample_datagram();
     d[6] = static_cast<std::uint8_t>(type);
     reseal(d);
     EXPECT_EQ(decode_datagram(d, v), DecodeError::unknown_type) << type;
   }
-  for (int type : {1, 4}) {  // the first and last known types
+  for (int type : {1, 5}) {  // the first and last known types
     d = sample_datagram();
     d[6] = static_cast<std::uint8_t>(type);
     reseal(d);

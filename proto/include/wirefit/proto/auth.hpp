@@ -33,6 +33,9 @@ Tag tag_of(std::span<const std::uint8_t> bytes, const Key& key) noexcept;
 /// Whether `tag` is the tag of `bytes` under `key` (compared in constant time).
 bool tag_matches(std::span<const std::uint8_t> bytes, std::span<const std::uint8_t> tag, const Key& key) noexcept;
 
+/// A stateless cookie (PROTOCOL.md §8): the first 16 bytes of BLAKE2b keyed with `secret` over `bytes`.
+std::array<std::uint8_t, 16> cookie_of(std::span<const std::uint8_t> bytes, const Key& secret) noexcept;
+
 /// A fresh key from the operating system's random source.
 Key random_key();
 /// A sender's first sequence number: random, below 2^62, so that a sender id

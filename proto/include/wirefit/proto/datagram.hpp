@@ -5,6 +5,7 @@
 /// a payload, and a zlib CRC-32 over both. A datagram that fails any check
 /// is refused with the reason, never half-used. Decoding allocates nothing.
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string_view>
@@ -31,6 +32,7 @@ enum class MessageType : std::uint8_t {
   experience_batch = 2,  ///< client -> server: one or more experiences
   snapshot_chunk = 3,    ///< server -> client: one piece of a weight snapshot
   heartbeat = 4,         ///< either way: liveness and progress
+  cookie = 5,            ///< server -> client: prove you receive at your address (PROTOCOL.md §8)
 };
 
 /// Why a datagram or payload was refused. Values are stable: they label
@@ -111,8 +113,10 @@ struct Hello {
   /// CRC-32 of the encoded parameter block (everything but the seed: robots
   /// of one fleet explore with their own seeds); set by encode_hello, checked by decode_hello.
   std::uint32_t parameter_digest = 0;
+  /// A client's echo of the server's COOKIE (zeros: none yet); a server sends zeros.
+  std::array<std::uint8_t, 16> cookie{};
 };
-inline constexpr std::size_t kHelloSize = 111;
+inline constexpr std::size_t kHelloSize = 127;
 /// CRC-32 of the parameter block of HELLO for these parameters (the session's digest).
 std::uint32_t parameter_digest(const LearnerParameters& parameters);
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out);
@@ -191,6 +195,12 @@ DecodeError decode_snapshot_chunk(std::span<const std::uint8_t> payload, Snapsho
 /// Split an encoded snapshot into chunk views of at most `chunk_bytes` (at most 65535 chunks).
 std::vector<SnapshotChunk> split_snapshot(std::span<const std::uint8_t> snapshot, std::uint64_t id,
                                           std::size_t chunk_bytes);
+
+// ---- COOKIE ------------------------------------------------------------
+inline constexpr std::size_t kCookieSize = 16;
+using Cookie = std::array<std::uint8_t, kCookieSize>;
+/// The payload is the cookie alone; anything else is malformed.
+DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) noexcept;
 
 // ---- HEARTBEAT ---------------------------------------------------------
 struct Heartbeat {

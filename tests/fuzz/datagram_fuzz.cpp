@@ -1,0 +1,81 @@
+// libFuzzer target: the datagram decoder and every payload decoder, as a
+// receiver runs them (PROTOCOL.md §3, §4, §8). Whatever the bytes, decoding
+// never reads outside them and a datagram it accepts re-encodes to itself.
+// Odd first bytes take the input as it is; even ones have its tag (under the
+// target's key) and CRC made right first, so that mutations reach the
+// payload decoders instead of stopping at the checksum.
+#include <cstdint>
+#include <cstdlib>
+#include <vector>
+
+#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/datagram.hpp"
+
+namespace {
+const wirefit::proto::Key kKey = [] {
+  wirefit::proto::Key k{};
+  for (std::size_t i = 0; i < k.size(); ++i) k[i] = static_cast<std::uint8_t>(i);
+  return k;
+}();
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* raw, std::size_t size) {
+  using namespace wirefit::proto;
+  std::vector<std::uint8_t> input(raw, raw + size);
+  if (size >= kOverhead && raw[0] % 2 == 0) {
+    const std::size_t end = size - kTrailerSize;
+    if ((input[7] & kAuthenticated) != 0 && end >= kHeaderSize + kTagSize) {
+      const Tag tag = tag_of(std::span(input).first(end - kTagSize), kKey);
+      std::copy(tag.begin(), tag.end(), input.begin() + static_cast<std::ptrdiff_t>(end - kTagSize));
+    }
+    const std::uint32_t crc = wirefit::crc32_of(std::span(input).first(end));
+    for (int i = 0; i < 4; ++i) input[end + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(crc >> (8 * i));
+  }
+  const std::uint8_t* data = input.data();
+  DatagramView d;
+  if (decode_datagram(input, d) != DecodeError::ok) return 0;
+  static_cast<void>(authenticate(d, &kKey));
+  static_cast<void>(authenticate(d, nullptr));
+  std::vector<std::uint8_t> again;
+  encode_datagram(d.header, d.payload, again);
+  if (!d.authenticated() && (again.size() != size || !std::equal(again.begin(), again.end(), data))) std::abort();
+  switch (d.header.type) {
+    case MessageType::hello: {
+      Hello h;
+      if (decode_hello(d.payload, h) == DecodeError::ok) {
+        std::vector<std::uint8_t> p;
+        encode_hello(h, p);
+        if (p.size() != d.payload.size()) std::abort();
+        static_cast<void>(same_learner(h, h));
+      }
+      break;
+    }
+    case MessageType::experience_batch: {
+      ExperienceBatchView batch;
+      if (batch.decode(d.payload) == DecodeError::ok) {
+        wirefit::ExperienceRecord record(batch.state_size(), batch.action_size());
+        for (std::size_t i = 0; i < batch.count(); ++i) {
+          batch.read(i, record);
+          if (batch.record(i).size() != experience_record_size(batch.state_size(), batch.action_size())) std::abort();
+        }
+      }
+      break;
+    }
+    case MessageType::snapshot_chunk: {
+      SnapshotChunk c;
+      static_cast<void>(decode_snapshot_chunk(d.payload, c));
+      break;
+    }
+    case MessageType::heartbeat: {
+      Heartbeat hb;
+      static_cast<void>(decode_heartbeat(d.payload, hb));
+      break;
+    }
+    case MessageType::cookie: {
+      Cookie c;
+      static_cast<void>(decode_cookie(d.payload, c));
+      break;
+    }
+  }
+  return 0;
+}
