@@ -174,6 +174,29 @@ bool snapshot_signature_valid(std::uint32_t session, std::uint64_t id, std::span
   return crypto_sign_final_verify(&state, copy.data(), public_key.data()) == 0;
 }
 
+SourceRateLimiter::SourceRateLimiter(double rate, double burst, std::size_t buckets)
+    : rate_(rate), burst_(std::max(burst, 1.0)), buckets_(std::max<std::size_t>(buckets, 1)) {
+  ensure_sodium();
+  randombytes_buf(key_.data(), key_.size());
+}
+
+bool SourceRateLimiter::allow(std::span<const std::uint8_t> source, std::int64_t now_ns) noexcept {
+  if (rate_ <= 0) return true;
+  static_assert(crypto_shorthash_KEYBYTES == 16 && crypto_shorthash_BYTES == 8);
+  std::uint64_t h = 0;
+  crypto_shorthash(reinterpret_cast<unsigned char*>(&h), source.data(), source.size(), key_.data());
+  Bucket& b = buckets_[h % buckets_.size()];
+  if (!b.used) {
+    b = {burst_, now_ns, true};
+  } else if (now_ns > b.at_ns) {
+    b.tokens = std::min(burst_, b.tokens + rate_ * static_cast<double>(now_ns - b.at_ns) * 1e-9);
+    b.at_ns = now_ns;
+  }
+  if (b.tokens < 1.0) return false;
+  b.tokens -= 1.0;
+  return true;
+}
+
 bool ReplayWindow::accept(std::uint64_t s) noexcept {
   if (!any_ || s > highest_) {
     // Forget the numbers the window slides past, then mark s.

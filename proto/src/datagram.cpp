@@ -24,6 +24,7 @@ std::string_view to_string(DecodeError e) noexcept {
     case DecodeError::unauthenticated: return "unauthenticated";
     case DecodeError::bad_tag: return "bad_tag";
     case DecodeError::replayed: return "replayed";
+    case DecodeError::rate_limited: return "rate_limited";
   }
   return "unknown";
 }

@@ -47,6 +47,7 @@ std::string ServerOptions::validate() const {
   if (max_datagram < proto::kOverhead || max_datagram > proto::kMaxDatagram) {
     return "max datagram must be in [32, 65507]";
   }
+  if (!(rate_limit >= 0)) return "the rate limit must be non-negative";
   if (insecure && (key || !session_keys.empty())) return "--insecure and keys exclude each other";
   if (!insecure && !key && session_keys.empty()) {
     return "no key: give --key FILE (wirefit-keygen makes one), or --insecure on a trusted network";

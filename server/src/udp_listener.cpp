@@ -267,6 +267,7 @@ class UdpListener::Impl {
 
   void handle(std::span<const std::uint8_t> bytes) {
     received_.fetch_add(1, std::memory_order_relaxed);
+    if (!limiter_.allow(source_bytes(), now_ns())) return reject(proto::DecodeError::rate_limited);
     proto::DatagramView d;
     if (const auto e = proto::decode_datagram(bytes, d, options_.max_datagram); e != proto::DecodeError::ok) {
       return reject(e);
@@ -384,21 +385,28 @@ class UdpListener::Impl {
     publish_timer_.async_wait([this](const boost::system::error_code& e) { on_publish_timer(e); });
   }
 
+  // The sender's address (16 bytes, IPv4 in the first 4) and port, little-endian.
+  std::array<std::uint8_t, 18> source_bytes() const {
+    std::array<std::uint8_t, 18> out{};
+    const auto address = from_.address();
+    if (address.is_v4()) {
+      const auto b = address.to_v4().to_bytes();
+      std::copy(b.begin(), b.end(), out.begin());
+    } else {
+      const auto b = address.to_v6().to_bytes();
+      std::copy(b.begin(), b.end(), out.begin());
+    }
+    out[16] = static_cast<std::uint8_t>(from_.port());
+    out[17] = static_cast<std::uint8_t>(from_.port() >> 8);
+    return out;
+  }
+
   // A cookie binds the sender's address, its id and the session under a secret of this
   // instance; secrets change every two minutes and the previous one is still taken.
   proto::Cookie cookie_for(const proto::Key& secret, std::uint32_t session, std::uint32_t sender) const {
     std::array<std::uint8_t, 16 + 2 + 4 + 4> in{};
-    const auto address = from_.address();
-    if (address.is_v4()) {
-      const auto b = address.to_v4().to_bytes();
-      std::copy(b.begin(), b.end(), in.begin());
-    } else {
-      const auto b = address.to_v6().to_bytes();
-      std::copy(b.begin(), b.end(), in.begin());
-    }
-    const std::uint16_t port = from_.port();
-    in[16] = static_cast<std::uint8_t>(port);
-    in[17] = static_cast<std::uint8_t>(port >> 8);
+    const auto source = source_bytes();
+    std::copy(source.begin(), source.end(), in.begin());
     for (int i = 0; i < 4; ++i) {
       in[static_cast<std::size_t>(18 + i)] = static_cast<std::uint8_t>(session >> (8 * i));
       in[static_cast<std::size_t>(22 + i)] = static_cast<std::uint8_t>(sender >> (8 * i));
@@ -442,6 +450,7 @@ class UdpListener::Impl {
   udp::endpoint from_;
   std::vector<std::uint8_t> payload_, datagram_;
   std::optional<proto::SigningKey> signing_;
+  proto::SourceRateLimiter limiter_{options_.rate_limit, options_.rate_limit};
   std::array<proto::Key, 2> cookie_secrets_{proto::random_key(), proto::random_key()};  // current, previous
   std::int64_t cookie_rotated_ns_ = now_ns();
   std::vector<std::uint8_t> signed_;  // a snapshot and its signature

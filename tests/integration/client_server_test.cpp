@@ -1165,6 +1165,37 @@ TEST(ClientServer, FloodsKeepTheServersAndTheClientsMemoryBounded) {
   EXPECT_EQ(client.stats().snapshots_applied, 0u);
 }
 
+// Per-source token buckets (--rate-limit): a source beyond its rate is
+// dropped before its datagrams are even decoded, and counted; another
+// source (a robot) is served meanwhile.
+TEST(ClientServer, ASourceBeyondItsRateIsDroppedFirst) {
+  ServerProcess server({"--think-threads", "1", "--rate-limit", "50"});
+  namespace asio = boost::asio;
+  asio::io_context io;
+  asio::ip::udp::socket attacker(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
+  const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
+  std::vector<std::uint8_t> payload(100, 0x33), d;
+  const auto start = std::chrono::steady_clock::now();
+  for (std::uint64_t i = 0; i < 1000; ++i) {
+    proto::encode_message(proto::MessageType::heartbeat, 1, 77, i, payload, d);
+    attacker.send_to(asio::buffer(d), to);
+    if (i % 100 == 99) std::this_thread::sleep_for(1ms);  // within the socket's buffer
+  }
+  nlohmann::json status;
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    status = status_of(server);
+    return status["datagrams_received"] == 1000;
+  })) << status.dump();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const std::uint64_t limited = status["datagrams_rejected"]["rate_limited"];
+  const std::uint64_t passed = status["datagrams_rejected"]["unauthenticated"];
+  EXPECT_EQ(limited + passed, 1000u);
+  EXPECT_LE(passed, static_cast<std::uint64_t>(50 + 50 * seconds) + 1);  // the burst, then 50 a second
+  EXPECT_GE(passed, 50u);
+  Client robot(small_client(server.url(), 95));
+  EXPECT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
+}
+
 // --insecure (a trusted lab network): untagged both ways, said in /status;
 // a keyed client takes nothing from such a server.
 TEST(ClientServer, AnInsecureServerServesOnlyInsecureClients) {

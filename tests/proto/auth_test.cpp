@@ -108,6 +108,26 @@ TEST(Auth, TheReplayWindowTakesEachNumberOnceAndNothingTooOld) {
   EXPECT_FALSE(zero.accept(0));
 }
 
+TEST(Auth, EachSourceHasItsOwnTokenBucket) {
+  SourceRateLimiter limiter(10.0, 5.0);  // 10 a second, bursts of 5
+  const std::array<std::uint8_t, 3> a{1, 2, 3}, b{1, 2, 4};
+  constexpr std::int64_t s = 1'000'000'000;
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(limiter.allow(a, 0)) << i;
+  EXPECT_FALSE(limiter.allow(a, 0));               // the burst is spent
+  EXPECT_TRUE(limiter.allow(b, 0));                // another source is not
+  EXPECT_FALSE(limiter.allow(a, s / 20));          // half a token back
+  EXPECT_TRUE(limiter.allow(a, s / 10));           // one token back after 0.1 s
+  EXPECT_FALSE(limiter.allow(a, s / 10));
+  int taken = 0;
+  for (int i = 0; i < 100; ++i) taken += limiter.allow(a, 100 * s) ? 1 : 0;  // long idle: a full burst, no more
+  EXPECT_EQ(taken, 5);
+  taken = 0;
+  for (int ms = 0; ms < 10000; ++ms) taken += limiter.allow(b, 200 * s + ms * (s / 1000)) ? 1 : 0;  // 10 s at 1 kHz
+  EXPECT_NEAR(taken, 5 + 100, 1);  // the burst, then the rate
+  SourceRateLimiter off(0.0, 0.0);
+  for (int i = 0; i < 1000; ++i) EXPECT_TRUE(off.allow(a, 0));
+}
+
 TEST(Auth, SequencesStartAtRandomBelowTwoToThe62) {
   std::set<std::uint64_t> starts;
   for (int i = 0; i < 100; ++i) {

@@ -15,6 +15,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 namespace wirefit::proto {
 
@@ -66,6 +67,28 @@ Signature sign_snapshot(std::uint32_t session, std::uint64_t id, std::span<const
                         const SigningKey& key) noexcept;
 bool snapshot_signature_valid(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
                               std::span<const std::uint8_t> signature, const Key& public_key) noexcept;
+
+/// Per-source token buckets (PROTOCOL.md §8): each source may send `rate`
+/// datagrams a second on average, in bursts of up to `burst`. Sources (their
+/// address bytes and port) are hashed with SipHash under a random key into a
+/// fixed number of buckets, so the memory is fixed and nobody can aim at
+/// another's bucket. A rate of 0 takes everything.
+class SourceRateLimiter {
+ public:
+  explicit SourceRateLimiter(double rate, double burst, std::size_t buckets = 4096);
+  /// Whether a datagram from `source` arriving at `now_ns` (a steady clock) may be taken.
+  bool allow(std::span<const std::uint8_t> source, std::int64_t now_ns) noexcept;
+
+ private:
+  struct Bucket {
+    double tokens = 0;
+    std::int64_t at_ns = 0;
+    bool used = false;
+  };
+  double rate_, burst_;
+  std::vector<Bucket> buckets_;
+  std::array<std::uint8_t, 16> key_{};
+};
 
 /// A sliding window over one peer's sequence numbers (RFC 6479's bitmap):
 /// a number is fresh if it is above every number seen, or within the last

@@ -54,8 +54,9 @@ enum class DecodeError : std::uint8_t {
   unauthenticated = 13,     ///< (receiver side) no tag, and the receiver requires one
   bad_tag = 14,             ///< (receiver side) the tag is not the datagram's under the session's key (or no key)
   replayed = 15,            ///< (receiver side) the sender's sequence number was seen already or is too old
+  rate_limited = 16,        ///< (receiver side) its source sent beyond its rate (checked first)
 };
-inline constexpr int decode_error_count = 16;
+inline constexpr int decode_error_count = 17;
 std::string_view to_string(DecodeError e) noexcept;
 
 struct Header {

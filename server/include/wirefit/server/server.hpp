@@ -69,6 +69,9 @@ struct ServerOptions {
   /// PROTOCOL.md §8: the seed of the server's Ed25519 key (the signing key file). With it every
   /// snapshot sent carries the server's signature, for clients that pin its public key.
   std::optional<proto::Key> signing_seed;
+  /// Datagrams a second one source (address and port) may send on average, in bursts of as
+  /// many; beyond it they are dropped before anything else (`rate_limited`). 0: no limit.
+  double rate_limit = 200000;
   /// No keys: untagged datagrams from anyone (a trusted lab network only;
   /// logged loudly and shown in /status). Without it a key is required.
   bool insecure = false;
