@@ -17,6 +17,7 @@
 #include <spdlog/spdlog.h>
 
 #include "wirefit/command_line.hpp"
+#include "wirefit/key_option.hpp"
 #include "wirefit/server/server.hpp"
 
 int main(int argc, char** argv) {
@@ -87,13 +88,7 @@ int main(int argc, char** argv) {
   if (const auto status = wirefit::parse_command_line(app, argc, argv, 2)) return *status;
   // PROTOCOL.md §8: secret key files, refused (exit 2) when missing, malformed or readable by others.
   const auto read_key = [](const char* option, const std::string& path, std::optional<wirefit::proto::Key>& out) {
-    wirefit::proto::Key key{};
-    if (const std::string problem = wirefit::proto::read_key_file(path, key); !problem.empty()) {
-      std::fprintf(stderr, "wirefit-server: %s %s\n", option, problem.c_str());
-      return false;
-    }
-    out = key;
-    return true;
+    return wirefit::read_key_option("wirefit-server", option, path, out);
   };
   if (!key_file.empty() && !read_key("--key", key_file, o.key)) return 2;
   if (!signing_file.empty() && !read_key("--signing-key", signing_file, o.signing_seed)) return 2;

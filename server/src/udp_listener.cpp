@@ -273,11 +273,11 @@ class UdpListener::Impl {
       return reject(e);
     }
     const std::uint32_t session = d.header.session;
-    // PROTOCOL.md §8: nothing is read, created or answered before the tag is checked.
-    if (!options_.insecure && options_.key_for(session) == nullptr) return reject(proto::DecodeError::bad_tag);
-    if (const auto e = proto::authenticate(d, options_.key_for(session)); e != proto::DecodeError::ok) {
-      return reject(e);
-    }
+    // PROTOCOL.md §8: nothing is read, created or answered before the tag is checked. A keyed
+    // server has no key for a session it does not serve: nothing of it is authentic.
+    const proto::Key* key = options_.key_for(session);
+    if (!options_.insecure && key == nullptr) return reject(proto::DecodeError::bad_tag);
+    if (const auto e = proto::authenticate(d, key); e != proto::DecodeError::ok) return reject(e);
     switch (d.header.type) {
       case proto::MessageType::hello: {
         proto::Hello hello;

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "wirefit/command_line.hpp"
+#include "wirefit/key_option.hpp"
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/sim/controllers.hpp"
 #include "wirefit/sim/suite.hpp"
@@ -384,21 +385,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "wirefit-sim: with udp:// give the session's key (--key FILE) or --insecure\n");
       return kUsageError;
     }
-    if (!key_file.empty()) {
-      proto::Key key{};
-      if (const std::string problem = proto::read_key_file(key_file, key); !problem.empty()) {
-        std::fprintf(stderr, "wirefit-sim: --key %s\n", problem.c_str());
-        return kUsageError;
-      }
-      where.key = key;
-    }
-    if (!server_key_file.empty()) {
-      proto::Key key{};
-      if (const std::string problem = proto::read_key_file(server_key_file, key, false); !problem.empty()) {
-        std::fprintf(stderr, "wirefit-sim: --server-key %s\n", problem.c_str());
-        return kUsageError;
-      }
-      where.server_public_key = key;
+    if (!key_file.empty() && !read_key_option("wirefit-sim", "--key", key_file, where.key)) return kUsageError;
+    if (!server_key_file.empty() &&
+        !read_key_option("wirefit-sim", "--server-key", server_key_file, where.server_public_key, false)) {
+      return kUsageError;
     }
   }
   if (session == 0) session = static_cast<std::uint32_t>(seed);

@@ -139,13 +139,7 @@ TEST(ClientServer, EveryTaskRunsThroughTheServerWithTheInProcessScores) {
 
 // A client of 3 states and 1 action for session `session` of the server at `url`.
 ClientOptions small_client(const std::string& url, std::uint32_t session) {
-  ClientOptions o;
-  o.state_size = 3;
-  o.action_size = 1;
-  o.servers = {url};
-  o.key = wirefit::testing::test_key();
-  o.session = session;
-  return o;
+  return testing::keyed_client(url, session, 3, 1);
 }
 
 // SIGTERM: the server stops cleanly, having written every experience and its
@@ -413,12 +407,7 @@ class Loop {
 };
 
 ClientOptions boat_sized(const std::string& url, std::uint32_t session) {
-  ClientOptions o;
-  o.state_size = 7;
-  o.action_size = 2;
-  o.servers = {url};
-  o.key = wirefit::testing::test_key();
-  o.session = session;
+  ClientOptions o = testing::keyed_client(url, session, 7, 2);
   o.parameters.replay_capacity = 5000;
   o.parameters.divergence.enabled = false;
   o.server_timeout = std::chrono::milliseconds(500);

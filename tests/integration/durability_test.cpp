@@ -163,12 +163,7 @@ nlohmann::json session_status(std::uint16_t http, std::uint32_t session) {
 }
 
 ClientOptions small_client(const std::string& url, std::uint32_t session) {
-  ClientOptions o;
-  o.state_size = 3;
-  o.action_size = 1;
-  o.servers = {url};
-  o.key = wirefit::testing::test_key();
-  o.session = session;
+  ClientOptions o = testing::keyed_client(url, session, 3, 1);
   o.client_id = kClient;
   o.parameters.divergence.enabled = false;
   return o;

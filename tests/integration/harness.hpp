@@ -26,6 +26,7 @@
 
 #include "../support/eventually.hpp"
 #include "../support/keys.hpp"
+#include "wirefit/client.hpp"
 
 extern char** environ;
 
@@ -158,6 +159,17 @@ class ServerProcess {
   std::unique_ptr<Child> child_;
   std::uint16_t udp_ = 0, http_ = 0;
 };
+
+/// A remote client of these sizes for `session` of the server at `url`, keyed with the tests' key.
+inline ClientOptions keyed_client(const std::string& url, std::uint32_t session, int state_size, int action_size) {
+  ClientOptions o;
+  o.state_size = state_size;
+  o.action_size = action_size;
+  o.servers = {url};
+  o.key = test_key();
+  o.session = session;
+  return o;
+}
 
 /// GET http://127.0.0.1:port/path; the body ("" on failure).
 inline std::string http_get(std::uint16_t port, const std::string& path) {
