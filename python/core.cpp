@@ -6,13 +6,16 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cstring>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/snapshot.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace py = pybind11;
 
@@ -32,7 +35,7 @@ class PySnapshot {
   explicit PySnapshot(wirefit::Snapshot s) : snapshot_(std::move(s)) {
     learner_ = std::make_unique<wirefit::Learner>(static_cast<int>(snapshot_.state_size),
                                                   static_cast<int>(snapshot_.action_size),
-                                                  wirefit::without_replay(wirefit::parameters_of(snapshot_)));
+                                                  wirefit::without_replay(snapshot_.parameters));
     if (learner_->restore(snapshot_) != wirefit::SnapshotError::ok) {
       throw std::invalid_argument("the snapshot does not fit its own shape");
     }
@@ -56,7 +59,7 @@ class PySnapshot {
   /// Every wire's action and value: (N, wires, actions + 1).
   py::array_t<double> wires(const Array& states) {
     const auto s = rows(states, inputs(), "states");
-    const py::ssize_t n = count(s), w = snapshot_.wires, stride = actions() + 1;
+    const py::ssize_t n = count(s), w = snapshot_.wires(), stride = actions() + 1;
     py::array_t<double> out({n, w, stride});
     const auto* x = static_cast<const double*>(s.ptr);
     double* o = out.mutable_data();
@@ -113,6 +116,22 @@ class PySnapshot {
   std::unique_ptr<wirefit::Learner> learner_;
 };
 
+/// The recorded parameter `wanted` of `p` as a Python value.
+py::object recorded_value(const wirefit::LearnerParameters& p, const char* wanted) {
+  py::object out;
+  wirefit::for_each_recorded_parameter(
+      [&](const char* name, const auto& field) {
+        if (std::strcmp(name, wanted) != 0) return;
+        if constexpr (std::is_same_v<std::decay_t<decltype(field)>, wirefit::DerivativeMode>) {
+          out = py::str(wirefit::derivative_mode_name(field));
+        } else {
+          out = py::cast(field);
+        }
+      },
+      p);
+  return out;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -129,24 +148,24 @@ PYBIND11_MODULE(_core, m) {
         return std::make_unique<PySnapshot>(std::move(s));
       },
       py::arg("path"));
-  py::class_<PySnapshot>(m, "Snapshot")
+  py::class_<PySnapshot> snapshot(m, "Snapshot");
+  // The parameter record under its own names ("wires" is the method below,
+  // so the count is wire_count); the derivative mode by its name.
+  const wirefit::LearnerParameters defaults;
+  py::list names;
+  wirefit::for_each_recorded_parameter(
+      [&](const char* name, const auto&) {
+        const char* python_name = std::strcmp(name, "wires") == 0 ? "wire_count" : name;
+        snapshot.def_property_readonly(python_name,
+                                       [name](const PySnapshot& s) { return recorded_value(s.snapshot().parameters, name); });
+        names.append(python_name);
+      },
+      defaults);
+  m.attr("parameter_names") = names;
+  snapshot
       .def_property_readonly("state_size", [](const PySnapshot& s) { return s.snapshot().state_size; })
       .def_property_readonly("action_size", [](const PySnapshot& s) { return s.snapshot().action_size; })
-      .def_property_readonly("hidden", [](const PySnapshot& s) { return s.snapshot().hidden; })
-      .def_property_readonly("wire_count", [](const PySnapshot& s) { return s.snapshot().wires; })
-      .def_property_readonly("k", [](const PySnapshot& s) { return s.snapshot().advantage_k; })
-      .def_property_readonly("gamma", [](const PySnapshot& s) { return s.snapshot().gamma; })
-      .def_property_readonly("alpha", [](const PySnapshot& s) { return s.snapshot().alpha; })
-      .def_property_readonly("smoothing", [](const PySnapshot& s) { return s.snapshot().smoothing; })
-      .def_property_readonly("epsilon", [](const PySnapshot& s) { return s.snapshot().epsilon; })
-      .def_property_readonly("thinks", [](const PySnapshot& s) { return s.snapshot().thinks; })
-      .def_property_readonly("reward_transform", [](const PySnapshot& s) { return s.snapshot().reward_transform != 0; })
-      .def_property_readonly("derivatives", [](const PySnapshot& s) { return s.snapshot().derivatives; })
-      .def_property_readonly("fast_tanh", [](const PySnapshot& s) { return s.snapshot().fast_tanh != 0; })
-      .def_property_readonly("wire_bound", [](const PySnapshot& s) { return s.snapshot().wire_bound; })
-      .def_property_readonly("train_newest", [](const PySnapshot& s) { return s.snapshot().train_newest != 0; })
-      .def_property_readonly("rate_counts_bias", [](const PySnapshot& s) { return s.snapshot().rate_counts_bias != 0; })
-      .def_property_readonly("seed", [](const PySnapshot& s) { return s.snapshot().seed; })
+      .def_property_readonly("seed", [](const PySnapshot& s) { return s.snapshot().parameters.seed; })
       .def_property_readonly("snapshot_id", [](const PySnapshot& s) { return s.snapshot().snapshot_id; })
       .def_property_readonly("experiences", [](const PySnapshot& s) { return s.snapshot().experiences; })
       .def_property_readonly("replays", [](const PySnapshot& s) { return s.snapshot().replays; })

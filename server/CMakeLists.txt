@@ -9,7 +9,7 @@ wirefit_add_library(server
 )
 target_link_libraries(wirefit_server
   PUBLIC wirefit::common wirefit::proto
-  PRIVATE Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json)
+  PRIVATE Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json $<BUILD_INTERFACE:wirefit_command_line>)
 target_include_directories(wirefit_server PRIVATE src)
 
 add_executable(wirefit-server src/main.cpp)

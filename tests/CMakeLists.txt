@@ -10,7 +10,6 @@ add_executable(wirefit-common-tests
   unit/learning_test.cpp
   unit/network_test.cpp
   unit/replay_buffer_test.cpp
-  unit/snapshot_test.cpp
   unit/think_engine_test.cpp
   unit/threaded_learner_test.cpp
   unit/weight_mailbox_test.cpp
@@ -43,7 +42,7 @@ add_test(NAME cli.sim_and_inspect
 set_tests_properties(cli.sim_and_inspect PROPERTIES TIMEOUT 300)
 
 # The wire format and snapshot reassembly.
-add_executable(wirefit-proto-tests proto/datagram_test.cpp proto/auth_test.cpp)
+add_executable(wirefit-proto-tests proto/datagram_test.cpp proto/auth_test.cpp proto/snapshot_test.cpp)
 target_link_libraries(wirefit-proto-tests PRIVATE wirefit::proto PkgConfig::SODIUM GTest::gtest_main wirefit_options)
 gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60)
 

@@ -22,8 +22,10 @@
 #include <string>
 #include <vector>
 
+#include "wirefit/parameter_json.hpp"
 #include "wirefit/command_line.hpp"
 #include "wirefit/common/learner.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace {
 
@@ -116,7 +118,7 @@ int main(int argc, char** argv) {
   try {
     learner = std::make_unique<wirefit::Learner>(static_cast<int>(snapshot.state_size),
                                                  static_cast<int>(snapshot.action_size),
-                                                 wirefit::without_replay(wirefit::parameters_of(snapshot)));
+                                                 wirefit::without_replay(snapshot.parameters));
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "wirefit-inspect: snapshot parameters unusable: %s\n", e.what());
     return kBadSnapshot;
@@ -127,18 +129,12 @@ int main(int argc, char** argv) {
   }
 
   if (info->parsed()) {
-    nlohmann::json j = {{"inputs", snapshot.state_size}, {"hidden", snapshot.hidden},
-                        {"wires", snapshot.wires}, {"actions", snapshot.action_size},
-                        {"smoothing", snapshot.smoothing}, {"epsilon", snapshot.epsilon},
-                        {"k", snapshot.advantage_k}, {"gamma", snapshot.gamma},
-                        {"alpha", snapshot.alpha}, {"thinks", snapshot.thinks},
-                        {"reward_transform", snapshot.reward_transform != 0},
-                        {"wire_bound", snapshot.wire_bound}, {"train_newest", snapshot.train_newest != 0},
-                        {"rate_counts_bias", snapshot.rate_counts_bias != 0},
-                        {"seed", snapshot.seed}, {"snapshot_id", snapshot.snapshot_id},
+    nlohmann::json j = {{"inputs", snapshot.state_size}, {"actions", snapshot.action_size},
+                        {"seed", snapshot.parameters.seed}, {"snapshot_id", snapshot.snapshot_id},
                         {"experiences", snapshot.experiences}, {"replays", snapshot.replays},
                         {"divergence_resets", snapshot.divergence_resets},
                         {"weights", snapshot.weights.size()}};
+    wirefit::add_parameter_record(j, snapshot.parameters);
     if (json) {
       std::cout << j.dump() << "\n";
     } else {

@@ -11,6 +11,7 @@
 #include "wirefit/client/transport.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/weight_mailbox.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit {
 

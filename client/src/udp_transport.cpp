@@ -18,6 +18,7 @@
 #include "wirefit/common/snapshot.hpp"
 #include "wirefit/proto/endpoint.hpp"
 #include "wirefit/proto/snapshot_assembler.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit {
 namespace {

@@ -27,26 +27,6 @@ double advantage_target(double reward, bool terminal, double max_next, double ma
   return q_learning / k + (1.0 - 1.0 / k) * max_current;
 }
 
-LearnerParameters parameters_of(const Snapshot& s) {
-  LearnerParameters p;
-  p.advantage_k = s.advantage_k;
-  p.gamma = s.gamma;
-  p.alpha = s.alpha;
-  p.hidden = static_cast<int>(s.hidden);
-  p.wires = static_cast<int>(s.wires);
-  p.thinks = static_cast<int>(s.thinks);
-  p.smoothing = s.smoothing;
-  p.epsilon = s.epsilon;
-  p.reward_transform = s.reward_transform != 0;
-  p.derivatives = static_cast<DerivativeMode>(s.derivatives);
-  p.fast_tanh = s.fast_tanh != 0;
-  p.wire_bound = s.wire_bound;
-  p.train_newest = s.train_newest != 0;
-  p.rate_counts_bias = s.rate_counts_bias != 0;
-  p.seed = s.seed;
-  return p;
-}
-
 LearnerParameters without_replay(LearnerParameters parameters) noexcept {
   parameters.replay_capacity = 1;
   return parameters;
@@ -246,21 +226,7 @@ Snapshot Learner::snapshot() const {
   Snapshot s;
   s.state_size = static_cast<std::uint32_t>(state_size_);
   s.action_size = static_cast<std::uint32_t>(action_size_);
-  s.hidden = static_cast<std::uint32_t>(parameters_.hidden);
-  s.wires = static_cast<std::uint32_t>(parameters_.wires);
-  s.advantage_k = parameters_.advantage_k;
-  s.gamma = parameters_.gamma;
-  s.alpha = parameters_.alpha;
-  s.smoothing = parameters_.smoothing;
-  s.epsilon = parameters_.epsilon;
-  s.thinks = static_cast<std::uint32_t>(parameters_.thinks);
-  s.reward_transform = parameters_.reward_transform ? 1 : 0;
-  s.derivatives = static_cast<std::uint8_t>(parameters_.derivatives);
-  s.fast_tanh = parameters_.fast_tanh ? 1 : 0;
-  s.wire_bound = parameters_.wire_bound;
-  s.train_newest = parameters_.train_newest ? 1 : 0;
-  s.rate_counts_bias = parameters_.rate_counts_bias ? 1 : 0;
-  s.seed = parameters_.seed;
+  s.parameters = recorded_parameters(parameters_);
   s.snapshot_id = counters_.replays;
   s.experiences = counters_.experiences_stored;
   s.replays = counters_.replays;
@@ -272,9 +238,8 @@ Snapshot Learner::snapshot() const {
 bool same_shape(const Snapshot& s, int state_size, int action_size,
                 const LearnerParameters& parameters) noexcept {
   return s.state_size == static_cast<std::uint32_t>(state_size) &&
-         s.action_size == static_cast<std::uint32_t>(action_size) &&
-         s.hidden == static_cast<std::uint32_t>(parameters.hidden) &&
-         s.wires == static_cast<std::uint32_t>(parameters.wires);
+         s.action_size == static_cast<std::uint32_t>(action_size) && s.parameters.hidden == parameters.hidden &&
+         s.parameters.wires == parameters.wires;
 }
 
 SnapshotError Learner::restore(const Snapshot& s) noexcept {

@@ -60,4 +60,11 @@ std::string LearnerParameters::validate() const {
   return {};
 }
 
+LearnerParameters recorded_parameters(const LearnerParameters& p) {
+  LearnerParameters r;
+  for_each_recorded_parameter([](const char*, auto& to, const auto& from) { to = from; }, r, p);
+  r.seed = p.seed;
+  return r;
+}
+
 }  // namespace wirefit

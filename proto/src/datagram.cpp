@@ -2,7 +2,8 @@
 
 #include <algorithm>
 
-#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/byte_io.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit::proto {
 
@@ -85,48 +86,12 @@ DecodeError decode_datagram(std::span<const std::uint8_t> d, DatagramView& out,
   return DecodeError::ok;
 }
 
-namespace {
-
-// PROTOCOL.md §4, HELLO: the parameter block after the shape and role.
-void write_parameters(ByteWriter& w, const LearnerParameters& p) {
-  w.u32(static_cast<std::uint32_t>(p.hidden));
-  w.u32(static_cast<std::uint32_t>(p.wires));
-  w.f64(p.advantage_k);
-  w.f64(p.gamma);
-  w.f64(p.alpha);
-  w.f64(p.smoothing);
-  w.f64(p.epsilon);
-  w.f64(p.init_scale);
-  w.u32(static_cast<std::uint32_t>(p.thinks));
-  w.u32(p.replay_capacity);
-  w.u8(p.reward_transform ? 1 : 0);
-  w.u8(static_cast<std::uint8_t>(p.derivatives));
-  w.u8(p.fast_tanh ? 1 : 0);
-  w.u8(p.divergence.enabled ? 1 : 0);
-  w.f64(p.divergence.threshold);
-  w.u32(static_cast<std::uint32_t>(p.divergence.window));
-  w.f64(p.wire_bound);
-  w.u8(p.train_newest ? 1 : 0);
-  w.u8(p.rate_counts_bias ? 1 : 0);
-}
-
-constexpr std::size_t kParameterBlock = 4 + 4 + 6 * 8 + 4 + 4 + 4 + 8 + 4 + 8 + 2;
-
-}  // namespace
-
 bool same_learner(const Hello& a, const Hello& b) {
   if (a.state_size != b.state_size || a.action_size != b.action_size) return false;
   if (a.parameters.replay_capacity == b.parameters.replay_capacity) return a.parameter_digest == b.parameter_digest;
   LearnerParameters p = a.parameters;
   p.replay_capacity = b.parameters.replay_capacity;
   return parameter_digest(p) == b.parameter_digest;
-}
-
-std::uint32_t parameter_digest(const LearnerParameters& parameters) {
-  std::vector<std::uint8_t> block;
-  ByteWriter w(block);
-  write_parameters(w, parameters);
-  return crc32_of(block);
 }
 
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out) {
@@ -137,7 +102,7 @@ void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out) {
   w.u8(hello.role);
   w.u64(hello.parameters.seed);
   const std::size_t block = out.size();
-  write_parameters(w, hello.parameters);
+  write_parameter_record(w, hello.parameters);  // PROTOCOL.md §4: the parameter block
   w.u32(crc32_of(std::span(out).subspan(block)));
   w.bytes(hello.cookie);
 }
@@ -149,48 +114,25 @@ DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) no
 }
 
 DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
-  static_assert(kHelloSize == 17 + kParameterBlock + 4 + kCookieSize);
+  static_assert(kHelloSize == 17 + parameter_record_size() + 4 + kCookieSize);
   if (p.size() != kHelloSize) return DecodeError::malformed;
   ByteReader r(p);
   Hello h;
   h.state_size = r.u32();
   h.action_size = r.u32();
   h.role = r.u8();
-  LearnerParameters& q = h.parameters;
-  q.seed = r.u64();
-  q.hidden = static_cast<int>(r.u32());
-  q.wires = static_cast<int>(r.u32());
-  q.advantage_k = r.f64();
-  q.gamma = r.f64();
-  q.alpha = r.f64();
-  q.smoothing = r.f64();
-  q.epsilon = r.f64();
-  q.init_scale = r.f64();
-  q.thinks = static_cast<int>(r.u32());
-  q.replay_capacity = r.u32();
-  const std::uint8_t reward_transform = r.u8(), derivatives = r.u8(), fast_tanh = r.u8(),
-                     divergence = r.u8();
-  q.divergence.threshold = r.f64();
-  q.divergence.window = static_cast<int>(r.u32());
-  q.wire_bound = r.f64();
-  const std::uint8_t train_newest = r.u8(), rate_counts_bias = r.u8();
+  h.parameters.seed = r.u64();
+  const bool record_ok = read_parameter_record(r, h.parameters);
   h.parameter_digest = r.u32();
   for (std::uint8_t& b : h.cookie) b = r.u8();
-  if (h.parameter_digest != crc32_of(p.subspan(17, kParameterBlock))) return DecodeError::malformed;
-  if (h.role > 1 || h.state_size == 0 || h.action_size == 0 || h.state_size > 0xffff ||
-      h.action_size > 0xffff || reward_transform > 1 || derivatives > 2 || fast_tanh > 1 ||
-      divergence > 1 || train_newest > 1 || rate_counts_bias > 1 || q.hidden <= 0 || q.wires <= 0 || q.thinks < 0 ||
-      q.divergence.window <= 0) {
+  if (!record_ok || h.parameter_digest != crc32_of(p.subspan(17, parameter_record_size()))) {
     return DecodeError::malformed;
   }
-  q.reward_transform = reward_transform == 1;
-  q.derivatives = static_cast<DerivativeMode>(derivatives);
-  q.fast_tanh = fast_tanh == 1;
-  q.divergence.enabled = divergence == 1;
-  q.train_newest = train_newest == 1;
-  q.rate_counts_bias = rate_counts_bias == 1;
+  if (h.role > 1 || h.state_size == 0 || h.action_size == 0 || h.state_size > 0xffff || h.action_size > 0xffff) {
+    return DecodeError::malformed;
+  }
   try {
-    if (!q.validate().empty()) return DecodeError::malformed;
+    if (!h.parameters.validate().empty()) return DecodeError::malformed;
   } catch (...) {
     return DecodeError::malformed;
   }

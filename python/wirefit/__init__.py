@@ -54,23 +54,10 @@ class Snapshot:
             name = str(e).split(":", 1)[0]
             raise SnapshotError(name, path) from None
 
-    # Header fields and parameters (SNAPSHOT.md).
+    # Header fields and counters (SNAPSHOT.md); the parameter record's fields
+    # (hidden, wire_count, k, gamma, ...: _core.parameter_names) are added below.
     state_size = property(lambda self: self._native.state_size)
     action_size = property(lambda self: self._native.action_size)
-    hidden = property(lambda self: self._native.hidden)
-    wire_count = property(lambda self: self._native.wire_count)
-    k = property(lambda self: self._native.k)
-    gamma = property(lambda self: self._native.gamma)
-    alpha = property(lambda self: self._native.alpha)
-    smoothing = property(lambda self: self._native.smoothing)
-    epsilon = property(lambda self: self._native.epsilon)
-    thinks = property(lambda self: self._native.thinks)
-    reward_transform = property(lambda self: self._native.reward_transform)
-    derivatives = property(lambda self: ["approximate", "finite-difference-top", "finite-difference"][self._native.derivatives])
-    fast_tanh = property(lambda self: self._native.fast_tanh)
-    wire_bound = property(lambda self: self._native.wire_bound)
-    train_newest = property(lambda self: self._native.train_newest)
-    rate_counts_bias = property(lambda self: self._native.rate_counts_bias)
     seed = property(lambda self: self._native.seed)
     snapshot_id = property(lambda self: self._native.snapshot_id)
     experiences = property(lambda self: self._native.experiences)
@@ -98,6 +85,13 @@ class Snapshot:
     def __repr__(self) -> str:
         return (f"Snapshot(state_size={self.state_size}, action_size={self.action_size}, "
                 f"hidden={self.hidden}, wires={self.wire_count}, snapshot_id={self.snapshot_id})")
+
+
+# The parameter record (common/include/wirefit/common/parameters.hpp), one
+# property per recorded parameter, under the names wirefit-inspect uses.
+for _name in _core.parameter_names:
+    setattr(Snapshot, _name, property(lambda self, _n=_name: getattr(self._native, _n)))
+del _name
 
 
 @dataclass

@@ -14,10 +14,12 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "wirefit/parameter_json.hpp"
 #include "wirefit/common/think_engine.hpp"
 #include "wirefit/common/sanity.hpp"
 #include "wirefit/server/disk.hpp"
 #include "wirefit/server/experience_log.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit::server {
 
@@ -810,6 +812,7 @@ nlohmann::json Core::status() const {
                         {"memory_reserved_bytes", s.reserved}, {"replay_bytes", c.replay_bytes},
                         {"recent_reward", s.recent_reward.load(std::memory_order_relaxed)},
                         {"queue_dropped", c.queue_dropped}, {"rejected", rejected},
+                        {"parameters", parameter_record_json(s.hello.parameters)},
                         {"persisted", s.persisted.load()}, {"restored_experiences", s.restored.load()},
                         {"restored_snapshot_id", s.restored_snapshot.load()},
                         {"persisted_snapshot_id", s.persisted_snapshot.load()},

@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/byte_io.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/server/disk.hpp"
 

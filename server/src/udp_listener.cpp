@@ -13,6 +13,7 @@
 
 #include "prometheus.hpp"
 #include "wirefit/proto/endpoint.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit::server {
 

@@ -23,11 +23,13 @@
 #include <thread>
 #include <vector>
 
+#include "wirefit/parameter_json.hpp"
 #include "wirefit/command_line.hpp"
 #include "wirefit/key_option.hpp"
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/sim/controllers.hpp"
 #include "wirefit/sim/suite.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace {
 
@@ -539,26 +541,19 @@ int main(int argc, char** argv) {
       {"seed", seed},
       {"seconds", seconds},
       {"run_details", details},
-      {"parameters", {{"k", p.advantage_k}, {"gamma", p.gamma}, {"alpha", p.alpha},
-                      {"hidden", p.hidden}, {"wires", p.wires}, {"thinks", p.thinks},
-                      {"smoothing", p.smoothing}, {"exploration", exploration},
-                      {"derivatives", derivative_mode_name(p.derivatives)},
-                      {"replay_capacity", p.replay_capacity}, {"init_scale", p.init_scale},
-                      {"wire_bound", p.wire_bound}, {"train_newest", p.train_newest},
-                      {"rate_counts_bias", p.rate_counts_bias},
-                      {"divergence_reset", p.divergence.enabled},
+      {"parameters", {{"exploration", exploration},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
                       {"passive_steps", o.passive_steps},
                       {"boat_baseline_gain", o.boat_baseline_gain},
                       {"boat_integration", boat_integration_name(o.boat.integration)},
                       {"boat_baseline_thrust_limit", o.boat_baseline_limit},
-                      {"reward_transform", p.reward_transform},
                       {"sensing_delay", o.delays.sensing}, {"actuation_delay", o.delays.actuation},
                       {"pending_commands_in_state", o.delays.pending_commands_in_state},
                       {"veto_learns_executed_only", veto_executed_only},
                       {"exploration_kind", exploration_kind.empty() ? std::string("task default") : exploration_kind},
                       {"exploration_sigma", p.exploration.sigma}}},
   };
+  add_parameter_record(summary["parameters"], p);
 
   if (spec->name() == "hydra") {
     const HydraOptions& h = o.hydra.plant;

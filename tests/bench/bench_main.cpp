@@ -28,6 +28,7 @@
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/controllers.hpp"
+#include "wirefit/proto/snapshot.hpp"
 #include "transport_bench.hpp"
 
 namespace wirefit {

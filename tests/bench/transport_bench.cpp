@@ -21,6 +21,7 @@
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/server/server.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit {
 namespace {

@@ -13,6 +13,7 @@
 #include "wirefit/client.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/server/server.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 #include <nlohmann/json.hpp>
 #include <thread>

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "wirefit/proto/snapshot_assembler.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace wirefit::proto;

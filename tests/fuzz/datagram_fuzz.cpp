@@ -8,8 +8,9 @@
 #include <cstdlib>
 #include <vector>
 
-#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/byte_io.hpp"
 #include "wirefit/proto/datagram.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace {
 const wirefit::proto::Key kKey = [] {

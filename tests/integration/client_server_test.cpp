@@ -15,10 +15,11 @@
 
 #include "harness.hpp"
 #include "wirefit/client.hpp"
-#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/byte_io.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/proto/datagram.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit {
 namespace {

@@ -8,7 +8,7 @@
 #include <fstream>
 #include <set>
 
-#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/byte_io.hpp"
 #include "wirefit/proto/auth.hpp"
 #include "wirefit/proto/datagram.hpp"
 

@@ -7,10 +7,11 @@
 #include <algorithm>
 #include <vector>
 
-#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/byte_io.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/snapshot_assembler.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit::proto {
 namespace {
@@ -358,7 +359,7 @@ TEST(Assembler, MixedSnapshotsNeverCombine) {
   EXPECT_EQ(a.counters().abandoned, 1u);
   Snapshot decoded;
   EXPECT_EQ(decode_snapshot(a.bytes(), decoded), SnapshotError::ok);
-  EXPECT_EQ(decoded.seed, 2u);
+  EXPECT_EQ(decoded.parameters.seed, 2u);
 }
 
 TEST(Assembler, InconsistentAndOversizeChunksAreRefused) {

@@ -13,7 +13,7 @@
 #include <fstream>
 #include <set>
 
-#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/byte_io.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/server/disk.hpp"
 #include "wirefit/server/experience_log.hpp"

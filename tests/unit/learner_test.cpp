@@ -269,10 +269,9 @@ TEST(Learner, TheBoundIsValidatedAndRecorded) {
   p.train_newest = true;
   p.rate_counts_bias = true;
   const Snapshot snap = Learner(2, 1, p).snapshot();
-  EXPECT_EQ(snap.wire_bound, 0.9);
-  EXPECT_EQ(parameters_of(snap).wire_bound, 0.9);
-  EXPECT_TRUE(parameters_of(snap).train_newest);
-  EXPECT_TRUE(parameters_of(snap).rate_counts_bias);
+  EXPECT_EQ(snap.parameters.wire_bound, 0.9);
+  EXPECT_TRUE(snap.parameters.train_newest);
+  EXPECT_TRUE(snap.parameters.rate_counts_bias);
 }
 
 // Fig 3.8 step a, "the last experience recorded": with train_newest each

@@ -156,8 +156,7 @@ TEST(ThinkEngine, NonFiniteWeightsAreUndoneCountedAndNeverPublished) {
   EXPECT_GE(engine.counters().nonfinite_restores, 1u);
   EXPECT_EQ(engine.counters().stored, 11u);
   const Snapshot snap = engine.learner().snapshot();
-  Snapshot decoded;
-  EXPECT_EQ(decode_snapshot(encode_snapshot(snap), decoded), SnapshotError::ok);
+  for (double w : snap.weights) ASSERT_TRUE(std::isfinite(w));  // so it encodes (SNAPSHOT.md refuses non-finite)
   // Without the guard the same experience leaves NaN weights: the test can fail.
   Learner bare(3, 1, p);
   for (std::size_t i = 0; i < 10; ++i) ASSERT_EQ(bare.learn(at(s, i)), Status::ok);

@@ -54,10 +54,6 @@ double transform_reward(double raw, double gamma) noexcept;
 double advantage_target(double reward, bool terminal, double max_next, double max_current,
                         double gamma, double k) noexcept;
 
-/// The parameters a snapshot records, over the defaults for what it does not
-/// (exploration, divergence, replay capacity).
-LearnerParameters parameters_of(const Snapshot& snapshot);
-
 /// `parameters` for a learner that only acts or is analysed (drawing the
 /// initial weights, loading a snapshot): a replay buffer of one experience,
 /// so that its memory is the network's, whatever capacity was recorded.

@@ -37,6 +37,7 @@ struct ExplorationParameters {
   double min_period = 10.0;        ///< sinusoidal: shortest period, in acts
   double max_period = 100.0;       ///< sinusoidal: longest period, in acts
   double retune_probability = 0.02;///< sinusoidal: chance per act of drawing a new amplitude and frequency
+  bool operator==(const ExplorationParameters&) const = default;
 };
 
 /// Divergence detection (§7.6.2): sustained chosen-action values above a
@@ -46,6 +47,7 @@ struct DivergenceParameters {
   bool enabled = true;
   double threshold = 0.5;   ///< chosen-action value above which an act counts as suspicious
   int window = 30;          ///< consecutive suspicious acts that declare divergence
+  bool operator==(const DivergenceParameters&) const = default;
 };
 
 /// The learner's parameters. `validate` says what is wrong, if anything.
@@ -91,6 +93,41 @@ struct LearnerParameters {
 
   /// Empty when every field is in range; otherwise a message naming the first bad field.
   std::string validate() const;
+  bool operator==(const LearnerParameters&) const = default;
 };
+
+/// The parameter record: every parameter a learner's twin needs (all but
+/// exploration, which acts only where the robot is, and the seed, which HELLO
+/// and a snapshot carry beside it), with its JSON name, in wire order. HELLO's
+/// parameter block (proto/PROTOCOL.md §4), a snapshot's (proto/SNAPSHOT.md),
+/// wirefit-sim's summary and wirefit-inspect all encode from this one list:
+/// `f(name, field...)` is called once per parameter with that field of each of
+/// `p...` (one object to read or write it, two to copy or compare).
+template <class F, class... P>
+constexpr void for_each_recorded_parameter(F&& f, P&... p) {
+  f("hidden", p.hidden...);
+  f("wires", p.wires...);
+  f("k", p.advantage_k...);
+  f("gamma", p.gamma...);
+  f("alpha", p.alpha...);
+  f("smoothing", p.smoothing...);
+  f("epsilon", p.epsilon...);
+  f("init_scale", p.init_scale...);
+  f("thinks", p.thinks...);
+  f("replay_capacity", p.replay_capacity...);
+  f("reward_transform", p.reward_transform...);
+  f("derivatives", p.derivatives...);
+  f("fast_tanh", p.fast_tanh...);
+  f("divergence_reset", p.divergence.enabled...);
+  f("divergence_threshold", p.divergence.threshold...);
+  f("divergence_window", p.divergence.window...);
+  f("wire_bound", p.wire_bound...);
+  f("train_newest", p.train_newest...);
+  f("rate_counts_bias", p.rate_counts_bias...);
+}
+
+/// The recorded part of `p` (its record and seed) over default exploration:
+/// what a HELLO or a snapshot of a learner with `p` gives back.
+LearnerParameters recorded_parameters(const LearnerParameters& p);
 
 }  // namespace wirefit

@@ -1,15 +1,16 @@
 #pragma once
 /// @file
-/// Weight snapshots: the network's weights with its shape, the parameters it
-/// was trained with and the training counters. The byte format is specified
-/// in proto/SNAPSHOT.md (little-endian, versioned, CRC-32 checked) so that a
-/// program without this code can read one.
+/// Weight snapshots: the network's weights with its shape, the parameter
+/// record it was trained with and the training counters. The byte format is
+/// specified in proto/SNAPSHOT.md (little-endian, versioned, CRC-32 checked)
+/// so that a program without this code can read one; its codec is
+/// wirefit/proto/snapshot.hpp.
 
 #include <cstdint>
-#include <span>
-#include <string>
 #include <string_view>
 #include <vector>
+
+#include "wirefit/common/parameters.hpp"
 
 namespace wirefit {
 
@@ -28,30 +29,17 @@ enum class SnapshotError : std::uint8_t {
 
 std::string_view to_string(SnapshotError error) noexcept;
 
-/// Current format version written by `encode_snapshot`; version 1 is still read.
-inline constexpr std::uint32_t snapshot_format_version = 2;
-
 /// A decoded snapshot.
 struct Snapshot {
-  // Shape.
-  std::uint32_t state_size = 0;   ///< network inputs
-  std::uint32_t action_size = 0;  ///< components per wire action
-  std::uint32_t hidden = 0;
-  std::uint32_t wires = 0;
-  // Parameters it was trained with.
-  double advantage_k = 0.0;
-  double gamma = 0.0;
-  double alpha = 0.0;
-  double smoothing = 0.0;
-  double epsilon = 0.0;
-  std::uint32_t thinks = 0;
-  std::uint8_t reward_transform = 0;
-  std::uint8_t derivatives = 0;   ///< DerivativeMode
-  std::uint8_t fast_tanh = 0;
-  double wire_bound = 0.0;             ///< bounded targets (0: unbounded; version 1 snapshots)
-  std::uint8_t train_newest = 0;       ///< 1: each new experience trained once when stored
-  std::uint8_t rate_counts_bias = 0;   ///< 1: the bias counts in the rate's fan-in
-  std::uint64_t seed = 0;
+  // Shape: inputs and components per wire action; hidden units and wires are
+  // in the parameter record.
+  std::uint32_t state_size = 0;
+  std::uint32_t action_size = 0;
+  /// What it was trained with: the parameter record and the seed
+  /// (for_each_recorded_parameter); exploration is never recorded and stays
+  /// at its defaults. Snapshots of format versions 1 and 2 recorded fewer
+  /// parameters: the rest read as their defaults (proto/SNAPSHOT.md).
+  LearnerParameters parameters;
   // Counters.
   std::uint64_t snapshot_id = 0;  ///< increases with every snapshot a learner publishes
   std::uint64_t experiences = 0;
@@ -60,25 +48,12 @@ struct Snapshot {
   // Network parameters in the order of network.hpp.
   std::vector<double> weights;
 
-  std::uint32_t outputs() const noexcept { return wires * (action_size + 1); }
+  std::uint32_t hidden() const noexcept { return static_cast<std::uint32_t>(parameters.hidden); }
+  std::uint32_t wires() const noexcept { return static_cast<std::uint32_t>(parameters.wires); }
+  std::uint32_t outputs() const noexcept { return wires() * (action_size + 1); }
   /// Weights a network of this shape has.
   std::uint64_t expected_weight_count() const noexcept;
   bool operator==(const Snapshot&) const = default;
 };
-
-/// Serialise (always succeeds for a snapshot whose weights match its shape).
-std::vector<std::uint8_t> encode_snapshot(const Snapshot& snapshot);
-
-/// The size `encode_snapshot` gives a snapshot of `weights` weights.
-std::size_t encoded_snapshot_size(std::size_t weights) noexcept;
-
-/// Parse and check bytes; on any error `out` is unchanged.
-SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out);
-
-/// Write atomically: a temporary file in the same directory, fsync, rename.
-SnapshotError save_snapshot(const std::string& path, const Snapshot& snapshot);
-
-/// Read and decode a file; on any error `out` is unchanged.
-SnapshotError load_snapshot(const std::string& path, Snapshot& out);
 
 }  // namespace wirefit

@@ -15,6 +15,8 @@
 #include "wirefit/common/experience_queue.hpp"
 #include "wirefit/common/parameters.hpp"
 #include "wirefit/proto/auth.hpp"
+#include "wirefit/proto/parameter_record.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit::proto {
 
@@ -110,7 +112,7 @@ DecodeError decode_datagram(std::span<const std::uint8_t> datagram, DatagramView
 struct Hello {
   std::uint32_t state_size = 0, action_size = 0;
   std::uint8_t role = 0;               ///< 0 client, 1 server
-  LearnerParameters parameters;        ///< seed, hidden, wires, method, divergence
+  LearnerParameters parameters;        ///< the seed and the parameter record (for_each_recorded_parameter)
   /// CRC-32 of the encoded parameter block (everything but the seed: robots
   /// of one fleet explore with their own seeds); set by encode_hello, checked by decode_hello.
   std::uint32_t parameter_digest = 0;
@@ -118,8 +120,6 @@ struct Hello {
   std::array<std::uint8_t, 16> cookie{};
 };
 inline constexpr std::size_t kHelloSize = 127;
-/// CRC-32 of the parameter block of HELLO for these parameters (the session's digest).
-std::uint32_t parameter_digest(const LearnerParameters& parameters);
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out);
 /// Whether two HELLOs describe one learner: the same sizes and parameter
 /// block, except the replay capacity, which a server may cap (PROTOCOL.md §4).

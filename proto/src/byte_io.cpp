@@ -1,4 +1,4 @@
-#include "wirefit/common/byte_io.hpp"
+#include "wirefit/proto/byte_io.hpp"
 
 #include <zlib.h>
 

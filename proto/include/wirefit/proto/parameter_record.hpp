@@ -1,0 +1,45 @@
+#pragma once
+/// @file
+/// The parameter record's bytes (wirefit::for_each_recorded_parameter, in its
+/// order): HELLO's parameter block (PROTOCOL.md §4) and the parameters of a
+/// snapshot of format version 3 (SNAPSHOT.md) are this one encoding.
+///
+/// Field types: an int or u32 parameter is a u32, a double an f64, a flag a
+/// u8 of 0 or 1, the derivative mode a u8 of 0..2; little-endian, no padding.
+
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+
+#include "wirefit/common/parameters.hpp"
+#include "wirefit/proto/byte_io.hpp"
+
+namespace wirefit::proto {
+
+/// Bytes of the record (90), counted from the list itself.
+constexpr std::size_t parameter_record_size() noexcept {
+  std::size_t n = 0;
+  const LearnerParameters p{};
+  for_each_recorded_parameter(
+      [&](const char*, const auto& field) {
+        using T = std::decay_t<decltype(field)>;
+        n += std::is_same_v<T, double> ? 8 : std::is_same_v<T, bool> || std::is_same_v<T, DerivativeMode> ? 1 : 4;
+      },
+      p);
+  return n;
+}
+
+/// Append the record of `p`.
+void write_parameter_record(ByteWriter& w, const LearnerParameters& p);
+
+/// Read a record into the recorded fields of `p` (the others, the seed
+/// included, are untouched). False, with `p` unchanged, when the bytes run
+/// out, a flag byte is not 0 or 1, the derivative mode is above 2, an int
+/// parameter is above 2^31 - 1 or an f64 is not finite. Ranges are the
+/// caller's (LearnerParameters::validate for HELLO; SNAPSHOT.md's rules).
+bool read_parameter_record(ByteReader& r, LearnerParameters& p) noexcept;
+
+/// CRC-32 of the record of `p`: HELLO's parameter_digest.
+std::uint32_t parameter_digest(const LearnerParameters& p);
+
+}  // namespace wirefit::proto

@@ -1,0 +1,60 @@
+#include "wirefit/proto/parameter_record.hpp"
+
+#include <climits>
+#include <cmath>
+#include <type_traits>
+#include <vector>
+
+namespace wirefit::proto {
+void write_parameter_record(ByteWriter& w, const LearnerParameters& p) {
+  for_each_recorded_parameter(
+      [&](const char*, const auto& field) {
+        using T = std::decay_t<decltype(field)>;
+        if constexpr (std::is_same_v<T, double>) w.f64(field);
+        else if constexpr (std::is_same_v<T, bool>) w.u8(field ? 1 : 0);
+        else if constexpr (std::is_same_v<T, DerivativeMode>) w.u8(static_cast<std::uint8_t>(field));
+        else w.u32(static_cast<std::uint32_t>(field));
+      },
+      p);
+}
+
+bool read_parameter_record(ByteReader& r, LearnerParameters& out) noexcept {
+  LearnerParameters p = out;
+  bool ok = true;
+  for_each_recorded_parameter(
+      [&](const char*, auto& field) {
+        using T = std::decay_t<decltype(field)>;
+        if constexpr (std::is_same_v<T, double>) {
+          field = r.f64();
+          ok = ok && std::isfinite(field);
+        } else if constexpr (std::is_same_v<T, bool>) {
+          const std::uint8_t b = r.u8();
+          ok = ok && b <= 1;
+          field = b == 1;
+        } else if constexpr (std::is_same_v<T, DerivativeMode>) {
+          const std::uint8_t b = r.u8();
+          ok = ok && b <= 2;
+          field = static_cast<DerivativeMode>(b);
+        } else if constexpr (std::is_same_v<T, int>) {
+          const std::uint32_t v = r.u32();
+          ok = ok && v <= static_cast<std::uint32_t>(INT_MAX);
+          field = static_cast<int>(v);
+        } else {
+          field = r.u32();
+        }
+      },
+      p);
+  if (!ok || !r.ok()) return false;
+  out = p;
+  return true;
+}
+
+std::uint32_t parameter_digest(const LearnerParameters& p) {
+  std::vector<std::uint8_t> block;
+  block.reserve(parameter_record_size());
+  ByteWriter w(block);
+  write_parameter_record(w, p);
+  return crc32_of(block);
+}
+
+}  // namespace wirefit::proto

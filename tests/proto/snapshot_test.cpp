@@ -1,0 +1,327 @@
+// Snapshots: bit-exact round trips and one distinct error per damage class.
+#include "wirefit/common/snapshot.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "wirefit/common/learner.hpp"
+#include "wirefit/proto/byte_io.hpp"
+#include "wirefit/proto/parameter_record.hpp"
+#include "wirefit/proto/snapshot.hpp"
+
+namespace wirefit {
+namespace {
+
+Snapshot trained_snapshot() {
+  LearnerParameters p;
+  p.hidden = 6;
+  p.wires = 4;
+  Learner l(3, 2, p);
+  const std::vector<double> s = {0.1, 0.2, 0.3}, a = {0.5, -0.5}, n = {0.0, 0.1, 0.2};
+  EXPECT_EQ(l.learn({s, a, n, -0.3}), Status::ok);
+  l.think(25);
+  return l.snapshot();
+}
+
+// Re-seal a modified encoding with a correct CRC, to reach the checks behind it.
+void reseal(std::vector<std::uint8_t>& bytes) {
+  const std::uint32_t crc = crc32_of(std::span(bytes).first(bytes.size() - 4));
+  for (int i = 0; i < 4; ++i) bytes[bytes.size() - 4 + i] = static_cast<std::uint8_t>(crc >> (8 * i));
+}
+
+TEST(Snapshot, RoundTripIsBitExact) {
+  const Snapshot s = trained_snapshot();
+  const auto bytes = encode_snapshot(s);
+  EXPECT_EQ(bytes.size(), 16 + 146 + 8 * s.weights.size() + 4);
+  EXPECT_EQ(bytes.size(), encoded_snapshot_size(s.weights.size()));
+  Snapshot d;
+  ASSERT_EQ(decode_snapshot(bytes, d), SnapshotError::ok);
+  EXPECT_EQ(d, s);
+  EXPECT_EQ(std::memcmp(d.weights.data(), s.weights.data(), 8 * s.weights.size()), 0);
+  EXPECT_EQ(encode_snapshot(d), bytes);
+
+  // Restoring into a fresh learner of the same shape reproduces the weights bit for bit.
+  LearnerParameters p;
+  p.hidden = 6;
+  p.wires = 4;
+  p.seed = 999;
+  Learner other(3, 2, p);
+  ASSERT_EQ(other.restore(d), SnapshotError::ok);
+  EXPECT_EQ(other.snapshot().weights, s.weights);
+  EXPECT_EQ(other.counters().replays, s.replays);
+}
+
+// Every recorded parameter survives the round trip, exploration never
+// travels: a learner's snapshot decodes to recorded_parameters of its own.
+TEST(Snapshot, EveryRecordedParameterRoundTrips) {
+  LearnerParameters p;
+  p.hidden = 5;
+  p.wires = 3;
+  p.advantage_k = 0.3;
+  p.gamma = 0.7;
+  p.alpha = 0.4;
+  p.smoothing = 0.02;
+  p.epsilon = 2e-4;
+  p.init_scale = 0.6;
+  p.thinks = 17;
+  p.replay_capacity = 1234;
+  p.reward_transform = false;
+  p.derivatives = DerivativeMode::finite_difference_all;
+  p.fast_tanh = false;
+  p.divergence.enabled = false;
+  p.divergence.threshold = 0.7;
+  p.divergence.window = 11;
+  p.wire_bound = 0.8;
+  p.train_newest = true;
+  p.rate_counts_bias = true;
+  p.seed = 77;
+  p.exploration.probability = 0.5;  // not recorded
+  const Snapshot s = Learner(2, 1, p).snapshot();
+  Snapshot d;
+  ASSERT_EQ(decode_snapshot(encode_snapshot(s), d), SnapshotError::ok);
+  LearnerParameters expected = p;
+  expected.exploration = ExplorationParameters{};
+  EXPECT_EQ(d.parameters, expected);
+  EXPECT_EQ(recorded_parameters(p), expected);
+}
+
+std::uint64_t u64_at(const std::vector<std::uint8_t>& b, std::size_t at) {
+  std::uint64_t raw = 0;
+  for (int i = 0; i < 8; ++i) raw |= static_cast<std::uint64_t>(b[at + i]) << (8 * i);
+  return raw;
+}
+
+double f64_at(const std::vector<std::uint8_t>& b, std::size_t at) {
+  const std::uint64_t raw = u64_at(b, at);
+  double v = 0.0;
+  std::memcpy(&v, &raw, 8);
+  return v;
+}
+
+std::uint32_t u32_at(const std::vector<std::uint8_t>& b, std::size_t at) {
+  return static_cast<std::uint32_t>(b[at] | b[at + 1] << 8 | b[at + 2] << 16 | static_cast<std::uint32_t>(b[at + 3]) << 24);
+}
+
+// The documented layout (proto/SNAPSHOT.md), read field by field without our decoder.
+TEST(Snapshot, LayoutMatchesTheSpecification) {
+  const Snapshot s = trained_snapshot();
+  const auto b = encode_snapshot(s);
+  EXPECT_EQ(std::string(b.begin(), b.begin() + 8), "WFNNSNAP");
+  EXPECT_EQ(u32_at(b, 8), 3u);                               // version
+  EXPECT_EQ(u32_at(b, 12), 146 + 8 * s.weights.size());      // body length
+  EXPECT_EQ(u32_at(b, 16), 3u);                              // state size
+  EXPECT_EQ(u32_at(b, 20), 2u);                              // action size
+  EXPECT_EQ(u64_at(b, 24), 1u);                              // seed
+  EXPECT_EQ(u32_at(b, 32), 6u);                              // hidden
+  EXPECT_EQ(u32_at(b, 36), 4u);                              // wires
+  EXPECT_EQ(f64_at(b, 40), 0.2);                             // k
+  EXPECT_EQ(f64_at(b, 48), 0.8);                             // gamma
+  EXPECT_EQ(f64_at(b, 56), 0.25);                            // alpha
+  EXPECT_EQ(f64_at(b, 64), 0.01);                            // smoothing
+  EXPECT_EQ(f64_at(b, 72), 1e-4);                            // epsilon
+  EXPECT_EQ(f64_at(b, 80), 0.5);                             // init scale
+  EXPECT_EQ(u32_at(b, 88), 200u);                            // thinks
+  EXPECT_EQ(u32_at(b, 92), 100000u);                         // replay capacity
+  EXPECT_EQ(b[96], 1);                                       // reward transform
+  EXPECT_EQ(b[97], 0);                                       // derivatives
+  EXPECT_EQ(b[98], 1);                                       // fast tanh
+  EXPECT_EQ(b[99], 1);                                       // divergence reset
+  EXPECT_EQ(f64_at(b, 100), 0.5);                            // divergence threshold
+  EXPECT_EQ(u32_at(b, 108), 30u);                            // divergence window
+  EXPECT_EQ(f64_at(b, 112), 0.9);                            // wire bound
+  EXPECT_EQ(b[120], 0);                                      // train newest
+  EXPECT_EQ(b[121], 0);                                      // rate counts bias
+  EXPECT_EQ(u64_at(b, 122), s.snapshot_id);
+  EXPECT_EQ(u64_at(b, 130), s.experiences);
+  EXPECT_EQ(u64_at(b, 138), s.replays);
+  EXPECT_EQ(u64_at(b, 146), s.divergence_resets);
+  EXPECT_EQ(u64_at(b, 154), s.weights.size());               // weight count
+  EXPECT_EQ(f64_at(b, 162), s.weights[0]);                   // first weight
+  EXPECT_EQ(u32_at(b, b.size() - 4), crc32_of(std::span(b).first(b.size() - 4)));
+}
+
+// Offsets 32..121 are HELLO's parameter block: one record, one encoding.
+TEST(Snapshot, ItsParametersAreHellosParameterBlock) {
+  const Snapshot s = trained_snapshot();
+  const auto b = encode_snapshot(s);
+  std::vector<std::uint8_t> block;
+  ByteWriter w(block);
+  proto::write_parameter_record(w, s.parameters);
+  ASSERT_EQ(block.size(), 90u);
+  EXPECT_TRUE(std::equal(block.begin(), block.end(), b.begin() + 32));
+  EXPECT_EQ(proto::parameter_digest(s.parameters), crc32_of(std::span(b).subspan(32, 90)));
+}
+
+// Version 2, written by hand from its table (SNAPSHOT.md, "Earlier versions").
+std::vector<std::uint8_t> version_two(const Snapshot& s) {
+  std::vector<std::uint8_t> out;
+  ByteWriter w(out);
+  for (char c : std::string("WFNNSNAP")) w.u8(static_cast<std::uint8_t>(c));
+  w.u32(2);
+  w.u32(static_cast<std::uint32_t>(128 + 8 * s.weights.size()));
+  const LearnerParameters& p = s.parameters;
+  w.u32(s.state_size);
+  w.u32(s.action_size);
+  w.u32(static_cast<std::uint32_t>(p.hidden));
+  w.u32(static_cast<std::uint32_t>(p.wires));
+  for (double v : {p.advantage_k, p.gamma, p.alpha, p.smoothing, p.epsilon}) w.f64(v);
+  w.u32(static_cast<std::uint32_t>(p.thinks));
+  w.u8(p.reward_transform);
+  w.u8(static_cast<std::uint8_t>(p.derivatives));
+  w.u8(p.fast_tanh);
+  w.u8(0);
+  for (std::uint64_t v : {p.seed, s.snapshot_id, s.experiences, s.replays, s.divergence_resets}) w.u64(v);
+  w.f64(p.wire_bound);
+  w.u8(p.train_newest);
+  w.u8(p.rate_counts_bias);
+  for (int i = 0; i < 6; ++i) w.u8(0);
+  w.u64(s.weights.size());
+  for (double v : s.weights) w.f64(v);
+  w.u32(crc32_of(out));
+  return out;
+}
+
+// Versions 1 and 2 are still read; what they did not record reads as the
+// defaults, and version 1's learner had unbounded targets (bound 0).
+TEST(Snapshot, VersionOneAndTwoSnapshotsAreStillRead) {
+  LearnerParameters p;
+  p.hidden = 6;
+  p.wires = 4;
+  p.gamma = 0.9;
+  p.train_newest = true;
+  p.replay_capacity = 500;  // not in version 2: reads as the default
+  p.seed = 5;
+  Learner l(3, 2, p);
+  const std::vector<double> x = {0.1, 0.2, 0.3}, a = {0.5, -0.5}, n = {0.0, 0.1, 0.2};
+  ASSERT_EQ(l.learn({x, a, n, -0.3}), Status::ok);
+  l.think(25);
+  const Snapshot s = l.snapshot();
+  const auto v2 = version_two(s);
+  Snapshot d;
+  ASSERT_EQ(decode_snapshot(v2, d), SnapshotError::ok);
+  EXPECT_EQ(d.weights, s.weights);
+  EXPECT_EQ(d.replays, s.replays);
+  EXPECT_EQ(d.snapshot_id, s.snapshot_id);
+  EXPECT_EQ(d.parameters.gamma, 0.9);
+  EXPECT_EQ(d.parameters.seed, 5u);
+  EXPECT_TRUE(d.parameters.train_newest);
+  EXPECT_EQ(d.parameters.replay_capacity, LearnerParameters{}.replay_capacity);
+  LearnerParameters expected = recorded_parameters(p);
+  expected.replay_capacity = LearnerParameters{}.replay_capacity;
+  EXPECT_EQ(d.parameters, expected);
+
+  std::vector<std::uint8_t> v1(v2.begin(), v2.begin() + 120);  // header and body up to the resets
+  v1[8] = 1;                                                  // version 1
+  const std::uint32_t body = static_cast<std::uint32_t>(112 + 8 * s.weights.size());
+  for (int i = 0; i < 4; ++i) v1[12 + i] = static_cast<std::uint8_t>(body >> (8 * i));
+  v1.insert(v1.end(), v2.begin() + 136, v2.end());  // weight count, weights, CRC (resealed)
+  reseal(v1);
+  ASSERT_EQ(decode_snapshot(v1, d), SnapshotError::ok);
+  EXPECT_EQ(d.weights, s.weights);
+  EXPECT_EQ(d.parameters.wire_bound, 0.0);
+  EXPECT_FALSE(d.parameters.train_newest);
+
+  auto bad = v2;
+  bad[130] = 1;  // a version 2 reserved byte
+  reseal(bad);
+  EXPECT_EQ(decode_snapshot(bad, d), SnapshotError::malformed);
+}
+
+TEST(Snapshot, EveryTruncationIsReportedAsTruncated) {
+  const auto bytes = encode_snapshot(trained_snapshot());
+  Snapshot out;
+  out.state_size = 77;  // sentinel: must stay untouched
+  for (std::size_t n = 0; n < bytes.size(); ++n) {
+    EXPECT_EQ(decode_snapshot(std::span(bytes).first(n), out), SnapshotError::truncated) << n;
+  }
+  EXPECT_EQ(out.state_size, 77u);
+}
+
+TEST(Snapshot, EachDamageClassHasItsOwnError) {
+  const auto good = encode_snapshot(trained_snapshot());
+  Snapshot out;
+
+  auto bad_magic = good;
+  bad_magic[0] = 'X';
+  EXPECT_EQ(decode_snapshot(bad_magic, out), SnapshotError::bad_magic);
+
+  auto version = good;
+  version[8] = 4;
+  EXPECT_EQ(decode_snapshot(version, out), SnapshotError::unsupported_version);
+
+  auto longer = good;
+  longer.push_back(0);
+  EXPECT_EQ(decode_snapshot(longer, out), SnapshotError::length_mismatch);
+
+  // A single flipped bit anywhere after the header is caught by the CRC.
+  for (std::size_t byte = 16; byte < good.size(); ++byte) {
+    for (int bit = 0; bit < 8; ++bit) {
+      auto flipped = good;
+      flipped[byte] ^= static_cast<std::uint8_t>(1u << bit);
+      ASSERT_EQ(decode_snapshot(flipped, out), SnapshotError::checksum_mismatch) << byte << ":" << bit;
+    }
+  }
+
+  // A consistent CRC over inconsistent fields: malformed.
+  auto wrong_count = good;
+  wrong_count[16] = 4;  // state size 4 no longer matches the weight count
+  reseal(wrong_count);
+  EXPECT_EQ(decode_snapshot(wrong_count, out), SnapshotError::malformed);
+  auto nan_weight = good;
+  for (int i = 0; i < 8; ++i) nan_weight[162 + i] = 0xff;  // first weight: NaN
+  reseal(nan_weight);
+  EXPECT_EQ(decode_snapshot(nan_weight, out), SnapshotError::malformed);
+  auto nan_gamma = good;
+  for (int i = 0; i < 8; ++i) nan_gamma[48 + i] = 0xff;  // gamma: NaN
+  reseal(nan_gamma);
+  EXPECT_EQ(decode_snapshot(nan_gamma, out), SnapshotError::malformed);
+  auto big_bound = good;
+  big_bound[119] = 0x40;  // wire bound 2.0-ish: outside [0, 1]
+  reseal(big_bound);
+  EXPECT_EQ(decode_snapshot(big_bound, out), SnapshotError::malformed);
+  auto big_hidden = good;
+  big_hidden[35] = 0x80;  // hidden above 2^31 - 1
+  reseal(big_hidden);
+  EXPECT_EQ(decode_snapshot(big_hidden, out), SnapshotError::malformed);
+  auto derivatives = good;
+  derivatives[97] = 3;
+  reseal(derivatives);
+  EXPECT_EQ(decode_snapshot(derivatives, out), SnapshotError::malformed);
+  for (std::size_t at : {96, 98, 99, 120, 121}) {  // flags above 1
+    auto flag = good;
+    flag[at] = 2;
+    reseal(flag);
+    EXPECT_EQ(decode_snapshot(flag, out), SnapshotError::malformed) << at;
+  }
+
+  // Valid, but another network's shape.
+  Snapshot decoded;
+  ASSERT_EQ(decode_snapshot(good, decoded), SnapshotError::ok);
+  Learner other(3, 2);  // default hidden 10, wires 9
+  const auto before = std::vector<double>(other.network().parameters().begin(),
+                                          other.network().parameters().end());
+  EXPECT_EQ(other.restore(decoded), SnapshotError::wrong_shape);
+  EXPECT_TRUE(std::equal(before.begin(), before.end(), other.network().parameters().begin()));
+}
+
+TEST(Snapshot, FilesAreWrittenAtomicallyAndReadBack) {
+  const auto dir = std::filesystem::temp_directory_path() / ("wirefit-snap-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "net.wfs").string();
+  const Snapshot s = trained_snapshot();
+  ASSERT_EQ(save_snapshot(path, s), SnapshotError::ok);
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  Snapshot back;
+  ASSERT_EQ(load_snapshot(path, back), SnapshotError::ok);
+  EXPECT_EQ(back, s);
+  EXPECT_EQ(load_snapshot((dir / "missing").string(), back), SnapshotError::io_error);
+  EXPECT_EQ(save_snapshot((dir / "no" / "such" / "dir").string(), s), SnapshotError::io_error);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace wirefit
