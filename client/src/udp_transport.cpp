@@ -66,7 +66,9 @@ class UdpTransport final : public Transport {
 
   void start(TransportHost& host) override {
     host_ = &host;
-    proto::encode_hello(host.hello(), payload_);
+    proto::Hello hello = host.hello();
+    if (pinned()) hello.exchange_key = exchange_.public_key;  // PROTOCOL.md §8: the restart handshake
+    proto::encode_hello(hello, payload_);
     hello_payload_ = payload_;
     receive();
     on_hello_timer({});
@@ -107,6 +109,7 @@ class UdpTransport final : public Transport {
     s.snapshots_abandoned = abandoned_.load(std::memory_order_relaxed) + abandoned_before_.load(std::memory_order_relaxed);
     s.chunks_wrong_size = wrong_size_.load(std::memory_order_relaxed);
     s.snapshots_bad_signature = bad_signature_.load(std::memory_order_relaxed);
+    s.hellos_bad_signature = hellos_bad_signature_.load(std::memory_order_relaxed);
     s.cookies_received = cookies_.load(std::memory_order_relaxed);
     s.server_switches = switches_.load(std::memory_order_relaxed);
     s.server_restarts = restarts_.load(std::memory_order_relaxed);
@@ -127,6 +130,11 @@ class UdpTransport final : public Transport {
     std::int64_t progress_ns = 0;  // when `durable` last moved (or the cursor was last rewound)
     proto::ReplayWindow window;  // the sequence numbers seen from this sender (PROTOCOL.md §8)
     proto::Cookie cookie{};      // what it asked this client to echo in its HELLO
+    // PROTOCOL.md §8, the restart handshake (pinned clients): the challenge this client's HELLOs
+    // carry (a new one each time an instance is verified) and the one before it; the key the
+    // verified instance tags its datagrams to this client with.
+    std::array<std::uint8_t, 16> challenge = proto::random_challenge(), previous_challenge{};
+    std::optional<proto::Key> pair_key;
     // The sender ids of its earlier instances: their datagrams, replayed, are refused.
     std::array<std::uint32_t, 8> retired_ids{};
     std::size_t retired_next = 0;
@@ -141,6 +149,9 @@ class UdpTransport final : public Transport {
   };
 
   const proto::Key* key() const noexcept { return options_.key ? &*options_.key : nullptr; }
+  // A keyed client that pins its server's public key takes weights only from an instance that proved
+  // itself in the restart handshake (PROTOCOL.md §8).
+  bool pinned() const noexcept { return options_.server_public_key.has_value() && key() != nullptr; }
 
   // The lowest experience number still in the resend buffer.
   std::uint64_t oldest_held() const noexcept {
@@ -258,7 +269,8 @@ class UdpTransport final : public Transport {
 
   // HELLO to one server, echoing the cookie it gave this client (PROTOCOL.md §8; zeros: none yet).
   void send_hello(const Server& server) {
-    std::copy(server.cookie.begin(), server.cookie.end(), hello_payload_.end() - proto::kCookieSize);
+    std::copy(server.cookie.begin(), server.cookie.end(), hello_payload_.begin() + proto::kHelloCookieOffset);
+    std::copy(server.challenge.begin(), server.challenge.end(), hello_payload_.begin() + proto::kHelloChallengeOffset);
     proto::encode_message(proto::MessageType::hello, options_.session, id_, sequence_++, hello_payload_, datagram_,
                           key());
     send_to(server.endpoint);
@@ -317,6 +329,39 @@ class UdpTransport final : public Transport {
     rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed);
   }
 
+  // A COOKIE (PROTOCOL.md §8) changes no server state but the cookie: it may come from a new
+  // instance that has not proved itself yet. A new one is answered at once.
+  void take_cookie(Server& server, const proto::DatagramView& d, bool from_current) {
+    proto::Cookie cookie;
+    if (const auto e = proto::decode_cookie(d.payload, cookie); e != proto::DecodeError::ok) return reject(e);
+    if (from_current && !server.window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
+    cookies_.fetch_add(1, std::memory_order_relaxed);
+    if (cookie != server.cookie) {  // a new one (first contact, a restart, a rotation)
+      server.cookie = cookie;
+      send_hello(server);
+    }
+  }
+
+  // PROTOCOL.md §8, the restart handshake: a server HELLO counts only if the pinned key signed it
+  // for this client and this session, over the challenge of this client's latest HELLO (or, from
+  // the instance already verified, the one before) and with an exchange key. Counted otherwise.
+  bool verify_hello(const Server& server, const proto::DatagramView& d, bool from_current, proto::Hello& hello) {
+    if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) {
+      reject(e);
+      return false;
+    }
+    const bool challenge_ok = hello.challenge == server.challenge ||
+                              (from_current && hello.challenge == server.previous_challenge);
+    if (!challenge_ok || hello.exchange_key == proto::Key{} ||
+        !proto::hello_signature_valid(options_.session, d.header.sender, id_, d.payload.first(proto::kHelloSignedSize),
+                                      hello.signature, *options_.server_public_key) ||
+        !proto::client_pair_key(exchange_, hello.exchange_key)) {
+      hellos_bad_signature_.fetch_add(1, std::memory_order_relaxed);
+      return false;
+    }
+    return true;
+  }
+
   void handle(std::span<const std::uint8_t> bytes) {
     received_.fetch_add(1, std::memory_order_relaxed);
     proto::DatagramView d;
@@ -329,10 +374,24 @@ class UdpTransport final : public Transport {
       ignored_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    // PROTOCOL.md §8: nothing is used before its tag is checked, nor twice.
-    if (const auto e = proto::authenticate(d, key()); e != proto::DecodeError::ok) return reject(e);
     Server& server = servers_[static_cast<std::size_t>(index)];
+    const bool from_current = server.sender != 0 && d.header.sender == server.sender;
+    // PROTOCOL.md §8: nothing is used before its tag is checked, nor twice. A pinned client takes
+    // chunks and heartbeats only under the key it shares with the instance it verified.
+    const proto::Key* tag_key = key();
+    const bool paired_type = d.header.type != proto::MessageType::hello && d.header.type != proto::MessageType::cookie;
+    if (pinned() && paired_type) {
+      if (!from_current || !server.pair_key) return reject(proto::DecodeError::unauthenticated);
+      tag_key = &*server.pair_key;
+    }
+    if (const auto e = proto::authenticate(d, tag_key); e != proto::DecodeError::ok) return reject(e);
     if (server.retired(d.header.sender)) return reject(proto::DecodeError::replayed);  // an old instance's
+    if (d.header.type == proto::MessageType::cookie) return take_cookie(server, d, from_current);
+    std::optional<proto::Hello> verified;
+    if (pinned() && d.header.type == proto::MessageType::hello) {
+      verified.emplace();
+      if (!verify_hello(server, d, from_current, *verified)) return;
+    }
     if (server.sender != d.header.sender) {
       // A server picks a new sender id when it starts: this one restarted, and
       // its snapshot ids need not continue the old ones.
@@ -349,7 +408,13 @@ class UdpTransport final : public Transport {
       server.retire(server.sender);
       server.sender = d.header.sender;
       server.window = {};
+      if (verified) {
+        // A new instance proved itself: its answer to this challenge must not serve twice.
+        server.previous_challenge = server.challenge;
+        server.challenge = proto::random_challenge();
+      }
     }
+    if (verified) server.pair_key = proto::client_pair_key(exchange_, verified->exchange_key);
     if (!server.window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
     switch (d.header.type) {
       case proto::MessageType::hello: {
@@ -424,16 +489,7 @@ class UdpTransport final : public Transport {
       case proto::MessageType::experience_batch:
         ignored_.fetch_add(1, std::memory_order_relaxed);  // servers do not send experiences
         return;
-      case proto::MessageType::cookie: {
-        proto::Cookie cookie;
-        if (const auto e = proto::decode_cookie(d.payload, cookie); e != proto::DecodeError::ok) return reject(e);
-        cookies_.fetch_add(1, std::memory_order_relaxed);
-        if (cookie != server.cookie) {  // a new one (first contact, a restart, a rotation): answer at once
-          server.cookie = cookie;
-          send_hello(server);
-        }
-        return;  // not an answer yet: a server is heard from once it has admitted this client
-      }
+      case proto::MessageType::cookie: return;  // taken above
     }
     server.heard_ns = now_ns();
     if (followed_ < 0 && server.compatible) follow(index);
@@ -466,6 +522,7 @@ class UdpTransport final : public Transport {
   proto::SnapshotAssembler assembler_ = exact_assembler();
   proto::ExperienceBatchWriter writer_;
   std::vector<std::uint8_t> payload_, hello_payload_, datagram_;
+  proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this client's, for pairwise keys (pinned)
   std::array<std::uint8_t, 65536> buffer_{};
   udp::endpoint from_;
   std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
@@ -473,7 +530,7 @@ class UdpTransport final : public Transport {
   std::atomic<std::uint64_t> resent_{0}, durable_all_{0}, overwritten_{0}, skipped_{0}, rewinds_{0};
   std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},
       ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0}, wrong_size_{0},
-      bad_signature_{0}, cookies_{0};
+      bad_signature_{0}, cookies_{0}, hellos_bad_signature_{0};
   std::atomic<std::int64_t> followed_heard_ns_{0};
   std::atomic<int> followed_index_{-1};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};

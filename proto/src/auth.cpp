@@ -174,6 +174,82 @@ bool snapshot_signature_valid(std::uint32_t session, std::uint64_t id, std::span
   return crypto_sign_final_verify(&state, copy.data(), public_key.data()) == 0;
 }
 
+ExchangeKey random_exchange_key() {
+  ensure_sodium();
+  static_assert(crypto_kx_PUBLICKEYBYTES == kKeySize && crypto_kx_SECRETKEYBYTES == kKeySize &&
+                crypto_kx_SESSIONKEYBYTES == kKeySize);
+  ExchangeKey k;
+  crypto_kx_keypair(k.public_key.data(), k.secret.data());
+  return k;
+}
+
+std::optional<Key> server_pair_key(const ExchangeKey& server, const Key& client_public) noexcept {
+  Key rx{}, tx{};
+  if (crypto_kx_server_session_keys(rx.data(), tx.data(), server.public_key.data(), server.secret.data(),
+                                    client_public.data()) != 0) {
+    return std::nullopt;
+  }
+  return tx;
+}
+
+std::optional<Key> client_pair_key(const ExchangeKey& client, const Key& server_public) noexcept {
+  Key rx{}, tx{};
+  if (crypto_kx_client_session_keys(rx.data(), tx.data(), client.public_key.data(), client.secret.data(),
+                                    server_public.data()) != 0) {
+    return std::nullopt;
+  }
+  return rx;
+}
+
+namespace {
+
+// PROTOCOL.md §8: the signed HELLO message, streamed into the prehash as the snapshot's is.
+void hello_message(crypto_sign_state& state, std::uint32_t session, std::uint32_t server, std::uint32_t client,
+                   std::span<const std::uint8_t> payload) noexcept {
+  static constexpr char kContext[] = "wirefit hello";
+  std::array<std::uint8_t, 12> ids{};
+  for (int i = 0; i < 4; ++i) {
+    ids[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(session >> (8 * i));
+    ids[static_cast<std::size_t>(4 + i)] = static_cast<std::uint8_t>(server >> (8 * i));
+    ids[static_cast<std::size_t>(8 + i)] = static_cast<std::uint8_t>(client >> (8 * i));
+  }
+  crypto_sign_init(&state);
+  crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(kContext), sizeof kContext - 1);
+  crypto_sign_update(&state, ids.data(), ids.size());
+  crypto_sign_update(&state, payload.data(), payload.size());
+}
+
+}  // namespace
+
+Signature sign_hello(std::uint32_t session, std::uint32_t server, std::uint32_t client,
+                     std::span<const std::uint8_t> payload, const SigningKey& key) noexcept {
+  crypto_sign_state state;
+  hello_message(state, session, server, client, payload);
+  Signature signature{};
+  crypto_sign_final_create(&state, signature.data(), nullptr, key.secret.data());
+  return signature;
+}
+
+bool hello_signature_valid(std::uint32_t session, std::uint32_t server, std::uint32_t client,
+                           std::span<const std::uint8_t> payload, std::span<const std::uint8_t> signature,
+                           const Key& public_key) noexcept {
+  if (signature.size() != kSignatureSize) return false;
+  static const int ready = sodium_init();
+  static_cast<void>(ready);
+  crypto_sign_state state;
+  hello_message(state, session, server, client, payload);
+  Signature copy{};
+  std::copy(signature.begin(), signature.end(), copy.begin());
+  return crypto_sign_final_verify(&state, copy.data(), public_key.data()) == 0;
+}
+
+std::array<std::uint8_t, 16> random_challenge() {
+  ensure_sodium();
+  std::array<std::uint8_t, 16> c{};
+  randombytes_buf(c.data(), c.size());
+  return c;
+}
+
 SourceRateLimiter::SourceRateLimiter(double rate, double burst, std::size_t buckets)
     : rate_(rate), burst_(std::max(burst, 1.0)), buckets_(std::max<std::size_t>(buckets, 1)) {
   ensure_sodium();

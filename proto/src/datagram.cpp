@@ -105,6 +105,9 @@ void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out) {
   write_parameter_record(w, hello.parameters);  // PROTOCOL.md §4: the parameter block
   w.u32(crc32_of(std::span(out).subspan(block)));
   w.bytes(hello.cookie);
+  w.bytes(hello.exchange_key);
+  w.bytes(hello.challenge);
+  w.bytes(hello.signature);
 }
 
 DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) noexcept {
@@ -114,7 +117,7 @@ DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) no
 }
 
 DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
-  static_assert(kHelloSize == 17 + parameter_record_size() + 4 + kCookieSize);
+  static_assert(kHelloSize == 17 + parameter_record_size() + 4 + kCookieSize + kKeySize + 16 + kSignatureSize);
   if (p.size() != kHelloSize) return DecodeError::malformed;
   ByteReader r(p);
   Hello h;
@@ -125,6 +128,9 @@ DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
   const bool record_ok = read_parameter_record(r, h.parameters);
   h.parameter_digest = r.u32();
   for (std::uint8_t& b : h.cookie) b = r.u8();
+  for (std::uint8_t& b : h.exchange_key) b = r.u8();
+  for (std::uint8_t& b : h.challenge) b = r.u8();
+  for (std::uint8_t& b : h.signature) b = r.u8();
   if (!record_ok || h.parameter_digest != crc32_of(p.subspan(17, parameter_record_size()))) {
     return DecodeError::malformed;
   }

@@ -36,6 +36,9 @@ struct ClientEntry {
   std::uint64_t acked_snapshot = 0;
   std::uint64_t durable_sent = 0;     // the durable mark last told to this client
   proto::ReplayWindow window;         // its sequence numbers seen (PROTOCOL.md §8)
+  // PROTOCOL.md §8, the restart handshake: with a pinning client of a signing server, the key its
+  // chunks and heartbeats are tagged with, known only to this instance and that client.
+  std::optional<proto::Key> pair_key;
 };
 
 /// This transport's view of one session, readable from the HTTP thread.
@@ -99,7 +102,7 @@ class UdpListener::Impl {
       if (now - c.heard_ns > timeout_ns()) continue;
       for (const auto& chunk : chunks) {
         proto::encode_snapshot_chunk(chunk, payload_);
-        send_to(session, proto::MessageType::snapshot_chunk, payload_, c.endpoint);
+        send_to(session, proto::MessageType::snapshot_chunk, payload_, c.endpoint, c.pair_key);
       }
       if (complete) {
         c.acked = c.numbered;
@@ -309,14 +312,30 @@ class UdpListener::Impl {
             sessions_refused_.fetch_add(1, std::memory_order_relaxed);
             return reject(proto::DecodeError::unknown_session);
         }
+        // PROTOCOL.md §8: a client that pins this server's key sends an exchange key; from then on
+        // what this instance sends it is tagged with the key the two derive, which no other holder
+        // of the session key has.
+        std::optional<proto::Key> pair_key;
+        const bool pairs = signing_ && !options_.insecure && hello.exchange_key != proto::Key{};
+        if (pairs && !(pair_key = proto::server_pair_key(exchange_, hello.exchange_key))) {
+          return reject(proto::DecodeError::malformed);
+        }
         SessionLink& link = link_of(session);
         ClientEntry* c = client_of(link, d.header.sender);
         if (c == nullptr) return reject(proto::DecodeError::unknown_session);
         c->window.accept(d.header.sequence);
+        c->pair_key = pair_key;
         heard(link, *c, d.header.sequence);
         proto::Hello answer;
         core_.answer(session, answer);
+        if (pairs) answer.exchange_key = exchange_.public_key;
+        answer.challenge = hello.challenge;
         proto::encode_hello(answer, payload_);
+        if (signing_) {
+          const proto::Signature signature = proto::sign_hello(
+              session, id_, d.header.sender, std::span(payload_).first(proto::kHelloSignedSize), *signing_);
+          std::copy(signature.begin(), signature.end(), payload_.begin() + proto::kHelloSignedSize);
+        }
         send_to(session, proto::MessageType::hello, payload_, c->endpoint);
         return;
       }
@@ -358,9 +377,11 @@ class UdpListener::Impl {
     }
   }
 
+  // Tagged with the session's key, or with a client's pairwise key when it has one (PROTOCOL.md §8).
   void send_to(std::uint32_t session, proto::MessageType type, std::span<const std::uint8_t> payload,
-               const udp::endpoint& to) {
-    proto::encode_message(type, session, id_, sequence_++, payload, datagram_, options_.key_for(session));
+               const udp::endpoint& to, const std::optional<proto::Key>& pair_key = std::nullopt) {
+    proto::encode_message(type, session, id_, sequence_++, payload, datagram_,
+                          pair_key ? &*pair_key : options_.key_for(session));
     boost::system::error_code ec;
     socket_.send_to(asio::buffer(datagram_), to, 0, ec);
     if (ec) {
@@ -376,7 +397,7 @@ class UdpListener::Impl {
     c.durable_sent = core_.durable(session, c.sender);
     const proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), c.acked, c.acked_snapshot, c.durable_sent};
     proto::encode_heartbeat(hb, payload_);
-    send_to(session, proto::MessageType::heartbeat, payload_, c.endpoint);
+    send_to(session, proto::MessageType::heartbeat, payload_, c.endpoint, c.pair_key);
   }
 
   void on_publish_timer(const boost::system::error_code& ec) {
@@ -451,6 +472,7 @@ class UdpListener::Impl {
   udp::endpoint from_;
   std::vector<std::uint8_t> payload_, datagram_;
   std::optional<proto::SigningKey> signing_;
+  proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this instance's, for pairwise keys
   proto::SourceRateLimiter limiter_{options_.rate_limit, options_.rate_limit};
   std::array<proto::Key, 2> cookie_secrets_{proto::random_key(), proto::random_key()};  // current, previous
   std::int64_t cookie_rotated_ns_ = now_ns();

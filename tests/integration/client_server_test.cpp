@@ -638,7 +638,7 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   for (int i = 0; i < 4; ++i) send(std::vector<std::uint8_t>(datagram.begin(), datagram.begin() + 10 + i));
   for (int i = 0; i < 3; ++i) {
     proto::Header v = h;
-    v.version = static_cast<std::uint16_t>(i == 2 ? 4 : i + 1);  // versions 1 and 2, and one to come
+    v.version = static_cast<std::uint16_t>(i == 2 ? 5 : i + 2);  // versions 2 and 3, and one to come
     std::vector<std::uint8_t> d;
     proto::encode_datagram(v, payload, d, &testing::test_key());
     send(d);
@@ -706,23 +706,35 @@ class FakeServer {
     o.parameters.wires = 4;
     return o;
   }
-  bool heard_hello() {
+  /// Waits for a HELLO of the client (one whose challenge is not `not_this`, when given) and keeps it.
+  bool heard_hello(const std::array<std::uint8_t, 16>* not_this = nullptr) {
     return testing::eventually(3s, [&] {
       boost::system::error_code ec;
       const std::size_t n = socket_.receive_from(boost::asio::buffer(buffer_), client_at_, 0, ec);
       proto::DatagramView d;
-      return !ec && proto::decode_datagram(std::span(buffer_.data(), n), d) == proto::DecodeError::ok &&
-             proto::authenticate(d, &testing::test_key()) == proto::DecodeError::ok &&
-             d.header.type == proto::MessageType::hello;
+      if (ec || proto::decode_datagram(std::span(buffer_.data(), n), d) != proto::DecodeError::ok ||
+          proto::authenticate(d, &testing::test_key()) != proto::DecodeError::ok ||
+          d.header.type != proto::MessageType::hello || proto::decode_hello(d.payload, hello_) != proto::DecodeError::ok) {
+        return false;
+      }
+      client_id_ = d.header.sender;
+      return not_this == nullptr || hello_.challenge != *not_this;
     });
   }
+  /// The client's last HELLO and its sender id.
+  const proto::Hello& hello() const { return hello_; }
+  std::uint32_t client_id() const { return client_id_; }
   void send(const std::vector<std::uint8_t>& datagram) { socket_.send_to(boost::asio::buffer(datagram), client_at_); }
-  /// A message of session 3 from sender 42, tagged with the tests' key.
-  void send(proto::MessageType type, const std::vector<std::uint8_t>& payload) {
+  /// A message of session 3 from `sender` (42 unless told), tagged with `key` (the tests' session key unless told).
+  void send(proto::MessageType type, const std::vector<std::uint8_t>& payload, std::uint32_t sender = 42,
+            const proto::Key* key = &testing::test_key()) {
     std::vector<std::uint8_t> d;
-    proto::encode_message(type, 3, 42, sequence_++, payload, d, &testing::test_key());
+    proto::encode_message(type, 3, sender, sequence_++, payload, d, key);
+    last_ = d;
     send(d);
   }
+  /// The datagram sent last.
+  const std::vector<std::uint8_t>& last() const { return last_; }
   /// A server's answer to the client's HELLO for a boat-shaped learner with these parameters.
   static std::vector<std::uint8_t> answer(const LearnerParameters& parameters) {
     proto::Hello answer;
@@ -742,6 +754,9 @@ class FakeServer {
   udp::endpoint client_at_;
   std::array<std::uint8_t, 65536> buffer_{};
   std::uint64_t sequence_ = 0;
+  proto::Hello hello_;
+  std::uint32_t client_id_ = 0;
+  std::vector<std::uint8_t> last_;
 };
 
 TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
@@ -1018,42 +1033,165 @@ TEST(ClientServer, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
   Client a(pinned), b(wrong), c(unpinned);
   Loop loop(a, 2ms);
   ASSERT_TRUE(testing::eventually(30s, [&] {
-    return a.stats().snapshots_applied >= 3 && b.stats().snapshots_bad_signature >= 3 &&
+    return a.stats().snapshots_applied >= 3 && b.stats().hellos_bad_signature >= 3 &&
            c.stats().chunks_wrong_size >= 3;
-  })) << a.stats().snapshots_applied << " " << b.stats().snapshots_bad_signature << " " << c.stats().chunks_wrong_size;
+  })) << a.stats().snapshots_applied << " " << b.stats().hellos_bad_signature << " " << c.stats().chunks_wrong_size;
   loop.stop();
   EXPECT_EQ(a.stats().snapshots_bad_signature, 0u);
+  EXPECT_EQ(a.stats().hellos_bad_signature, 0u);
   EXPECT_EQ(b.stats().snapshots_applied, 0u);
+  EXPECT_FALSE(b.stats().server_alive);  // it never verified the server, so it never heard from it
   EXPECT_EQ(c.stats().snapshots_applied, 0u);
+}
 
-  // A holder of the session key posing as the server, towards a pinned client.
+// PROTOCOL.md §8, the restart handshake with a real server: SIGKILL, a
+// restart on the same port without a data directory (its snapshot ids start
+// again), and the pinned client verifies the new instance, follows it and
+// applies its snapshots; nothing was refused on the way.
+TEST(ClientServer, APinnedClientFollowsItsServersRestartThroughTheHandshake) {
+  namespace fs = std::filesystem;
+  const std::string seed_file = (fs::temp_directory_path() / ("wirefit-sign-r-" + std::to_string(::getpid()))).string();
+  fs::remove(seed_file);
+  const proto::Key seed = proto::random_key();
+  ASSERT_EQ(proto::write_key_file(seed_file, seed), "");
+  const std::vector<std::string> arguments{"--think-threads", "1", "--signing-key", seed_file, "--publish-ms", "20"};
+  auto server = std::make_unique<ServerProcess>(arguments);
+  const std::uint16_t port = server->udp();
+  ClientOptions o = boat_sized(server->url(), 12);
+  o.server_public_key = proto::signing_key_from_seed(seed).public_key;
+  Client client(o);
+  Loop loop(client, 5ms);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return client.stats().snapshots_applied > 3; }));
+  server->child().signal(SIGKILL);
+  EXPECT_EQ(server->child().wait(), -SIGKILL);
+  server.reset();
+  server = std::make_unique<ServerProcess>(arguments, port);
+  const std::uint64_t applied = client.stats().snapshots_applied;
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const ClientStats s = client.stats();
+    return s.server_restarts == 1 && s.snapshots_applied > applied + 3 && s.server_alive;
+  })) << client.stats().server_restarts << " " << client.stats().snapshots_applied;
+  loop.stop();
+  const ClientStats s = client.stats();
+  EXPECT_EQ(s.hellos_bad_signature, 0u);
+  EXPECT_EQ(s.snapshots_bad_signature, 0u);
+  fs::remove(seed_file);
+}
+
+// PROTOCOL.md §8, the restart handshake. Towards a client that pins the
+// server's key, a holder of the session key (the fake server here) cannot
+// pose as the server or as its restart, replay what the server sent, or
+// stall the client with chunks: only an instance that signed its HELLO
+// over the client's challenge is followed, and what it sends is tagged
+// with the key the two derived. The fake plays the real server too, with
+// the signing key, so the test shows both sides of every line.
+TEST(ClientServer, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrItsRestart) {
+  const proto::Key seed = proto::random_key();
+  const proto::SigningKey server_key = proto::signing_key_from_seed(seed), other = proto::signing_key_from_seed(proto::random_key());
   FakeServer fake;
   ClientOptions o = fake.client_options();
-  o.server_public_key = server_key;
+  o.server_public_key = server_key.public_key;
   Client robot(o);
   ASSERT_TRUE(fake.heard_hello());
-  const auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) { fake.send(type, payload); };
-  send(proto::MessageType::hello, FakeServer::answer(o.parameters));
-  auto signed_snapshot = [&](std::uint64_t id, const proto::SigningKey& by) {
+  EXPECT_NE(fake.hello().exchange_key, proto::Key{});  // a pinned client offers an exchange key
+
+  // A server's answer to the robot's last HELLO from instance `sender`, signed by `by` (nullptr: unsigned).
+  const proto::ExchangeKey exchange = proto::random_exchange_key();
+  auto answer = [&](std::uint32_t sender, const proto::SigningKey* by) {
+    proto::Hello h;
+    h.state_size = 7;
+    h.action_size = 2;
+    h.role = 1;
+    h.parameters = o.parameters;
+    h.exchange_key = exchange.public_key;
+    h.challenge = fake.hello().challenge;
+    std::vector<std::uint8_t> payload;
+    proto::encode_hello(h, payload);
+    if (by != nullptr) {
+      const proto::Signature s = proto::sign_hello(3, sender, fake.client_id(), std::span(payload).first(proto::kHelloSignedSize), *by);
+      std::copy(s.begin(), s.end(), payload.begin() + proto::kHelloSignedSize);
+    }
+    return payload;
+  };
+  auto snapshot_chunks = [&](std::uint64_t id) {
     LearnerParameters p = o.parameters;
     p.seed = id;
     Snapshot s = Learner(7, 2, p).snapshot();
     s.snapshot_id = id;
     std::vector<std::uint8_t> bytes = encode_snapshot(s);
-    const proto::Signature signature = proto::sign_snapshot(3, id, bytes, by);
+    const proto::Signature signature = proto::sign_snapshot(3, id, bytes, server_key);
     bytes.insert(bytes.end(), signature.begin(), signature.end());
+    std::vector<std::vector<std::uint8_t>> payloads;
     for (const auto& chunk : proto::split_snapshot(bytes, id, 1000)) {
-      std::vector<std::uint8_t> payload;
-      proto::encode_snapshot_chunk(chunk, payload);
-      send(proto::MessageType::snapshot_chunk, payload);
+      proto::encode_snapshot_chunk(chunk, payloads.emplace_back());
     }
+    return payloads;
   };
-  signed_snapshot(~std::uint64_t{0}, proto::signing_key_from_seed(proto::random_key()));
-  ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_bad_signature == 1; }));
+  auto send_chunks = [&](std::uint64_t id, std::uint32_t sender, const proto::Key* key) {
+    std::vector<std::vector<std::uint8_t>> sent;
+    for (const auto& payload : snapshot_chunks(id)) {
+      fake.send(proto::MessageType::snapshot_chunk, payload, sender, key);
+      sent.push_back(fake.last());
+    }
+    return sent;
+  };
+  const auto rejected = [&](proto::DecodeError e) { return robot.stats().received_rejected[static_cast<std::size_t>(e)]; };
+
+  // Key holders: an unsigned answer, and one signed by another key, are not followed...
+  fake.send(proto::MessageType::hello, answer(42, nullptr));
+  fake.send(proto::MessageType::hello, answer(42, &other));
+  ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().hellos_bad_signature == 2; }));
+  // ...and snapshots the server signed, sent under the session key, are refused before assembly.
+  send_chunks(9, 42, &testing::test_key());
+  ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::unauthenticated) >= 1; }));
+  EXPECT_EQ(robot.stats().chunks_received, 0u);
   EXPECT_EQ(robot.stats().snapshots_applied, 0u);
-  signed_snapshot(7, proto::signing_key_from_seed(seed));  // what the real server would send
+  EXPECT_FALSE(robot.stats().server_alive);
+
+  // The server: its signed answer is followed, its chunks under the pairwise key are applied.
+  const std::optional<proto::Key> pair = proto::server_pair_key(exchange, fake.hello().exchange_key);
+  ASSERT_TRUE(pair.has_value());
+  const std::array<std::uint8_t, 16> answered = fake.hello().challenge;
+  fake.send(proto::MessageType::hello, answer(42, &server_key));
+  const std::vector<std::uint8_t> first_answer = fake.last();
+  const auto first_chunks = send_chunks(5, 42, &*pair);
   ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_applied == 1; }));
-  EXPECT_EQ(robot.snapshot().snapshot_id, 7u);
+  EXPECT_EQ(robot.snapshot().snapshot_id, 5u);
+  EXPECT_EQ(robot.stats().hellos_bad_signature, 2u);
+
+  // A key holder stalling the assembler: chunks of id 2^64-1 posing as the server, under the
+  // session key, fail the pairwise key's tag before they reach it; the server's next snapshot is applied.
+  const auto chunks_before = robot.stats().chunks_received;
+  const std::size_t forged = send_chunks(~std::uint64_t{0}, 42, &testing::test_key()).size();
+  ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::bad_tag) == forged; }))
+      << rejected(proto::DecodeError::bad_tag) << " of " << forged;
+  EXPECT_EQ(robot.stats().chunks_received, chunks_before);
+  send_chunks(6, 42, &*pair);
+  ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_applied == 2; }));
+  EXPECT_EQ(robot.snapshot().snapshot_id, 6u);
+
+  // A restart: the robot's next HELLO carries a new challenge (the old one answered once).
+  ASSERT_TRUE(fake.heard_hello(&answered));
+  // A key holder posing as the restarted server (sender 43) with the first answer, re-signed as
+  // instance 43 by another key, or replayed as is: none is a restart.
+  fake.send(proto::MessageType::hello, answer(43, &other), 43);
+  fake.send(first_answer);
+  ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().hellos_bad_signature == 3; }));
+  EXPECT_EQ(robot.stats().server_restarts, 0u);
+  // The real restart, signed over the new challenge, is followed at once.
+  fake.send(proto::MessageType::hello, answer(43, &server_key), 43);
+  ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().server_restarts == 1; }));
+  send_chunks(1, 43, &*pair);
+  ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_applied == 3; }));
+  EXPECT_EQ(robot.snapshot().snapshot_id, 1u);  // a restarted server's ids start again
+  // The first instance's datagrams, replayed, are refused: the server's earlier signed snapshot
+  // does not come back.
+  const auto replayed = rejected(proto::DecodeError::replayed);
+  for (const auto& d : first_chunks) fake.send(d);
+  fake.send(first_answer);
+  ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::replayed) >= replayed + 1; }));
+  EXPECT_EQ(robot.stats().snapshots_applied, 3u);
+  EXPECT_EQ(robot.snapshot().snapshot_id, 1u);
 }
 
 // Floods (PROTOCOL.md §8, bounded cost): 40,000 HELLOs without the key,

@@ -240,5 +240,57 @@ TEST(Auth, KeyFilesAreHexOwnerOnlyAndNeverOverwritten) {
   std::filesystem::remove_all(dir);
 }
 
+// The restart handshake (PROTOCOL.md §8): both ends derive one pairwise key
+// (crypto_kx by hand: the server's transmit key is the client's receive
+// key), another client or server derives another, and a public key of low
+// order (here all zeros) gives none.
+TEST(Auth, BothEndsOfAHandshakeDeriveOnePairwiseKey) {
+  const ExchangeKey server = random_exchange_key(), client = random_exchange_key(), other = random_exchange_key();
+  const auto at_server = server_pair_key(server, client.public_key);
+  const auto at_client = client_pair_key(client, server.public_key);
+  ASSERT_TRUE(at_server && at_client);
+  EXPECT_EQ(*at_server, *at_client);
+  Key rx{}, tx{};
+  ASSERT_EQ(crypto_kx_server_session_keys(rx.data(), tx.data(), server.public_key.data(), server.secret.data(),
+                                          client.public_key.data()), 0);
+  EXPECT_EQ(tx, *at_server);
+  EXPECT_NE(*server_pair_key(server, other.public_key), *at_server);
+  EXPECT_NE(*client_pair_key(client, other.public_key), *at_client);
+  EXPECT_FALSE(server_pair_key(server, Key{}).has_value());
+  EXPECT_FALSE(client_pair_key(client, Key{}).has_value());
+}
+
+// A HELLO signature covers the session, both sender ids and every byte of
+// the payload it signs (the challenge and the exchange key among them), and
+// only the signing key makes one.
+TEST(Auth, AHelloSignatureCoversSessionBothIdsAndEveryByte) {
+  const SigningKey key = signing_key_from_seed(random_key()), other = signing_key_from_seed(random_key());
+  std::vector<std::uint8_t> payload(175);
+  for (std::size_t i = 0; i < payload.size(); ++i) payload[i] = static_cast<std::uint8_t>(i * 7);
+  const Signature s = sign_hello(3, 42, 77, payload, key);
+  EXPECT_TRUE(hello_signature_valid(3, 42, 77, payload, s, key.public_key));
+  EXPECT_FALSE(hello_signature_valid(4, 42, 77, payload, s, key.public_key));
+  EXPECT_FALSE(hello_signature_valid(3, 43, 77, payload, s, key.public_key));
+  EXPECT_FALSE(hello_signature_valid(3, 42, 78, payload, s, key.public_key));
+  EXPECT_FALSE(hello_signature_valid(3, 42, 77, payload, s, other.public_key));
+  EXPECT_FALSE(hello_signature_valid(3, 42, 77, payload, sign_hello(3, 42, 77, payload, other), key.public_key));
+  EXPECT_FALSE(hello_signature_valid(3, 42, 77, payload, std::span(s).first(63), key.public_key));
+  for (std::size_t i = 0; i < payload.size(); ++i) {
+    auto edited = payload;
+    edited[i] ^= 1;
+    ASSERT_FALSE(hello_signature_valid(3, 42, 77, edited, s, key.public_key)) << i;
+  }
+  // Ed25519ph over the documented message, by hand: "wirefit hello", then session, server and client (u32 LE).
+  std::vector<std::uint8_t> message{'w', 'i', 'r', 'e', 'f', 'i', 't', ' ', 'h', 'e', 'l', 'l', 'o',
+                                    3, 0, 0, 0, 42, 0, 0, 0, 77, 0, 0, 0};
+  message.insert(message.end(), payload.begin(), payload.end());
+  crypto_sign_state state;
+  crypto_sign_init(&state);
+  crypto_sign_update(&state, message.data(), message.size());
+  Signature copy = s;
+  EXPECT_EQ(crypto_sign_final_verify(&state, copy.data(), key.public_key.data()), 0);
+  EXPECT_NE(random_challenge(), random_challenge());
+}
+
 }  // namespace
 }  // namespace wirefit::proto

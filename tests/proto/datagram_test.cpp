@@ -34,7 +34,7 @@ TEST(Datagram, HeaderLayoutByHand) {
   const auto d = sample_datagram();
   ASSERT_EQ(d.size(), kOverhead + 37);
   const std::vector<std::uint8_t> head(d.begin(), d.begin() + 28);
-  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 3, 0, 2, 0,
+  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 4, 0, 2, 0,
                                        0x04, 0x03, 0x02, 0x01, 0xd0, 0xc0, 0xb0, 0xa0,
                                        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,
                                        37, 0, 0, 0};
@@ -87,7 +87,7 @@ void reseal(std::vector<std::uint8_t>& d) {
 
 TEST(Datagram, FieldBoundariesAndReasons) {
   DatagramView v;
-  for (const int version : {1, 2, 4}) {  // 1 (no durable acknowledgements), 2 (no tags) and a future one
+  for (const int version : {1, 2, 3, 5}) {  // 1 (no durable acknowledgements), 2 (no tags), 3 (no restart handshake), a future one
     auto d = sample_datagram();
     d[4] = static_cast<std::uint8_t>(version);
     reseal(d);
@@ -164,6 +164,25 @@ TEST(Messages, HelloRoundTripAndBounds) {
   EXPECT_TRUE(back.parameters.train_newest);
   EXPECT_FALSE(back.parameters.rate_counts_bias);
   EXPECT_EQ(p[17 + 80 + 8], 1);  // train_newest, after the wire bound at the block's end
+  // The cookie, exchange key, challenge and signature, at their offsets (PROTOCOL.md §4).
+  Hello shaken = h;
+  shaken.cookie.fill(0xc1);
+  shaken.exchange_key.fill(0xe2);
+  shaken.challenge.fill(0x3c);
+  shaken.signature.fill(0x59);
+  std::vector<std::uint8_t> q;
+  encode_hello(shaken, q);
+  for (std::size_t i = 0; i < 16; ++i) EXPECT_EQ(q[kHelloCookieOffset + i], 0xc1);
+  for (std::size_t i = 0; i < 32; ++i) EXPECT_EQ(q[kHelloExchangeKeyOffset + i], 0xe2);
+  for (std::size_t i = 0; i < 16; ++i) EXPECT_EQ(q[kHelloChallengeOffset + i], 0x3c);
+  for (std::size_t i = kHelloSignedSize; i < kHelloSize; ++i) EXPECT_EQ(q[i], 0x59);
+  EXPECT_EQ(kHelloChallengeOffset + 16, kHelloSignedSize);
+  Hello shaken_back;
+  ASSERT_EQ(decode_hello(q, shaken_back), DecodeError::ok);
+  EXPECT_EQ(shaken_back.cookie, shaken.cookie);
+  EXPECT_EQ(shaken_back.exchange_key, shaken.exchange_key);
+  EXPECT_EQ(shaken_back.challenge, shaken.challenge);
+  EXPECT_EQ(shaken_back.signature, shaken.signature);
   EXPECT_EQ(back.parameter_digest, parameter_digest(h.parameters));
   // The digest changes with any parameter.
   Hello other = h;

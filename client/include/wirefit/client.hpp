@@ -126,6 +126,7 @@ struct ClientStats {
   std::uint64_t snapshots_abandoned = 0;   ///< partial snapshots overtaken by newer ones
   std::uint64_t cookies_received = 0;      ///< COOKIE answers to this client's HELLOs (PROTOCOL.md §8)
   std::uint64_t snapshots_bad_signature = 0;  ///< complete, but not signed by the pinned server key (never applied)
+  std::uint64_t hellos_bad_signature = 0;     ///< server HELLOs not signed by the pinned key for this client's challenge (ignored; PROTOCOL.md §8)
   std::uint64_t chunks_wrong_size = 0;     ///< chunks of a snapshot not of the size this client's network gives (ignored)
   std::uint64_t server_switches = 0;       ///< failovers to another server
   std::uint64_t datagrams_ignored = 0;     ///< valid, but from no configured server, another session or a server not followed

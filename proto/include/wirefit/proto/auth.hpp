@@ -68,6 +68,33 @@ Signature sign_snapshot(std::uint32_t session, std::uint64_t id, std::span<const
 bool snapshot_signature_valid(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
                               std::span<const std::uint8_t> signature, const Key& public_key) noexcept;
 
+// ---- The restart handshake (PROTOCOL.md §8) ------------------------------
+/// An X25519 key pair for one end of a handshake (libsodium's crypto_kx).
+struct ExchangeKey {
+  Key public_key{};
+  Key secret{};
+};
+/// A fresh key pair from the operating system's random source.
+ExchangeKey random_exchange_key();
+/// The key a server tags its datagrams to one client with, derived from the
+/// server's exchange key pair and the client's public key (crypto_kx's
+/// server transmit key); nullopt when the client's key is unusable (for
+/// example of low order).
+std::optional<Key> server_pair_key(const ExchangeKey& server, const Key& client_public) noexcept;
+/// The same key at the client: crypto_kx's client receive key.
+std::optional<Key> client_pair_key(const ExchangeKey& client, const Key& server_public) noexcept;
+/// Ed25519 (RFC 8032) over "wirefit hello", the session (u32 LE), the
+/// server's sender id, the client's sender id (u32 LE each) and the server's
+/// HELLO payload up to its signature (which holds the client's challenge and
+/// the server's exchange key).
+Signature sign_hello(std::uint32_t session, std::uint32_t server, std::uint32_t client,
+                     std::span<const std::uint8_t> payload, const SigningKey& key) noexcept;
+bool hello_signature_valid(std::uint32_t session, std::uint32_t server, std::uint32_t client,
+                           std::span<const std::uint8_t> payload, std::span<const std::uint8_t> signature,
+                           const Key& public_key) noexcept;
+/// 16 random bytes: a client's challenge in its HELLO.
+std::array<std::uint8_t, 16> random_challenge();
+
 /// Per-source token buckets (PROTOCOL.md §8): each source may send `rate`
 /// datagrams a second on average, in bursts of up to `burst`. Sources (their
 /// address bytes and port) are hashed with SipHash under a random key into a

@@ -21,7 +21,7 @@
 namespace wirefit::proto {
 
 inline constexpr std::uint32_t kMagic = 0x47444657;  ///< "WFDG" in byte order
-inline constexpr std::uint16_t kVersion = 3;
+inline constexpr std::uint16_t kVersion = 4;
 inline constexpr std::size_t kHeaderSize = 28;
 inline constexpr std::size_t kTrailerSize = 4;       ///< the CRC-32
 inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
@@ -118,8 +118,21 @@ struct Hello {
   std::uint32_t parameter_digest = 0;
   /// A client's echo of the server's COOKIE (zeros: none yet); a server sends zeros.
   std::array<std::uint8_t, 16> cookie{};
+  /// PROTOCOL.md §8, the restart handshake: the sender's X25519 public key
+  /// (zeros: no pairwise key: a client that pins no server key, a server
+  /// that does not sign).
+  Key exchange_key{};
+  /// A client's fresh challenge; a server echoes the one it answers.
+  std::array<std::uint8_t, 16> challenge{};
+  /// A signing server's signature (proto::sign_hello) over the payload
+  /// before it; zeros from clients and servers that do not sign.
+  Signature signature{};
 };
-inline constexpr std::size_t kHelloSize = 127;
+inline constexpr std::size_t kHelloSize = 239;
+/// Bytes of a HELLO payload that its signature covers: all but the signature.
+inline constexpr std::size_t kHelloSignedSize = kHelloSize - kSignatureSize;
+/// Offsets in a HELLO payload of the fields a client fills in per server (PROTOCOL.md §4).
+inline constexpr std::size_t kHelloCookieOffset = 111, kHelloExchangeKeyOffset = 127, kHelloChallengeOffset = 159;
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out);
 /// Whether two HELLOs describe one learner: the same sizes and parameter
 /// block, except the replay capacity, which a server may cap (PROTOCOL.md §4).
