@@ -222,6 +222,7 @@ void Core::start(Delivery& delivery) {
     if (options_.think_priority != ThinkPriority::normal) set_think_priority(thinkers_.back(), options_.think_priority);
   }
   committer_ = std::thread([this] { commit_loop(); });
+  creator_ = std::thread([this] { creation_loop(); });
   if (!options_.data_dir.empty()) {
     persister_ = std::thread([this] {
       std::unique_lock lock(persist_mutex_);
@@ -236,6 +237,17 @@ void Core::start(Delivery& delivery) {
 
 void Core::stop() {
   if (!running_.exchange(false)) return;
+  {
+    std::lock_guard lock(index_mutex_);
+    creation_wake_.notify_all();
+  }
+  if (creator_.joinable()) creator_.join();
+  {
+    std::lock_guard lock(index_mutex_);  // what was still to be made is not: its reservations go
+    for (const Creation& c : creations_) reserved_.fetch_sub(c.bytes, std::memory_order_relaxed);
+    creations_.clear();
+    pending_.clear();
+  }
   wake_.notify_all();
   for (auto& t : thinkers_) t.join();
   thinkers_.clear();
@@ -309,13 +321,12 @@ std::size_t Core::reservation(const proto::Hello& hello) const noexcept {
   return replay + queue + log + network + (std::size_t{256} << 10);
 }
 
-// Called with index_mutex_ held (or before any thread runs).
-Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk, Open& why) {
+bool Core::admit(std::uint32_t id, proto::Hello& hello, std::size_t& bytes, Open& why) {
   why = Open::full;
-  if (session_count_.load() >= slots_.size()) return nullptr;
+  if (session_count_.load() + pending_.size() >= slots_.size()) return false;
   // Bounded cost: what a session may cost is known from its HELLO, and is
   // checked before anything is allocated.
-  const std::size_t bytes = reservation(hello);
+  bytes = reservation(hello);
   if (bytes > options_.session_memory || reserved_.load() + bytes > memory_budget_) {
     why = Open::over_budget;
     const std::uint64_t n = refused_memory_.fetch_add(1, std::memory_order_relaxed) + 1;
@@ -324,10 +335,15 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk, Open
                    "reserved); {} refused for memory so far",
                    id, bytes >> 20, options_.session_memory >> 20, reserved_.load() >> 20, memory_budget_ >> 20, n);
     }
-    return nullptr;
+    return false;
   }
   hello.parameters.replay_capacity = std::min(hello.parameters.replay_capacity, options_.max_replay_capacity);
   hello.parameter_digest = proto::parameter_digest(hello.parameters);  // as answered and written
+  reserved_.fetch_add(bytes, std::memory_order_relaxed);
+  return true;
+}
+
+std::unique_ptr<Session> Core::build(std::uint32_t id, const proto::Hello& hello, bool from_disk, std::size_t bytes) {
   auto session = std::make_unique<Session>(id, hello, options_, queue_capacity(hello), bytes);
   Session& s = *session;
   if (!options_.data_dir.empty()) {
@@ -391,14 +407,59 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk, Open
   s.accepted.store(s.next_index);
   s.snapshot_id.store(s.last_snapshot_id);
   s.engine.settle_budget();  // what was thought about before is not owed again
+  return session;
+}
+
+Session* Core::install(std::unique_ptr<Session> session, bool from_disk) {
   Session* raw = session.get();
   const std::size_t slot = session_count_.load();
   slots_[slot] = std::move(session);
-  index_[id] = raw;
-  reserved_.fetch_add(bytes, std::memory_order_relaxed);
+  index_[raw->id] = raw;
   session_count_.store(slot + 1, std::memory_order_release);
-  if (!from_disk) spdlog::info("session {}: created ({} states, {} actions)", id, s.state_size, s.action_size);
+  if (!from_disk) spdlog::info("session {}: created ({} states, {} actions)", raw->id, raw->state_size, raw->action_size);
   return raw;
+}
+
+Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk, Open& why) {
+  std::size_t bytes = 0;
+  if (!admit(id, hello, bytes, why)) return nullptr;
+  try {
+    return install(build(id, hello, from_disk, bytes), from_disk);
+  } catch (...) {
+    reserved_.fetch_sub(bytes, std::memory_order_relaxed);
+    throw;
+  }
+}
+
+// The creation thread: makes the sessions open() queued, one at a time, outside index_mutex_,
+// so that neither the receiving thread nor the thinkers wait for a disk.
+void Core::creation_loop() {
+  std::unique_lock lock(index_mutex_);
+  while (running_.load()) {
+    if (creations_.empty()) {
+      creation_wake_.wait(lock);
+      continue;
+    }
+    const Creation job = std::move(creations_.front());
+    creations_.pop_front();
+    lock.unlock();
+    std::unique_ptr<Session> built;
+    try {
+      built = build(job.id, job.hello, false, job.bytes);
+    } catch (const std::exception& e) {
+      const std::uint64_t n = failed_creations_.fetch_add(1, std::memory_order_relaxed) + 1;
+      if (worth_logging(n)) spdlog::error("session {}: cannot create: {} ({} failed so far)", job.id, e.what(), n);
+    }
+    lock.lock();
+    pending_.erase(job.id);
+    const bool created = built != nullptr;
+    if (created) {
+      install(std::move(built), false);
+    } else {
+      reserved_.fetch_sub(job.bytes, std::memory_order_relaxed);
+    }
+    if (delivery_ != nullptr) delivery_->session_opened(job.id, created);
+  }
 }
 
 void Core::restore_all() {
@@ -436,10 +497,24 @@ Core::Open Core::open(std::uint32_t id, const proto::Hello& hello) {
   std::lock_guard lock(index_mutex_);
   const auto it = index_.find(id);
   if (it == index_.end()) {
+    if (const auto p = pending_.find(id); p != pending_.end()) {
+      return proto::same_learner(hello, p->second) ? Open::pending : Open::wrong_shape;
+    }
+    Open why = Open::full;
+    proto::Hello capped = hello;
+    std::size_t bytes = 0;
+    if (!admit(id, capped, bytes, why)) return why;
+    if (running_.load()) {
+      pending_.emplace(id, capped);
+      creations_.push_back({id, capped, bytes});
+      creation_wake_.notify_one();
+      return Open::pending;
+    }
     try {
-      Open why = Open::full;
-      return create(id, hello, false, why) != nullptr ? Open::created : why;
+      install(build(id, capped, false, bytes), false);
+      return Open::created;
     } catch (const std::exception& e) {
+      reserved_.fetch_sub(bytes, std::memory_order_relaxed);
       const std::uint64_t n = failed_creations_.fetch_add(1, std::memory_order_relaxed) + 1;
       if (worth_logging(n)) spdlog::error("session {}: cannot create: {} ({} failed so far)", id, e.what(), n);
       return Open::failed;

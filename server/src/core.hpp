@@ -16,6 +16,7 @@
 #include <ostream>
 #include <span>
 #include <string>
+#include <deque>
 #include <thread>
 #include <vector>
 
@@ -42,6 +43,9 @@ class Delivery {
   /// More of `session`'s experiences became durable (Core::durable): tell its
   /// clients soon. Called from the commit thread; must not block.
   virtual void durable_soon(std::uint32_t session) = 0;
+  /// A session that Core::open answered `pending` for was made (`created`)
+  /// or could not be. Called from the creation thread; must not block.
+  virtual void session_opened(std::uint32_t session, bool created) = 0;
 };
 
 class Core {
@@ -56,9 +60,13 @@ class Core {
   /// Stop thinking, flush every log and write every snapshot. Idempotent.
   void stop();
 
-  enum class Open : std::uint8_t { known, created, wrong_shape, full, over_budget, failed };
-  /// A client HELLO for `session`: create the session with its parameters,
-  /// or check it against the session's (PROTOCOL.md §4).
+  enum class Open : std::uint8_t { known, created, pending, wrong_shape, full, over_budget, failed };
+  /// A client HELLO for `session`: check it against the session's
+  /// (PROTOCOL.md §4), or have the session made with its parameters. Once
+  /// started, the core makes sessions on a thread of its own (allocating,
+  /// opening and restoring files take time a receiving thread must not
+  /// spend): `pending`, then Delivery::session_opened; before start, at once
+  /// (`created`). Never blocks on a disk.
   Open open(std::uint32_t session, const proto::Hello& hello);
   bool known(std::uint32_t session) const { return find(session) != nullptr; }
   /// The HELLO a server answers for a known session; false if unknown.
@@ -97,11 +105,26 @@ class Core {
   std::size_t memory_budget() const noexcept { return memory_budget_; }
   std::size_t memory_reserved() const noexcept { return reserved_.load(std::memory_order_relaxed); }
   std::uint64_t refused_for_memory() const noexcept { return refused_memory_.load(std::memory_order_relaxed); }
+  /// Sessions being made on the creation thread.
+  std::size_t pending_sessions() const {
+    std::lock_guard lock(index_mutex_);
+    return pending_.size();
+  }
 
  private:
   Session* find(std::uint32_t id) const;
-  /// nullptr with `why` full or over_budget when no session may be made.
+  /// Making a session, in three steps. With index_mutex_ held: whether a
+  /// session of this HELLO may be made (`why` full or over_budget when not);
+  /// if so, its bytes are reserved and its HELLO (the replay capacity capped)
+  /// is `hello`.
+  bool admit(std::uint32_t id, proto::Hello& hello, std::size_t& bytes, Open& why);
+  /// Without a lock: build it (allocations, files, what they restore). Throws.
+  std::unique_ptr<Session> build(std::uint32_t id, const proto::Hello& hello, bool from_disk, std::size_t bytes);
+  /// With index_mutex_ held: make it known to every thread.
+  Session* install(std::unique_ptr<Session> session, bool from_disk);
+  /// All three at once (before any thread runs); nullptr with `why` set when none may be made.
   Session* create(std::uint32_t id, proto::Hello hello, bool from_disk, Open& why);
+  void creation_loop();
   /// Experiences a session's queue holds (ServerOptions::queue_capacity and queue_bytes).
   std::size_t queue_capacity(const proto::Hello& hello) const noexcept;
   void restore_all();
@@ -123,6 +146,15 @@ class Core {
   std::atomic<std::size_t> session_count_{0};
   mutable std::mutex index_mutex_;                // guards index_ and session creation
   std::map<std::uint32_t, Session*> index_;
+  struct Creation {
+    std::uint32_t id;
+    proto::Hello hello;
+    std::size_t bytes;
+  };
+  std::map<std::uint32_t, proto::Hello> pending_;  // sessions being made, with their HELLOs (index_mutex_)
+  std::deque<Creation> creations_;                 // what the creation thread has still to make (index_mutex_)
+  std::condition_variable creation_wake_;
+  std::thread creator_;
   std::vector<std::thread> thinkers_;
   std::thread persister_, committer_;
   std::atomic<bool> running_{false};

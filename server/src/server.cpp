@@ -120,6 +120,7 @@ class Server::Impl {
     j["memory_budget_bytes"] = core_.memory_budget();
     j["memory_reserved_bytes"] = core_.memory_reserved();
     j["sessions_refused_memory"] = core_.refused_for_memory();
+    j["sessions_pending"] = core_.pending_sessions();
     j["sessions"] = sessions;
     return j.dump();
   }

@@ -128,6 +128,19 @@ class UdpListener::Impl {
     });
   }
 
+  // A session being made (Core::open said pending) is ready, or will not be: admit the clients
+  // whose HELLOs waited for it, or forget them (I/O thread).
+  void session_opened(std::uint32_t session, bool created) {
+    asio::post(io_, [this, session, created] {
+      const auto it = waiting_.find(session);
+      if (it == waiting_.end()) return;
+      const std::vector<WaitingHello> hellos = std::move(it->second);
+      waiting_.erase(it);
+      if (!created) return;
+      for (const WaitingHello& w : hellos) admit_client(session, w.sender, w.sequence, w.from, w.hello);
+    });
+  }
+
   void set_owner(Delivery* owner) { owner_ = owner; }
 
   void write_metrics(std::ostream& m) const {
@@ -237,7 +250,7 @@ class UdpListener::Impl {
   }
 
   // Admission at a HELLO: the client's entry, made if need be.
-  ClientEntry* client_of(SessionLink& link, std::uint32_t sender) {
+  ClientEntry* client_of(SessionLink& link, std::uint32_t sender, const udp::endpoint& from) {
     if (ClientEntry* c = find_client(link, sender)) return c;
     if (link.clients.size() >= options_.max_clients_per_session) {
       // Replace the client heard from least recently if it has gone quiet.
@@ -245,12 +258,12 @@ class UdpListener::Impl {
                                      [](const auto& a, const auto& b) { return a.heard_ns < b.heard_ns; });
       if (now_ns() - oldest->heard_ns < timeout_ns()) return nullptr;
       *oldest = ClientEntry{};
-      oldest->endpoint = from_;
+      oldest->endpoint = from;
       oldest->sender = sender;
       return &*oldest;
     }
     ClientEntry& added = link.clients.emplace_back();
-    added.endpoint = from_;
+    added.endpoint = from;
     added.sender = sender;
     link.client_count.store(link.clients.size());
     return &link.clients.back();
@@ -267,6 +280,37 @@ class UdpListener::Impl {
     }
     c.next_sequence = std::max(c.next_sequence, sequence + 1);
     ++c.datagrams;
+  }
+
+  // A client HELLO for a session that exists (PROTOCOL.md §4): the client is admitted (an entry in
+  // the session's table) and answered.
+  void admit_client(std::uint32_t session, std::uint32_t sender, std::uint64_t sequence, const udp::endpoint& from,
+                    const proto::Hello& hello) {
+    // PROTOCOL.md §8: a client that pins this server's key sends an exchange key; from then on
+    // what this instance sends it is tagged with the key the two derive, which no other holder
+    // of the session key has.
+    std::optional<proto::Key> pair_key;
+    const bool pairs = signing_ && !options_.insecure && hello.exchange_key != proto::Key{};
+    if (pairs && !(pair_key = proto::server_pair_key(exchange_, hello.exchange_key))) {
+      return reject(proto::DecodeError::malformed);
+    }
+    SessionLink& link = link_of(session);
+    ClientEntry* c = client_of(link, sender, from);
+    if (c == nullptr) return reject(proto::DecodeError::unknown_session);
+    c->window.accept(sequence);
+    c->pair_key = pair_key;
+    heard(link, *c, sequence);
+    proto::Hello answer;
+    core_.answer(session, answer);
+    if (pairs) answer.exchange_key = exchange_.public_key;
+    answer.challenge = hello.challenge;
+    proto::encode_hello(answer, payload_);
+    if (signing_) {
+      const proto::Signature signature = proto::sign_hello(
+          session, id_, sender, std::span(payload_).first(proto::kHelloSignedSize), *signing_);
+      std::copy(signature.begin(), signature.end(), payload_.begin() + proto::kHelloSignedSize);
+    }
+    send_to(session, proto::MessageType::hello, payload_, c->endpoint);
   }
 
   void handle(std::span<const std::uint8_t> bytes) {
@@ -305,6 +349,18 @@ class UdpListener::Impl {
         switch (core_.open(session, hello)) {
           case Core::Open::known:
           case Core::Open::created: break;
+          case Core::Open::pending: {
+            // Being made on the core's creation thread: answered when it is (session_opened).
+            std::vector<WaitingHello>& waiting = waiting_[session];
+            const auto same = std::find_if(waiting.begin(), waiting.end(),
+                                           [&](const WaitingHello& w) { return w.sender == d.header.sender; });
+            if (same != waiting.end()) {
+              *same = {d.header.sender, d.header.sequence, from_, hello};
+            } else if (waiting.size() < options_.max_clients_per_session) {
+              waiting.push_back({d.header.sender, d.header.sequence, from_, hello});
+            }
+            return;
+          }
           case Core::Open::wrong_shape: return reject(proto::DecodeError::wrong_shape);
           case Core::Open::full:
           case Core::Open::over_budget:
@@ -312,32 +368,7 @@ class UdpListener::Impl {
             sessions_refused_.fetch_add(1, std::memory_order_relaxed);
             return reject(proto::DecodeError::unknown_session);
         }
-        // PROTOCOL.md §8: a client that pins this server's key sends an exchange key; from then on
-        // what this instance sends it is tagged with the key the two derive, which no other holder
-        // of the session key has.
-        std::optional<proto::Key> pair_key;
-        const bool pairs = signing_ && !options_.insecure && hello.exchange_key != proto::Key{};
-        if (pairs && !(pair_key = proto::server_pair_key(exchange_, hello.exchange_key))) {
-          return reject(proto::DecodeError::malformed);
-        }
-        SessionLink& link = link_of(session);
-        ClientEntry* c = client_of(link, d.header.sender);
-        if (c == nullptr) return reject(proto::DecodeError::unknown_session);
-        c->window.accept(d.header.sequence);
-        c->pair_key = pair_key;
-        heard(link, *c, d.header.sequence);
-        proto::Hello answer;
-        core_.answer(session, answer);
-        if (pairs) answer.exchange_key = exchange_.public_key;
-        answer.challenge = hello.challenge;
-        proto::encode_hello(answer, payload_);
-        if (signing_) {
-          const proto::Signature signature = proto::sign_hello(
-              session, id_, d.header.sender, std::span(payload_).first(proto::kHelloSignedSize), *signing_);
-          std::copy(signature.begin(), signature.end(), payload_.begin() + proto::kHelloSignedSize);
-        }
-        send_to(session, proto::MessageType::hello, payload_, c->endpoint);
-        return;
+        return admit_client(session, d.header.sender, d.header.sequence, from_, hello);
       }
       case proto::MessageType::experience_batch: {
         proto::ExperienceBatchView batch;
@@ -477,6 +508,14 @@ class UdpListener::Impl {
   std::array<proto::Key, 2> cookie_secrets_{proto::random_key(), proto::random_key()};  // current, previous
   std::int64_t cookie_rotated_ns_ = now_ns();
   std::vector<std::uint8_t> signed_;  // a snapshot and its signature
+  // HELLOs for sessions being made, answered when they are (at most max_clients_per_session each).
+  struct WaitingHello {
+    std::uint32_t sender;
+    std::uint64_t sequence;
+    udp::endpoint from;
+    proto::Hello hello;
+  };
+  std::map<std::uint32_t, std::vector<WaitingHello>> waiting_;
   std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
   std::atomic<std::uint64_t> received_{0}, experiences_{0}, sent_{0}, send_errors_{0}, unexpected_{0},
       sessions_refused_{0}, cookies_sent_{0};
@@ -498,6 +537,7 @@ void UdpListener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std:
 }
 void UdpListener::publish_soon(std::uint32_t session) { impl_->publish_soon(session); }
 void UdpListener::durable_soon(std::uint32_t session) { impl_->durable_soon(session); }
+void UdpListener::session_opened(std::uint32_t session, bool created) { impl_->session_opened(session, created); }
 void UdpListener::write_metrics(std::ostream& out) const { impl_->write_metrics(out); }
 nlohmann::json UdpListener::status() const { return impl_->status(); }
 void UdpListener::decorate(nlohmann::json& sessions) const { impl_->decorate(sessions); }

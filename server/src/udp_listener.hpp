@@ -33,6 +33,7 @@ class UdpListener final : public Delivery {
                bool complete) override;
   void publish_soon(std::uint32_t session) override;
   void durable_soon(std::uint32_t session) override;
+  void session_opened(std::uint32_t session, bool created) override;
 
   void write_metrics(std::ostream& out) const;
   /// Transport-wide fields of /status.
