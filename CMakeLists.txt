@@ -61,6 +61,14 @@ function(wirefit_add_library name)
   target_link_libraries(wirefit_${name} PRIVATE $<BUILD_INTERFACE:wirefit_options>)
 endfunction()
 
+# Sanitizer and fuzzing builds make no shared objects (no Python module, no
+# installed client library): those would need the sanitizer runtimes.
+if(WIREFIT_SANITIZE OR WIREFIT_TSAN OR WIREFIT_FUZZ)
+  set(WIREFIT_SHARED_OBJECTS OFF)
+else()
+  set(WIREFIT_SHARED_OBJECTS ON)
+endif()
+
 # Command-line parsing shared by the programs (exit statuses for bad options).
 add_library(wirefit_command_line INTERFACE)
 target_include_directories(wirefit_command_line INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
@@ -85,33 +93,35 @@ if(WIREFIT_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 
-if(NOT WIREFIT_SANITIZE AND NOT WIREFIT_TSAN AND NOT WIREFIT_FUZZ)
+if(WIREFIT_SHARED_OBJECTS)
   if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
     set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, with python3-numpy
   endif()
   add_subdirectory(python)
 endif()
 
-# Install: headers, the libraries a robot embeds, the daemon, and a CMake
-# package so that a robot project does find_package(wirefit) and links
-# wirefit::client (client/example is such a project).
-install(TARGETS wirefit_common wirefit_proto wirefit_client EXPORT wirefitTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# Install: headers, the client library a robot embeds (one shared object),
+# the daemon, and a CMake package so that a robot project does
+# find_package(wirefit) and links wirefit::client (client/example is such a
+# project).
+if(WIREFIT_SHARED_OBJECTS)
+  install(TARGETS wirefit_client_shared EXPORT wirefitTargets
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(EXPORT wirefitTargets NAMESPACE wirefit:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
+  include(CMakePackageConfigHelpers)
+  configure_package_config_file(cmake/wirefitConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake
+                                INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/wirefitConfigVersion.cmake
+                                   COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfigVersion.cmake
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
+endif()
 install(TARGETS wirefit-server wirefit-keygen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY common/include/ proto/include/ client/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES proto/PROTOCOL.md proto/SNAPSHOT.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES deploy/wirefit-server.conf DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/wirefit)
 install(FILES deploy/wirefit-server.service DESTINATION lib/systemd/system)
 install(DIRECTORY deploy/monitoring/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/monitoring)
-install(EXPORT wirefitTargets NAMESPACE wirefit:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
-include(CMakePackageConfigHelpers)
-configure_package_config_file(cmake/wirefitConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake
-                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
-write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/wirefitConfigVersion.cmake
-                                 COMPATIBILITY SameMinorVersion)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfigVersion.cmake
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
 
 # The Debian package: cpack -G DEB --config build/release/CPackConfig.cmake
 # (README, "Debian package"). Everything above, laid out for Debian
@@ -126,10 +136,11 @@ set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
-# The programs' shared libraries, found by dpkg-shlibdeps; the static
-# libraries and headers a robot project builds against need these.
+# The shared libraries of the programs and of libwirefit-client.so, found by
+# dpkg-shlibdeps (libsodium23, zlib1g, spdlog, ...); a robot project that
+# builds against the package needs nothing more.
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.3), libboost-dev (>= 1.74), zlib1g-dev, libsodium-dev, python3 (>= 3.11), python3 (<< 3.12), python3-numpy")
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3 (>= 3.11), python3 (<< 3.12), python3-numpy")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/deploy/debian/conffiles
     ${CMAKE_CURRENT_SOURCE_DIR}/deploy/debian/postinst)
 set(CPACK_PRE_BUILD_SCRIPTS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/deb-layout.cmake)

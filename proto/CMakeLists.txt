@@ -11,9 +11,13 @@ wirefit_add_library(proto
   ${WIREFIT_CODEC_SOURCES}
 )
 target_link_libraries(wirefit_proto PUBLIC wirefit::common PRIVATE PkgConfig::SODIUM ZLIB::ZLIB)
-# The snapshot codec alone, position-independent, for the Python module (a
-# shared object that reads snapshot files and needs nothing of the protocol).
-add_library(wirefit_codec_pic STATIC EXCLUDE_FROM_ALL ${WIREFIT_CODEC_SOURCES})
-set_target_properties(wirefit_codec_pic PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_include_directories(wirefit_codec_pic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(wirefit_codec_pic PUBLIC wirefit_common_pic PRIVATE ZLIB::ZLIB wirefit_options)
+# A position-independent twin, for the shared objects: the Python module and
+# the installed client library.
+add_library(wirefit_proto_pic STATIC EXCLUDE_FROM_ALL src/auth.cpp src/datagram.cpp src/endpoint.cpp
+            src/snapshot_assembler.cpp ${WIREFIT_CODEC_SOURCES})
+set_target_properties(wirefit_proto_pic PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# It names wirefit_common_pic's headers but not the library, which whoever links it links too
+# (the client library takes both whole).
+target_include_directories(wirefit_proto_pic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                           $<TARGET_PROPERTY:wirefit_common_pic,INTERFACE_INCLUDE_DIRECTORIES>)
+target_link_libraries(wirefit_proto_pic PUBLIC Threads::Threads PRIVATE PkgConfig::SODIUM ZLIB::ZLIB wirefit_options)

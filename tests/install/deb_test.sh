@@ -22,16 +22,18 @@ dpkg-deb -c "$deb" | awk '{print $6}' >"$dir/contents"
 for f in ./usr/bin/wirefit-server ./usr/bin/wirefit-sim ./usr/bin/wirefit-inspect ./usr/bin/wirefit-keygen \
          ./etc/wirefit/wirefit-server.conf ./usr/lib/systemd/system/wirefit-server.service \
          ./usr/include/wirefit/client.hpp ./usr/lib/cmake/wirefit/wirefitConfig.cmake \
-         ./usr/lib/libwirefit-client.a ./usr/share/doc/wirefit/PROTOCOL.md ./usr/share/wirefit/maps/office.map \
+         ./usr/lib/libwirefit-client.so.0.1.0 ./usr/share/doc/wirefit/PROTOCOL.md ./usr/share/wirefit/maps/office.map \
          ./usr/lib/python3/dist-packages/wirefit/__init__.py ./usr/share/doc/wirefit/monitoring/grafana-dashboard.json; do
   grep -qx "$f" "$dir/contents" || fail "$f is not in the package"
 done
 if grep -q '^\./usr/etc\|^\./usr/local' "$dir/contents"; then fail "files outside Debian's layout"; fi
 depends=$(dpkg-deb -f "$deb" Depends)
 grep -q '^\./usr/lib/python3/dist-packages/wirefit/_core.*\.so$' "$dir/contents" || fail "the Python module is not in the package"
-for d in libeigen3-dev libboost-dev zlib1g-dev libsodium-dev libsodium23 python3-numpy libspdlog libfmt libc6 libstdc++6; do
+for d in libsodium23 zlib1g python3-numpy libspdlog libfmt libc6 libstdc++6; do
   [[ $depends == *"$d"* ]] || fail "Depends lacks $d: $depends"
 done
+# The client library is one shared object: building a robot against the package needs no -dev package.
+[[ $depends != *"-dev"* ]] || fail "Depends names a development package: $depends"
 dpkg-deb -e "$deb" "$dir/control"
 grep -qx /etc/wirefit/wirefit-server.conf "$dir/control/conffiles" || fail "the configuration is not a conffile"
 dpkg-deb -x "$deb" "$dir/root"

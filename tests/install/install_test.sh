@@ -11,10 +11,23 @@ quiet() {  # run, showing the output only if it fails
   "$@" >"$dir/log" 2>&1 || { cat "$dir/log"; echo "FAIL: $*"; exit 1; }
 }
 quiet cmake --install "$build" --prefix "$dir/prefix"
+# A lean link: the installed headers include nothing of Eigen or Boost, the CMake package names no
+# dependency but threads, and the client is one shared object.
+for h in $(cd "$dir/prefix/include" && find wirefit -name '*.hpp'); do
+  echo "#include \"$h\"" | g++ -std=c++20 -I"$dir/prefix/include" -x c++ -fsyntax-only -H - 2>"$dir/includes" \
+    || { cat "$dir/includes"; echo "FAIL: $h does not compile on its own"; exit 1; }
+  if grep -E '/(eigen3|boost)/' "$dir/includes"; then echo "FAIL: $h includes Eigen or Boost"; exit 1; fi
+done
+if grep -lE 'Eigen|Boost|ZLIB|SODIUM|sodium' "$dir"/prefix/lib/cmake/wirefit/*.cmake; then
+  echo "FAIL: the CMake package needs a dependency besides threads"; exit 1
+fi
+[ -e "$dir/prefix/lib/libwirefit-client.so" ] || { echo "FAIL: no shared client library"; exit 1; }
+ls "$dir"/prefix/lib/*.a 2>/dev/null && { echo "FAIL: static libraries installed"; exit 1; }
 quiet cmake -S "$source/client/example" -B "$dir/example" -G Ninja -DCMAKE_PREFIX_PATH="$dir/prefix"
 quiet cmake --build "$dir/example"
 # The example exits 3 unless it holds its targets better than doing nothing would.
 "$dir/example/robot_loop" 4000 || { echo "FAIL: the example did not learn"; exit 1; }
+readelf -d "$dir/example/robot_loop" | grep -q 'NEEDED.*libwirefit-client\.so' || { echo "FAIL: the example does not link the shared client"; exit 1; }
 [ -x "$dir/prefix/bin/wirefit-server" ] || { echo "FAIL: wirefit-server not installed"; exit 1; }
 # The Python module, from the documented path under the prefix.
 if [ -d "$build/python" ]; then
