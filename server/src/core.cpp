@@ -79,6 +79,9 @@ struct Session {
 
   // Think side: guarded by `mutex` (the engine's producer side by `io_mutex`).
   std::mutex mutex;
+  /// Threads waiting for `mutex` in lock_session: think threads, which take it with try_lock round
+  /// after round, leave the session alone meanwhile, so that no waiter starves (std::mutex is not fair).
+  std::atomic<int> waiting{0};
   ThinkEngine engine;
   std::uint64_t replays_at_publish = ~0ULL;
   std::uint64_t resets_at_publish = 0;
@@ -667,6 +670,18 @@ void Core::commit_loop() {
 
 // Write the snapshot file (the log is the commit thread's). The previous one is kept as
 // snapshot.bin.1, so that a damaged newest one still leaves good weights (SnapshotError on load).
+namespace {
+
+// `s.mutex` for anyone but a think thread (publishing, persisting): see Session::waiting.
+std::unique_lock<std::mutex> lock_session(Session& s) {
+  s.waiting.fetch_add(1, std::memory_order_relaxed);
+  std::unique_lock lock(s.mutex);
+  s.waiting.fetch_sub(1, std::memory_order_relaxed);
+  return lock;
+}
+
+}  // namespace
+
 void Core::persist(Session& s) {
   if (!s.log) return;
   std::uint64_t snapshot_id = 0;
@@ -676,7 +691,7 @@ void Core::persist(Session& s) {
   }
   Snapshot snap;
   {
-    std::lock_guard lock(s.mutex);
+    const auto lock = lock_session(s);
     snap = s.engine.learner().snapshot();
   }
   snap.snapshot_id = snapshot_id;
@@ -713,7 +728,7 @@ void Core::publish(std::uint32_t id, Delivery& delivery) {
   Snapshot snap;
   bool complete = false;
   {
-    std::lock_guard lock(s.mutex);
+    const auto lock = lock_session(s);
     const LearnerCounters& c = s.engine.learner().counters();
     if (c.replays == s.replays_at_publish && c.divergence_resets == s.resets_at_publish) return;
     s.replays_at_publish = c.replays;
@@ -746,6 +761,7 @@ void Core::think_loop(int thread) {
     const std::size_t n = session_count_.load(std::memory_order_acquire);
     for (std::size_t k = 0; k < n; ++k) {
       Session& s = *slots_[(start + k) % n];
+      if (s.waiting.load(std::memory_order_relaxed) > 0) continue;  // someone waits for it: let them have it
       std::unique_lock lock(s.mutex, std::try_to_lock);
       if (lock.owns_lock()) worked = think_once(s) || worked;
     }

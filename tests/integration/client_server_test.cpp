@@ -874,7 +874,7 @@ TEST(ClientServer, WithoutTheKeyNothingIsCreatedOrAnswered) {
   Client robot(small_client(server.url(), 60));
   ASSERT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
   // Replays of keyed datagrams: taken and answered once, from wherever they come.
-  // (A keyed HELLO gets a cookie, 64 bytes against its 175, and only its echo is admitted.)
+  // (A keyed HELLO gets a cookie, 64 bytes against its 287, and only its echo is admitted.)
   const auto keyed_hello = hello_with_cookie(attacker, to, 61, 900, hello, sequence);
   ASSERT_FALSE(keyed_hello.empty());
   const auto keyed_batch = datagram(proto::MessageType::experience_batch, 61, batch, &testing::test_key());
