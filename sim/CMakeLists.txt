@@ -19,6 +19,7 @@ wirefit_add_library(sim
   src/hydra_protocol.cpp
   src/nomad.cpp
   src/nomad_protocol.cpp
+  src/pendulum.cpp
   src/nomad_world.cpp
   src/suite.cpp
   src/track1d.cpp

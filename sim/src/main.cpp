@@ -233,6 +233,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1L, 1000000000L))->capture_default_str();
   cart->add_option("--track-length", o.cartpole.track_length, "cartpole: track length, m")
       ->capture_default_str();
+  auto* pendulum = app.add_option_group("pendulum");
+  pendulum->add_option("--train-steps", o.pendulum.train_steps, "pendulum: training steps (episodes of 200)")
+      ->check(CLI::Range(200L, 100000000L))->capture_default_str();
+  pendulum->add_option("--evaluation-episodes", o.pendulum.evaluation_episodes,
+                       "pendulum: greedy episodes after training, their mean return the score")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
   auto* track = app.add_option_group("track1d");
   track->add_option("--steps", o.track.steps, "track1d: steps per run")
       ->check(CLI::Range(1, 100000000))->capture_default_str();

@@ -113,6 +113,40 @@ class CartPoleSpec final : public TaskSpec {
   }
 };
 
+class PendulumSpec final : public TaskSpec {
+ public:
+  std::string_view name() const noexcept override { return "pendulum"; }
+  int state_size(int) const noexcept override { return PendulumTask::kStateSize; }
+  int action_size() const noexcept override { return 1; }
+  std::string score_name() const override { return "greedy_return"; }
+  std::string score_detail(const SimOptions& o) const override {
+    return "mean return of " + std::to_string(o.pendulum.evaluation_episodes) +
+           " greedy episodes of 200 steps after " + std::to_string(o.pendulum.train_steps) +
+           " training steps (Gymnasium Pendulum-v1)";
+  }
+  std::string series_name() const override { return "episode_return"; }
+  std::string trace_columns() const override { return "episode,theta,theta_dot,torque"; }
+  bool lower_is_better() const noexcept override { return false; }
+  int units(const SimOptions& o) const noexcept override {
+    return static_cast<int>(o.pendulum.train_steps / o.pendulum.episode_steps) + o.pendulum.evaluation_episodes;
+  }
+  std::string unit_name() const override { return "episodes"; }
+  std::unique_ptr<Controller> baseline(const SimOptions&, int) const override {
+    return std::make_unique<PendulumBaseline>();
+  }
+  RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
+                const Progress& progress, const Trace& trace) const override {
+    PendulumProtocol p = o.pendulum;
+    p.realtime = o.realtime;
+    p.delays = o.delays;
+    return run_pendulum_protocol(*controllers[0], p, seed, progress, trace);
+  }
+  RandomlyApplied::Function mirror(int) const noexcept override { return &pendulum_mirror; }
+
+ protected:
+  std::string check_task(const SimOptions&) const override { return {}; }
+};
+
 class TrackSpec final : public TaskSpec {
  public:
   std::string_view name() const noexcept override { return "track1d"; }
@@ -365,12 +399,13 @@ class HydraSpec final : public TaskSpec {
 const BoatSpec kBoat;
 const CartPoleSpec kCartPole;
 const TrackSpec kTrack;
+const PendulumSpec kPendulum;
 const NomadWanderSpec kNomadWander;
 const NomadServoSpec kNomadServo;
 const NomadForageSpec kNomadForage;
 const HydraSpec kHydra;
-const std::array<const TaskSpec*, 7> kTasks{&kBoat,        &kCartPole,   &kTrack, &kNomadWander,
-                                            &kNomadServo, &kNomadForage, &kHydra};
+const std::array<const TaskSpec*, 8> kTasks{&kBoat,        &kCartPole,    &kTrack, &kNomadWander,
+                                            &kNomadServo, &kNomadForage, &kHydra, &kPendulum};
 
 }  // namespace
 

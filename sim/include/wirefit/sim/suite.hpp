@@ -13,6 +13,7 @@
 #include "wirefit/common/replay_transform.hpp"
 #include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/cartpole.hpp"
+#include "wirefit/sim/pendulum.hpp"
 #include "wirefit/sim/hydra.hpp"
 #include "wirefit/sim/nomad_protocol.hpp"
 #include "wirefit/sim/track1d.hpp"
@@ -25,6 +26,7 @@ struct SimOptions {
   bool realtime = false;
   BoatProtocol boat;
   CartPoleProtocol cartpole;
+  PendulumProtocol pendulum;
   TrackProtocol track;
   NomadProtocol nomad;     ///< nomad-wander, nomad-servo, nomad-forage
   double nomad_max_change = 0.1;  ///< nomad: the client's acceleration filter (§5.4), command units per action
