@@ -112,6 +112,7 @@ class LocalBackend final : public Client::Backend {
     s.replays = c.replays;
     s.divergence_resets = c.divergence_resets;
     s.nonfinite_restores = c.nonfinite_restores;
+    s.rewards_saturated = c.rewards_saturated;
     s.snapshots_applied = c.swapped_in;
     // As a remote client reports them: the id (here, the count) of the weights published to the act
     // side, and how long ago that was (or since the client started).

@@ -105,6 +105,7 @@ Status Learner::learn(const ExperienceView& experience) noexcept {
   }
   replay_.add(experience);
   ++counters_.experiences_stored;
+  if (parameters_.reward_transform && std::abs(experience.reward) > reward_saturation_limit) ++counters_.rewards_saturated;
   return Status::ok;
 }
 

@@ -165,6 +165,7 @@ void ThinkEngine::publish_counts() noexcept {
   budget_seen_.store(budget_, std::memory_order_relaxed);
   resets_.store(c.divergence_resets, std::memory_order_relaxed);
   nonfinite_.store(nonfinite_restores_, std::memory_order_relaxed);
+  saturated_.store(c.rewards_saturated, std::memory_order_relaxed);
   replay_bytes_.store(learner_.replay().bytes(), std::memory_order_relaxed);
 }
 
@@ -178,6 +179,7 @@ ThinkCounters ThinkEngine::counters() const noexcept {
   c.budget = budget_seen_.load(std::memory_order_relaxed);
   c.divergence_resets = resets_.load(std::memory_order_relaxed);
   c.nonfinite_restores = nonfinite_.load(std::memory_order_relaxed);
+  c.rewards_saturated = saturated_.load(std::memory_order_relaxed);
   c.replay_bytes = replay_bytes_.load(std::memory_order_relaxed);
   return c;
 }

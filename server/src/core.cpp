@@ -94,6 +94,7 @@ struct Session {
   std::uint64_t next_index = 0;     // index of the next accepted experience
   std::uint64_t last_snapshot_id = 0;
   bool warned = false;
+  bool saturation_warned = false;  // think side (under `mutex`)
 
   // Counters, readable from any thread (the think side's are the engine's).
   std::atomic<std::uint64_t> accepted{0};       // experiences that passed the ingest checks
@@ -777,8 +778,15 @@ void Core::think_loop(int thread) {
 bool Core::think_once(Session& s) {
   const std::uint64_t resets = s.engine.counters().divergence_resets;
   const ThinkEngine::Round round = s.engine.step();
-  if (s.engine.counters().divergence_resets != resets) {
+  const ThinkCounters after = s.engine.counters();
+  if (after.divergence_resets != resets) {
     spdlog::warn("session {}: divergence detected; weights reset (experiences kept)", s.id);
+  }
+  if (!s.saturation_warned && rewards_mostly_saturated(after.rewards_saturated, after.stored)) {
+    s.saturation_warned = true;  // once per session
+    spdlog::warn("session {}: {} of {} rewards beyond +-{} saturate the reward transform (Eq 3.6): scale them "
+                 "down (README, \"Rewards and units\")",
+                 s.id, after.rewards_saturated, after.stored, reward_saturation_limit);
   }
   if (options_.budgeted && round.publish_due && s.engine.idle() && !s.publish_due.exchange(true)) {
     delivery_->publish_soon(s.id);  // the budget is met: publish now rather than at the next interval
@@ -841,6 +849,8 @@ void Core::write_metrics(std::ostream& m) const {
       {"wirefit_session_nonfinite_restores_total",
        "training rounds that left a weight non-finite, undone (nothing non-finite is published)",
        &ThinkCounters::nonfinite_restores},
+      {"wirefit_session_rewards_saturated_total",
+       "stored experiences whose reward the transform (Eq 3.6) saturates, |r| > 2", &ThinkCounters::rewards_saturated},
       {"wirefit_session_queue_dropped_total", "experiences dropped from a full queue", &ThinkCounters::queue_dropped},
   };
   for (const auto& f : engine_fields) {
@@ -900,6 +910,7 @@ nlohmann::json Core::status() const {
                         {"thinks", c.replays}, {"snapshot_id", s.snapshot_id.load()},
                         {"snapshots", s.published.load()}, {"divergence_resets", c.divergence_resets},
                         {"nonfinite_restores", c.nonfinite_restores},
+                        {"rewards_saturated", c.rewards_saturated},
                         {"memory_reserved_bytes", s.reserved}, {"replay_bytes", c.replay_bytes},
                         {"recent_reward", s.recent_reward.load(std::memory_order_relaxed)},
                         {"queue_dropped", c.queue_dropped}, {"rejected", rejected},

@@ -87,7 +87,8 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"queue_dropped", c.queue_dropped}, {"stored", c.stored},
           {"replay_overwritten", c.replay_overwritten}, {"replays", c.replays},
           {"divergence_resets", c.divergence_resets},
-          {"nonfinite_restores", c.nonfinite_restores}, {"remote", c.remote},
+          {"nonfinite_restores", c.nonfinite_restores}, {"rewards_saturated", c.rewards_saturated},
+          {"remote", c.remote},
           {"experiences_sent", c.experiences_sent}, {"experiences_resent", c.experiences_resent},
           {"durable_acknowledged", c.durable_acknowledged},
           {"unacknowledged_overwritten", c.unacknowledged_overwritten}, {"snapshots_applied", c.snapshots_applied},
@@ -499,6 +500,7 @@ int main(int argc, char** argv) {
   references.passive_steps = 0;
   std::vector<double> scores, baseline_scores, random_scores;
   nlohmann::json details = nlohmann::json::array();
+  bool saturation_warned = false;
   for (int i = 0; i < runs; ++i) {
     const auto& record = records[static_cast<std::size_t>(i)];
     const std::uint64_t run_seed = seed + static_cast<std::uint64_t>(i);
@@ -517,7 +519,16 @@ int main(int argc, char** argv) {
     random_scores.push_back(random_run.score);
     nlohmann::json learners = nlohmann::json::object();
     for (int l = 0; l < spec->learners(); ++l) {
-      learners[spec->learner_name(l)] = counters_json(record.counters[static_cast<std::size_t>(l)]);
+      const ClientStats& c = record.counters[static_cast<std::size_t>(l)];
+      learners[spec->learner_name(l)] = counters_json(c);
+      if (!saturation_warned && rewards_mostly_saturated(c.rewards_saturated, c.stored)) {
+        saturation_warned = true;
+        std::fprintf(stderr,
+                     "wirefit-sim: warning: %llu of %llu rewards beyond +-%g saturate the reward transform (Eq 3.6); "
+                     "scale them down (README, \"Rewards and units\")\n",
+                     static_cast<unsigned long long>(c.rewards_saturated), static_cast<unsigned long long>(c.stored),
+                     reward_saturation_limit);
+      }
     }
     details.push_back({{"seed", run_seed}, {"score", record.result.score},
                        {"baseline", {{"score", baseline_run.score}, {"metrics", metrics_json(baseline_run)}}},

@@ -346,6 +346,27 @@ TEST(Divergence, OnlySustainedRunsCount) {
 }
 
 // The learn architecture (Fig 5.1) learns and returns the next action in one call.
+// Rewards beyond +-2 saturate Eq 3.6 and are counted as stored (not when
+// the transform is off, nor when refused); the warning needs more than 10%
+// of at least 1,000.
+TEST(Learner, RewardsThatSaturateTheTransformAreCounted) {
+  const std::vector<double> s{0.1, 0.2}, a{0.5}, n{0.0, 0.1};
+  Learner on(2, 1);
+  for (double r : {0.5, -2.0, 2.0, -2.5, 3.0, 16.0}) ASSERT_EQ(on.learn({s, a, n, r}), Status::ok);
+  EXPECT_EQ(on.learn({s, std::vector<double>{1.5}, n, 9.0}), Status::action_out_of_range);
+  EXPECT_EQ(on.counters().rewards_saturated, 3u);  // -2.5, 3 and 16; +-2 itself is not beyond
+  EXPECT_EQ(on.counters().experiences_stored, 6u);
+  LearnerParameters p;
+  p.reward_transform = false;
+  Learner off(2, 1, p);
+  ASSERT_EQ(off.learn({s, a, n, 16.0}), Status::ok);
+  EXPECT_EQ(off.counters().rewards_saturated, 0u);
+  EXPECT_FALSE(rewards_mostly_saturated(999, 999));    // too few to say
+  EXPECT_FALSE(rewards_mostly_saturated(100, 1000));   // 10% exactly
+  EXPECT_TRUE(rewards_mostly_saturated(101, 1000));
+  EXPECT_EQ(std::tanh(reward_saturation_limit) > 0.96, true);
+}
+
 TEST(Learner, LearnArchitectureStoresThinksAndActs) {
   LearnerParameters p;
   p.thinks = 7;

@@ -36,6 +36,9 @@ struct LearnerCounters {
   std::array<std::uint64_t, status_count> rejected{};  ///< experiences refused, by Status
   std::uint64_t replays = 0;             ///< experiences trained on (Parts 2 and 3)
   std::uint64_t divergence_resets = 0;   ///< weight resets after detected divergence (§7.6.2)
+  /// Experiences stored whose reward the transform saturates (|r| > reward_saturation_limit,
+  /// with the transform on): the learner can hardly tell their rewards apart.
+  std::uint64_t rewards_saturated = 0;
 
   std::uint64_t rejected_total() const noexcept {
     std::uint64_t total = 0;
@@ -46,6 +49,20 @@ struct LearnerCounters {
 
 /// Eq 3.6: r = (1 - gamma) tanh(raw).
 double transform_reward(double raw, double gamma) noexcept;
+
+/// Beyond |raw| = 2 Eq 3.6 saturates: tanh(2) = 0.964, so every larger reward
+/// maps into the last 3.6% of the range. A task whose rewards are mostly
+/// larger needs them scaled down (README, "Rewards and units").
+inline constexpr double reward_saturation_limit = 2.0;
+/// The fraction of stored experiences with saturated rewards above which
+/// wirefit warns (after at least reward_saturation_sample of them).
+inline constexpr double reward_saturation_warning = 0.1;
+inline constexpr std::uint64_t reward_saturation_sample = 1000;
+/// Whether `saturated` of `stored` experiences call for the warning.
+constexpr bool rewards_mostly_saturated(std::uint64_t saturated, std::uint64_t stored) noexcept {
+  return stored >= reward_saturation_sample &&
+         static_cast<double>(saturated) > reward_saturation_warning * static_cast<double>(stored);
+}
 
 /// Eq 4.1 (advantage learning):
 ///   A_new = (1/k) [r + gamma max_i q_i(x_{t+1})] + (1 - 1/k) max_i q_i(x_t),

@@ -75,6 +75,7 @@ struct ThinkCounters {
   /// put back as the last finite round left them, so no non-finite weight is
   /// ever acted on, published or saved.
   std::uint64_t nonfinite_restores = 0;
+  std::uint64_t rewards_saturated = 0;   ///< LearnerCounters::rewards_saturated
   std::uint64_t replay_bytes = 0;        ///< memory the replay buffer holds now
 };
 
@@ -144,6 +145,7 @@ class ThinkEngine {
   std::vector<double> greedy_;
   std::vector<double> last_finite_;  ///< the weights after the last round that left them finite
   std::uint64_t nonfinite_restores_ = 0;
+  std::atomic<std::uint64_t> saturated_{0};
   std::uint64_t budget_ = 0;
   std::uint64_t since_publish_ = 0;
   bool reset_pending_ = false;
