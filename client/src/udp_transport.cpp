@@ -344,8 +344,10 @@ class UdpTransport final : public Transport {
 
   // PROTOCOL.md §8, the restart handshake: a server HELLO counts only if the pinned key signed it
   // for this client and this session, over the challenge of this client's latest HELLO (or, from
-  // the instance already verified, the one before) and with an exchange key. Counted otherwise.
-  bool verify_hello(const Server& server, const proto::DatagramView& d, bool from_current, proto::Hello& hello) {
+  // the instance already verified, the one before) and with a usable exchange key, whose pairwise
+  // key is `pair_key`. Counted otherwise.
+  bool verify_hello(const Server& server, const proto::DatagramView& d, bool from_current, proto::Hello& hello,
+                    std::optional<proto::Key>& pair_key) {
     if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) {
       reject(e);
       return false;
@@ -355,7 +357,7 @@ class UdpTransport final : public Transport {
     if (!challenge_ok || hello.exchange_key == proto::Key{} ||
         !proto::hello_signature_valid(options_.session, d.header.sender, id_, d.payload.first(proto::kHelloSignedSize),
                                       hello.signature, *options_.server_public_key) ||
-        !proto::client_pair_key(exchange_, hello.exchange_key)) {
+        !(pair_key = proto::client_pair_key(exchange_, hello.exchange_key))) {
       hellos_bad_signature_.fetch_add(1, std::memory_order_relaxed);
       return false;
     }
@@ -387,10 +389,10 @@ class UdpTransport final : public Transport {
     if (const auto e = proto::authenticate(d, tag_key); e != proto::DecodeError::ok) return reject(e);
     if (server.retired(d.header.sender)) return reject(proto::DecodeError::replayed);  // an old instance's
     if (d.header.type == proto::MessageType::cookie) return take_cookie(server, d, from_current);
-    std::optional<proto::Hello> verified;
+    std::optional<proto::Key> verified_pair_key;  // set once a pinned client verified this HELLO
     if (pinned() && d.header.type == proto::MessageType::hello) {
-      verified.emplace();
-      if (!verify_hello(server, d, from_current, *verified)) return;
+      proto::Hello hello;
+      if (!verify_hello(server, d, from_current, hello, verified_pair_key)) return;
     }
     if (server.sender != d.header.sender) {
       // A server picks a new sender id when it starts: this one restarted, and
@@ -408,13 +410,13 @@ class UdpTransport final : public Transport {
       server.retire(server.sender);
       server.sender = d.header.sender;
       server.window = {};
-      if (verified) {
+      if (verified_pair_key) {
         // A new instance proved itself: its answer to this challenge must not serve twice.
         server.previous_challenge = server.challenge;
         server.challenge = proto::random_challenge();
       }
     }
-    if (verified) server.pair_key = proto::client_pair_key(exchange_, verified->exchange_key);
+    if (verified_pair_key) server.pair_key = verified_pair_key;
     if (!server.window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
     switch (d.header.type) {
       case proto::MessageType::hello: {

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+#include <string_view>
 
 namespace wirefit::proto {
 
@@ -137,41 +138,74 @@ SigningKey signing_key_from_seed(const Key& seed) {
 
 namespace {
 
-// The signed message, streamed into the prehash (nothing is concatenated).
-void snapshot_message(crypto_sign_state& state, std::uint32_t session, std::uint64_t id,
-                      std::span<const std::uint8_t> snapshot) noexcept {
-  static constexpr char kContext[] = "wirefit snapshot";
-  std::array<std::uint8_t, 12> ids{};
-  for (int i = 0; i < 4; ++i) ids[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(session >> (8 * i));
-  for (int i = 0; i < 8; ++i) ids[static_cast<std::size_t>(4 + i)] = static_cast<std::uint8_t>(id >> (8 * i));
+// PROTOCOL.md §8: every signature is Ed25519ph over a context string, 12 bytes of ids and the
+// signed bytes, streamed into the prehash (nothing is concatenated).
+using SignedIds = std::array<std::uint8_t, 12>;
+
+void prehash(crypto_sign_state& state, std::string_view context, const SignedIds& ids,
+             std::span<const std::uint8_t> bytes) noexcept {
   crypto_sign_init(&state);
-  crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(kContext), sizeof kContext - 1);
+  crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(context.data()), context.size());
   crypto_sign_update(&state, ids.data(), ids.size());
-  crypto_sign_update(&state, snapshot.data(), snapshot.size());
+  crypto_sign_update(&state, bytes.data(), bytes.size());
 }
 
-}  // namespace
-
-Signature sign_snapshot(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
-                        const SigningKey& key) noexcept {
+Signature sign_prehashed(std::string_view context, const SignedIds& ids, std::span<const std::uint8_t> bytes,
+                         const SigningKey& key) noexcept {
   static_assert(kSignatureSize == crypto_sign_BYTES);
   crypto_sign_state state;
-  snapshot_message(state, session, id, snapshot);
+  prehash(state, context, ids, bytes);
   Signature signature{};
   crypto_sign_final_create(&state, signature.data(), nullptr, key.secret.data());
   return signature;
 }
 
-bool snapshot_signature_valid(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
-                              std::span<const std::uint8_t> signature, const Key& public_key) noexcept {
+bool prehashed_valid(std::string_view context, const SignedIds& ids, std::span<const std::uint8_t> bytes,
+                     std::span<const std::uint8_t> signature, const Key& public_key) noexcept {
   if (signature.size() != kSignatureSize) return false;
   static const int ready = sodium_init();
   static_cast<void>(ready);
   crypto_sign_state state;
-  snapshot_message(state, session, id, snapshot);
+  prehash(state, context, ids, bytes);
   Signature copy{};
   std::copy(signature.begin(), signature.end(), copy.begin());
   return crypto_sign_final_verify(&state, copy.data(), public_key.data()) == 0;
+}
+
+// Little-endian `n` bytes of `v` at `at`.
+void put(SignedIds& ids, std::size_t at, std::uint64_t v, int n) noexcept {
+  for (int i = 0; i < n; ++i) ids[at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(v >> (8 * i));
+}
+
+// The snapshot's: its session (u32) and id (u64).
+SignedIds snapshot_ids(std::uint32_t session, std::uint64_t id) noexcept {
+  SignedIds ids{};
+  put(ids, 0, session, 4);
+  put(ids, 4, id, 8);
+  return ids;
+}
+
+// A server HELLO's: the session, the server's and the client's sender ids (u32 each).
+SignedIds hello_ids(std::uint32_t session, std::uint32_t server, std::uint32_t client) noexcept {
+  SignedIds ids{};
+  put(ids, 0, session, 4);
+  put(ids, 4, server, 4);
+  put(ids, 8, client, 4);
+  return ids;
+}
+
+constexpr std::string_view kSnapshotContext = "wirefit snapshot", kHelloContext = "wirefit hello";
+
+}  // namespace
+
+Signature sign_snapshot(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
+                        const SigningKey& key) noexcept {
+  return sign_prehashed(kSnapshotContext, snapshot_ids(session, id), snapshot, key);
+}
+
+bool snapshot_signature_valid(std::uint32_t session, std::uint64_t id, std::span<const std::uint8_t> snapshot,
+                              std::span<const std::uint8_t> signature, const Key& public_key) noexcept {
+  return prehashed_valid(kSnapshotContext, snapshot_ids(session, id), snapshot, signature, public_key);
 }
 
 ExchangeKey random_exchange_key() {
@@ -201,46 +235,15 @@ std::optional<Key> client_pair_key(const ExchangeKey& client, const Key& server_
   return rx;
 }
 
-namespace {
-
-// PROTOCOL.md §8: the signed HELLO message, streamed into the prehash as the snapshot's is.
-void hello_message(crypto_sign_state& state, std::uint32_t session, std::uint32_t server, std::uint32_t client,
-                   std::span<const std::uint8_t> payload) noexcept {
-  static constexpr char kContext[] = "wirefit hello";
-  std::array<std::uint8_t, 12> ids{};
-  for (int i = 0; i < 4; ++i) {
-    ids[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(session >> (8 * i));
-    ids[static_cast<std::size_t>(4 + i)] = static_cast<std::uint8_t>(server >> (8 * i));
-    ids[static_cast<std::size_t>(8 + i)] = static_cast<std::uint8_t>(client >> (8 * i));
-  }
-  crypto_sign_init(&state);
-  crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(kContext), sizeof kContext - 1);
-  crypto_sign_update(&state, ids.data(), ids.size());
-  crypto_sign_update(&state, payload.data(), payload.size());
-}
-
-}  // namespace
-
 Signature sign_hello(std::uint32_t session, std::uint32_t server, std::uint32_t client,
                      std::span<const std::uint8_t> payload, const SigningKey& key) noexcept {
-  crypto_sign_state state;
-  hello_message(state, session, server, client, payload);
-  Signature signature{};
-  crypto_sign_final_create(&state, signature.data(), nullptr, key.secret.data());
-  return signature;
+  return sign_prehashed(kHelloContext, hello_ids(session, server, client), payload, key);
 }
 
 bool hello_signature_valid(std::uint32_t session, std::uint32_t server, std::uint32_t client,
                            std::span<const std::uint8_t> payload, std::span<const std::uint8_t> signature,
                            const Key& public_key) noexcept {
-  if (signature.size() != kSignatureSize) return false;
-  static const int ready = sodium_init();
-  static_cast<void>(ready);
-  crypto_sign_state state;
-  hello_message(state, session, server, client, payload);
-  Signature copy{};
-  std::copy(signature.begin(), signature.end(), copy.begin());
-  return crypto_sign_final_verify(&state, copy.data(), public_key.data()) == 0;
+  return prehashed_valid(kHelloContext, hello_ids(session, server, client), payload, signature, public_key);
 }
 
 std::array<std::uint8_t, 16> random_challenge() {

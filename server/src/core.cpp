@@ -435,6 +435,11 @@ Session* Core::create(std::uint32_t id, proto::Hello hello, bool from_disk, Open
   }
 }
 
+void Core::creation_failed(std::uint32_t id, const char* why) {
+  const std::uint64_t n = failed_creations_.fetch_add(1, std::memory_order_relaxed) + 1;
+  if (worth_logging(n)) spdlog::error("session {}: cannot create: {} ({} failed so far)", id, why, n);
+}
+
 // The creation thread: makes the sessions open() queued, one at a time, outside index_mutex_,
 // so that neither the receiving thread nor the thinkers wait for a disk.
 void Core::creation_loop() {
@@ -451,8 +456,7 @@ void Core::creation_loop() {
     try {
       built = build(job.id, job.hello, false, job.bytes);
     } catch (const std::exception& e) {
-      const std::uint64_t n = failed_creations_.fetch_add(1, std::memory_order_relaxed) + 1;
-      if (worth_logging(n)) spdlog::error("session {}: cannot create: {} ({} failed so far)", job.id, e.what(), n);
+      creation_failed(job.id, e.what());
     }
     lock.lock();
     pending_.erase(job.id);
@@ -505,24 +509,21 @@ Core::Open Core::open(std::uint32_t id, const proto::Hello& hello) {
       return proto::same_learner(hello, p->second) ? Open::pending : Open::wrong_shape;
     }
     Open why = Open::full;
+    if (!running_.load()) {
+      try {
+        return create(id, hello, false, why) != nullptr ? Open::created : why;
+      } catch (const std::exception& e) {
+        creation_failed(id, e.what());
+        return Open::failed;
+      }
+    }
     proto::Hello capped = hello;
     std::size_t bytes = 0;
     if (!admit(id, capped, bytes, why)) return why;
-    if (running_.load()) {
-      pending_.emplace(id, capped);
-      creations_.push_back({id, capped, bytes});
-      creation_wake_.notify_one();
-      return Open::pending;
-    }
-    try {
-      install(build(id, capped, false, bytes), false);
-      return Open::created;
-    } catch (const std::exception& e) {
-      reserved_.fetch_sub(bytes, std::memory_order_relaxed);
-      const std::uint64_t n = failed_creations_.fetch_add(1, std::memory_order_relaxed) + 1;
-      if (worth_logging(n)) spdlog::error("session {}: cannot create: {} ({} failed so far)", id, e.what(), n);
-      return Open::failed;
-    }
+    pending_.emplace(id, capped);
+    creations_.push_back({id, capped, bytes});
+    creation_wake_.notify_one();
+    return Open::pending;
   }
   Session& s = *it->second;
   if (!proto::same_learner(hello, s.hello)) {

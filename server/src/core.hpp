@@ -125,6 +125,8 @@ class Core {
   /// All three at once (before any thread runs); nullptr with `why` set when none may be made.
   Session* create(std::uint32_t id, proto::Hello hello, bool from_disk, Open& why);
   void creation_loop();
+  /// Count and (rate-limited) log a session that could not be built.
+  void creation_failed(std::uint32_t id, const char* why);
   /// Experiences a session's queue holds (ServerOptions::queue_capacity and queue_bytes).
   std::size_t queue_capacity(const proto::Hello& hello) const noexcept;
   void restore_all();

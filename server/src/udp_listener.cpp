@@ -39,6 +39,7 @@ struct ClientEntry {
   // PROTOCOL.md §8, the restart handshake: with a pinning client of a signing server, the key its
   // chunks and heartbeats are tagged with, known only to this instance and that client.
   std::optional<proto::Key> pair_key;
+  proto::Key pair_of{};  // the client's exchange key `pair_key` was derived from
 };
 
 /// This transport's view of one session, readable from the HTTP thread.
@@ -229,9 +230,9 @@ class UdpListener::Impl {
   void reject(proto::DecodeError e) { rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed); }
 
   // The entry of this sender at this address, if it has one.
-  ClientEntry* find_client(SessionLink& link, std::uint32_t sender) {
+  ClientEntry* find_client(SessionLink& link, std::uint32_t sender, const udp::endpoint& from) {
     for (ClientEntry& c : link.clients) {
-      if (c.sender == sender && c.endpoint == from_) return &c;
+      if (c.sender == sender && c.endpoint == from) return &c;
     }
     return nullptr;
   }
@@ -246,12 +247,12 @@ class UdpListener::Impl {
   // A client admitted by its HELLO (same sender id, same address); nullptr otherwise.
   ClientEntry* admitted(std::uint32_t session, std::uint32_t sender) {
     SessionLink* link = find_link(session);
-    return link == nullptr ? nullptr : find_client(*link, sender);
+    return link == nullptr ? nullptr : find_client(*link, sender, from_);
   }
 
   // Admission at a HELLO: the client's entry, made if need be.
   ClientEntry* client_of(SessionLink& link, std::uint32_t sender, const udp::endpoint& from) {
-    if (ClientEntry* c = find_client(link, sender)) return c;
+    if (ClientEntry* c = find_client(link, sender, from)) return c;
     if (link.clients.size() >= options_.max_clients_per_session) {
       // Replace the client heard from least recently if it has gone quiet.
       auto oldest = std::min_element(link.clients.begin(), link.clients.end(),
@@ -289,16 +290,24 @@ class UdpListener::Impl {
     // PROTOCOL.md §8: a client that pins this server's key sends an exchange key; from then on
     // what this instance sends it is tagged with the key the two derive, which no other holder
     // of the session key has.
+    // A client repeats its HELLO every few hundred milliseconds with the same exchange key: the key
+    // derived at its first is kept.
+    SessionLink& link = link_of(session);
     std::optional<proto::Key> pair_key;
     const bool pairs = signing_ && !options_.insecure && hello.exchange_key != proto::Key{};
-    if (pairs && !(pair_key = proto::server_pair_key(exchange_, hello.exchange_key))) {
-      return reject(proto::DecodeError::malformed);
+    if (pairs) {
+      const ClientEntry* known = find_client(link, sender, from);
+      if (known != nullptr && known->pair_key && known->pair_of == hello.exchange_key) {
+        pair_key = known->pair_key;
+      } else if (!(pair_key = proto::server_pair_key(exchange_, hello.exchange_key))) {
+        return reject(proto::DecodeError::malformed);
+      }
     }
-    SessionLink& link = link_of(session);
     ClientEntry* c = client_of(link, sender, from);
     if (c == nullptr) return reject(proto::DecodeError::unknown_session);
     c->window.accept(sequence);
     c->pair_key = pair_key;
+    c->pair_of = hello.exchange_key;
     heard(link, *c, sequence);
     proto::Hello answer;
     core_.answer(session, answer);

@@ -736,14 +736,18 @@ class FakeServer {
   /// The datagram sent last.
   const std::vector<std::uint8_t>& last() const { return last_; }
   /// A server's answer to the client's HELLO for a boat-shaped learner with these parameters.
-  static std::vector<std::uint8_t> answer(const LearnerParameters& parameters) {
+  static proto::Hello answer_hello(const LearnerParameters& parameters) {
     proto::Hello answer;
     answer.state_size = 7;
     answer.action_size = 2;
     answer.role = 1;
     answer.parameters = parameters;
+    return answer;
+  }
+  /// The same, encoded.
+  static std::vector<std::uint8_t> answer(const LearnerParameters& parameters) {
     std::vector<std::uint8_t> payload;
-    proto::encode_hello(answer, payload);
+    proto::encode_hello(answer_hello(parameters), payload);
     return payload;
   }
 
@@ -1010,6 +1014,15 @@ TEST(ClientServer, ASpoofedOrReplayedSnapshotIsNeverApplied) {
   EXPECT_EQ(client.snapshot().snapshot_id, 1u);
 }
 
+// A server's signing seed in a fresh owner-only file (wirefit-keygen --signing's format), named
+// after `tag` and this process; "" when it cannot be written.
+std::string signing_seed_file(const std::string& tag, const proto::Key& seed) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("wirefit-" + tag + "-" + std::to_string(::getpid()))).string();
+  std::filesystem::remove(path);
+  return proto::write_key_file(path, seed).empty() ? path : std::string();
+}
+
 // PROTOCOL.md §8: a server with a signing key signs every snapshot; a
 // client that pins its public key applies only those, so another holder of
 // the session key (a compromised robot, the fake server here) cannot drive
@@ -1017,10 +1030,9 @@ TEST(ClientServer, ASpoofedOrReplayedSnapshotIsNeverApplied) {
 // does not assemble signed snapshots (their size is not its network's).
 TEST(ClientServer, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
   namespace fs = std::filesystem;
-  const std::string seed_file = (fs::temp_directory_path() / ("wirefit-sign-" + std::to_string(::getpid()))).string();
-  fs::remove(seed_file);
   const proto::Key seed = proto::random_key();
-  ASSERT_EQ(proto::write_key_file(seed_file, seed), "");
+  const std::string seed_file = signing_seed_file("sign", seed);
+  ASSERT_FALSE(seed_file.empty());
   const proto::Key server_key = proto::signing_key_from_seed(seed).public_key;
   ServerProcess server({"--think-threads", "1", "--signing-key", seed_file});
   fs::remove(seed_file);
@@ -1050,10 +1062,9 @@ TEST(ClientServer, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
 // applies its snapshots; nothing was refused on the way.
 TEST(ClientServer, APinnedClientFollowsItsServersRestartThroughTheHandshake) {
   namespace fs = std::filesystem;
-  const std::string seed_file = (fs::temp_directory_path() / ("wirefit-sign-r-" + std::to_string(::getpid()))).string();
-  fs::remove(seed_file);
   const proto::Key seed = proto::random_key();
-  ASSERT_EQ(proto::write_key_file(seed_file, seed), "");
+  const std::string seed_file = signing_seed_file("sign-r", seed);
+  ASSERT_FALSE(seed_file.empty());
   const std::vector<std::string> arguments{"--think-threads", "1", "--signing-key", seed_file, "--publish-ms", "20"};
   auto server = std::make_unique<ServerProcess>(arguments);
   const std::uint16_t port = server->udp();
@@ -1098,11 +1109,7 @@ TEST(ClientServer, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrItsRestart
   // A server's answer to the robot's last HELLO from instance `sender`, signed by `by` (nullptr: unsigned).
   const proto::ExchangeKey exchange = proto::random_exchange_key();
   auto answer = [&](std::uint32_t sender, const proto::SigningKey* by) {
-    proto::Hello h;
-    h.state_size = 7;
-    h.action_size = 2;
-    h.role = 1;
-    h.parameters = o.parameters;
+    proto::Hello h = FakeServer::answer_hello(o.parameters);
     h.exchange_key = exchange.public_key;
     h.challenge = fake.hello().challenge;
     std::vector<std::uint8_t> payload;
