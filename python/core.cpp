@@ -122,8 +122,8 @@ py::object recorded_value(const wirefit::LearnerParameters& p, const char* wante
   wirefit::for_each_recorded_parameter(
       [&](const char* name, const auto& field) {
         if (std::strcmp(name, wanted) != 0) return;
-        if constexpr (std::is_same_v<std::decay_t<decltype(field)>, wirefit::DerivativeMode>) {
-          out = py::str(wirefit::derivative_mode_name(field));
+        if constexpr (std::is_enum_v<std::decay_t<decltype(field)>>) {
+          out = py::str(wirefit::mode_name(field));
         } else {
           out = py::cast(field);
         }

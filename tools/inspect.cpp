@@ -135,6 +135,7 @@ int main(int argc, char** argv) {
                         {"divergence_resets", snapshot.divergence_resets},
                         {"weights", snapshot.weights.size()}};
     wirefit::add_parameter_record(j, snapshot.parameters);
+    j["scaling_in_use"] = wirefit::scaling_in_use_json(snapshot);
     if (json) {
       std::cout << j.dump() << "\n";
     } else {

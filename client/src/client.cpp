@@ -158,13 +158,14 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
     if (!same_shape(applied_, o.state_size, o.action_size, o.parameters)) {
       throw std::runtime_error("snapshot '" + o.initial_snapshot + "' is not of this client's shape");
     }
-    mailbox_.publish(applied_.weights);
+    assign_weights(applied_, mailbox_.back());
+    mailbox_.publish();
     applied_id_.store(applied_.snapshot_id);
     hello_.state_size = static_cast<std::uint32_t>(o.state_size);
     hello_.action_size = static_cast<std::uint32_t>(o.action_size);
     hello_.role = 0;
-    hello_.parameters = o.parameters;
-    hello_.parameter_digest = proto::parameter_digest(o.parameters);
+    hello_.parameters = with_state_vectors(o.parameters, o.state_size);
+    hello_.parameter_digest = proto::parameter_digest(hello_.parameters);
     transport_ = make_udp_transport(o, client_id);
     transport_->start(*this);
   }
@@ -271,14 +272,14 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
     SnapshotError e = decode_snapshot(bytes, incoming_);
     if (e == SnapshotError::ok &&
         (!same_shape(incoming_, state_size_, action_size_, hello_.parameters) ||
-         incoming_.weights.size() != mailbox_.back().parameters().size())) {
+         !assign_weights(incoming_, mailbox_.back()))) {
       e = SnapshotError::wrong_shape;
     }
     if (e != SnapshotError::ok) {
       refused_.fetch_add(1, std::memory_order_relaxed);
       return e;
     }
-    mailbox_.publish(incoming_.weights);  // wait-free handoff to act
+    mailbox_.publish();  // wait-free handoff to act of the weights assigned above
     published_at_ns_.store(std::chrono::steady_clock::now().time_since_epoch().count(),
                            std::memory_order_release);
     {
@@ -358,6 +359,14 @@ Client::Client(const ClientOptions& options)
       options.max_datagram > proto::kMaxDatagram) {
     throw std::invalid_argument("max_datagram must hold at least one experience and at most " +
                                 std::to_string(proto::kMaxDatagram) + " bytes");
+  }
+  if (!options.servers.empty() &&
+      options.max_datagram < proto::kOverhead + proto::kTagSize +
+                                 proto::hello_size(options.parameters, static_cast<std::size_t>(options.state_size))) {
+    // A fixed scaling's state block travels in HELLO (PROTOCOL.md §4).
+    throw std::invalid_argument("a HELLO with a fixed scaling of " + std::to_string(options.state_size) +
+                                " state components does not fit max_datagram (" +
+                                std::to_string(options.max_datagram) + " bytes)");
   }
   if (options.servers.empty()) {
     backend_ = std::make_unique<LocalBackend>(options);

@@ -518,7 +518,7 @@ class UdpTransport final : public Transport {
   /// Only snapshots of the size this client's network gives are assembled.
   proto::SnapshotAssembler exact_assembler() const {
     const NetworkShape shape = learner_shape(options_.state_size, options_.action_size, options_.parameters);
-    return proto::SnapshotAssembler::exactly(encoded_snapshot_size(shape.parameter_count()) +
+    return proto::SnapshotAssembler::exactly(encoded_snapshot_size(shape.parameter_count(), static_cast<std::size_t>(shape.inputs)) +
                                              (options_.server_public_key ? proto::kSignatureSize : 0));
   }
   proto::SnapshotAssembler assembler_ = exact_assembler();

@@ -32,6 +32,15 @@ LearnerParameters without_replay(LearnerParameters parameters) noexcept {
   return parameters;
 }
 
+LearnerParameters with_state_vectors(LearnerParameters parameters, int state_size) {
+  SignalScaling& s = parameters.scaling;
+  if (s.mode == ScalingMode::fixed && state_size > 0) {
+    if (s.state_offset.empty()) s.state_offset.assign(static_cast<std::size_t>(state_size), 0.0);
+    if (s.state_scale.empty()) s.state_scale.assign(static_cast<std::size_t>(state_size), 1.0);
+  }
+  return parameters;
+}
+
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters) {
   return NetworkShape{state_size, parameters.hidden, parameters.wires * (action_size + 1)};
 }
@@ -51,6 +60,14 @@ const LearnerParameters& validated(int state_size, int action_size,
   if (const std::string problem = parameters.validate(); !problem.empty()) {
     throw std::invalid_argument(problem);
   }
+  const SignalScaling& scaling = parameters.scaling;
+  for (const auto* v : {&scaling.state_offset, &scaling.state_scale}) {
+    if (!v->empty() && v->size() != static_cast<std::size_t>(state_size)) {
+      throw std::invalid_argument("a fixed scaling has " + std::to_string(v->size()) +
+                                  " state offsets or scales for " + std::to_string(state_size) +
+                                  " state components");
+    }
+  }
   if (parameters.wires * (action_size + 1) > kMaxOutputs) {
     throw std::invalid_argument("wires * (actions + 1) must be at most " +
                                 std::to_string(kMaxOutputs));
@@ -64,7 +81,7 @@ Learner::Learner(int state_size, int action_size, const LearnerParameters& param
                  ReplayGrowth replay_growth)
     : state_size_(state_size),
       action_size_(action_size),
-      parameters_(validated(state_size, action_size, parameters)),
+      parameters_(with_state_vectors(validated(state_size, action_size, parameters), state_size)),
       network_(learner_shape(state_size, action_size, parameters), parameters.fast_tanh),
       actor_(state_size, action_size, parameters, parameters.seed ^ kActorStream),
       replay_(state_size, action_size, parameters.replay_capacity, replay_growth),
@@ -74,6 +91,33 @@ Learner::Learner(int state_size, int action_size, const LearnerParameters& param
       new_wires_(static_cast<std::size_t>(network_.shape().outputs)),
       transformed_(static_cast<std::size_t>(2 * state_size + action_size)) {
   network_.randomize(weight_rng_, parameters_.init_scale);
+  const SignalScaling& scaling = parameters_.scaling;
+  if (scaling.mode == ScalingMode::fixed) {
+    if (!scaling.state_offset.empty()) network_.set_input_scaling(scaling.state_offset, network_.input_scale());
+    if (!scaling.state_scale.empty()) network_.set_input_scaling(network_.input_offset(), scaling.state_scale);
+    reward_scale_ = scaling.reward_scale;
+  } else if (scaling.mode == ScalingMode::online) {
+    scaling_fixed_ = false;
+    state_extent_.assign(static_cast<std::size_t>(state_size), 0.0);
+  }
+}
+
+void Learner::watch_scaling(const ExperienceView& e) noexcept {
+  // SignalScaling::online: the largest |x_i| over both states and the largest |r| ...
+  for (std::size_t i = 0; i < state_extent_.size(); ++i) {
+    state_extent_[i] = std::max(state_extent_[i], std::abs(e.state[i]));
+    if (!e.terminal && !e.next_state.empty()) state_extent_[i] = std::max(state_extent_[i], std::abs(e.next_state[i]));
+  }
+  reward_extent_ = std::max(reward_extent_, std::abs(e.reward));
+  if (++scaling_watched_ < parameters_.scaling.experiences) return;
+  // ... of the first N: the states map into [-1, 1] (offset 0, scale 1 / max;
+  // 1 for a component that was always 0), the rewards into Eq 3.6's unsaturated
+  // [-2, 2] (scale 2 / max). docs/RESULTS.md measures the choice.
+  for (double& extent : state_extent_) extent = extent > 0.0 ? 1.0 / extent : 1.0;
+  const std::span<const double> offsets = network_.input_offset();  // zeros until now
+  network_.set_input_scaling(offsets, state_extent_);
+  reward_scale_ = reward_extent_ > 0.0 ? reward_saturation_limit / reward_extent_ : 1.0;
+  scaling_fixed_ = true;
 }
 
 Status Learner::act(std::span<const double> state, std::span<double> action,
@@ -105,7 +149,12 @@ Status Learner::learn(const ExperienceView& experience) noexcept {
   }
   replay_.add(experience);
   ++counters_.experiences_stored;
-  if (parameters_.reward_transform && std::abs(experience.reward) > reward_saturation_limit) ++counters_.rewards_saturated;
+  if (!scaling_fixed_) {
+    watch_scaling(experience);
+  } else if (parameters_.reward_transform &&
+             std::abs(experience.reward * reward_scale_) > reward_saturation_limit) {
+    ++counters_.rewards_saturated;
+  }
   return Status::ok;
 }
 
@@ -116,8 +165,8 @@ double Learner::max_value(const double* outputs) const noexcept {
 
 void Learner::train_one(const double* state, const double* action, const double* next_state,
                         double reward, bool terminal) noexcept {
-  const double r = parameters_.reward_transform ? transform_reward(reward, parameters_.gamma)
-                                                : reward;
+  const double scaled = reward * reward_scale_;  // SignalScaling
+  const double r = parameters_.reward_transform ? transform_reward(scaled, parameters_.gamma) : scaled;
   // Part 2 (Fig 3.8): max_u Q(x_{t+1}, u) = max_i q'_i, from the next state's wires.
   double max_next = 0.0;
   if (!terminal) {
@@ -136,13 +185,13 @@ void Learner::train_one(const double* state, const double* action, const double*
     // beyond its reach would drive it into saturation.
     for (double& w : new_wires_) w = std::clamp(w, -bound, bound);
   }
-  network_.backpropagate(state, new_wires_.data(), parameters_.alpha, workspace_,
+  network_.backpropagate(new_wires_.data(), parameters_.alpha, workspace_,
                          parameters_.rate_counts_bias);
   ++counters_.replays;
 }
 
 int Learner::think(int n) noexcept {
-  if (replay_.size() == 0 || n <= 0) return 0;
+  if (replay_.size() == 0 || n <= 0 || !scaling_fixed_) return 0;
   for (int i = 0; i < n; ++i) {
     const StoredExperience e = replay_.sample(replay_rng_);  // Fig 3.8 step a
     if (transform_ == nullptr) {
@@ -173,6 +222,7 @@ Status Learner::train(const ExperienceView& experience) noexcept {
 }
 
 void Learner::train_experience(const ExperienceView& e) noexcept {
+  if (!scaling_fixed_) return;  // SignalScaling::online: nothing is trained while it watches
   train_one(e.state.data(), e.action.data(), e.terminal ? nullptr : e.next_state.data(), e.reward, e.terminal);
 }
 
@@ -232,6 +282,10 @@ Snapshot Learner::snapshot() const {
   s.experiences = counters_.experiences_stored;
   s.replays = counters_.replays;
   s.divergence_resets = counters_.divergence_resets;
+  s.scaling_fixed = scaling_fixed_;
+  s.reward_scale = reward_scale_;
+  s.state_offset.assign(network_.input_offset().begin(), network_.input_offset().end());
+  s.state_scale.assign(network_.input_scale().begin(), network_.input_scale().end());
   s.weights.assign(network_.parameters().begin(), network_.parameters().end());
   return s;
 }
@@ -243,10 +297,34 @@ bool same_shape(const Snapshot& s, int state_size, int action_size,
          s.parameters.wires == parameters.wires;
 }
 
+bool assign_weights(const Snapshot& s, Network& network) noexcept {
+  const auto inputs = static_cast<std::size_t>(network.shape().inputs);
+  if (s.weights.size() != network.parameters().size() ||
+      (!s.state_offset.empty() && s.state_offset.size() != inputs) ||
+      (!s.state_scale.empty() && s.state_scale.size() != inputs)) {
+    return false;
+  }
+  std::copy(s.weights.begin(), s.weights.end(), network.parameters().begin());
+  // The weights go with the inputs they were trained on (SignalScaling).
+  network.reset_input_scaling();
+  if (!s.state_offset.empty()) network.set_input_scaling(s.state_offset, network.input_scale());
+  if (!s.state_scale.empty()) network.set_input_scaling(network.input_offset(), s.state_scale);
+  return true;
+}
+
 SnapshotError Learner::restore(const Snapshot& s) noexcept {
   if (!same_shape(s, state_size_, action_size_, parameters_)) return SnapshotError::wrong_shape;
-  if (s.weights.size() != network_.parameters().size()) return SnapshotError::malformed;
-  std::copy(s.weights.begin(), s.weights.end(), network_.parameters().begin());
+  if (!assign_weights(s, network_)) return SnapshotError::malformed;
+  reward_scale_ = s.reward_scale;
+  if (s.scaling_fixed) {
+    scaling_fixed_ = true;
+  } else if (parameters_.scaling.mode == ScalingMode::online) {
+    // Still watching when the snapshot was taken: watch afresh.
+    scaling_fixed_ = false;
+    scaling_watched_ = 0;
+    reward_extent_ = 0.0;
+    std::fill(state_extent_.begin(), state_extent_.end(), 0.0);
+  }
   counters_.experiences_stored = s.experiences;
   counters_.replays = s.replays;
   counters_.divergence_resets = s.divergence_resets;

@@ -1,6 +1,7 @@
 #include "wirefit/common/network.hpp"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 
 #include "wirefit/common/fast_tanh.hpp"
@@ -30,10 +31,29 @@ Blocks blocks_of(double* base, const NetworkShape& shape, std::size_t b1, std::s
 }  // namespace
 
 Network::Network(const NetworkShape& shape, bool fast_tanh)
-    : shape_(shape), fast_tanh_(fast_tanh), parameters_(shape.parameter_count(), 0.0) {
+    : shape_(shape),
+      fast_tanh_(fast_tanh),
+      parameters_(shape.parameter_count(), 0.0),
+      input_offset_(static_cast<std::size_t>(shape.inputs), 0.0),
+      input_scale_(static_cast<std::size_t>(shape.inputs), 1.0) {
   b1_ = static_cast<std::size_t>(shape_.hidden) * shape_.inputs;
   w2_ = b1_ + shape_.hidden;
   b2_ = w2_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden;
+}
+
+void Network::set_input_scaling(std::span<const double> offset, std::span<const double> scale) noexcept {
+  std::copy(offset.begin(), offset.end(), input_offset_.begin());
+  std::copy(scale.begin(), scale.end(), input_scale_.begin());
+}
+
+void Network::reset_input_scaling() noexcept {
+  std::fill(input_offset_.begin(), input_offset_.end(), 0.0);
+  std::fill(input_scale_.begin(), input_scale_.end(), 1.0);
+}
+
+void Network::copy_from(const Network& other) noexcept {
+  std::copy(other.parameters_.begin(), other.parameters_.end(), parameters_.begin());
+  set_input_scaling(other.input_offset_, other.input_scale_);
 }
 
 void Network::randomize(Rng& rng, double scale) noexcept {
@@ -51,7 +71,10 @@ void Network::forward(const double* x, NetworkWorkspace& ws) const noexcept {
   ConstVectorMap b1(p + b1_, shape_.hidden);
   ConstMatrixMap w2(p + w2_, shape_.outputs, shape_.hidden);
   ConstVectorMap b2(p + b2_, shape_.outputs);
-  ConstVectorMap input(x, shape_.inputs);
+  VectorMap input(ws.input.data(), shape_.inputs);
+  // SignalScaling: (x - offset) * scale.
+  input = (ConstVectorMap(x, shape_.inputs) - ConstVectorMap(input_offset_.data(), shape_.inputs))
+              .cwiseProduct(ConstVectorMap(input_scale_.data(), shape_.inputs));
   VectorMap hidden(ws.hidden.data(), shape_.hidden);
   VectorMap out(ws.outputs.data(), shape_.outputs);
 
@@ -77,11 +100,11 @@ void Network::compute_deltas(const double* target, NetworkWorkspace& ws) const n
   d1 = d1.cwiseProduct((1.0 - h.array().square()).matrix());
 }
 
-void Network::backpropagate(const double* x, const double* target, double alpha,
-                            NetworkWorkspace& ws, bool count_bias) noexcept {
+void Network::backpropagate(const double* target, double alpha, NetworkWorkspace& ws,
+                            bool count_bias) noexcept {
   compute_deltas(target, ws);
   Blocks p = blocks_of(parameters_.data(), shape_, b1_, w2_, b2_);
-  ConstVectorMap input(x, shape_.inputs);
+  ConstVectorMap input(ws.input.data(), shape_.inputs);
   ConstVectorMap h(ws.hidden.data(), shape_.hidden);
   ConstVectorMap d2(ws.output_delta.data(), shape_.outputs);
   ConstVectorMap d1(ws.hidden_delta.data(), shape_.hidden);
@@ -96,11 +119,11 @@ void Network::backpropagate(const double* x, const double* target, double alpha,
   p.b1 -= rate_hidden * d1;
 }
 
-void Network::gradient(const double* x, const double* target, NetworkWorkspace& ws,
+void Network::gradient(const double* target, NetworkWorkspace& ws,
                        std::span<double> gradient_out) const noexcept {
   compute_deltas(target, ws);
   Blocks g = blocks_of(gradient_out.data(), shape_, b1_, w2_, b2_);
-  ConstVectorMap input(x, shape_.inputs);
+  ConstVectorMap input(ws.input.data(), shape_.inputs);
   ConstVectorMap h(ws.hidden.data(), shape_.hidden);
   ConstVectorMap d2(ws.output_delta.data(), shape_.outputs);
   ConstVectorMap d1(ws.hidden_delta.data(), shape_.hidden);

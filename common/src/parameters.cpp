@@ -12,6 +12,17 @@ std::string range_message(const char* name, double value, const char* range) {
 
 }  // namespace
 
+const char* mode_name(DerivativeMode mode) noexcept { return derivative_mode_name(mode); }
+
+const char* mode_name(ScalingMode mode) noexcept {
+  switch (mode) {
+    case ScalingMode::none: return "none";
+    case ScalingMode::fixed: return "fixed";
+    case ScalingMode::online: return "online";
+  }
+  return "unknown";
+}
+
 const char* derivative_mode_name(DerivativeMode mode) noexcept {
   switch (mode) {
     case DerivativeMode::approximate: return "approximate";
@@ -57,12 +68,29 @@ std::string LearnerParameters::validate() const {
     // The network's values lie in [-1, 1] (§3.3): -2 makes every act suspicious, 2 none.
     return range_message("divergence threshold", divergence.threshold, "[-2, 2]");
   }
+  if (static_cast<std::uint8_t>(scaling.mode) >= mode_count(scaling.mode)) return "scaling mode is unknown";
+  if (scaling.experiences < 1) return "scaling experiences must be at least 1";
+  if (!(scaling.reward_scale > 0.0 && scaling.reward_scale <= 1e12)) {
+    return range_message("reward scale", scaling.reward_scale, "(0, 1e12]");
+  }
+  if (scaling.mode != ScalingMode::fixed &&
+      (!scaling.state_offset.empty() || !scaling.state_scale.empty() || scaling.reward_scale != 1.0)) {
+    return "state offsets, state scales and a reward scale are for a fixed scaling only";
+  }
+  for (const double v : scaling.state_offset) {
+    if (!std::isfinite(v) || std::abs(v) > 1e12) return range_message("state offset", v, "[-1e12, 1e12]");
+  }
+  for (const double v : scaling.state_scale) {
+    if (!(v > 0.0 && v <= 1e12)) return range_message("state scale", v, "(0, 1e12]");
+  }
   return {};
 }
 
 LearnerParameters recorded_parameters(const LearnerParameters& p) {
   LearnerParameters r;
   for_each_recorded_parameter([](const char*, auto& to, const auto& from) { to = from; }, r, p);
+  r.scaling.state_offset = p.scaling.state_offset;
+  r.scaling.state_scale = p.scaling.state_scale;
   r.seed = p.seed;
   return r;
 }

@@ -32,8 +32,9 @@ bool set_think_priority(std::thread& thread, ThinkPriority priority) noexcept {
 
 ThinkEngine::ThinkEngine(int state_size, int action_size, const LearnerParameters& parameters,
                          const ThinkOptions& options, std::size_t queue_capacity)
-    : options_([&options] {
+    : options_([&options, &parameters] {
         ThinkOptions o = options;
+        if (o.thinks_per_experience == ThinkOptions::parameters_thinks) o.thinks_per_experience = parameters.thinks;
         o.think_batch = std::max(1, o.think_batch);
         o.publish_every = std::max(1, o.publish_every);
         return o;
@@ -49,6 +50,7 @@ ThinkEngine::ThinkEngine(int state_size, int action_size, const LearnerParameter
 
 ThinkEngine::Round ThinkEngine::step() noexcept {
   Round round;
+  bool stored = false;
   while (queue_.pop(scratch_)) {
     round.worked = true;
     // §7.6.2: the value of the greedy action in each state acted in; a
@@ -61,6 +63,7 @@ ThinkEngine::Round ThinkEngine::step() noexcept {
     }
     const Status s = learner_.learn(scratch_.view());  // Fig 3.7 step i
     if (s == Status::ok) {
+      stored = true;
       const std::uint64_t before = learner_.counters().replays;
       learner_.train_newest(scratch_.view());
       const std::uint64_t newest = learner_.counters().replays - before;  // 0 or 1
@@ -85,8 +88,11 @@ ThinkEngine::Round ThinkEngine::step() noexcept {
   }
   if (round.worked) keep_finite();
   const bool budget_met = options_.budgeted() && learner_.counters().replays >= budget_;
+  // While an online scaling watches, nothing is replayed; a budgeted engine
+  // still publishes what it stored, which is what a lockstep client waits for.
+  const bool watching = options_.budgeted() && stored && !learner_.scaling_fixed();
   round.publish_due = reset_pending_ || since_publish_ >= static_cast<std::uint64_t>(options_.publish_every) ||
-                      (budget_met && since_publish_ > 0);
+                      (budget_met && since_publish_ > 0) || watching;
   publish_counts();
   return round;
 }
@@ -100,12 +106,18 @@ bool ThinkEngine::run_until_idle() noexcept {
 }
 
 bool ThinkEngine::idle() const noexcept {
-  return queue_.size() == 0 && (!options_.budgeted() || learner_.counters().replays >= budget_);
+  // An online scaling that still watches owes its replays until it is fixed.
+  return queue_.size() == 0 &&
+         (!options_.budgeted() || learner_.counters().replays >= budget_ || !learner_.scaling_fixed());
 }
 
 Status ThinkEngine::preload(const ExperienceView& experience) noexcept {
   const Status s = learner_.learn(experience);
-  if (s != Status::ok) refused_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
+  if (s != Status::ok) {
+    refused_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
+  } else if (options_.budgeted()) {
+    budget_ += static_cast<std::uint64_t>(options_.thinks_per_experience);  // thought about like any other
+  }
   publish_counts();
   return s;
 }

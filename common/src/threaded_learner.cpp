@@ -67,7 +67,7 @@ Status ThreadedLearner::learn_all(std::span<const ExperienceView> experiences) n
 void ThreadedLearner::submit(const ExperienceView& experience) noexcept { engine_.submit(experience); }
 
 void ThreadedLearner::publish_locked() noexcept {
-  mailbox_.publish(engine_.learner().network().parameters());
+  mailbox_.publish(engine_.learner().network());
   engine_.published();
   published_at_ns_.store(std::chrono::steady_clock::now().time_since_epoch().count(), std::memory_order_relaxed);
 }

@@ -101,13 +101,13 @@ void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out) {
   w.u32(hello.action_size);
   w.u8(hello.role);
   w.u64(hello.parameters.seed);
-  const std::size_t block = out.size();
   write_parameter_record(w, hello.parameters);  // PROTOCOL.md §4: the parameter block
-  w.u32(crc32_of(std::span(out).subspan(block)));
+  w.u32(parameter_digest(hello.parameters));   // over the block and the state block
   w.bytes(hello.cookie);
   w.bytes(hello.exchange_key);
   w.bytes(hello.challenge);
   w.bytes(hello.signature);
+  write_state_scaling(w, hello.parameters);   // a fixed scaling's state block, after the signed bytes
 }
 
 DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) noexcept {
@@ -118,7 +118,7 @@ DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) no
 
 DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
   static_assert(kHelloSize == 17 + parameter_record_size() + 4 + kCookieSize + kKeySize + 16 + kSignatureSize);
-  if (p.size() != kHelloSize) return DecodeError::malformed;
+  if (p.size() < kHelloSize) return DecodeError::malformed;
   ByteReader r(p);
   Hello h;
   h.state_size = r.u32();
@@ -131,13 +131,17 @@ DecodeError decode_hello(std::span<const std::uint8_t> p, Hello& out) noexcept {
   for (std::uint8_t& b : h.exchange_key) b = r.u8();
   for (std::uint8_t& b : h.challenge) b = r.u8();
   for (std::uint8_t& b : h.signature) b = r.u8();
-  if (!record_ok || h.parameter_digest != crc32_of(p.subspan(17, parameter_record_size()))) {
-    return DecodeError::malformed;
-  }
+  if (!record_ok) return DecodeError::malformed;
   if (h.role > 1 || h.state_size == 0 || h.action_size == 0 || h.state_size > 0xffff || h.action_size > 0xffff) {
     return DecodeError::malformed;
   }
+  if (p.size() != hello_size(h.parameters, h.state_size)) return DecodeError::malformed;
   try {
+    // The state block is bound to the signed bytes by the digest, which covers it.
+    const std::uint32_t digest = crc32_continue(crc32_of(p.subspan(17, parameter_record_size())), p.subspan(kHelloSize));
+    if (h.parameter_digest != digest || !read_state_scaling(r, h.state_size, h.parameters)) {
+      return DecodeError::malformed;
+    }
     if (!h.parameters.validate().empty()) return DecodeError::malformed;
   } catch (...) {
     return DecodeError::malformed;

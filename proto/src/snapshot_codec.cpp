@@ -26,26 +26,31 @@ constexpr std::uint64_t kMaxWeights = 1ull << 26;
 
 // Bytes from offset 16 to the weights: version 1 112; version 2 128 (wire
 // bound, two flags, six reserved bytes); version 3 the shape, the seed, the
-// parameter record and the counters.
-std::size_t fixed_body_size(std::uint32_t version) noexcept {
+// parameter record of 19 fields and the counters; version 4 the whole record
+// and, after the counters, the scaling in use (flag, reward scale, S offsets,
+// S scales).
+std::size_t fixed_body_size(std::uint32_t version, std::size_t state_size) noexcept {
   if (version == 1) return 112;
   if (version == 2) return 128;
-  return 4 + 4 + 8 + proto::parameter_record_size() + 4 * 8 + 8;
+  if (version == 3) return 4 + 4 + 8 + proto::parameter_record_size(proto::kRecordFieldsVersion3) + 4 * 8 + 8;
+  return 4 + 4 + 8 + proto::parameter_record_size() + 4 * 8 + 1 + 8 + 16 * state_size + 8;
 }
+
+bool in_scale_range(double v) noexcept { return v > 0.0 && v <= 1e12; }
 
 }  // namespace
 
-std::size_t encoded_snapshot_size(std::size_t weights) noexcept {
-  return kHeaderSize + fixed_body_size(snapshot_format_version) + 8 * weights + kCrcSize;
+std::size_t encoded_snapshot_size(std::size_t weights, std::size_t state_size) noexcept {
+  return kHeaderSize + fixed_body_size(snapshot_format_version, state_size) + 8 * weights + kCrcSize;
 }
 
 std::vector<std::uint8_t> encode_snapshot(const Snapshot& s) {
   std::vector<std::uint8_t> out;
-  out.reserve(encoded_snapshot_size(s.weights.size()));
+  out.reserve(encoded_snapshot_size(s.weights.size(), s.state_size));
   ByteWriter w(out);
   w.bytes(kMagic);
   w.u32(snapshot_format_version);
-  w.u32(static_cast<std::uint32_t>(fixed_body_size(snapshot_format_version) + 8 * s.weights.size()));
+  w.u32(static_cast<std::uint32_t>(fixed_body_size(snapshot_format_version, s.state_size) + 8 * s.weights.size()));
   w.u32(s.state_size);
   w.u32(s.action_size);
   w.u64(s.parameters.seed);
@@ -54,6 +59,11 @@ std::vector<std::uint8_t> encode_snapshot(const Snapshot& s) {
   w.u64(s.experiences);
   w.u64(s.replays);
   w.u64(s.divergence_resets);
+  // The scaling in use (SignalScaling); empty vectors are offsets 0 and scales 1.
+  w.u8(s.scaling_fixed ? 1 : 0);
+  w.f64(s.reward_scale);
+  for (std::uint32_t i = 0; i < s.state_size; ++i) w.f64(i < s.state_offset.size() ? s.state_offset[i] : 0.0);
+  for (std::uint32_t i = 0; i < s.state_size; ++i) w.f64(i < s.state_scale.size() ? s.state_scale[i] : 1.0);
   w.u64(s.weights.size());
   for (double v : s.weights) w.f64(v);
   w.u32(crc32_of(out));
@@ -115,7 +125,7 @@ SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out
   const std::uint32_t version = header.u32();
   const std::uint64_t body_length = header.u32();
   if (version < 1 || version > snapshot_format_version) return SnapshotError::unsupported_version;
-  const std::size_t fixed = fixed_body_size(version);
+  if (body_length < 8) return SnapshotError::malformed;
   const std::uint64_t total = kHeaderSize + body_length + kCrcSize;
   if (bytes.size() < total) return SnapshotError::truncated;
   if (bytes.size() > total) return SnapshotError::length_mismatch;
@@ -123,21 +133,46 @@ SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out
   if (crc32_of(bytes.first(total - kCrcSize)) != crc_reader.u32()) {
     return SnapshotError::checksum_mismatch;
   }
-  if (body_length < fixed) return SnapshotError::malformed;
-
   Snapshot s;
   ByteReader r(bytes.subspan(kHeaderSize, body_length));
   s.state_size = r.u32();
   s.action_size = r.u32();
+  if (s.state_size == 0 || s.state_size > kMaxDimension) return SnapshotError::malformed;
+  const std::size_t fixed = fixed_body_size(version, s.state_size);
+  if (body_length < fixed) return SnapshotError::malformed;
   if (version >= 3) {
     s.parameters.seed = r.u64();
-    if (!proto::read_parameter_record(r, s.parameters)) return SnapshotError::malformed;
+    const std::size_t fields = version == 3 ? proto::kRecordFieldsVersion3 : proto::kAllRecordFields;
+    if (!proto::read_parameter_record(r, s.parameters, fields)) return SnapshotError::malformed;
     s.snapshot_id = r.u64();
     s.experiences = r.u64();
     s.replays = r.u64();
     s.divergence_resets = r.u64();
   } else if (!read_legacy_parameters(r, version, s)) {
     return SnapshotError::malformed;
+  }
+  if (version >= 4) {
+    const std::uint8_t scaling_fixed = r.u8();
+    s.reward_scale = r.f64();
+    s.state_offset.resize(s.state_size);
+    s.state_scale.resize(s.state_size);
+    for (double& v : s.state_offset) v = r.f64();
+    for (double& v : s.state_scale) v = r.f64();
+    if (scaling_fixed > 1 || !in_scale_range(s.reward_scale) || !in_scale_range(s.parameters.scaling.reward_scale)) {
+      return SnapshotError::malformed;
+    }
+    for (const double v : s.state_offset) {
+      if (!(std::abs(v) <= 1e12)) return SnapshotError::malformed;
+    }
+    for (const double v : s.state_scale) {
+      if (!in_scale_range(v)) return SnapshotError::malformed;
+    }
+    s.scaling_fixed = scaling_fixed == 1;
+    if (s.parameters.scaling.mode == ScalingMode::fixed) {
+      // A fixed scaling is the scaling in use: its vectors are recorded once.
+      s.parameters.scaling.state_offset = s.state_offset;
+      s.parameters.scaling.state_scale = s.state_scale;
+    }
   }
   const std::uint64_t count = r.u64();
 

@@ -30,7 +30,7 @@ namespace {
 ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h) {
   ThinkOptions t;
   t.think_batch = o.think_batch;
-  t.thinks_per_experience = o.budgeted ? h.parameters.thinks : (o.think_cap >= 0 ? o.think_cap : ThinkOptions::unlimited);
+  t.thinks_per_experience = o.budgeted ? h.parameters.thinks : o.think_cap;  // a sentinel is resolved by the engine
   t.replay_growth = ReplayGrowth::lazy;  // memory follows what is stored, not what a HELLO asks for
   return t;
 }
@@ -84,6 +84,7 @@ struct Session {
   std::atomic<int> waiting{0};
   ThinkEngine engine;
   std::uint64_t replays_at_publish = ~0ULL;
+  std::uint64_t stored_at_publish = ~0ULL;  // while an online scaling watches, only the stored count moves
   std::uint64_t resets_at_publish = 0;
 
   // Ingest side: guarded by `io_mutex`.
@@ -732,8 +733,12 @@ void Core::publish(std::uint32_t id, Delivery& delivery) {
   {
     const auto lock = lock_session(s);
     const LearnerCounters& c = s.engine.learner().counters();
-    if (c.replays == s.replays_at_publish && c.divergence_resets == s.resets_at_publish) return;
+    if (c.replays == s.replays_at_publish && c.divergence_resets == s.resets_at_publish &&
+        (s.engine.learner().scaling_fixed() || c.experiences_stored == s.stored_at_publish)) {
+      return;
+    }
     s.replays_at_publish = c.replays;
+    s.stored_at_publish = c.experiences_stored;
     s.resets_at_publish = c.divergence_resets;
     snap = s.engine.learner().snapshot();
     s.engine.published();

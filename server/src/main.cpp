@@ -34,8 +34,12 @@ int main(int argc, char** argv) {
   app.add_option("--think-batch", o.think_batch, "replays per session per turn")->capture_default_str();
   app.add_flag("--budgeted", o.budgeted, "think exactly `thinks` replays per experience (simulations)");
   app.add_option("--think-cap", o.think_cap,
-                 "in real time (without --budgeted): replays per stored experience at most (-1: no cap)")
-      ->capture_default_str()->check(CLI::Range(-1, 1000000));
+                 "in real time (without --budgeted): replays per stored experience at most; thinks (the "
+                 "session's thinks, the default) or none")
+      ->transform(CLI::Transformer(std::map<std::string, int>{{"thinks", wirefit::ThinkOptions::parameters_thinks},
+                                                              {"none", wirefit::ThinkOptions::unlimited}}))
+      ->check(CLI::Range(-2, 1000000))
+      ->default_str("thinks");
   std::map<std::string, wirefit::ThinkPriority> priorities;
   for (auto p : {wirefit::ThinkPriority::normal, wirefit::ThinkPriority::idle}) {
     priorities.emplace(wirefit::think_priority_name(p), p);

@@ -26,7 +26,7 @@ std::string ServerOptions::validate() const {
     if (std::string p = proto::parse_host_port(http, e); !p.empty()) return "--http: " + p;
   }
   if (think_threads < 0) return "think threads must be non-negative";
-  if (think_cap < -1) return "the think cap must be -1 (none) or at least 0";
+  if (think_cap < ThinkOptions::parameters_thinks) return "the think cap must be thinks (-2), none (-1) or at least 0";
   if (think_batch < 1) return "think batch must be positive";
   if (publish_interval.count() < 1 || heartbeat_interval.count() < 1 || persist_interval.count() < 1) {
     return "intervals must be at least 1 ms";
@@ -109,7 +109,13 @@ class Server::Impl {
     j["uptime_seconds"] = std::chrono::duration<double>(Clock::now() - started_).count();
     j["think_threads"] = core_.think_threads();
     j["budgeted"] = options_.budgeted;
-    j["think_cap"] = options_.think_cap;
+    if (options_.think_cap == ThinkOptions::parameters_thinks) {
+      j["think_cap"] = "thinks";
+    } else if (options_.think_cap == ThinkOptions::unlimited) {
+      j["think_cap"] = "none";
+    } else {
+      j["think_cap"] = options_.think_cap;
+    }
     j["think_priority"] = think_priority_name(options_.think_priority);
     j["data_dir"] = options_.data_dir;
     std::string why;

@@ -40,6 +40,10 @@ ControlLoop::ControlLoop(Plant& plant, std::vector<Controller*> controllers, Arb
   proposal_ = action_;
 }
 
+void ControlLoop::set_pace(double seconds) {
+  period_ = std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(seconds));
+}
+
 int ControlLoop::step() {
   if (realtime_) std::this_thread::sleep_until(start_ + static_cast<long>(counts_.steps) * period_);
   const int driver = arbiter_ ? arbiter_(plant_) : 0;

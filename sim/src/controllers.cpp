@@ -51,8 +51,9 @@ LearnerController::LearnerController(int state_size, int action_size,
   options.key = agent.key;
   options.insecure = !agent.key.has_value();
   options.server_public_key = agent.server_public_key;
-  options.local.thinks_per_experience = parameters.thinks;
+  options.local.thinks_per_experience = parameters.thinks;  // also the real-time cap
   options.local.publish_every = parameters.thinks;
+  lockstep_ = agent.lockstep;
   client_ = std::make_unique<Client>(options);
   const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(
       std::chrono::duration<double>(agent.server_wait_seconds));
@@ -77,7 +78,7 @@ void LearnerController::observe(std::span<const double> state, std::span<const d
   if (evaluating_) return;
   const ExperienceView e{state, action, next_state, result.reward, result.terminal,
                          !state_valid, result.irrelevant};
-  if (client_->learn(e) == Status::ok) client_->wait_for_weights(kLockstepWait);
+  if (client_->learn(e) == Status::ok && lockstep_) client_->wait_for_weights(kLockstepWait);
 }
 
 void LearnerController::observe_vetoed(std::span<const double> state,
@@ -92,7 +93,7 @@ void LearnerController::observe_vetoed(std::span<const double> state,
   }
   const VetoedExperience v{state,         proposed,        actual, next_state,
                            result.reward, proposed_reward, result.terminal};
-  if (client_->learn_vetoed(v) == Status::ok) client_->wait_for_weights(kLockstepWait);
+  if (client_->learn_vetoed(v) == Status::ok && lockstep_) client_->wait_for_weights(kLockstepWait);
 }
 
 }  // namespace wirefit::sim

@@ -129,7 +129,9 @@ int main(int argc, char** argv) {
   std::string server_key_file;
   app.add_option("--server-key", server_key_file,
                  "with udp://: apply only snapshots signed by this server public key (wirefit-keygen --signing: FILE.pub)");
-  app.add_flag("--realtime", o.realtime, "step at the task's control period");
+  app.add_flag("--realtime", o.realtime,
+               "step at the task's control period and never wait for thinking, which runs beside the loop "
+               "within its budget of `thinks` replays per experience (a robot's real time)");
   app.add_option("--out", out_dir, "write per-run CSV, summary.json and final snapshots here");
   app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
   app.add_flag("--json", json, "print the summary as one JSON object, last line of stdout");
@@ -159,6 +161,22 @@ int main(int argc, char** argv) {
                  "consecutive divergent acts that reset the weights")->capture_default_str();
   bool no_divergence = false;
   app.add_flag("--no-divergence-reset", no_divergence, "never reset diverged weights");
+  std::map<std::string, ScalingMode> scaling_modes;
+  for (auto m : {ScalingMode::none, ScalingMode::fixed, ScalingMode::online}) scaling_modes.emplace(mode_name(m), m);
+  std::string scaling = mode_name(p.scaling.mode);
+  app.add_option("--scaling", scaling,
+                 "network input and reward scaling (README, Rewards and units): none (the thesis's raw signals), "
+                 "fixed (--state-offset, --state-scale, --reward-scale) or online (1 / max |x| and 1 / max |r| "
+                 "over the first --scaling-experiences)")
+      ->check(CLI::IsMember(scaling_modes))->capture_default_str();
+  app.add_option("--scaling-experiences", p.scaling.experiences, "online scaling: experiences watched")
+      ->check(CLI::Range(1U, 100000000U))->capture_default_str();
+  app.add_option("--reward-scale", p.scaling.reward_scale, "fixed scaling: the reward's factor")
+      ->capture_default_str();
+  app.add_option("--state-offset", p.scaling.state_offset, "fixed scaling: per state component, subtracted")
+      ->delimiter(',');
+  app.add_option("--state-scale", p.scaling.state_scale, "fixed scaling: per state component, the factor after")
+      ->delimiter(',');
   bool raw_reward = false;
   app.add_flag("--no-reward-transform", raw_reward,
                "learn from the raw reward instead of (1 - gamma) tanh(reward) (Eq 3.6)");
@@ -240,6 +258,9 @@ int main(int argc, char** argv) {
   pendulum->add_option("--evaluation-episodes", o.pendulum.evaluation_episodes,
                        "pendulum: greedy episodes after training, their mean return the score")
       ->check(CLI::Range(1, 100000))->capture_default_str();
+  pendulum->add_option("--control-hz", o.pendulum.control_hz,
+                       "pendulum, with --realtime: steps per second of wall-clock time (default: the plant's 20)")
+      ->check(CLI::Range(0.0, 1000.0));
   auto* track = app.add_option_group("track1d");
   track->add_option("--steps", o.track.steps, "track1d: steps per run")
       ->check(CLI::Range(1, 100000000))->capture_default_str();
@@ -407,6 +428,8 @@ int main(int argc, char** argv) {
                                                 : exploration_kinds.at(exploration_kind);
   if (no_divergence) p.divergence.enabled = false;
   if (raw_reward) p.reward_transform = false;
+  p.scaling.mode = scaling_modes.at(scaling);
+  where.lockstep = !o.realtime;
   p.derivatives = derivative_modes.at(derivatives);
   o.boat.integration = integrations.at(integration);
   if (no_pending) o.delays.pending_commands_in_state = false;
@@ -539,6 +562,7 @@ int main(int argc, char** argv) {
                        {"vetoed", record.result.vetoed},
                        {"series", record.result.series},
                        {"learner", counters_json(record.counters.front())},
+                       {"scaling", scaling_in_use_json(record.snapshots.front())},
                        {"learners", learners}});
   }
 

@@ -85,6 +85,7 @@ RunResult run_pendulum_protocol(Controller& controller, const PendulumProtocol& 
   DelayedPlant task(plant, protocol.delays);
   task.reset(seed);
   ControlLoop loop(task, controller, protocol.realtime);
+  if (protocol.control_hz > 0.0) loop.set_pace(1.0 / protocol.control_hz);
   RunResult run;
   const int training_episodes = static_cast<int>(std::max<long>(1, protocol.train_steps / protocol.episode_steps));
   const int episodes = training_episodes + protocol.evaluation_episodes;

@@ -31,12 +31,23 @@ server::ServerOptions loopback_server() {
   return so;
 }
 
+// Unscaled (ScalingMode::none), so that it thinks from its first experience.
 ClientOptions options(int state = 3, int action = 2) {
   ClientOptions o;
+  o.parameters.scaling.mode = ScalingMode::none;
   o.state_size = state;
   o.action_size = action;
   o.parameters.thinks = 5;
   o.parameters.replay_capacity = 1000;
+  return o;
+}
+
+// options() for `session` of the in-process server `server`, keyed.
+ClientOptions remote_options(const server::Server& server, std::uint32_t session, int state, int action) {
+  ClientOptions o = options(state, action);
+  o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
+  o.key = wirefit::testing::test_key();
+  o.session = session;
   return o;
 }
 
@@ -258,6 +269,7 @@ namespace {
 // two counters a few milliseconds apart cannot tilt the ratio.
 TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
   server::ServerOptions so = loopback_server();
+  so.think_cap = ThinkOptions::unlimited;  // thinking as fast as the cores allow, shared
   server::Server server(so);
   server.start();
   std::vector<std::unique_ptr<Client>> clients;
@@ -436,6 +448,135 @@ TEST(Client, AWaitThatTimesOutDoesNotShortenTheNext) {
   const ClientStats ls = local.stats();
   EXPECT_GE(ls.weights_age_seconds, 0.0);
   EXPECT_LT(ls.weights_age_seconds, 60.0);
+}
+
+}  // namespace
+}  // namespace wirefit
+
+namespace wirefit {
+namespace {
+
+// The experiences of the scaling tests: states up to 3 and -0.5 in size,
+// rewards up to -8; `i` varies them.
+void learn_scaled(Client& c, int i) {
+  const double k = static_cast<double>(i % 7) / 7.0;
+  const std::vector<double> s{3.0 * k, -0.5 * k}, n{-3.0 * (1 - k), 0.25}, a{0.5 - k};
+  ASSERT_EQ(c.learn({s, a, n, -8.0 * k}), Status::ok);
+}
+
+// What a learner restored from `s` does in `state`: analysis sees what acting sees.
+std::vector<double> restored_greedy(const Snapshot& s, const std::vector<double>& state) {
+  LearnerParameters p = s.parameters;
+  Learner twin(static_cast<int>(s.state_size), static_cast<int>(s.action_size), without_replay(p));
+  EXPECT_EQ(twin.restore(s), SnapshotError::ok);
+  std::vector<double> a(s.action_size);
+  EXPECT_EQ(twin.greedy(state, a), Status::ok);
+  return a;
+}
+
+// The client's defaults scale online (SignalScaling): the first 1,000
+// experiences are watched, not replayed; then every replay they were owed
+// is done, and the snapshot carries 1 / max |x_i| and 2 / max |r|.
+TEST(Client, ItsDefaultsScaleOnlineAndOweTheWatchedExperiencesTheirThinks) {
+  ClientOptions o;
+  o.state_size = 2;
+  o.action_size = 1;
+  o.parameters.thinks = 3;
+  o.local.thinks_per_experience = o.parameters.thinks;
+  EXPECT_EQ(o.parameters.scaling.mode, ScalingMode::online);
+  Client c(o);
+  for (int i = 0; i < 999; ++i) learn_scaled(c, i);
+  ASSERT_TRUE(c.wait_for_weights(std::chrono::seconds(30)));
+  EXPECT_EQ(c.stats().replays, 0u);
+  EXPECT_FALSE(c.snapshot().scaling_fixed);
+  learn_scaled(c, 6);  // the 1,000th: k = 6/7
+  ASSERT_TRUE(c.wait_for_weights(std::chrono::seconds(30)));
+  EXPECT_EQ(c.stats().replays, 3000u);
+  const Snapshot s = c.snapshot();
+  ASSERT_TRUE(s.scaling_fixed);
+  EXPECT_DOUBLE_EQ(s.reward_scale, 2.0 / (8.0 * 6.0 / 7.0));
+  ASSERT_EQ(s.state_scale.size(), 2u);
+  EXPECT_DOUBLE_EQ(s.state_scale[0], 1.0 / 3.0);   // |-3 (1 - 0)| of a next state
+  EXPECT_DOUBLE_EQ(s.state_scale[1], 1.0 / (0.5 * 6.0 / 7.0));  // |-0.5 k| at k = 6/7
+  EXPECT_EQ(s.state_offset, (std::vector<double>{0.0, 0.0}));
+  const std::vector<double> state{1.5, -0.2};
+  std::vector<double> acted(1);
+  ASSERT_EQ(c.greedy(state, acted), Status::ok);
+  EXPECT_EQ(acted, restored_greedy(s, state));
+}
+
+// Through a server: HELLO carries the scaling, the session's learner
+// estimates it as the in-process one would, and the snapshots it pushes
+// carry it to the client's acting.
+TEST(Client, ThroughAServerTheScalingIsTheSessionsAndActingUsesIt) {
+  server::ServerOptions so = loopback_server();
+  so.budgeted = true;
+  server::Server server(so);
+  server.start();
+  ClientOptions o = remote_options(server, 41, 2, 1);
+  o.parameters.scaling.mode = ScalingMode::online;
+  o.parameters.scaling.experiences = 50;
+  ClientOptions local = o;
+  local.servers.clear();
+  local.key.reset();
+  local.local.thinks_per_experience = o.parameters.thinks;
+  Client remote(o), in_process(local);
+  ASSERT_TRUE(remote.wait_for_server(std::chrono::seconds(5)));
+  for (int i = 0; i < 60; ++i) {
+    learn_scaled(remote, i);
+    learn_scaled(in_process, i);
+    ASSERT_TRUE(remote.wait_for_weights(std::chrono::seconds(30)));
+    ASSERT_TRUE(in_process.wait_for_weights(std::chrono::seconds(30)));
+  }
+  const Snapshot r = remote.snapshot(), l = in_process.snapshot();
+  ASSERT_TRUE(r.scaling_fixed);
+  EXPECT_EQ(r.reward_scale, l.reward_scale);
+  EXPECT_EQ(r.state_scale, l.state_scale);
+  EXPECT_EQ(r.weights, l.weights);  // budgeted: the same computation
+  EXPECT_EQ(r.parameters.scaling, o.parameters.scaling);
+  const std::vector<double> state{-2.0, 0.4};
+  std::vector<double> acted(1);
+  ASSERT_EQ(remote.greedy(state, acted), Status::ok);
+  EXPECT_EQ(acted, restored_greedy(r, state));
+  const auto status = nlohmann::json::parse(server.status());
+  EXPECT_EQ(status["sessions"][0]["parameters"]["scaling"], "online");
+  EXPECT_EQ(status["sessions"][0]["parameters"]["scaling_experiences"], 50);
+  server.stop();
+}
+
+// A fixed scaling's state block reaches the server: its session trains on
+// the user's offsets and scales, and a HELLO that would not fit is refused.
+TEST(Client, AFixedScalingTravelsToTheServerAndMustFitAHello) {
+  server::ServerOptions so = loopback_server();
+  so.budgeted = true;
+  server::Server server(so);
+  server.start();
+  ClientOptions o = remote_options(server, 42, 2, 1);
+  o.parameters.scaling.mode = ScalingMode::fixed;
+  o.parameters.scaling.state_offset = {1.0, 0.0};
+  o.parameters.scaling.state_scale = {0.5, 4.0};
+  o.parameters.scaling.reward_scale = 0.25;
+  Client remote(o);
+  ASSERT_TRUE(remote.wait_for_server(std::chrono::seconds(5)));
+  learn_scaled(remote, 3);
+  ASSERT_TRUE(remote.wait_for_weights(std::chrono::seconds(30)));
+  const Snapshot r = remote.snapshot();
+  EXPECT_EQ(r.state_offset, o.parameters.scaling.state_offset);
+  EXPECT_EQ(r.state_scale, o.parameters.scaling.state_scale);
+  EXPECT_EQ(r.reward_scale, 0.25);
+  const auto status = nlohmann::json::parse(server.status());
+  EXPECT_EQ(status["sessions"][0]["parameters"]["state_scale"], nlohmann::json(o.parameters.scaling.state_scale));
+  server.stop();
+
+  ClientOptions wide = o;
+  wide.state_size = 100;  // 1,600 bytes of state block
+  wide.parameters.scaling.state_offset.assign(100, 0.0);
+  wide.parameters.scaling.state_scale.assign(100, 1.0);
+  EXPECT_THROW(Client{wide}, std::invalid_argument);
+  wide.max_datagram = 4096;
+  EXPECT_NO_THROW(Client{wide});
+  wide.parameters.scaling.state_scale.assign(99, 1.0);  // one short of the state
+  EXPECT_THROW(Client{wide}, std::invalid_argument);
 }
 
 }  // namespace

@@ -238,6 +238,28 @@ TEST(ClientServer, TheThinkCapBoundsReplaysPerExperience) {
   EXPECT_EQ(status_of(server)["think_cap"], 7);
 }
 
+// By default the real-time cap is the session's own `thinks`: real time
+// thinks per experience what lockstep does, and no more.
+TEST(ClientServer, TheDefaultThinkCapIsTheSessionsThinks) {
+  ServerProcess server({"--think-threads", "1"});
+  ClientOptions o = small_client(server.url(), 62);
+  o.parameters.thinks = 11;
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
+  std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  for (int i = 0; i < 200; ++i) {
+    s[1] = std::cos(0.1 * i);
+    ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+  }
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const auto st = session_of(status_of(server), 62);
+    return !st.is_null() && st["stored"] == 200 && st["thinks"] == 11 * 200;
+  }));
+  std::this_thread::sleep_for(200ms);
+  EXPECT_EQ(session_of(status_of(server), 62)["thinks"], 11 * 200);
+  EXPECT_EQ(status_of(server)["think_cap"], "thinks");
+}
+
 // A robot whose reward is not scaled (the transform off, targets unbounded)
 // sends a reward of 1e308: the server undoes the overflowing training and
 // counts it, every snapshot it publishes or saves has finite weights (the
@@ -253,6 +275,7 @@ TEST(ClientServer, AnOverflowingRewardNeverReachesAPublishedOrSavedSnapshot) {
   o.session = 31;
   o.parameters.reward_transform = false;
   o.parameters.wire_bound = 0.0;
+  o.parameters.scaling.mode = ScalingMode::none;  // the raw reward overflows
   o.parameters.thinks = 20;
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
@@ -638,7 +661,7 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   for (int i = 0; i < 4; ++i) send(std::vector<std::uint8_t>(datagram.begin(), datagram.begin() + 10 + i));
   for (int i = 0; i < 3; ++i) {
     proto::Header v = h;
-    v.version = static_cast<std::uint16_t>(i == 2 ? 5 : i + 2);  // versions 2 and 3, and one to come
+    v.version = static_cast<std::uint16_t>(i == 2 ? proto::kVersion + 1 : i + 3);  // versions 3 and 4, and one to come
     std::vector<std::uint8_t> d;
     proto::encode_datagram(v, payload, d, &testing::test_key());
     send(d);

@@ -161,8 +161,10 @@ class ServerProcess {
 };
 
 /// A remote client of these sizes for `session` of the server at `url`, keyed with the tests' key.
+/// Unscaled (ScalingMode::none), so that it thinks from its first experience.
 inline ClientOptions keyed_client(const std::string& url, std::uint32_t session, int state_size, int action_size) {
   ClientOptions o;
+  o.parameters.scaling.mode = ScalingMode::none;
   o.state_size = state_size;
   o.action_size = action_size;
   o.servers = {url};

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <vector>
 
 #include "wirefit/proto/byte_io.hpp"
@@ -34,7 +35,7 @@ TEST(Datagram, HeaderLayoutByHand) {
   const auto d = sample_datagram();
   ASSERT_EQ(d.size(), kOverhead + 37);
   const std::vector<std::uint8_t> head(d.begin(), d.begin() + 28);
-  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 4, 0, 2, 0,
+  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 5, 0, 2, 0,
                                        0x04, 0x03, 0x02, 0x01, 0xd0, 0xc0, 0xb0, 0xa0,
                                        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,
                                        37, 0, 0, 0};
@@ -87,7 +88,8 @@ void reseal(std::vector<std::uint8_t>& d) {
 
 TEST(Datagram, FieldBoundariesAndReasons) {
   DatagramView v;
-  for (const int version : {1, 2, 3, 5}) {  // 1 (no durable acknowledgements), 2 (no tags), 3 (no restart handshake), a future one
+  // 1 (no durable acknowledgements), 2 (no tags), 3 (no restart handshake), 4 (no scaling), a future one
+  for (const int version : {1, 2, 3, 4, 6}) {
     auto d = sample_datagram();
     d[4] = static_cast<std::uint8_t>(version);
     reseal(d);
@@ -215,6 +217,51 @@ TEST(Messages, HelloRoundTripAndBounds) {
   bad.parameters.wire_bound = 1.5;  // beyond what a tanh output reaches
   encode_hello(bad, p);
   EXPECT_EQ(decode_hello(p, back), DecodeError::malformed);
+}
+
+// A fixed scaling's state block follows the signature (PROTOCOL.md §4); the
+// digest, inside the signed bytes, covers it.
+TEST(Messages, AFixedScalingsStateBlockTravelsInHello) {
+  Hello h;
+  h.state_size = 3;
+  h.action_size = 1;
+  h.parameters.scaling.mode = ScalingMode::fixed;
+  h.parameters.scaling.reward_scale = 0.125;
+  h.parameters.scaling.state_offset = {0.5, 0.0, -1.0};
+  h.parameters.scaling.state_scale = {1.0, 2.0, 0.25};
+  std::vector<std::uint8_t> p;
+  encode_hello(h, p);
+  ASSERT_EQ(p.size(), kHelloSize + 16 * 3);
+  ASSERT_EQ(p.size(), hello_size(h.parameters, 3));
+  double first_scale = 0.0;
+  std::memcpy(&first_scale, p.data() + kHelloSize + 24, 8);
+  EXPECT_EQ(first_scale, 1.0);
+  Hello back;
+  ASSERT_EQ(decode_hello(p, back), DecodeError::ok);
+  EXPECT_EQ(back.parameters.scaling, h.parameters.scaling);
+  EXPECT_EQ(back.parameter_digest, parameter_digest(h.parameters));
+  Hello other = h;
+  other.parameters.scaling.state_scale[2] = 0.5;
+  EXPECT_NE(parameter_digest(other.parameters), back.parameter_digest);
+  // The block changed without its digest, cut short, or with a scale of 0 and a matching digest: refused.
+  auto q = p;
+  q[kHelloSize + 24 + 7] ^= 0x01;
+  EXPECT_EQ(decode_hello(q, back), DecodeError::malformed);
+  EXPECT_EQ(decode_hello(std::span(p).first(p.size() - 8), back), DecodeError::malformed);
+  other = h;
+  other.parameters.scaling.state_scale[0] = 0.0;
+  encode_hello(other, q);
+  EXPECT_EQ(decode_hello(q, back), DecodeError::malformed);
+  // Another mode carries no block, and a block after it is refused.
+  other = h;
+  other.parameters.scaling = {};
+  other.parameters.scaling.mode = ScalingMode::online;
+  encode_hello(other, q);
+  EXPECT_EQ(q.size(), kHelloSize);
+  ASSERT_EQ(decode_hello(q, back), DecodeError::ok);
+  EXPECT_EQ(back.parameters.scaling.mode, ScalingMode::online);
+  q.resize(q.size() + 48, 0);
+  EXPECT_EQ(decode_hello(q, back), DecodeError::malformed);
 }
 
 TEST(Messages, ExperienceBatchRoundTripAndBounds) {
@@ -409,7 +456,7 @@ TEST(Assembler, InconsistentAndOversizeChunksAreRefused) {
 TEST(Assembler, AnExactSizeAssemblerIgnoresEveryOtherSize) {
   const auto snap = encoded_snapshot(1);
   LearnerParameters p;
-  ASSERT_EQ(snap.size(), encoded_snapshot_size(learner_shape(7, 2, p).parameter_count()));
+  ASSERT_EQ(snap.size(), encoded_snapshot_size(learner_shape(7, 2, p).parameter_count(), 7));
   auto a = SnapshotAssembler::exactly(snap.size());
   const auto chunks = split_snapshot(snap, 7, 200);
   ASSERT_GT(chunks.size(), 2u);

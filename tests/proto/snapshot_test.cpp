@@ -20,6 +20,8 @@ Snapshot trained_snapshot() {
   LearnerParameters p;
   p.hidden = 6;
   p.wires = 4;
+  p.scaling.mode = ScalingMode::online;  // fixed after its one experience
+  p.scaling.experiences = 1;
   Learner l(3, 2, p);
   const std::vector<double> s = {0.1, 0.2, 0.3}, a = {0.5, -0.5}, n = {0.0, 0.1, 0.2};
   EXPECT_EQ(l.learn({s, a, n, -0.3}), Status::ok);
@@ -36,8 +38,8 @@ void reseal(std::vector<std::uint8_t>& bytes) {
 TEST(Snapshot, RoundTripIsBitExact) {
   const Snapshot s = trained_snapshot();
   const auto bytes = encode_snapshot(s);
-  EXPECT_EQ(bytes.size(), 16 + 146 + 8 * s.weights.size() + 4);
-  EXPECT_EQ(bytes.size(), encoded_snapshot_size(s.weights.size()));
+  EXPECT_EQ(bytes.size(), 16 + 216 + 8 * s.weights.size() + 4);
+  EXPECT_EQ(bytes.size(), encoded_snapshot_size(s.weights.size(), s.state_size));
   Snapshot d;
   ASSERT_EQ(decode_snapshot(bytes, d), SnapshotError::ok);
   EXPECT_EQ(d, s);
@@ -111,8 +113,8 @@ TEST(Snapshot, LayoutMatchesTheSpecification) {
   const Snapshot s = trained_snapshot();
   const auto b = encode_snapshot(s);
   EXPECT_EQ(std::string(b.begin(), b.begin() + 8), "WFNNSNAP");
-  EXPECT_EQ(u32_at(b, 8), 3u);                               // version
-  EXPECT_EQ(u32_at(b, 12), 146 + 8 * s.weights.size());      // body length
+  EXPECT_EQ(u32_at(b, 8), 4u);                               // version
+  EXPECT_EQ(u32_at(b, 12), 216 + 8 * s.weights.size());      // body length: 168 + 16 S + 8 W
   EXPECT_EQ(u32_at(b, 16), 3u);                              // state size
   EXPECT_EQ(u32_at(b, 20), 2u);                              // action size
   EXPECT_EQ(u64_at(b, 24), 1u);                              // seed
@@ -135,25 +137,35 @@ TEST(Snapshot, LayoutMatchesTheSpecification) {
   EXPECT_EQ(f64_at(b, 112), 0.9);                            // wire bound
   EXPECT_EQ(b[120], 0);                                      // train newest
   EXPECT_EQ(b[121], 0);                                      // rate counts bias
-  EXPECT_EQ(u64_at(b, 122), s.snapshot_id);
-  EXPECT_EQ(u64_at(b, 130), s.experiences);
-  EXPECT_EQ(u64_at(b, 138), s.replays);
-  EXPECT_EQ(u64_at(b, 146), s.divergence_resets);
-  EXPECT_EQ(u64_at(b, 154), s.weights.size());               // weight count
-  EXPECT_EQ(f64_at(b, 162), s.weights[0]);                   // first weight
+  EXPECT_EQ(b[122], 2);                                      // scaling: online
+  EXPECT_EQ(u32_at(b, 123), 1u);                             // scaling experiences
+  EXPECT_EQ(f64_at(b, 127), 1.0);                            // reward scale (of a fixed scaling)
+  EXPECT_EQ(u64_at(b, 135), s.snapshot_id);
+  EXPECT_EQ(u64_at(b, 143), s.experiences);
+  EXPECT_EQ(u64_at(b, 151), s.replays);
+  EXPECT_EQ(u64_at(b, 159), s.divergence_resets);
+  EXPECT_EQ(b[167], 1);                                      // scaling fixed
+  EXPECT_EQ(f64_at(b, 168), 2.0 / 0.3);                      // reward scale in use: 2 / max |r|
+  const std::vector<double> largest = {0.1, 0.2, 0.3};     // max |x_i| over both states
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(f64_at(b, 176 + 8 * i), 0.0);                  // state offsets
+    EXPECT_EQ(f64_at(b, 200 + 8 * i), 1.0 / largest[i]);     // state scales: 1 / max |x_i|
+  }
+  EXPECT_EQ(u64_at(b, 224), s.weights.size());               // weight count
+  EXPECT_EQ(f64_at(b, 232), s.weights[0]);                   // first weight
   EXPECT_EQ(u32_at(b, b.size() - 4), crc32_of(std::span(b).first(b.size() - 4)));
 }
 
-// Offsets 32..121 are HELLO's parameter block: one record, one encoding.
+// Offsets 32..134 are HELLO's parameter block: one record, one encoding.
 TEST(Snapshot, ItsParametersAreHellosParameterBlock) {
   const Snapshot s = trained_snapshot();
   const auto b = encode_snapshot(s);
   std::vector<std::uint8_t> block;
   ByteWriter w(block);
   proto::write_parameter_record(w, s.parameters);
-  ASSERT_EQ(block.size(), 90u);
+  ASSERT_EQ(block.size(), 103u);
   EXPECT_TRUE(std::equal(block.begin(), block.end(), b.begin() + 32));
-  EXPECT_EQ(proto::parameter_digest(s.parameters), crc32_of(std::span(b).subspan(32, 90)));
+  EXPECT_EQ(proto::parameter_digest(s.parameters), crc32_of(std::span(b).subspan(32, 103)));
 }
 
 // Version 2, written by hand from its table (SNAPSHOT.md, "Earlier versions").
@@ -231,6 +243,71 @@ TEST(Snapshot, VersionOneAndTwoSnapshotsAreStillRead) {
   EXPECT_EQ(decode_snapshot(bad, d), SnapshotError::malformed);
 }
 
+// Version 3 (SNAPSHOT.md, "Earlier versions"): the record's first 19 fields
+// and no scaling; it reads as unscaled.
+TEST(Snapshot, VersionThreeSnapshotsAreStillRead) {
+  LearnerParameters p;
+  p.hidden = 6;
+  p.wires = 4;
+  p.gamma = 0.9;
+  Learner l(3, 2, p);
+  const std::vector<double> x = {0.1, 0.2, 0.3}, a = {0.5, -0.5}, n = {0.0, 0.1, 0.2};
+  ASSERT_EQ(l.learn({x, a, n, -0.3}), Status::ok);
+  l.think(25);
+  const Snapshot s = l.snapshot();
+  const auto v4 = encode_snapshot(s);
+  std::vector<std::uint8_t> v3(v4.begin(), v4.begin() + 122);  // header, shape, seed, 19 fields
+  v3[8] = 3;
+  const auto body = static_cast<std::uint32_t>(146 + 8 * s.weights.size());
+  for (int i = 0; i < 4; ++i) v3[12 + i] = static_cast<std::uint8_t>(body >> (8 * i));
+  v3.insert(v3.end(), v4.begin() + 135, v4.begin() + 167);  // the counters
+  v3.insert(v3.end(), v4.begin() + 224, v4.end());          // weight count, weights, CRC (resealed)
+  reseal(v3);
+  Snapshot d;
+  ASSERT_EQ(decode_snapshot(v3, d), SnapshotError::ok);
+  EXPECT_EQ(d.weights, s.weights);
+  EXPECT_EQ(d.replays, s.replays);
+  EXPECT_EQ(d.parameters, recorded_parameters(p));
+  EXPECT_TRUE(d.scaling_fixed);
+  EXPECT_EQ(d.reward_scale, 1.0);
+  EXPECT_TRUE(d.state_offset.empty() && d.state_scale.empty());
+}
+
+// The scaling in use travels with the weights: restoring a snapshot into a
+// fresh learner gives the same network inputs and the same actions.
+TEST(Snapshot, TheScalingInUseRoundTripsIntoALearner) {
+  LearnerParameters p;
+  p.scaling.mode = ScalingMode::online;
+  p.scaling.experiences = 2;
+  Learner l(2, 1, p);
+  const std::vector<double> x = {4.0, -0.5}, y = {-2.0, 0.25}, a = {0.5};
+  ASSERT_EQ(l.learn({x, a, y, -8.0}), Status::ok);
+  EXPECT_FALSE(l.scaling_fixed());
+  EXPECT_EQ(l.think(10), 0);  // nothing is replayed while it watches
+  ASSERT_EQ(l.learn({y, a, x, 1.0}), Status::ok);
+  ASSERT_TRUE(l.scaling_fixed());
+  EXPECT_EQ(l.reward_scale(), 2.0 / 8.0);
+  EXPECT_EQ(l.network().input_scale()[0], 1.0 / 4.0);
+  EXPECT_EQ(l.network().input_scale()[1], 1.0 / 0.5);
+  EXPECT_EQ(l.think(10), 10);
+  Snapshot d;
+  ASSERT_EQ(decode_snapshot(encode_snapshot(l.snapshot()), d), SnapshotError::ok);
+  EXPECT_EQ(d, l.snapshot());
+  Learner twin(2, 1, {});  // unscaled until it takes the snapshot
+  ASSERT_EQ(twin.restore(d), SnapshotError::ok);
+  EXPECT_EQ(twin.reward_scale(), l.reward_scale());
+  double mine = 0.0, theirs = 0.0;
+  ASSERT_EQ(l.q_value(x, a, &mine), Status::ok);
+  ASSERT_EQ(twin.q_value(x, a, &theirs), Status::ok);
+  EXPECT_EQ(mine, theirs);
+
+  auto bad = encode_snapshot(l.snapshot());
+  const std::size_t first_scale = 176 + 8 * 2;  // after the 2 offsets
+  for (int i = 0; i < 8; ++i) bad[first_scale + i] = 0;  // a scale of 0
+  reseal(bad);
+  EXPECT_EQ(decode_snapshot(bad, d), SnapshotError::malformed);
+}
+
 TEST(Snapshot, EveryTruncationIsReportedAsTruncated) {
   const auto bytes = encode_snapshot(trained_snapshot());
   Snapshot out;
@@ -250,7 +327,7 @@ TEST(Snapshot, EachDamageClassHasItsOwnError) {
   EXPECT_EQ(decode_snapshot(bad_magic, out), SnapshotError::bad_magic);
 
   auto version = good;
-  version[8] = 4;
+  version[8] = 5;
   EXPECT_EQ(decode_snapshot(version, out), SnapshotError::unsupported_version);
 
   auto longer = good;

@@ -184,7 +184,7 @@ std::vector<double> trained_by_hand(const Learner& before, const std::vector<dou
     if (bound > 0.0) w = std::min(bound, std::max(-bound, w));
   }
   EXPECT_TRUE(beyond) << "the update should ask for a value a tanh cannot reach";
-  copy.backpropagate(s.data(), wires.data(), p.alpha, ws);
+  copy.backpropagate(wires.data(), p.alpha, ws);
   return {copy.parameters().begin(), copy.parameters().end()};
 }
 
@@ -299,10 +299,10 @@ TEST(Network, RateCanCountTheBiasInTheFanIn) {
   NetworkWorkspace ws(net.shape());
   std::vector<double> g(net.parameters().size());
   net.forward(x.data(), ws);
-  net.gradient(x.data(), target.data(), ws, g);
+  net.gradient(target.data(), ws, g);
   Network with_bias = net;
   net.forward(x.data(), ws);
-  with_bias.backpropagate(x.data(), target.data(), 0.25, ws, true);
+  with_bias.backpropagate(target.data(), 0.25, ws, true);
   // W1 (H x I) and b1 come first, at rate alpha/sqrt(4); W2 and b2 at alpha/sqrt(5).
   const std::size_t first_layer = 4 * 3 + 4;
   for (std::size_t i = 0; i < g.size(); ++i) {

@@ -35,6 +35,43 @@ TEST(Network, ForwardMatchesHandComputation) {
   EXPECT_DOUBLE_EQ(ws.outputs[0], std::tanh(0.7 * h0 - 0.8 * h1 + 0.05));
 }
 
+// Input scaling (SignalScaling): the network sees (x - offset) * scale, by
+// hand; its gradient still matches central differences; copy_from carries it.
+TEST(Network, InputScalingIsAppliedBeforeTheFirstLayer) {
+  Network net({2, 2, 1}, false);
+  const std::vector<double> p = {0.1, 0.2, 0.3, 0.4, 0.5, -0.5, 0.7, -0.8, 0.05};
+  std::copy(p.begin(), p.end(), net.parameters().begin());
+  const std::vector<double> offset = {2.0, -1.0}, scale = {0.5, 4.0};
+  net.set_input_scaling(offset, scale);
+  const std::vector<double> x = {4.0, -1.5};  // enters as (1.0, -2.0)
+  NetworkWorkspace ws(net.shape());
+  net.forward(x.data(), ws);
+  EXPECT_DOUBLE_EQ(ws.input[0], 1.0);
+  EXPECT_DOUBLE_EQ(ws.input[1], -2.0);
+  const double h0 = std::tanh(0.1 * 1.0 + 0.3 * -2.0 + 0.5), h1 = std::tanh(0.2 * 1.0 + 0.4 * -2.0 - 0.5);
+  EXPECT_DOUBLE_EQ(ws.outputs[0], std::tanh(0.7 * h0 - 0.8 * h1 + 0.05));
+
+  const std::vector<double> t = {0.3};
+  std::vector<double> grad(net.parameters().size());
+  net.gradient(t.data(), ws, grad);
+  for (std::size_t k = 0; k < grad.size(); ++k) {
+    const double orig = net.parameters()[k], h = 1e-6;
+    net.parameters()[k] = orig + h;
+    const double plus = loss(net, x, t);
+    net.parameters()[k] = orig - h;
+    const double minus = loss(net, x, t);
+    net.parameters()[k] = orig;
+    EXPECT_NEAR(grad[k], (plus - minus) / (2 * h), 1e-8) << k;
+  }
+  Network copy({2, 2, 1}, false);
+  copy.copy_from(net);
+  EXPECT_EQ(std::vector<double>(copy.input_scale().begin(), copy.input_scale().end()), scale);
+  EXPECT_EQ(std::vector<double>(copy.input_offset().begin(), copy.input_offset().end()), offset);
+  copy.reset_input_scaling();
+  EXPECT_EQ(copy.input_scale()[1], 1.0);
+  EXPECT_EQ(copy.input_offset()[0], 0.0);
+}
+
 // Backpropagation's gradient equals central differences of the squared error.
 TEST(Network, GradientMatchesFiniteDifferences) {
   for (bool fast : {false, true}) {
@@ -47,7 +84,7 @@ TEST(Network, GradientMatchesFiniteDifferences) {
     NetworkWorkspace ws(net.shape());
     net.forward(x.data(), ws);
     std::vector<double> grad(net.parameters().size());
-    net.gradient(x.data(), t.data(), ws, grad);
+    net.gradient(t.data(), ws, grad);
     const double h = 1e-6;
     for (std::size_t k = 0; k < grad.size(); ++k) {
       const double orig = net.parameters()[k];
@@ -74,10 +111,10 @@ TEST(Network, BackpropagationUsesPerLayerFanInRates) {
   NetworkWorkspace ws(shape);
   net.forward(x.data(), ws);
   std::vector<double> grad(shape.parameter_count());
-  net.gradient(x.data(), t.data(), ws, grad);
+  net.gradient(t.data(), ws, grad);
   const std::vector<double> before(net.parameters().begin(), net.parameters().end());
   net.forward(x.data(), ws);
-  net.backpropagate(x.data(), t.data(), 0.25, ws);
+  net.backpropagate(t.data(), 0.25, ws);
   const std::size_t hidden_block = 4 * 9 + 9;
   for (std::size_t k = 0; k < before.size(); ++k) {
     const double rate = k < hidden_block ? 0.25 / 2.0 : 0.25 / 3.0;  // sqrt(4), sqrt(9)

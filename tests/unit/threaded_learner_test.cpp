@@ -71,6 +71,31 @@ TEST(ThreadedLearner, BudgetedThinkingMatchesThinksPerExperience) {
   EXPECT_EQ(l.counters().queue_dropped, 0u);
 }
 
+// The default budget is the learner's `thinks` per experience, also in real
+// time: a think thread that nobody waits for stops there.
+TEST(ThreadedLearner, TheDefaultRealTimeCapIsThinksPerExperience) {
+  ThreadedOptions o;
+  EXPECT_EQ(o.thinks_per_experience, ThinkOptions::parameters_thinks);
+  o.priority = ThinkPriority::normal;
+  LearnerParameters p;
+  p.thinks = 13;
+  ThreadedLearner l(2, 1, p, o);
+  l.start();
+  std::vector<double> s = {0.1, -0.1}, a = {0.3};
+  for (int i = 0; i < 50; ++i) {
+    s[0] = 0.01 * i;
+    ASSERT_EQ(l.learn({s, a, s, -0.1}), Status::ok);  // never waiting
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (l.counters().replays < 13u * 50 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // nothing owed: no further thinking
+  l.stop();
+  EXPECT_EQ(l.counters().replays, 13u * 50);
+  EXPECT_EQ(l.counters().stored, 50u);
+}
+
 // A budget of 0 thinks per experience means no thinking at all (not "no
 // limit"), and wait_until_thought still returns.
 TEST(ThreadedLearner, ZeroThinksPerExperienceNeverThinks) {

@@ -56,12 +56,22 @@ struct ActionFilter {
   std::string validate(int action_size) const;
 };
 
+/// The learner parameters a client starts from: the thesis's (§4.4) with
+/// online signal scaling (SignalScaling; README, "Rewards and units"), so
+/// that a plant whose signals are far from [-1, 1] is learned without
+/// hand-tuning. ScalingMode::none gives the thesis's raw signals.
+inline LearnerParameters client_parameters() {
+  LearnerParameters p;
+  p.scaling.mode = ScalingMode::online;
+  return p;
+}
+
 struct ClientOptions {
   int state_size = 0;
   int action_size = 0;
   /// The learner's parameters. With servers they travel in HELLO and the
   /// session's server trains with them; exploration stays on the client.
-  LearnerParameters parameters;
+  LearnerParameters parameters = client_parameters();
   /// `udp://HOST:PORT` of each think server; experiences go to all of them
   /// and weights come from the one followed. Empty: think in process.
   std::vector<std::string> servers;

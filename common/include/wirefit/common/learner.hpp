@@ -84,6 +84,16 @@ NetworkShape learner_shape(int state_size, int action_size, const LearnerParamet
 bool same_shape(const Snapshot& snapshot, int state_size, int action_size,
                 const LearnerParameters& parameters) noexcept;
 
+/// `parameters` with a fixed scaling's empty state vectors written out
+/// (offsets 0, scales 1, `state_size` of each): the form a learner, a HELLO
+/// and a snapshot record.
+LearnerParameters with_state_vectors(LearnerParameters parameters, int state_size);
+
+/// Put the weights of `snapshot` and the input scaling they were trained on
+/// into `network`. False, with `network` unchanged, unless the snapshot's
+/// weight count and scaling vectors fit it. Allocates nothing.
+bool assign_weights(const Snapshot& snapshot, Network& network) noexcept;
+
 /// The single-threaded learner. Configuration (construction, limits,
 /// restore) may allocate and throw; act, learn and think do neither.
 class Learner {
@@ -107,7 +117,8 @@ class Learner {
   /// change nothing else. Allocates nothing.
   Status learn(const ExperienceView& experience) noexcept;
   /// Parts 2 and 3 (Figs 3.8, 3.9) on `n` experiences drawn uniformly from the
-  /// buffer. Returns how many were replayed (0 when the buffer is empty).
+  /// buffer. Returns how many were replayed (0 when the buffer is empty or an
+  /// online scaling is still watching, `scaling_fixed()` false).
   int think(int n) noexcept;
   /// Parts 2 and 3 on one experience given directly (not stored). Checked as `learn`.
   Status train(const ExperienceView& experience) noexcept;
@@ -146,6 +157,13 @@ class Learner {
   /// otherwise (and nothing changes).
   SnapshotError restore(const Snapshot& snapshot) noexcept;
 
+  // ---- Signal scaling (SignalScaling) ------------------------------------
+  /// False while an online scaling watches its first experiences; until then
+  /// nothing is replayed or trained.
+  bool scaling_fixed() const noexcept { return scaling_fixed_; }
+  /// The reward scale in use (1 until an online scaling is fixed).
+  double reward_scale() const noexcept { return reward_scale_; }
+
   // ---- Accessors ---------------------------------------------------------
   int state_size() const noexcept { return state_size_; }
   int action_size() const noexcept { return action_size_; }
@@ -164,6 +182,7 @@ class Learner {
   void train_one(const double* state, const double* action, const double* next_state,
                  double reward, bool terminal) noexcept;
   double max_value(const double* outputs) const noexcept;
+  void watch_scaling(const ExperienceView& experience) noexcept;
 
   int state_size_;
   int action_size_;
@@ -178,6 +197,12 @@ class Learner {
   const ReplayTransform* transform_ = nullptr;
   std::vector<double> transformed_;  // state, action, next state of a transformed replay
   LearnerCounters counters_;
+  // SignalScaling: in use, and an online scaling's watch (largest |x_i| and |r| so far).
+  bool scaling_fixed_ = true;
+  double reward_scale_ = 1.0;
+  std::uint64_t scaling_watched_ = 0;
+  std::vector<double> state_extent_;
+  double reward_extent_ = 0.0;
 };
 
 }  // namespace wirefit

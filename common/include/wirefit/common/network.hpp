@@ -33,10 +33,12 @@ struct NetworkShape {
 /// Scratch space for one forward (and backward) pass; allocate once, reuse.
 struct NetworkWorkspace {
   explicit NetworkWorkspace(const NetworkShape& shape)
-      : hidden(static_cast<std::size_t>(shape.hidden)),
+      : input(static_cast<std::size_t>(shape.inputs)),
+        hidden(static_cast<std::size_t>(shape.hidden)),
         outputs(static_cast<std::size_t>(shape.outputs)),
         output_delta(static_cast<std::size_t>(shape.outputs)),
         hidden_delta(static_cast<std::size_t>(shape.hidden)) {}
+  std::vector<double> input;         ///< the scaled input (Network::set_input_scaling)
   std::vector<double> hidden;        ///< hidden activations after tanh
   std::vector<double> outputs;       ///< outputs after tanh
   std::vector<double> output_delta;  ///< dE/d(output pre-activation)
@@ -57,26 +59,37 @@ class Network {
   std::span<const double> parameters() const noexcept { return parameters_; }
   std::span<double> parameters() noexcept { return parameters_; }
 
+  /// Input scaling: component i of x enters as (x_i - offset_i) * scale_i
+  /// (SignalScaling). Spans of `inputs` values; identity (0 and 1) at first.
+  std::span<const double> input_offset() const noexcept { return input_offset_; }
+  std::span<const double> input_scale() const noexcept { return input_scale_; }
+  /// Sizes must be `inputs`. Allocates nothing.
+  void set_input_scaling(std::span<const double> offset, std::span<const double> scale) noexcept;
+  /// Offsets 0 and scales 1.
+  void reset_input_scaling() noexcept;
+  /// Take the weights and the input scaling of a network of the same shape. Allocates nothing.
+  void copy_from(const Network& other) noexcept;
+
   /// Draw every weight uniformly from +-scale / sqrt(fan-in) of its unit.
   void randomize(Rng& rng, double scale) noexcept;
 
-  /// Forward pass: x has `inputs` values; activations land in `ws.hidden` and
-  /// `ws.outputs`. Real-time safe: no allocation, bounded time.
+  /// Forward pass: x has `inputs` values; the scaled input lands in
+  /// `ws.input`, activations in `ws.hidden` and `ws.outputs`. Real-time safe:
+  /// no allocation, bounded time.
   void forward(const double* x, NetworkWorkspace& ws) const noexcept;
 
   /// One step of incremental backpropagation toward `target` (outputs values)
-  /// on squared error, after `forward(x, ws)` has been called with the same x.
+  /// on squared error, after `forward(x, ws)` (whose scaled input it uses).
   /// Layer rates are alpha / sqrt(fan-in): alpha/sqrt(inputs) for W1, b1 and
   /// alpha/sqrt(hidden) for W2, b2 (§4.4.3; fan-in counts the weights from
   /// the previous layer; with `count_bias` the bias counts too:
   /// sqrt(inputs + 1), sqrt(hidden + 1)). Allocates nothing.
-  void backpropagate(const double* x, const double* target, double alpha,
-                     NetworkWorkspace& ws, bool count_bias = false) noexcept;
+  void backpropagate(const double* target, double alpha, NetworkWorkspace& ws,
+                     bool count_bias = false) noexcept;
 
   /// Gradient of E = 1/2 |y - target|^2 with respect to every parameter, in
   /// parameter order, after `forward(x, ws)`. For gradient checks and tools.
-  void gradient(const double* x, const double* target, NetworkWorkspace& ws,
-                std::span<double> gradient_out) const noexcept;
+  void gradient(const double* target, NetworkWorkspace& ws, std::span<double> gradient_out) const noexcept;
 
  private:
   void compute_deltas(const double* target, NetworkWorkspace& ws) const noexcept;
@@ -84,6 +97,7 @@ class Network {
   NetworkShape shape_;
   bool fast_tanh_;
   std::vector<double> parameters_;
+  std::vector<double> input_offset_, input_scale_;
   // Offsets of the four blocks in parameters_.
   std::size_t b1_ = 0, w2_ = 0, b2_ = 0;
 };

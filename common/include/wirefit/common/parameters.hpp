@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace wirefit {
 
@@ -19,6 +20,45 @@ enum class DerivativeMode : std::uint8_t {
 /// Stable name of a derivative mode, as command lines and JSON spell it:
 /// "approximate", "finite-difference-top" or "finite-difference".
 const char* derivative_mode_name(DerivativeMode mode) noexcept;
+
+/// Where the network's input and reward scaling comes from (README, "Rewards and units").
+enum class ScalingMode : std::uint8_t {
+  none = 0,    ///< the raw state and reward (the thesis's procedure)
+  fixed = 1,   ///< the user's SignalScaling::state_offset, state_scale and reward_scale
+  online = 2,  ///< estimated from the first SignalScaling::experiences stored experiences
+};
+
+/// Stable names as command lines and JSON spell them.
+const char* mode_name(DerivativeMode mode) noexcept;
+const char* mode_name(ScalingMode mode) noexcept;
+/// Values of each mode enum (its record byte is below this).
+constexpr std::uint8_t mode_count(DerivativeMode) noexcept { return 3; }
+constexpr std::uint8_t mode_count(ScalingMode) noexcept { return 3; }
+
+/// What the network sees: component i of a state enters the network as
+/// (x_i - offset_i) * scale_i, and a reward enters Eq 3.6 as
+/// r * reward_scale. The transform (1 - gamma) tanh(r) saturates beyond
+/// |r| = 2, and tanh hidden units beyond inputs of a few units, so signals
+/// that are far larger than 1 look all alike to the learner.
+///
+/// `online` watches the first `experiences` stored experiences, then fixes
+/// offset 0 and scale 1 / max |x_i| for every state component (over both
+/// states of each experience; 1 for a component that was always 0), so the
+/// states seen fit in [-1, 1], and reward_scale 2 / max |r| (1 for rewards
+/// always 0), so the rewards seen fit in [-2, 2], where Eq 3.6 does not yet
+/// saturate (docs/RESULTS.md measures both targets). Until then the learner stores but does not
+/// replay; the replays owed are done when the scaling is fixed. The scaling
+/// never changes after that, and snapshots carry it (proto/SNAPSHOT.md), so
+/// acting, analysis and every server see the same network inputs.
+struct SignalScaling {
+  ScalingMode mode = ScalingMode::none;
+  /// online: experiences watched before the scaling is fixed (at least 1)
+  std::uint32_t experiences = 1000;
+  /// fixed: per state component; empty means offsets 0 and scales 1
+  std::vector<double> state_offset, state_scale;
+  double reward_scale = 1.0;  ///< fixed: a positive factor
+  bool operator==(const SignalScaling&) const = default;
+};
 
 /// How exploration perturbs the greedy action in `act`.
 enum class ExplorationKind : std::uint8_t {
@@ -88,6 +128,9 @@ struct LearnerParameters {
 
   ExplorationParameters exploration;
   DivergenceParameters divergence;
+  /// Network input and reward scaling; the state vectors of a fixed scaling
+  /// are checked against the state size by the learner.
+  SignalScaling scaling;
 
   std::uint64_t seed = 1;     ///< seeds weights, exploration and replay sampling
 
@@ -97,8 +140,9 @@ struct LearnerParameters {
 };
 
 /// The parameter record: every parameter a learner's twin needs (all but
-/// exploration, which acts only where the robot is, and the seed, which HELLO
-/// and a snapshot carry beside it), with its JSON name, in wire order. HELLO's
+/// exploration, which acts only where the robot is, and the seed and a fixed
+/// scaling's state vectors, which HELLO and a snapshot carry beside it), with
+/// its JSON name, in wire order. HELLO's
 /// parameter block (proto/PROTOCOL.md §4), a snapshot's (proto/SNAPSHOT.md),
 /// wirefit-sim's summary and wirefit-inspect all encode from this one list:
 /// `f(name, field...)` is called once per parameter with that field of each of
@@ -124,10 +168,14 @@ constexpr void for_each_recorded_parameter(F&& f, P&... p) {
   f("wire_bound", p.wire_bound...);
   f("train_newest", p.train_newest...);
   f("rate_counts_bias", p.rate_counts_bias...);
+  f("scaling", p.scaling.mode...);
+  f("scaling_experiences", p.scaling.experiences...);
+  f("reward_scale", p.scaling.reward_scale...);
 }
 
-/// The recorded part of `p` (its record and seed) over default exploration:
-/// what a HELLO or a snapshot of a learner with `p` gives back.
+/// The recorded part of `p` (its record, a fixed scaling's state vectors and
+/// the seed) over default exploration: what a HELLO or a snapshot of a
+/// learner with `p` gives back.
 LearnerParameters recorded_parameters(const LearnerParameters& p);
 
 }  // namespace wirefit

@@ -45,6 +45,13 @@ struct Snapshot {
   std::uint64_t experiences = 0;
   std::uint64_t replays = 0;
   std::uint64_t divergence_resets = 0;
+  /// The network inputs the weights were trained on (SignalScaling): per
+  /// state component the offset and scale in use (empty: 0 and 1), and the
+  /// reward scale. `scaling_fixed` is false while an online scaling still
+  /// watches its first experiences (identity until then).
+  bool scaling_fixed = true;
+  double reward_scale = 1.0;
+  std::vector<double> state_offset, state_scale;
   // Network parameters in the order of network.hpp.
   std::vector<double> weights;
 

@@ -50,12 +50,16 @@ bool set_think_priority(std::thread& thread, ThinkPriority priority) noexcept;
 struct ThinkOptions {
   int think_batch = 20;       ///< replays per round, between checks of the queue
   int publish_every = 200;    ///< replays between weight publications (at least 1)
-  /// Replays allowed per stored experience; `unlimited` thinks as fast as
-  /// the engine is stepped, 0 never thinks. Lockstep simulations set it to
-  /// `thinks` (the thesis's fixed thinks per action).
-  int thinks_per_experience = unlimited;
+  /// Replays allowed per stored experience: the thinking budget. By default
+  /// (`parameters_thinks`) the learner's `thinks`, the thesis's thinks per
+  /// action (§4.4): a real-time learner then thinks at most as much per
+  /// experience as a lockstep one, however fast its processor, and a
+  /// lockstep run (which waits for the budget to be spent) thinks exactly
+  /// that. `unlimited` thinks as fast as the engine is stepped; 0 never thinks.
+  int thinks_per_experience = parameters_thinks;
   static constexpr int unlimited = -1;
-  bool budgeted() const noexcept { return thinks_per_experience >= 0; }
+  static constexpr int parameters_thinks = -2;
+  bool budgeted() const noexcept { return thinks_per_experience != unlimited; }
   /// How the replay buffer gets its memory: eager by default (storing never
   /// allocates); a think server's sessions grow theirs lazily.
   ReplayGrowth replay_growth = ReplayGrowth::eager;
@@ -111,8 +115,9 @@ class ThinkEngine {
   /// Nothing queued and, when budgeted, every allowed replay done: the
   /// weights cover everything submitted so far.
   bool idle() const noexcept;
-  /// Store an experience directly, bypassing the queue and the budget
-  /// (passive learning, §2.4.2, and restoring a server's log).
+  /// Store an experience directly, bypassing the queue (passive learning,
+  /// §2.4.2, and restoring a server's log); budgeted, its thinks are owed
+  /// like any other's (`settle_budget` forgives them).
   Status preload(const ExperienceView& experience) noexcept;
   /// Load weights and counters from a snapshot (Learner::restore); replays
   /// still owed under the budget stay owed.

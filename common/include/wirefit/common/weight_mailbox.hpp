@@ -29,10 +29,9 @@ class WeightMailbox {
             kIndex;
     published_.fetch_add(1, std::memory_order_relaxed);
   }
-  /// Copy `parameters` into the back buffer and publish. Sizes must match.
-  void publish(std::span<const double> parameters) noexcept {
-    auto dst = back().parameters();
-    for (std::size_t i = 0; i < dst.size(); ++i) dst[i] = parameters[i];
+  /// Copy the weights and input scaling of `network` (same shape) into the back buffer and publish.
+  void publish(const Network& network) noexcept {
+    back().copy_from(network);
     publish();
   }
 

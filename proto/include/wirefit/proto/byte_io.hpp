@@ -75,5 +75,7 @@ class ByteReader {
 
 /// zlib CRC-32 (IEEE 802.3 polynomial) of a byte span.
 std::uint32_t crc32_of(std::span<const std::uint8_t> bytes) noexcept;
+/// The CRC-32 of the bytes that gave `crc` followed by `more`.
+std::uint32_t crc32_continue(std::uint32_t crc, std::span<const std::uint8_t> more) noexcept;
 
 }  // namespace wirefit

@@ -21,7 +21,7 @@
 namespace wirefit::proto {
 
 inline constexpr std::uint32_t kMagic = 0x47444657;  ///< "WFDG" in byte order
-inline constexpr std::uint16_t kVersion = 4;
+inline constexpr std::uint16_t kVersion = 5;
 inline constexpr std::size_t kHeaderSize = 28;
 inline constexpr std::size_t kTrailerSize = 4;       ///< the CRC-32
 inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
@@ -128,16 +128,25 @@ struct Hello {
   /// before it; zeros from clients and servers that do not sign.
   Signature signature{};
 };
-inline constexpr std::size_t kHelloSize = 239;
-/// Bytes of a HELLO payload that its signature covers: all but the signature.
-inline constexpr std::size_t kHelloSignedSize = kHelloSize - kSignatureSize;
 /// Offsets in a HELLO payload of the fields a client fills in per server (PROTOCOL.md §4).
-inline constexpr std::size_t kHelloCookieOffset = 111, kHelloExchangeKeyOffset = 127, kHelloChallengeOffset = 159;
+inline constexpr std::size_t kHelloCookieOffset = 17 + parameter_record_size() + 4;
+inline constexpr std::size_t kHelloExchangeKeyOffset = kHelloCookieOffset + 16;
+inline constexpr std::size_t kHelloChallengeOffset = kHelloExchangeKeyOffset + 32;
+/// Bytes of a HELLO payload that its signature covers: everything before the signature.
+inline constexpr std::size_t kHelloSignedSize = kHelloChallengeOffset + 16;
+/// A HELLO's bytes (252) without a fixed scaling's state block, which adds 16 per state component.
+inline constexpr std::size_t kHelloSize = kHelloSignedSize + kSignatureSize;
+/// A HELLO's bytes for a learner with `p` and `state_size` components.
+constexpr std::size_t hello_size(const LearnerParameters& p, std::size_t state_size) noexcept {
+  return kHelloSize + (p.scaling.mode == ScalingMode::fixed ? 16 * state_size : 0);
+}
 void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out);
 /// Whether two HELLOs describe one learner: the same sizes and parameter
 /// block, except the replay capacity, which a server may cap (PROTOCOL.md §4).
 bool same_learner(const Hello& a, const Hello& b);
 /// Checks the size, the digest, non-zero sizes and LearnerParameters::validate.
+/// Allocates only for a fixed scaling's state block (16 bytes per component,
+/// within the datagram).
 DecodeError decode_hello(std::span<const std::uint8_t> payload, Hello& out) noexcept;
 
 // ---- EXPERIENCE_BATCH --------------------------------------------------

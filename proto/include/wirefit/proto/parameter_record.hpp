@@ -5,7 +5,8 @@
 /// snapshot of format version 3 (SNAPSHOT.md) are this one encoding.
 ///
 /// Field types: an int or u32 parameter is a u32, a double an f64, a flag a
-/// u8 of 0 or 1, the derivative mode a u8 of 0..2; little-endian, no padding.
+/// u8 of 0 or 1, a mode (derivatives, scaling) a u8 of 0..2; little-endian,
+/// no padding.
 
 #include <cstddef>
 #include <cstdint>
@@ -16,14 +17,20 @@
 
 namespace wirefit::proto {
 
-/// Bytes of the record (90), counted from the list itself.
-constexpr std::size_t parameter_record_size() noexcept {
-  std::size_t n = 0;
+/// Every field of the record.
+inline constexpr std::size_t kAllRecordFields = 1000;
+/// The fields of the record of snapshot format 3 (before the scaling joined it).
+inline constexpr std::size_t kRecordFieldsVersion3 = 19;
+
+/// Bytes of the record's first `fields` fields (all of them: 103), counted from the list itself.
+constexpr std::size_t parameter_record_size(std::size_t fields = kAllRecordFields) noexcept {
+  std::size_t n = 0, i = 0;
   const LearnerParameters p{};
   for_each_recorded_parameter(
       [&](const char*, const auto& field) {
         using T = std::decay_t<decltype(field)>;
-        n += std::is_same_v<T, double> ? 8 : std::is_same_v<T, bool> || std::is_same_v<T, DerivativeMode> ? 1 : 4;
+        if (i++ >= fields) return;
+        n += std::is_same_v<T, double> ? 8 : std::is_same_v<T, bool> || std::is_enum_v<T> ? 1 : 4;
       },
       p);
   return n;
@@ -37,9 +44,18 @@ void write_parameter_record(ByteWriter& w, const LearnerParameters& p);
 /// out, a flag byte is not 0 or 1, the derivative mode is above 2, an int
 /// parameter is above 2^31 - 1 or an f64 is not finite. Ranges are the
 /// caller's (LearnerParameters::validate for HELLO; SNAPSHOT.md's rules).
-bool read_parameter_record(ByteReader& r, LearnerParameters& p) noexcept;
+/// With `fields`, only the record's first `fields` fields are read (an
+/// earlier format's record).
+bool read_parameter_record(ByteReader& r, LearnerParameters& p, std::size_t fields = kAllRecordFields) noexcept;
 
-/// CRC-32 of the record of `p`: HELLO's parameter_digest.
+/// A fixed scaling's state block: the offsets, then the scales (f64 each;
+/// nothing for another scaling mode). PROTOCOL.md §4.
+void write_state_scaling(ByteWriter& w, const LearnerParameters& p);
+/// Read `state_size` offsets and scales into a fixed scaling of `p`; false if
+/// the bytes run out or a value is out of LearnerParameters::validate's range.
+bool read_state_scaling(ByteReader& r, std::size_t state_size, LearnerParameters& p);
+
+/// CRC-32 of the record of `p` followed by its state block: HELLO's parameter_digest.
 std::uint32_t parameter_digest(const LearnerParameters& p);
 
 }  // namespace wirefit::proto

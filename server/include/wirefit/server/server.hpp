@@ -33,8 +33,10 @@ struct ServerOptions {
   /// budget is met, instead of as fast as the cores allow.
   bool budgeted = false;
   /// Without `budgeted`: replays per stored experience at most (a real-time
-  /// thinking cap; -1, the default, thinks as fast as the cores allow).
-  int think_cap = -1;
+  /// thinking budget). ThinkOptions::parameters_thinks (-2, the default) is
+  /// the session's `thinks`, so real time thinks at most what lockstep does;
+  /// ThinkOptions::unlimited (-1) thinks as fast as the cores allow.
+  int think_cap = ThinkOptions::parameters_thinks;
   /// Scheduling of the think threads: `normal` (the default) for a
   /// dedicated think server or a lockstep simulation; `idle` (SCHED_IDLE)
   /// to think only on cycles nothing else on the machine wants.

@@ -48,6 +48,9 @@ class ControlLoop {
   /// One control step; returns the behaviour that drove it. Throws
   /// std::out_of_range if the arbiter names no behaviour.
   int step();
+  /// Pace `realtime` steps at this period instead of the plant's control
+  /// period (the plant still integrates its own period per step).
+  void set_pace(double seconds);
   /// Behaviour b's result of the last step.
   const StepResult& result(int behaviour = 0) const {
     return results_.at(static_cast<std::size_t>(behaviour));

@@ -36,6 +36,10 @@ struct Agent {
   double server_wait_seconds = 30.0;
   std::optional<proto::Key> key;  ///< the session's key; none: insecure (PROTOCOL.md §8)
   std::optional<proto::Key> server_public_key;  ///< apply only snapshots this key signed
+  /// Lockstep: each step waits until the learner has thought its `thinks`
+  /// about everything learned. Off (wirefit-sim --realtime), the loop never
+  /// waits and thinking runs beside it within its budget, as on a robot.
+  bool lockstep = true;
 };
 
 /// Parse `local` or a comma-separated list of udp:// URLs. Returns what is wrong, or "".
@@ -78,6 +82,7 @@ class LearnerController final : public Controller {
   bool executed_only_ = false;
   bool evaluating_ = false;
   bool filtered_ = false;
+  bool lockstep_ = true;
   std::unique_ptr<ReplayTransform> transform_;  // outlives the think thread
   std::unique_ptr<Client> client_;
 };

@@ -87,6 +87,9 @@ struct PendulumProtocol {
   int episode_steps = 200;
   int evaluation_episodes = 10;
   bool realtime = false;
+  /// With `realtime`: steps per second of wall-clock time (0: the plant's 20);
+  /// the plant still advances 0.05 s per step.
+  double control_hz = 0.0;
   Delays delays;
 };
 RunResult run_pendulum_protocol(Controller& controller, const PendulumProtocol& protocol, std::uint64_t seed,
