@@ -48,7 +48,15 @@ ThinkEngine::ThinkEngine(int state_size, int action_size, const LearnerParameter
   publish_counts();
 }
 
-ThinkEngine::Round ThinkEngine::step() noexcept {
+int ReplayRate::allowance(Clock::time_point now) noexcept {
+  if (rate_ <= 0.0) return std::numeric_limits<int>::max();
+  const double elapsed = std::chrono::duration<double>(now - last_).count();
+  last_ = now;
+  tokens_ = std::min(tokens_ + rate_ * std::max(0.0, elapsed), std::max(1.0, 0.1 * rate_));
+  return tokens_ >= 1.0 ? static_cast<int>(std::min(tokens_, 1e9)) : 0;
+}
+
+ThinkEngine::Round ThinkEngine::step(int allowance) noexcept {
   Round round;
   bool stored = false;
   while (queue_.pop(scratch_)) {
@@ -76,7 +84,7 @@ ThinkEngine::Round ThinkEngine::step() noexcept {
       refused_[static_cast<std::size_t>(s)].fetch_add(1, std::memory_order_relaxed);
     }
   }
-  int batch = options_.think_batch;
+  int batch = std::min(options_.think_batch, std::max(0, allowance));
   if (options_.budgeted()) {
     const std::uint64_t done = learner_.counters().replays;
     batch = budget_ > done ? static_cast<int>(std::min<std::uint64_t>(budget_ - done, batch)) : 0;

@@ -16,6 +16,7 @@ ThreadedLearner::ThreadedLearner(int state_size, int action_size,
       action_size_(action_size),
       options_(options),
       engine_(state_size, action_size, parameters, options, options.queue_capacity),
+      rate_(options.max_replays_per_second),
       mailbox_(engine_.learner().network()),
       actor_(state_size, action_size, act_side_parameters(parameters), split_actor_seed(parameters)) {}
 
@@ -77,7 +78,9 @@ void ThreadedLearner::think_loop() {
     bool worked = false;
     {
       std::lock_guard lock(learner_mutex_);
-      const ThinkEngine::Round round = engine_.step();
+      const std::uint64_t before = engine_.learner().counters().replays;
+      const ThinkEngine::Round round = engine_.step(rate_.allowance(ReplayRate::Clock::now()));
+      rate_.spent(engine_.learner().counters().replays - before);
       if (round.publish_due) publish_locked();
       worked = round.worked;
     }

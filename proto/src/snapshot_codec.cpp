@@ -151,7 +151,11 @@ SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out
   } else if (!read_legacy_parameters(r, version, s)) {
     return SnapshotError::malformed;
   }
-  if (version >= 4) {
+  if (version < 4) {
+    // Trained on raw signals: the scaling in use is the identity.
+    s.state_offset.assign(s.state_size, 0.0);
+    s.state_scale.assign(s.state_size, 1.0);
+  } else {
     const std::uint8_t scaling_fixed = r.u8();
     s.reward_scale = r.f64();
     s.state_offset.resize(s.state_size);

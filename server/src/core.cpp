@@ -30,6 +30,7 @@ namespace {
 ThinkOptions session_think_options(const ServerOptions& o, const proto::Hello& h) {
   ThinkOptions t;
   t.think_batch = o.think_batch;
+  t.max_replays_per_second = o.budgeted ? 0.0 : o.think_rate;
   t.thinks_per_experience = o.budgeted ? h.parameters.thinks : o.think_cap;  // a sentinel is resolved by the engine
   t.replay_growth = ReplayGrowth::lazy;  // memory follows what is stored, not what a HELLO asks for
   return t;
@@ -83,6 +84,7 @@ struct Session {
   /// after round, leave the session alone meanwhile, so that no waiter starves (std::mutex is not fair).
   std::atomic<int> waiting{0};
   ThinkEngine engine;
+  ReplayRate rate{engine.options().max_replays_per_second};  // think threads only, with the session locked
   std::uint64_t replays_at_publish = ~0ULL;
   std::uint64_t stored_at_publish = ~0ULL;  // while an online scaling watches, only the stored count moves
   std::uint64_t resets_at_publish = 0;
@@ -783,7 +785,9 @@ void Core::think_loop(int thread) {
 // One fair share of a session: one round of its engine.
 bool Core::think_once(Session& s) {
   const std::uint64_t resets = s.engine.counters().divergence_resets;
-  const ThinkEngine::Round round = s.engine.step();
+  const std::uint64_t before = s.engine.learner().counters().replays;
+  const ThinkEngine::Round round = s.engine.step(s.rate.allowance(ReplayRate::Clock::now()));
+  s.rate.spent(s.engine.learner().counters().replays - before);
   const ThinkCounters after = s.engine.counters();
   if (after.divergence_resets != resets) {
     spdlog::warn("session {}: divergence detected; weights reset (experiences kept)", s.id);

@@ -40,6 +40,9 @@ int main(int argc, char** argv) {
                                                               {"none", wirefit::ThinkOptions::unlimited}}))
       ->check(CLI::Range(-2, 1000000))
       ->default_str("thinks");
+  app.add_option("--think-rate", o.think_rate,
+                 "in real time: replays per second per session at most, besides the cap (0: none)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1e9));
   std::map<std::string, wirefit::ThinkPriority> priorities;
   for (auto p : {wirefit::ThinkPriority::normal, wirefit::ThinkPriority::idle}) {
     priorities.emplace(wirefit::think_priority_name(p), p);

@@ -28,6 +28,7 @@ std::string ServerOptions::validate() const {
   if (think_threads < 0) return "think threads must be non-negative";
   if (think_cap < ThinkOptions::parameters_thinks) return "the think cap must be thinks (-2), none (-1) or at least 0";
   if (think_batch < 1) return "think batch must be positive";
+  if (!(think_rate >= 0.0 && think_rate <= 1e9)) return "the think rate must be in [0, 1e9] replays per second";
   if (publish_interval.count() < 1 || heartbeat_interval.count() < 1 || persist_interval.count() < 1) {
     return "intervals must be at least 1 ms";
   }
@@ -109,6 +110,7 @@ class Server::Impl {
     j["uptime_seconds"] = std::chrono::duration<double>(Clock::now() - started_).count();
     j["think_threads"] = core_.think_threads();
     j["budgeted"] = options_.budgeted;
+    j["think_rate"] = options_.think_rate;
     if (options_.think_cap == ThinkOptions::parameters_thinks) {
       j["think_cap"] = "thinks";
     } else if (options_.think_cap == ThinkOptions::unlimited) {

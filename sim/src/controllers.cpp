@@ -54,6 +54,7 @@ LearnerController::LearnerController(int state_size, int action_size,
   options.local.thinks_per_experience = parameters.thinks;  // also the real-time cap
   options.local.publish_every = parameters.thinks;
   lockstep_ = agent.lockstep;
+  options.local.priority = agent.think_priority;
   client_ = std::make_unique<Client>(options);
   const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(
       std::chrono::duration<double>(agent.server_wait_seconds));

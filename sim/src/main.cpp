@@ -132,6 +132,10 @@ int main(int argc, char** argv) {
   app.add_flag("--realtime", o.realtime,
                "step at the task's control period and never wait for thinking, which runs beside the loop "
                "within its budget of `thinks` replays per experience (a robot's real time)");
+  std::string think_priority = "idle";
+  app.add_option("--think-priority", think_priority,
+                 "with --agent local: the think thread's priority, idle (the spare cycles, the default) or normal")
+      ->check(CLI::IsMember({"idle", "normal"}))->capture_default_str();
   app.add_option("--out", out_dir, "write per-run CSV, summary.json and final snapshots here");
   app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
   app.add_flag("--json", json, "print the summary as one JSON object, last line of stdout");
@@ -430,6 +434,7 @@ int main(int argc, char** argv) {
   if (raw_reward) p.reward_transform = false;
   p.scaling.mode = scaling_modes.at(scaling);
   where.lockstep = !o.realtime;
+  parse_think_priority(think_priority, where.think_priority);
   p.derivatives = derivative_modes.at(derivatives);
   o.boat.integration = integrations.at(integration);
   if (no_pending) o.delays.pending_commands_in_state = false;

@@ -1,6 +1,6 @@
 // libFuzzer target: the snapshot decoder (SNAPSHOT.md). Whatever the bytes,
 // it refuses or yields a snapshot that re-encodes to exactly those bytes
-// (version 3) or, read from an earlier version, to a snapshot equal to it.
+// (version 4) or, read from an earlier version, to a snapshot equal to it.
 #include <cstdint>
 #include <cstdlib>
 #include <vector>

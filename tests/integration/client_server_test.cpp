@@ -238,6 +238,31 @@ TEST(ClientServer, TheThinkCapBoundsReplaysPerExperience) {
   EXPECT_EQ(status_of(server)["think_cap"], 7);
 }
 
+// --think-rate: a session never replays faster than the rate, however idle
+// the server (a bound that load only makes easier to keep).
+TEST(ClientServer, TheThinkRateBoundsReplaysPerSecond) {
+  const auto start = std::chrono::steady_clock::now();
+  ServerProcess server({"--think-threads", "1", "--think-cap", "none", "--think-rate", "1000"});
+  ClientOptions o = small_client(server.url(), 63);
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
+  std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  for (int i = 0; i < 50; ++i) {
+    s[2] = std::sin(0.2 * i);
+    ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+  }
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const auto st = session_of(status_of(server), 63);
+    return !st.is_null() && st["stored"] == 50 && st["thinks"].get<double>() > 0;
+  }));
+  std::this_thread::sleep_for(300ms);
+  const double thinks = session_of(status_of(server), 63)["thinks"].get<double>();
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LE(thinks, 1000.0 * elapsed + 20);
+  EXPECT_EQ(status_of(server)["think_rate"], 1000.0);
+  EXPECT_EQ(status_of(server)["think_cap"], "none");
+}
+
 // By default the real-time cap is the session's own `thinks`: real time
 // thinks per experience what lockstep does, and no more.
 TEST(ClientServer, TheDefaultThinkCapIsTheSessionsThinks) {

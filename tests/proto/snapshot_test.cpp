@@ -270,7 +270,8 @@ TEST(Snapshot, VersionThreeSnapshotsAreStillRead) {
   EXPECT_EQ(d.parameters, recorded_parameters(p));
   EXPECT_TRUE(d.scaling_fixed);
   EXPECT_EQ(d.reward_scale, 1.0);
-  EXPECT_TRUE(d.state_offset.empty() && d.state_scale.empty());
+  EXPECT_EQ(d.state_offset, std::vector<double>(3, 0.0));  // the identity, written out
+  EXPECT_EQ(d.state_scale, std::vector<double>(3, 1.0));
 }
 
 // The scaling in use travels with the weights: restoring a snapshot into a

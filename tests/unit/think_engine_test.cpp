@@ -205,6 +205,54 @@ TEST(ThinkEngine, RefusedExperiencesAreCountedAndEarnNoBudget) {
   EXPECT_EQ(engine.counters().replays, 10u);
 }
 
+// A replay rate (ThinkOptions::max_replays_per_second) is a token bucket
+// over the caller's clock: it fills at the rate, holds a tenth of a second's
+// worth, and a round replays no more than it allows.
+TEST(ThinkEngine, AReplayRateAllowsWhatItsClockHasEarned) {
+  using namespace std::chrono_literals;
+  const ReplayRate::Clock::time_point t0{};
+  ReplayRate rate(1000.0, t0);
+  EXPECT_TRUE(rate.capped());
+  EXPECT_EQ(rate.allowance(t0), 0);
+  EXPECT_EQ(rate.allowance(t0 + 20ms), 20);
+  rate.spent(15);
+  EXPECT_EQ(rate.allowance(t0 + 20ms), 5);
+  EXPECT_EQ(rate.allowance(t0 + 10s), 100);  // at most 0.1 s's worth after a pause
+  EXPECT_EQ(ReplayRate(0.0, t0).allowance(t0), std::numeric_limits<int>::max());
+
+  ThinkOptions o;
+  o.thinks_per_experience = 10;
+  ThinkEngine engine(3, 1, small(), o, 64);
+  const Stream s = stream(1, 17);
+  engine.submit(at(s, 0));
+  engine.step(3);
+  EXPECT_EQ(engine.counters().replays, 3u);
+  engine.step(0);
+  EXPECT_EQ(engine.counters().replays, 3u);
+  engine.step();
+  EXPECT_EQ(engine.counters().replays, 10u);  // the budget's 10
+}
+
+// A think thread with a rate never replays faster than it, however idle the
+// machine (a bound that load can only make easier to keep).
+TEST(ThreadedLearner, AReplayRateBoundsTheThinkThread) {
+  ThreadedOptions o;
+  o.priority = ThinkPriority::normal;
+  o.thinks_per_experience = ThinkOptions::unlimited;
+  o.max_replays_per_second = 2000.0;
+  const auto start = std::chrono::steady_clock::now();
+  ThreadedLearner l(3, 1, small(), o);
+  l.start();
+  const Stream s = stream(5, 19);
+  for (int i = 0; i < 5; ++i) ASSERT_EQ(l.learn(at(s, i)), Status::ok);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::uint64_t replays = l.counters().replays;
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  l.stop();
+  EXPECT_LE(static_cast<double>(replays), 2000.0 * elapsed + 1.0);
+  EXPECT_EQ(l.counters().stored, 5u);
+}
+
 // The priority reaches the thread: SCHED_IDLE for idle, SCHED_OTHER for
 // normal (one thread each: leaving SCHED_IDLE may need privileges).
 TEST(ThinkEngine, PriorityIsAppliedToTheThread) {

@@ -21,7 +21,9 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string_view>
 #include <thread>
@@ -59,6 +61,10 @@ struct ThinkOptions {
   int thinks_per_experience = parameters_thinks;
   static constexpr int unlimited = -1;
   static constexpr int parameters_thinks = -2;
+  /// In real time, replays per second at most besides the budget (0: no
+  /// such cap), for a robot whose processor has other work: the thread
+  /// that thinks holds back (ReplayRate). A lockstep wait ignores it.
+  double max_replays_per_second = 0.0;
   bool budgeted() const noexcept { return thinks_per_experience != unlimited; }
   /// How the replay buffer gets its memory: eager by default (storing never
   /// allocates); a think server's sessions grow theirs lazily.
@@ -83,6 +89,27 @@ struct ThinkCounters {
   std::uint64_t replay_bytes = 0;        ///< memory the replay buffer holds now
 };
 
+/// The cap on replays per second of a thread that thinks in real time
+/// (ThinkOptions::max_replays_per_second): a token bucket that fills at the
+/// rate and holds at most a tenth of a second's worth, so that a pause is
+/// not made up by a burst. Time comes from the caller.
+class ReplayRate {
+ public:
+  using Clock = std::chrono::steady_clock;
+  explicit ReplayRate(double per_second, Clock::time_point start = Clock::now()) noexcept
+      : rate_(per_second), last_(start) {}
+  /// Replays allowed now (the largest int without a cap).
+  int allowance(Clock::time_point now) noexcept;
+  /// `replays` were done.
+  void spent(std::uint64_t replays) noexcept { tokens_ -= static_cast<double>(replays); }
+  bool capped() const noexcept { return rate_ > 0.0; }
+
+ private:
+  double rate_;
+  double tokens_ = 0.0;
+  Clock::time_point last_;
+};
+
 class ThinkEngine {
  public:
   /// Throws std::invalid_argument on bad sizes or parameters.
@@ -102,8 +129,9 @@ class ThinkEngine {
     bool worked = false;       ///< stored, reset or replayed something
     bool publish_due = false;  ///< publish the weights now (then call `published`)
   };
-  /// One round: drain, divergence, store, budget, one batch of replays.
-  Round step() noexcept;
+  /// One round: drain, divergence, store, budget, one batch of replays (of
+  /// at most `allowance`, a ReplayRate's).
+  Round step(int allowance = std::numeric_limits<int>::max()) noexcept;
   /// Step until nothing is queued and (budgeted) the budget is spent.
   /// Returns whether the weights are due to be published.
   bool run_until_idle() noexcept;

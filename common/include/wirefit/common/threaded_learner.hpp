@@ -140,6 +140,7 @@ class ThreadedLearner final : public ExperienceSink {
   ThreadedOptions options_;
   std::mutex learner_mutex_;      // guards the engine's consumer side
   ThinkEngine engine_;
+  ReplayRate rate_;               // think-thread-owned
   WeightMailbox mailbox_;
   std::atomic<std::int64_t> published_at_ns_{0};
   Actor actor_;                   // act-thread-owned

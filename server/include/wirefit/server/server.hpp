@@ -37,6 +37,8 @@ struct ServerOptions {
   /// the session's `thinks`, so real time thinks at most what lockstep does;
   /// ThinkOptions::unlimited (-1) thinks as fast as the cores allow.
   int think_cap = ThinkOptions::parameters_thinks;
+  /// Without `budgeted`: replays per second per session at most (0: no such cap).
+  double think_rate = 0.0;
   /// Scheduling of the think threads: `normal` (the default) for a
   /// dedicated think server or a lockstep simulation; `idle` (SCHED_IDLE)
   /// to think only on cycles nothing else on the machine wants.

@@ -40,6 +40,8 @@ struct Agent {
   /// about everything learned. Off (wirefit-sim --realtime), the loop never
   /// waits and thinking runs beside it within its budget, as on a robot.
   bool lockstep = true;
+  /// In process: the think thread's priority (idle, a robot's spare cycles, by default).
+  ThinkPriority think_priority = ThinkPriority::idle;
 };
 
 /// Parse `local` or a comma-separated list of udp:// URLs. Returns what is wrong, or "".
