@@ -175,6 +175,18 @@ PYBIND11_MODULE(_core, m) {
                                const auto& w = s.snapshot().weights;
                                return py::array_t<double>(static_cast<py::ssize_t>(w.size()), w.data());
                              })
+      .def_property_readonly("scaling_fixed", [](const PySnapshot& s) { return s.snapshot().scaling_fixed; })
+      .def_property_readonly("reward_scale_in_use", [](const PySnapshot& s) { return s.snapshot().reward_scale; })
+      .def_property_readonly("state_offset",
+                             [](const PySnapshot& s) {
+                               const auto& v = s.snapshot().state_offset;
+                               return py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
+                             })
+      .def_property_readonly("state_scale",
+                             [](const PySnapshot& s) {
+                               const auto& v = s.snapshot().state_scale;
+                               return py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
+                             })
       .def("wires", &PySnapshot::wires, py::arg("states"),
            "every wire's action and value at each state: shape (N, wires, action_size + 1)")
       .def("q", &PySnapshot::q, py::arg("states"), py::arg("actions"), "Q(x, u) by Eq 3.1: shape (N,)")

@@ -71,7 +71,8 @@ def test_the_same_numbers_as_wirefit_inspect(run_dir, snap):
 
 
 def numpy_network(snap, x):
-    """SNAPSHOT.md read independently: four column-major blocks, tanh layers."""
+    """SNAPSHOT.md read independently: the scaling in use, four column-major blocks, tanh layers."""
+    x = (x - snap.state_offset) * snap.state_scale
     i, h = snap.state_size, snap.hidden
     o = snap.wire_count * (snap.action_size + 1)
     w = snap.weights
@@ -94,6 +95,28 @@ def test_an_independent_reading_of_the_format_and_eq_3_1(snap):
         assert abs(q[n] - np.sum(values / d) / np.sum(1 / d)) <= 1e-9
         assert np.max(np.abs(snap.policy(x[n])[0] - actions[top])) <= 1e-9
         assert abs(snap.value(x[n])[0] - values[top]) <= 1e-9
+
+
+def test_a_scaled_snapshot_is_read_with_its_scaling(tmp_path):
+    """An online-scaled pendulum: the scaling in use as inspect reports it, and
+    the independent reading (which applies it) gives the module's numbers."""
+    out = tmp_path / "pendulum"
+    subprocess.run([SIM, "pendulum", "--train-steps", "400", "--thinks", "5", "--scaling", "online",
+                    "--scaling-experiences", "100", "--out", str(out)], check=True, stdout=subprocess.DEVNULL)
+    path = out / "run_0.wfs"
+    snap = wirefit.Snapshot.load(path)
+    info = inspect("info", str(path))["scaling_in_use"]
+    assert snap.scaling_fixed and info["fixed"]
+    assert snap.scaling == "online" and snap.scaling_experiences == 100
+    assert snap.reward_scale_in_use == info["reward_scale"] and snap.reward_scale_in_use < 1
+    assert list(snap.state_scale) == info["state_scale"] and list(snap.state_offset) == [0.0, 0.0, 0.0]
+    assert snap.state_scale[2] < 1  # the rate, up to 8
+    x = np.random.default_rng(11).uniform([-1, -1, -8], [1, 1, 8], size=(10, 3))
+    for n in range(10):
+        wires = numpy_network(snap, x[n])
+        top = int(np.argmax(wires[:, -1]))
+        assert np.max(np.abs(snap.policy(x[n])[0] - wires[top, :-1])) <= 1e-9
+        assert abs(snap.value(x[n])[0] - wires[top, -1]) <= 1e-9
 
 
 def test_one_state_as_a_vector_and_bad_shapes(snap):

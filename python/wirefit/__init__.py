@@ -64,6 +64,12 @@ class Snapshot:
     replays = property(lambda self: self._native.replays)
     divergence_resets = property(lambda self: self._native.divergence_resets)
     weights = property(lambda self: self._native.weights)
+    # The scaling in use (SNAPSHOT.md): state component i entered the network
+    # as (x_i - state_offset[i]) * state_scale[i], a reward as r * reward_scale_in_use.
+    scaling_fixed = property(lambda self: self._native.scaling_fixed)
+    reward_scale_in_use = property(lambda self: self._native.reward_scale_in_use)
+    state_offset = property(lambda self: self._native.state_offset)
+    state_scale = property(lambda self: self._native.state_scale)
 
     def wires(self, states) -> np.ndarray:
         """Every wire's action components and value q: (N, wires, action_size + 1)."""
