@@ -44,11 +44,14 @@ Network::Network(const NetworkShape& shape, bool fast_tanh)
 void Network::set_input_scaling(std::span<const double> offset, std::span<const double> scale) noexcept {
   std::copy(offset.begin(), offset.end(), input_offset_.begin());
   std::copy(scale.begin(), scale.end(), input_scale_.begin());
+  identity_ = std::all_of(input_offset_.begin(), input_offset_.end(), [](double v) { return v == 0.0; }) &&
+              std::all_of(input_scale_.begin(), input_scale_.end(), [](double v) { return v == 1.0; });
 }
 
 void Network::reset_input_scaling() noexcept {
   std::fill(input_offset_.begin(), input_offset_.end(), 0.0);
   std::fill(input_scale_.begin(), input_scale_.end(), 1.0);
+  identity_ = true;
 }
 
 void Network::copy_from(const Network& other) noexcept {
@@ -71,10 +74,16 @@ void Network::forward(const double* x, NetworkWorkspace& ws) const noexcept {
   ConstVectorMap b1(p + b1_, shape_.hidden);
   ConstMatrixMap w2(p + w2_, shape_.outputs, shape_.hidden);
   ConstVectorMap b2(p + b2_, shape_.outputs);
-  VectorMap input(ws.input.data(), shape_.inputs);
-  // SignalScaling: (x - offset) * scale.
-  input = (ConstVectorMap(x, shape_.inputs) - ConstVectorMap(input_offset_.data(), shape_.inputs))
-              .cwiseProduct(ConstVectorMap(input_scale_.data(), shape_.inputs));
+  if (identity_) {
+    ws.used_input = x;
+  } else {
+    // SignalScaling: (x - offset) * scale.
+    VectorMap scaled(ws.input.data(), shape_.inputs);
+    scaled = (ConstVectorMap(x, shape_.inputs) - ConstVectorMap(input_offset_.data(), shape_.inputs))
+                 .cwiseProduct(ConstVectorMap(input_scale_.data(), shape_.inputs));
+    ws.used_input = ws.input.data();
+  }
+  ConstVectorMap input(ws.used_input, shape_.inputs);
   VectorMap hidden(ws.hidden.data(), shape_.hidden);
   VectorMap out(ws.outputs.data(), shape_.outputs);
 
@@ -104,7 +113,7 @@ void Network::backpropagate(const double* target, double alpha, NetworkWorkspace
                             bool count_bias) noexcept {
   compute_deltas(target, ws);
   Blocks p = blocks_of(parameters_.data(), shape_, b1_, w2_, b2_);
-  ConstVectorMap input(ws.input.data(), shape_.inputs);
+  ConstVectorMap input(ws.used_input, shape_.inputs);
   ConstVectorMap h(ws.hidden.data(), shape_.hidden);
   ConstVectorMap d2(ws.output_delta.data(), shape_.outputs);
   ConstVectorMap d1(ws.hidden_delta.data(), shape_.hidden);
@@ -123,7 +132,7 @@ void Network::gradient(const double* target, NetworkWorkspace& ws,
                        std::span<double> gradient_out) const noexcept {
   compute_deltas(target, ws);
   Blocks g = blocks_of(gradient_out.data(), shape_, b1_, w2_, b2_);
-  ConstVectorMap input(ws.input.data(), shape_.inputs);
+  ConstVectorMap input(ws.used_input, shape_.inputs);
   ConstVectorMap h(ws.hidden.data(), shape_.hidden);
   ConstVectorMap d2(ws.output_delta.data(), shape_.outputs);
   ConstVectorMap d1(ws.hidden_delta.data(), shape_.hidden);

@@ -38,7 +38,10 @@ struct NetworkWorkspace {
         outputs(static_cast<std::size_t>(shape.outputs)),
         output_delta(static_cast<std::size_t>(shape.outputs)),
         hidden_delta(static_cast<std::size_t>(shape.hidden)) {}
-  std::vector<double> input;         ///< the scaled input (Network::set_input_scaling)
+  std::vector<double> input;         ///< the scaled input (Network::set_input_scaling), unless the scaling is the identity
+  /// The input the last forward pass used: its own x when the scaling is
+  /// the identity (no copy), else `input`. Backpropagation reads it.
+  const double* used_input = nullptr;
   std::vector<double> hidden;        ///< hidden activations after tanh
   std::vector<double> outputs;       ///< outputs after tanh
   std::vector<double> output_delta;  ///< dE/d(output pre-activation)
@@ -74,8 +77,10 @@ class Network {
   void randomize(Rng& rng, double scale) noexcept;
 
   /// Forward pass: x has `inputs` values; the scaled input lands in
-  /// `ws.input`, activations in `ws.hidden` and `ws.outputs`. Real-time safe:
-  /// no allocation, bounded time.
+  /// `ws.input` (`ws.used_input` points at what was used: x itself under the
+  /// identity, which x must then outlive until backpropagation),
+  /// activations in `ws.hidden` and `ws.outputs`. Real-time safe: no
+  /// allocation, bounded time.
   void forward(const double* x, NetworkWorkspace& ws) const noexcept;
 
   /// One step of incremental backpropagation toward `target` (outputs values)
@@ -98,6 +103,7 @@ class Network {
   bool fast_tanh_;
   std::vector<double> parameters_;
   std::vector<double> input_offset_, input_scale_;
+  bool identity_ = true;  // offsets 0 and scales 1: forward uses x as it is
   // Offsets of the four blocks in parameters_.
   std::size_t b1_ = 0, w2_ = 0, b2_ = 0;
 };
