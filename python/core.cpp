@@ -116,6 +116,11 @@ class PySnapshot {
   std::unique_ptr<wirefit::Learner> learner_;
 };
 
+/// A copy of `v` as a 1-D numpy array.
+py::array_t<double> array_of(const std::vector<double>& v) {
+  return py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
+}
+
 /// The recorded parameter `wanted` of `p` as a Python value.
 py::object recorded_value(const wirefit::LearnerParameters& p, const char* wanted) {
   py::object out;
@@ -170,23 +175,11 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("experiences", [](const PySnapshot& s) { return s.snapshot().experiences; })
       .def_property_readonly("replays", [](const PySnapshot& s) { return s.snapshot().replays; })
       .def_property_readonly("divergence_resets", [](const PySnapshot& s) { return s.snapshot().divergence_resets; })
-      .def_property_readonly("weights",
-                             [](const PySnapshot& s) {
-                               const auto& w = s.snapshot().weights;
-                               return py::array_t<double>(static_cast<py::ssize_t>(w.size()), w.data());
-                             })
+      .def_property_readonly("weights", [](const PySnapshot& s) { return array_of(s.snapshot().weights); })
       .def_property_readonly("scaling_fixed", [](const PySnapshot& s) { return s.snapshot().scaling_fixed; })
       .def_property_readonly("reward_scale_in_use", [](const PySnapshot& s) { return s.snapshot().reward_scale; })
-      .def_property_readonly("state_offset",
-                             [](const PySnapshot& s) {
-                               const auto& v = s.snapshot().state_offset;
-                               return py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
-                             })
-      .def_property_readonly("state_scale",
-                             [](const PySnapshot& s) {
-                               const auto& v = s.snapshot().state_scale;
-                               return py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
-                             })
+      .def_property_readonly("state_offset", [](const PySnapshot& s) { return array_of(s.snapshot().state_offset); })
+      .def_property_readonly("state_scale", [](const PySnapshot& s) { return array_of(s.snapshot().state_scale); })
       .def("wires", &PySnapshot::wires, py::arg("states"),
            "every wire's action and value at each state: shape (N, wires, action_size + 1)")
       .def("q", &PySnapshot::q, py::arg("states"), py::arg("actions"), "Q(x, u) by Eq 3.1: shape (N,)")

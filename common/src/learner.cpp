@@ -93,8 +93,7 @@ Learner::Learner(int state_size, int action_size, const LearnerParameters& param
   network_.randomize(weight_rng_, parameters_.init_scale);
   const SignalScaling& scaling = parameters_.scaling;
   if (scaling.mode == ScalingMode::fixed) {
-    if (!scaling.state_offset.empty()) network_.set_input_scaling(scaling.state_offset, network_.input_scale());
-    if (!scaling.state_scale.empty()) network_.set_input_scaling(network_.input_offset(), scaling.state_scale);
+    network_.set_input_scaling(scaling.state_offset, scaling.state_scale);  // written out by with_state_vectors
     reward_scale_ = scaling.reward_scale;
   } else if (scaling.mode == ScalingMode::online) {
     scaling_fixed_ = false;

@@ -21,9 +21,11 @@
 namespace wirefit {
 namespace {
 
-// A think server in this process on a loopback port, one think thread, no HTTP.
-server::ServerOptions loopback_server() {
+// A think server in this process on a loopback port, one think thread, no HTTP;
+// `budgeted` thinks exactly `thinks` per experience (lockstep clients).
+server::ServerOptions loopback_server(bool budgeted = false) {
   server::ServerOptions so;
+  so.budgeted = budgeted;
   so.key = wirefit::testing::test_key();
   so.listen = "127.0.0.1:0";
   so.http = "";
@@ -274,10 +276,7 @@ TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
   server.start();
   std::vector<std::unique_ptr<Client>> clients;
   for (std::uint32_t session : {21u, 22u}) {
-    ClientOptions o = options(3, 1);
-    o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
-    o.key = wirefit::testing::test_key();
-    o.session = session;
+    ClientOptions o = remote_options(server, session, 3, 1);
     clients.push_back(std::make_unique<Client>(o));
     ASSERT_TRUE(clients.back()->wait_for_server(std::chrono::seconds(5)));
     const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
@@ -327,9 +326,7 @@ TEST(Server, AFloodIsBoundedAndEveryExperienceIsAccountedFor) {
   so.queue_capacity = 32;  // tiny, so that the flood overruns it
   server::Server server(so);
   server.start();
-  ClientOptions o = options(3, 1);
-  o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
-  o.key = wirefit::testing::test_key();
+  ClientOptions o = remote_options(server, 1, 3, 1);
   o.queue_capacity = 1024;
   o.parameters.replay_capacity = 16;
   Client client(o);
@@ -415,14 +412,10 @@ TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted)
 // with a server, the next call returns only once every experience learned so far is in the applied
 // weights. In process, the statistics carry a snapshot id and a weight age as the remote ones do.
 TEST(Client, AWaitThatTimesOutDoesNotShortenTheNext) {
-  server::ServerOptions so = loopback_server();
-  so.budgeted = true;
+  server::ServerOptions so = loopback_server(true);
   server::Server server(so);
   server.start();
-  ClientOptions o = options(3, 1);
-  o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
-  o.key = wirefit::testing::test_key();
-  o.session = 7;
+  ClientOptions o = remote_options(server, 7, 3, 1);
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
   const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
@@ -509,8 +502,7 @@ TEST(Client, ItsDefaultsScaleOnlineAndOweTheWatchedExperiencesTheirThinks) {
 // estimates it as the in-process one would, and the snapshots it pushes
 // carry it to the client's acting.
 TEST(Client, ThroughAServerTheScalingIsTheSessionsAndActingUsesIt) {
-  server::ServerOptions so = loopback_server();
-  so.budgeted = true;
+  server::ServerOptions so = loopback_server(true);
   server::Server server(so);
   server.start();
   ClientOptions o = remote_options(server, 41, 2, 1);
@@ -547,8 +539,7 @@ TEST(Client, ThroughAServerTheScalingIsTheSessionsAndActingUsesIt) {
 // A fixed scaling's state block reaches the server: its session trains on
 // the user's offsets and scales, and a HELLO that would not fit is refused.
 TEST(Client, AFixedScalingTravelsToTheServerAndMustFitAHello) {
-  server::ServerOptions so = loopback_server();
-  so.budgeted = true;
+  server::ServerOptions so = loopback_server(true);
   server::Server server(so);
   server.start();
   ClientOptions o = remote_options(server, 42, 2, 1);

@@ -217,6 +217,16 @@ TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) 
   std::filesystem::remove_all(data);
 }
 
+// A small_client learns `n` experiences that differ in their first state
+// component, never waiting.
+void learn_varied(Client& client, int n) {
+  std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  for (int i = 0; i < n; ++i) {
+    s[0] = std::sin(0.1 * i);
+    ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+  }
+}
+
 // A real-time thinking cap (--think-cap): a robot that never waits gets at
 // most the cap's replays per stored experience, however idle the server is.
 TEST(ClientServer, TheThinkCapBoundsReplaysPerExperience) {
@@ -224,11 +234,7 @@ TEST(ClientServer, TheThinkCapBoundsReplaysPerExperience) {
   ClientOptions o = small_client(server.url(), 61);
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
-  std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
-  for (int i = 0; i < 300; ++i) {
-    s[0] = std::sin(0.1 * i);
-    ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
-  }
+  learn_varied(client, 300);
   ASSERT_TRUE(testing::eventually(30s, [&] {
     const auto st = session_of(status_of(server), 61);
     return !st.is_null() && st["stored"] == 300 && st["thinks"] == 7 * 300;
@@ -246,11 +252,7 @@ TEST(ClientServer, TheThinkRateBoundsReplaysPerSecond) {
   ClientOptions o = small_client(server.url(), 63);
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
-  std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
-  for (int i = 0; i < 50; ++i) {
-    s[2] = std::sin(0.2 * i);
-    ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
-  }
+  learn_varied(client, 50);
   ASSERT_TRUE(testing::eventually(30s, [&] {
     const auto st = session_of(status_of(server), 63);
     return !st.is_null() && st["stored"] == 50 && st["thinks"].get<double>() > 0;
@@ -271,11 +273,7 @@ TEST(ClientServer, TheDefaultThinkCapIsTheSessionsThinks) {
   o.parameters.thinks = 11;
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
-  std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
-  for (int i = 0; i < 200; ++i) {
-    s[1] = std::cos(0.1 * i);
-    ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
-  }
+  learn_varied(client, 200);
   ASSERT_TRUE(testing::eventually(30s, [&] {
     const auto st = session_of(status_of(server), 62);
     return !st.is_null() && st["stored"] == 200 && st["thinks"] == 11 * 200;

@@ -16,17 +16,22 @@
 namespace wirefit {
 namespace {
 
+// A learner of 3 states and 2 actions with `p` after one experience and 25 replays.
+Snapshot trained_with(const LearnerParameters& p) {
+  Learner l(3, 2, p);
+  const std::vector<double> s = {0.1, 0.2, 0.3}, a = {0.5, -0.5}, n = {0.0, 0.1, 0.2};
+  EXPECT_EQ(l.learn({s, a, n, -0.3}), Status::ok);
+  l.think(25);
+  return l.snapshot();
+}
+
 Snapshot trained_snapshot() {
   LearnerParameters p;
   p.hidden = 6;
   p.wires = 4;
   p.scaling.mode = ScalingMode::online;  // fixed after its one experience
   p.scaling.experiences = 1;
-  Learner l(3, 2, p);
-  const std::vector<double> s = {0.1, 0.2, 0.3}, a = {0.5, -0.5}, n = {0.0, 0.1, 0.2};
-  EXPECT_EQ(l.learn({s, a, n, -0.3}), Status::ok);
-  l.think(25);
-  return l.snapshot();
+  return trained_with(p);
 }
 
 // Re-seal a modified encoding with a correct CRC, to reach the checks behind it.
@@ -207,11 +212,7 @@ TEST(Snapshot, VersionOneAndTwoSnapshotsAreStillRead) {
   p.train_newest = true;
   p.replay_capacity = 500;  // not in version 2: reads as the default
   p.seed = 5;
-  Learner l(3, 2, p);
-  const std::vector<double> x = {0.1, 0.2, 0.3}, a = {0.5, -0.5}, n = {0.0, 0.1, 0.2};
-  ASSERT_EQ(l.learn({x, a, n, -0.3}), Status::ok);
-  l.think(25);
-  const Snapshot s = l.snapshot();
+  const Snapshot s = trained_with(p);
   const auto v2 = version_two(s);
   Snapshot d;
   ASSERT_EQ(decode_snapshot(v2, d), SnapshotError::ok);
@@ -250,11 +251,7 @@ TEST(Snapshot, VersionThreeSnapshotsAreStillRead) {
   p.hidden = 6;
   p.wires = 4;
   p.gamma = 0.9;
-  Learner l(3, 2, p);
-  const std::vector<double> x = {0.1, 0.2, 0.3}, a = {0.5, -0.5}, n = {0.0, 0.1, 0.2};
-  ASSERT_EQ(l.learn({x, a, n, -0.3}), Status::ok);
-  l.think(25);
-  const Snapshot s = l.snapshot();
+  const Snapshot s = trained_with(p);
   const auto v4 = encode_snapshot(s);
   std::vector<std::uint8_t> v3(v4.begin(), v4.begin() + 122);  // header, shape, seed, 19 fields
   v3[8] = 3;
