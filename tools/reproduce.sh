@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Reproduce every figure and number in docs/RESULTS.md.
-#   tools/reproduce.sh [--plots-only] [--only thesis|nomad] [RESULTS_DIR]
+#   tools/reproduce.sh [--plots-only] [--only thesis|nomad|hydra|pendulum] [RESULTS_DIR]
 #   (default: results/; figures go to docs/figures/)
 # Needs a release build (cmake --preset release && cmake --build --preset release).
 # About 25 minutes on 2 cores for the boat, cart-pole and 1-D tasks ("thesis"),
@@ -13,7 +13,7 @@ plots_only=0
 if [ "${1:-}" = "--plots-only" ]; then plots_only=1; shift; fi
 only=all
 if [ "${1:-}" = "--only" ]; then only=$2; shift 2; fi
-case "$only" in all|thesis|nomad|hydra) ;; *) echo "--only thesis, nomad or hydra" >&2; exit 2 ;; esac
+case "$only" in all|thesis|nomad|hydra|pendulum) ;; *) echo "--only thesis, nomad, hydra or pendulum" >&2; exit 2 ;; esac
 out=${1:-results}
 figures=docs/figures
 # Debian's interpreter, which has python3-matplotlib (deploy/install-deps.sh).
@@ -315,5 +315,36 @@ for name in ["hydra4-elastic-20min", "hydra4-elastic-40min", "hydra4-elastic-80m
 local = json.load(open(f"{out}/hydra-static.json"))["scores"]
 server = json.load(open(f"{out}/hydra-static-server.json"))["scores"]
 print("hydra through the server: scores", "identical to" if local == server else "DIFFERENT from", "in process")
+PY
+fi
+
+# The pendulum swing-up (docs/RESULTS.md, "A pendulum swing-up"): the thesis's
+# parameters raw and scaled, the client's defaults on seeds 1-20 and on the
+# fresh seeds 21-40, and the client's defaults on the thesis's tasks. Lockstep
+# only: the real-time runs take 400 s each and are not repeatable.
+if [ "$only" = all ] || [ "$only" = pendulum ]; then
+[ "$plots_only" = 1 ] || {
+run pendulum-thesis          pendulum --runs 5
+run pendulum-thesis-online   pendulum --runs 10 --scaling online
+run pendulum-client          pendulum --runs 20 --defaults client
+run pendulum-client-fresh    pendulum --runs 20 --seed 21 --defaults client
+run pendulum-client-held-out pendulum --runs 20 --seed 41 --defaults client
+run pendulum-thesis-held-out pendulum --runs 20 --seed 41 --scaling online
+run boat-client              boat --runs 10 --defaults client
+run cartpole-client          cartpole --runs 10 --defaults client
+run track1d-client           track1d --runs 10 --defaults client
+}
+"$py" - "$out" <<'PY'
+import json, sys, statistics as st
+out = sys.argv[1]
+for name in ("pendulum-thesis", "pendulum-thesis-online", "pendulum-client", "pendulum-client-fresh",
+             "pendulum-client-held-out", "pendulum-thesis-held-out", "boat-client", "cartpole-client", "track1d-client"):
+    d = json.load(open(f"{out}/{name}.json"))
+    scores = [r["score"] for r in d["run_details"]]
+    line = f"{name:24s} median {st.median(scores):.3f} (random {d['random']:.3f}, hand-coded {d['baseline']:.3f})"
+    if name.startswith("pendulum"):
+        gap = lambda m: 100 * (m - d["random"]) / (d["baseline"] - d["random"])
+        line += f", of the gap {gap(st.median(scores)):.0f}%, seeds 1-5 of it {gap(st.median(scores[:5])):.0f}%"
+    print(line, "scores", " ".join(f"{s:.1f}" for s in scores))
 PY
 fi

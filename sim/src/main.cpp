@@ -20,10 +20,12 @@
 #include <mutex>
 #include <numbers>
 #include <nlohmann/json.hpp>
+#include <string_view>
 #include <thread>
 #include <vector>
 
 #include "wirefit/parameter_json.hpp"
+#include "wirefit/client.hpp"
 #include "wirefit/command_line.hpp"
 #include "wirefit/key_option.hpp"
 #include "wirefit/common/statistics.hpp"
@@ -65,6 +67,19 @@ class ProgressBar {
   std::mutex mutex_;
 };
 
+/// `--defaults`, read before the other options are declared, because it
+/// chooses the values they start from (and show in --help). The last one
+/// given wins; CLI11 checks the value when it parses.
+std::string defaults_named(int argc, char** argv) {
+  std::string name = "thesis";
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "--defaults" && i + 1 < argc) name = argv[i + 1];
+    else if (arg.starts_with("--defaults=")) name = std::string(arg.substr(11));
+  }
+  return name;
+}
+
 /// What one learning run leaves behind.
 struct RunRecord {
   RunResult result;
@@ -103,7 +118,8 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   int runs = 1;
   bool json = false, trace = false;
-  LearnerParameters p;
+  std::string defaults = defaults_named(argc, argv);
+  LearnerParameters p = defaults == "client" ? client_parameters() : LearnerParameters{};
   SimOptions o;
   double exploration = p.exploration.probability;
 
@@ -139,6 +155,11 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "write per-run CSV, summary.json and final snapshots here");
   app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
   app.add_flag("--json", json, "print the summary as one JSON object, last line of stdout");
+  app.add_option("--defaults", defaults,
+                 "the parameters the options below start from: thesis (§4.4, raw signals) or client (what "
+                 "wirefit::ClientOptions starts from for a plant of one's own: online scaling, gamma 0.9, k 0.3, "
+                 "20 hidden units, wire bound 0.95; README, The client's defaults); --help shows the chosen ones")
+      ->check(CLI::IsMember({"thesis", "client"}))->capture_default_str();
   app.add_option("--k", p.advantage_k, "advantage learning factor k (Eq 4.1)")->capture_default_str();
   app.add_option("--gamma", p.gamma, "discount factor")->capture_default_str();
   app.add_option("--alpha", p.alpha, "learning rate (per layer alpha/sqrt(fan-in))")->capture_default_str();
@@ -587,7 +608,7 @@ int main(int argc, char** argv) {
       {"seed", seed},
       {"seconds", seconds},
       {"run_details", details},
-      {"parameters", {{"exploration", exploration},
+      {"parameters", {{"defaults", defaults}, {"exploration", exploration},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
                       {"passive_steps", o.passive_steps},
                       {"boat_baseline_gain", o.boat_baseline_gain},

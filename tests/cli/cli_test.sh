@@ -57,6 +57,23 @@ assert p["boat_baseline_gain"] == 1.0 and p["boat_baseline_thrust_limit"] == 0.5
 learner = d["run_details"][0]["learner"]
 assert learner["stored"] == 57 and learner["replay_overwritten"] == 57 - 25, learner  # 60 steps, 3 new targets
 PY
+# --defaults client starts from client_parameters(); an option given beside it
+# still wins, before or after it; the summary records which set it started from.
+"$sim" pendulum --runs 1 --train-steps 200 --thinks 5 --defaults client --json >"$dir/client.json"
+"$sim" pendulum --runs 1 --train-steps 200 --thinks 5 --gamma 0.8 --defaults=client --hidden 12 --json >"$dir/client_set.json"
+"$sim" pendulum --runs 1 --train-steps 200 --thinks 5 --json >"$dir/thesis.json"
+python3 - "$dir/client.json" "$dir/client_set.json" "$dir/thesis.json" <<'PY'
+import json, sys
+client, given, thesis = (json.loads(open(f).read().strip().splitlines()[-1])["parameters"] for f in sys.argv[1:])
+assert client["defaults"] == "client" and thesis["defaults"] == "thesis", (client, thesis)
+assert (client["scaling"], client["gamma"], client["k"], client["hidden"], client["wire_bound"]) == \
+    ("online", 0.9, 0.3, 20, 0.95), client
+assert (thesis["scaling"], thesis["gamma"], thesis["k"], thesis["hidden"], thesis["wire_bound"]) == \
+    ("none", 0.8, 0.2, 10, 0.9), thesis
+assert (given["gamma"], given["hidden"], given["k"], given["scaling"]) == (0.8, 12, 0.3, "online"), given
+PY
+expect_code 2 "$sim" pendulum --defaults tuned
+grep -q "defaults" "$dir/err" || fail "--defaults tuned: $(cat "$dir/err")"
 # Delays and a vetoing safety system (§5.4) are counted in the summary.
 "$sim" track1d --runs 1 --steps 300 --thinks 5 --limit 0.3 --sensing-delay 1 --actuation-delay 1 --json >"$dir/veto.json"
 python3 - "$dir/veto.json" <<'PY'

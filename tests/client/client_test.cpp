@@ -467,6 +467,27 @@ std::vector<double> restored_greedy(const Snapshot& s, const std::vector<double>
   return a;
 }
 
+// A client starts from client_parameters(), which differs from the thesis's
+// set in the five documented fields only (README, "The client's defaults").
+TEST(Client, ItsDefaultsDifferFromTheThesisInTheDocumentedFieldsOnly) {
+  const ClientOptions o;
+  EXPECT_EQ(o.parameters, client_parameters());
+  LearnerParameters p = client_parameters();
+  EXPECT_EQ(p.scaling.mode, ScalingMode::online);
+  EXPECT_EQ(p.gamma, 0.9);
+  EXPECT_EQ(p.advantage_k, 0.3);
+  EXPECT_EQ(p.hidden, 20);
+  EXPECT_EQ(p.wire_bound, 0.95);
+  EXPECT_TRUE(p.validate().empty()) << p.validate();
+  const LearnerParameters thesis;
+  p.scaling.mode = thesis.scaling.mode;
+  p.gamma = thesis.gamma;
+  p.advantage_k = thesis.advantage_k;
+  p.hidden = thesis.hidden;
+  p.wire_bound = thesis.wire_bound;
+  EXPECT_EQ(p, thesis);
+}
+
 // The client's defaults scale online (SignalScaling): the first 1,000
 // experiences are watched, not replayed; then every replay they were owed
 // is done, and the snapshot carries 1 / max |x_i| and 2 / max |r|.

@@ -56,13 +56,26 @@ struct ActionFilter {
   std::string validate(int action_size) const;
 };
 
-/// The learner parameters a client starts from: the thesis's (§4.4) with
-/// online signal scaling (SignalScaling; README, "Rewards and units"), so
-/// that a plant whose signals are far from [-1, 1] is learned without
-/// hand-tuning. ScalingMode::none gives the thesis's raw signals.
+/// The learner parameters a client starts from, for a plant the project has
+/// never seen, sampled at 10-50 Hz in its own units (README, "The client's
+/// defaults"; docs/RESULTS.md measures each change). From the thesis's
+/// (§4.4), four differ:
+/// - online signal scaling (SignalScaling), so that signals far from
+///   [-1, 1] are learned without hand-tuning;
+/// - gamma 0.9: 0.8 looks about 5 steps ahead, 0.25 s at 20 Hz, too short
+///   for a plant to see the return of an effort (the pendulum learned to
+///   hold itself part-way up, the best that horizon shows);
+/// - k 0.3 (Eq 4.1), which suits the longer horizon;
+/// - 20 hidden units and a wire bound of 0.95, since the longer horizon's
+///   values need more of the network and more of the tanh outputs' range.
+/// LearnerParameters{} stays the thesis's, for its tasks.
 inline LearnerParameters client_parameters() {
   LearnerParameters p;
   p.scaling.mode = ScalingMode::online;
+  p.gamma = 0.9;
+  p.advantage_k = 0.3;
+  p.hidden = 20;
+  p.wire_bound = 0.95;
   return p;
 }
 
