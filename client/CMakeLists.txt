@@ -1,4 +1,4 @@
-set(WIREFIT_CLIENT_SOURCES src/client.cpp src/udp_transport.cpp)
+set(WIREFIT_CLIENT_SOURCES src/client.cpp src/transport.cpp src/udp_transport.cpp)
 wirefit_add_library(client ${WIREFIT_CLIENT_SOURCES})
 target_link_libraries(wirefit_client PUBLIC wirefit::common wirefit::proto PRIVATE Boost::headers)
 

@@ -8,9 +8,13 @@
 #include <stdexcept>
 #include <thread>
 
-#include "wirefit/client/transport.hpp"
+#include "transport.hpp"
+#include "wirefit/common/actor.hpp"
 #include "wirefit/common/learner.hpp"
+#include "wirefit/common/replay_transform.hpp"
+#include "wirefit/common/threaded_learner.hpp"
 #include "wirefit/common/weight_mailbox.hpp"
+#include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit {
@@ -166,7 +170,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
     hello_.role = 0;
     hello_.parameters = with_state_vectors(o.parameters, o.state_size);
     hello_.parameter_digest = proto::parameter_digest(hello_.parameters);
-    transport_ = make_udp_transport(o, client_id);
+    transport_ = make_transport(o, client_id);
     transport_->start(*this);
   }
   ~RemoteBackend() override { transport_->stop(); }

@@ -13,7 +13,7 @@
 #include <thread>
 #include <vector>
 
-#include "wirefit/client/transport.hpp"
+#include "transport.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/snapshot.hpp"
 #include "wirefit/proto/endpoint.hpp"

@@ -28,6 +28,7 @@
 #include "wirefit/client.hpp"
 #include "wirefit/command_line.hpp"
 #include "wirefit/key_option.hpp"
+#include "wirefit/common/learner.hpp"
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/sim/controllers.hpp"
 #include "wirefit/sim/suite.hpp"

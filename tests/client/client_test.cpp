@@ -81,6 +81,29 @@ TEST(Client, BadInputGetsItsErrorCodeAndChangesNothing) {
   EXPECT_EQ(s.rejected[static_cast<int>(Status::irrelevant)], 1u);
 }
 
+// The servers' scheme chooses the transport (one per client); what it cannot
+// use is refused at construction with the reason.
+TEST(Client, TheServersSchemeChoosesTheTransportAndTheRestIsRefused) {
+  auto refusal = [](std::vector<std::string> servers) {
+    ClientOptions o = options();
+    o.servers = std::move(servers);
+    o.key = wirefit::testing::test_key();
+    try {
+      Client c(o);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(refusal({"dds://0/lab"}).find("DDS transport is not available in this build"), std::string::npos)
+      << refusal({"dds://0/lab"});
+  EXPECT_NE(refusal({"udp://127.0.0.1:7700", "dds://0/lab"}).find("use two transports"), std::string::npos);
+  EXPECT_NE(refusal({"127.0.0.1:7700"}).find("is not SCHEME://ADDRESS"), std::string::npos);
+  EXPECT_NE(refusal({"tcp://127.0.0.1:7700"}).find("unknown scheme 'tcp'"), std::string::npos);
+  EXPECT_NE(refusal({"udp://127.0.0.1"}).find("is not HOST:PORT"), std::string::npos);  // the UDP transport's own check
+  EXPECT_EQ(refusal({"udp://127.0.0.1:7700", "udp://127.0.0.1:7701"}), "accepted");
+}
+
 TEST(Client, BadOptionsAreRefusedAtConstruction) {
   ClientOptions o = options();
   o.filter.lower = {-0.5};

@@ -18,6 +18,15 @@ for h in $(cd "$dir/prefix/include" && find wirefit -name '*.hpp'); do
     || { cat "$dir/includes"; echo "FAIL: $h does not compile on its own"; exit 1; }
   if grep -E '/(eigen3|boost)/' "$dir/includes"; then echo "FAIL: $h includes Eigen or Boost"; exit 1; fi
 done
+# What a robot's build reads: wirefit/client.hpp and a few small headers, nothing of the learner,
+# the network, the think engine or the wire format, and no transport seam.
+echo '#include "wirefit/client.hpp"' | g++ -std=c++20 -I"$dir/prefix/include" -x c++ -fsyntax-only -H - 2>"$dir/includes"
+grep -oE 'include/wirefit/[a-z_/]+\.hpp' "$dir/includes" | sort -u >"$dir/client_headers"
+if grep -E '/(learner|network|think_engine|threaded_learner|actor|replay_buffer|datagram)\.hpp' "$dir/client_headers"; then
+  echo "FAIL: wirefit/client.hpp includes the learner or the wire format"; exit 1
+fi
+[ "$(wc -l <"$dir/client_headers")" -le 10 ] || { cat "$dir/client_headers"; echo "FAIL: wirefit/client.hpp reads more than 10 wirefit headers"; exit 1; }
+[ ! -e "$dir/prefix/include/wirefit/client/transport.hpp" ] || { echo "FAIL: the transport seam is installed"; exit 1; }
 if grep -lE 'Eigen|Boost|ZLIB|SODIUM|sodium' "$dir"/prefix/lib/cmake/wirefit/*.cmake; then
   echo "FAIL: the CMake package needs a dependency besides threads"; exit 1
 fi

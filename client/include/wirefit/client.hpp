@@ -33,17 +33,19 @@
 #include <string>
 #include <vector>
 
-#include "wirefit/common/actor.hpp"
+#include "wirefit/common/act_result.hpp"
 #include "wirefit/common/experience.hpp"
 #include "wirefit/common/parameters.hpp"
-#include "wirefit/common/replay_transform.hpp"
 #include "wirefit/common/sanity.hpp"
 #include "wirefit/common/snapshot.hpp"
 #include "wirefit/common/status.hpp"
-#include "wirefit/common/threaded_learner.hpp"
-#include "wirefit/proto/datagram.hpp"
+#include "wirefit/common/think_options.hpp"
+#include "wirefit/proto/auth.hpp"
+#include "wirefit/proto/decode_error.hpp"
 
 namespace wirefit {
+
+class ReplayTransform;  // wirefit/common/replay_transform.hpp, for set_replay_transform
 
 /// Robot-side safety filters applied to every action `act` returns (§5.4).
 struct ActionFilter {

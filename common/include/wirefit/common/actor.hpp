@@ -8,6 +8,7 @@
 #include <span>
 #include <vector>
 
+#include "wirefit/common/act_result.hpp"
 #include "wirefit/common/divergence.hpp"
 #include "wirefit/common/exploration.hpp"
 #include "wirefit/common/network.hpp"
@@ -18,14 +19,6 @@
 #include "wirefit/common/wire_fitter.hpp"
 
 namespace wirefit {
-
-/// What `act` did besides choosing the action.
-struct ActResult {
-  double value = 0.0;      ///< max_i q_i: the expected value of the greedy action
-  int wire = 0;            ///< index of the greedy wire
-  bool explored = false;   ///< exploration changed the action
-  bool diverged = false;   ///< this act completed a divergence run (§7.6.2)
-};
 
 /// Real-time action selection over a network owned elsewhere.
 /// Configure (construct, set limits) outside the loop; `act` and `greedy`

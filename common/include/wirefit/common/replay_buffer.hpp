@@ -9,6 +9,7 @@
 
 #include "wirefit/common/experience.hpp"
 #include "wirefit/common/random.hpp"
+#include "wirefit/common/think_options.hpp"
 
 namespace wirefit {
 
@@ -20,13 +21,6 @@ struct StoredExperience {
   double reward;
   bool terminal;
 };
-
-/// How a replay buffer gets its memory. `eager` allocates the whole
-/// capacity at construction, so that adding never allocates (a learner on
-/// the robot's real-time path); `lazy` starts small and doubles while it
-/// fills, so that memory follows the experiences stored (a think server's
-/// sessions, whose capacity a client chooses).
-enum class ReplayGrowth : std::uint8_t { eager, lazy };
 
 /// Bounded ring of experiences.
 class ReplayBuffer {

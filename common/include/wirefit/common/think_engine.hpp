@@ -32,44 +32,12 @@
 #include "wirefit/common/divergence.hpp"
 #include "wirefit/common/experience_queue.hpp"
 #include "wirefit/common/learner.hpp"
+#include "wirefit/common/think_options.hpp"
 
 namespace wirefit {
 
-/// The scheduling priority of a thread that thinks. `idle` (SCHED_IDLE)
-/// takes only a robot's spare cycles, so acting and I/O are never delayed by
-/// thinking (§5.2); `normal` shares the processor fairly, as a lockstep run
-/// or a dedicated think server wants, since an idle thinker gets almost no
-/// time while any other process runs.
-enum class ThinkPriority : std::uint8_t { idle, normal };
-/// "idle" or "normal".
-std::string_view think_priority_name(ThinkPriority priority) noexcept;
-/// Parse "idle" or "normal"; false (and `out` unchanged) otherwise.
-bool parse_think_priority(std::string_view text, ThinkPriority& out) noexcept;
-/// Give `thread` this priority; false if the system refused.
+/// Give `thread` this priority (ThinkPriority, think_options.hpp); false if the system refused.
 bool set_think_priority(std::thread& thread, ThinkPriority priority) noexcept;
-
-/// How an engine thinks.
-struct ThinkOptions {
-  int think_batch = 20;       ///< replays per round, between checks of the queue
-  int publish_every = 200;    ///< replays between weight publications (at least 1)
-  /// Replays allowed per stored experience: the thinking budget. By default
-  /// (`parameters_thinks`) the learner's `thinks`, the thesis's thinks per
-  /// action (§4.4): a real-time learner then thinks at most as much per
-  /// experience as a lockstep one, however fast its processor, and a
-  /// lockstep run (which waits for the budget to be spent) thinks exactly
-  /// that. `unlimited` thinks as fast as the engine is stepped; 0 never thinks.
-  int thinks_per_experience = parameters_thinks;
-  static constexpr int unlimited = -1;
-  static constexpr int parameters_thinks = -2;
-  /// In real time, replays per second at most besides the budget (0: no
-  /// such cap), for a robot whose processor has other work: the thread
-  /// that thinks holds back (ReplayRate). A lockstep wait ignores it.
-  double max_replays_per_second = 0.0;
-  bool budgeted() const noexcept { return thinks_per_experience != unlimited; }
-  /// How the replay buffer gets its memory: eager by default (storing never
-  /// allocates); a think server's sessions grow theirs lazily.
-  ReplayGrowth replay_growth = ReplayGrowth::eager;
-};
 
 /// The think side's counts: one record for the in-process learner and for
 /// every server session.

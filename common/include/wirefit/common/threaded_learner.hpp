@@ -36,16 +36,6 @@ class ExperienceSink {
   virtual void submit(const ExperienceView& experience) noexcept = 0;
 };
 
-/// Options of the think thread: how its engine thinks (ThinkOptions), plus
-/// the queue and the thread's priority.
-struct ThreadedOptions : ThinkOptions {
-  static constexpr int unlimited_thinks = unlimited;
-  std::size_t queue_capacity = 4096;   ///< experiences waiting for the think thread
-  /// `idle` for a robot's spare cycles (the default); a lockstep run thinks
-  /// on the calling thread in `wait_until_thought` whatever this is.
-  ThinkPriority priority = ThinkPriority::idle;
-};
-
 /// The seed of the act side's exploration when acting and learning are
 /// split (ThreadedLearner, and a remote wirefit::Client, which must explore
 /// exactly as the in-process learner does).

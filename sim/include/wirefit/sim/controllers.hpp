@@ -11,6 +11,7 @@
 
 #include "wirefit/client.hpp"
 #include "wirefit/common/random.hpp"
+#include "wirefit/common/replay_transform.hpp"
 #include "wirefit/sim/plant.hpp"
 
 namespace wirefit::sim {

@@ -1,14 +1,17 @@
 #pragma once
 /// @file
-/// The seam between the client and a network transport. The client owns the
-/// real-time side (acting, the experience queue, the weight mailbox); a
-/// transport owns an I/O thread that drains the queue towards its servers
-/// and offers the snapshots it receives back. UDP is the first transport;
-/// a DDS transport plugs in behind the same two interfaces.
+/// The seam between the client and a network transport, private to the
+/// client library (a robot's build sees only wirefit/client.hpp). The client
+/// owns the real-time side (acting, the experience queue, the weight
+/// mailbox); a transport owns an I/O thread that drains the queue towards
+/// its servers and offers the snapshots it receives back. `make_transport`
+/// chooses one by the servers' scheme; UDP is the first, and a DDS
+/// transport plugs in behind the same two interfaces.
 
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string>
 
 #include "wirefit/client.hpp"
 #include "wirefit/common/experience_queue.hpp"
@@ -51,5 +54,18 @@ class Transport {
 /// The UDP transport (PROTOCOL.md). Throws std::invalid_argument for an
 /// address that is not udp://HOST:PORT, std::runtime_error if it cannot be resolved.
 std::unique_ptr<Transport> make_udp_transport(const ClientOptions& options, std::uint32_t client_id);
+
+/// A scheme `make_transport` knows, by the text before "://".
+enum class TransportScheme : std::uint8_t { udp, dds };
+
+/// The one scheme of every entry of `servers`, or why there is none: an
+/// entry without "://", a scheme not known, or two schemes in one list (a
+/// client follows one server's weights, over one transport).
+std::string transport_scheme(std::span<const std::string> servers, TransportScheme& out);
+
+/// The transport for `options.servers` (not empty), chosen by their scheme.
+/// Throws std::invalid_argument when `transport_scheme` says why not, or for
+/// `dds://`, which this build does not carry.
+std::unique_ptr<Transport> make_transport(const ClientOptions& options, std::uint32_t client_id);
 
 }  // namespace wirefit
