@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(wirefit VERSION 0.1.0 LANGUAGES CXX)
+project(wirefit VERSION 0.1.0 LANGUAGES C CXX)  # C: the idlc-generated DDS types
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -27,6 +27,7 @@ find_package(Boost 1.74 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)  # datagram tags and keys
+find_package(CycloneDDS 0.10 REQUIRED)  # the DDS transport's types and QoS (proto/dds)
 
 # Warnings and options shared by every target of the project (not exported).
 add_library(wirefit_options INTERFACE)

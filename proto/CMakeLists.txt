@@ -21,3 +21,12 @@ set_target_properties(wirefit_proto_pic PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(wirefit_proto_pic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                            $<TARGET_PROPERTY:wirefit_common_pic,INTERFACE_INCLUDE_DIRECTORIES>)
 target_link_libraries(wirefit_proto_pic PUBLIC Threads::Threads PRIVATE PkgConfig::SODIUM ZLIB::ZLIB wirefit_options)
+
+# The DDS types (idl/wirefit.idl, compiled by Cyclone DDS's idlc into
+# wirefit.h and wirefit.c) and their topics, QoS and addresses (PROTOCOL.md
+# §9). Not installed: a robot's build needs none of it.
+idlc_generate(TARGET wirefit_dds_types FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/wirefit.idl)
+add_library(wirefit_dds STATIC dds/src/qos.cpp)
+add_library(wirefit::dds ALIAS wirefit_dds)
+target_include_directories(wirefit_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/dds/include)
+target_link_libraries(wirefit_dds PUBLIC wirefit_dds_types CycloneDDS::ddsc PRIVATE wirefit_options)

@@ -46,6 +46,16 @@ add_executable(wirefit-proto-tests proto/datagram_test.cpp proto/auth_test.cpp p
 target_link_libraries(wirefit-proto-tests PRIVATE wirefit::proto PkgConfig::SODIUM GTest::gtest_main wirefit_options)
 gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60)
 
+# The DDS types, QoS and addresses on loopback (PROTOCOL.md §9). Not under
+# ThreadSanitizer: the Cyclone DDS library is not instrumented.
+if(NOT WIREFIT_TSAN)
+  add_executable(wirefit-dds-tests dds/dds_test.cpp)
+  target_link_libraries(wirefit-dds-tests PRIVATE wirefit::dds GTest::gtest_main wirefit_options)
+  gtest_discover_tests(wirefit-dds-tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml"
+                                  TIMEOUT 120)
+endif()
+
 # The act client on its own, and the server's experience log.
 add_executable(wirefit-client-tests client/client_test.cpp server/experience_log_test.cpp server/http_test.cpp
                server/session_creation_test.cpp)
