@@ -50,6 +50,11 @@ ClientOptions client_options(std::uint16_t port, std::uint32_t session, int stat
   ClientOptions o;
   o.state_size = state_size;
   o.action_size = action_size;
+  // As the figures in docs/BENCHMARKS.md were taken: the thesis's network
+  // (10 hidden units), scaled online; the client's defaults (20 hidden
+  // units) act as the 20-hidden networks of the act benchmarks do.
+  o.parameters = LearnerParameters{};
+  o.parameters.scaling.mode = ScalingMode::online;
   o.parameters.replay_capacity = 100000;
   o.servers = {"udp://127.0.0.1:" + std::to_string(port)};
   if (g_keyed) o.key = wirefit::testing::test_key();
