@@ -66,7 +66,9 @@ struct ActionFilter {
 ///   [-1, 1] are learned without hand-tuning;
 /// - gamma 0.9: 0.8 looks about 5 steps ahead, 0.25 s at 20 Hz, too short
 ///   for a plant to see the return of an effort (the pendulum learned to
-///   hold itself part-way up, the best that horizon shows);
+///   hold itself part-way up, the best that horizon shows; the thesis
+///   chose 0.8 on the boat and calls it too low for pure delayed reward,
+///   §4.4.1);
 /// - k 0.3 (Eq 4.1), which suits the longer horizon;
 /// - 20 hidden units and a wire bound of 0.95, since the longer horizon's
 ///   values need more of the network and more of the tanh outputs' range.
