@@ -4,7 +4,7 @@
 #   (default: results/; figures go to docs/figures/)
 # Needs a release build (cmake --preset release && cmake --build --preset release).
 # About 25 minutes on 2 cores for the boat, cart-pole and 1-D tasks ("thesis"),
-# and 12 minutes for the Nomad 200 ("nomad").
+# 12 minutes for the Nomad 200 ("nomad") and 2 minutes for the pendulum ("pendulum").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sim=${WIREFIT_SIM:-build/release/sim/wirefit-sim}
