@@ -56,6 +56,13 @@ int ReplayRate::allowance(Clock::time_point now) noexcept {
   return tokens_ >= 1.0 ? static_cast<int>(std::min(tokens_, 1e9)) : 0;
 }
 
+ThinkEngine::Round ThinkEngine::step(ReplayRate& rate, ReplayRate::Clock::time_point now) noexcept {
+  const std::uint64_t before = learner_.counters().replays;
+  const Round round = step(rate.allowance(now));
+  rate.spent(learner_.counters().replays - before);
+  return round;
+}
+
 ThinkEngine::Round ThinkEngine::step(int allowance) noexcept {
   Round round;
   bool stored = false;

@@ -78,9 +78,7 @@ void ThreadedLearner::think_loop() {
     bool worked = false;
     {
       std::lock_guard lock(learner_mutex_);
-      const std::uint64_t before = engine_.learner().counters().replays;
-      const ThinkEngine::Round round = engine_.step(rate_.allowance(ReplayRate::Clock::now()));
-      rate_.spent(engine_.learner().counters().replays - before);
+      const ThinkEngine::Round round = engine_.step(rate_, ReplayRate::Clock::now());
       if (round.publish_due) publish_locked();
       worked = round.worked;
     }

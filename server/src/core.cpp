@@ -785,9 +785,7 @@ void Core::think_loop(int thread) {
 // One fair share of a session: one round of its engine.
 bool Core::think_once(Session& s) {
   const std::uint64_t resets = s.engine.counters().divergence_resets;
-  const std::uint64_t before = s.engine.learner().counters().replays;
-  const ThinkEngine::Round round = s.engine.step(s.rate.allowance(ReplayRate::Clock::now()));
-  s.rate.spent(s.engine.learner().counters().replays - before);
+  const ThinkEngine::Round round = s.engine.step(s.rate, ReplayRate::Clock::now());
   const ThinkCounters after = s.engine.counters();
   if (after.divergence_resets != resets) {
     spdlog::warn("session {}: divergence detected; weights reset (experiences kept)", s.id);

@@ -233,6 +233,24 @@ TEST(ThinkEngine, AReplayRateAllowsWhatItsClockHasEarned) {
   EXPECT_EQ(engine.counters().replays, 10u);  // the budget's 10
 }
 
+// A round within a rate replays what the rate allows and spends what it
+// replayed, so the next round at the same moment replays nothing.
+TEST(ThinkEngine, ARoundWithinARateSpendsWhatItReplayed) {
+  using namespace std::chrono_literals;
+  ThinkOptions o;
+  o.thinks_per_experience = 10;
+  ThinkEngine engine(3, 1, small(), o, 64);
+  engine.submit(at(stream(1, 17), 0));
+  const ReplayRate::Clock::time_point t0{};
+  ReplayRate rate(100.0, t0);
+  engine.step(rate, t0 + 30ms);  // 3 earned
+  EXPECT_EQ(engine.counters().replays, 3u);
+  engine.step(rate, t0 + 30ms);
+  EXPECT_EQ(engine.counters().replays, 3u);
+  engine.step(rate, t0 + 80ms);  // 5 more earned
+  EXPECT_EQ(engine.counters().replays, 8u);
+}
+
 // A think thread with a rate never replays faster than it, however idle the
 // machine (a bound that load can only make easier to keep).
 TEST(ThreadedLearner, AReplayRateBoundsTheThinkThread) {

@@ -100,6 +100,9 @@ class ThinkEngine {
   /// One round: drain, divergence, store, budget, one batch of replays (of
   /// at most `allowance`, a ReplayRate's).
   Round step(int allowance = std::numeric_limits<int>::max()) noexcept;
+  /// One round within `rate` at `now`: its allowance, and what the round
+  /// replayed spent from it (a real-time thread's round).
+  Round step(ReplayRate& rate, ReplayRate::Clock::time_point now) noexcept;
   /// Step until nothing is queued and (budgeted) the budget is spent.
   /// Returns whether the weights are due to be published.
   bool run_until_idle() noexcept;
