@@ -1,6 +1,6 @@
-set(WIREFIT_CLIENT_SOURCES src/client.cpp src/transport.cpp src/udp_transport.cpp)
+set(WIREFIT_CLIENT_SOURCES src/client.cpp src/transport.cpp src/datagram_transport.cpp)
 wirefit_add_library(client ${WIREFIT_CLIENT_SOURCES})
-target_link_libraries(wirefit_client PUBLIC wirefit::common wirefit::proto PRIVATE Boost::headers)
+target_link_libraries(wirefit_client PUBLIC wirefit::common wirefit::proto PRIVATE wirefit::link Boost::headers)
 
 # What a robot project links once wirefit is installed (wirefit::client of
 # find_package(wirefit)): one shared object holding the client, the protocol
@@ -10,7 +10,8 @@ target_link_libraries(wirefit_client PUBLIC wirefit::common wirefit::proto PRIVA
 # position-independent code of a shared object changes the learning's last
 # bits, README "Tests"); sanitizer builds make no shared object.
 if(WIREFIT_SHARED_OBJECTS)
-  add_library(wirefit_client_shared SHARED ${WIREFIT_CLIENT_SOURCES})
+  add_library(wirefit_client_shared SHARED ${WIREFIT_CLIENT_SOURCES} ${WIREFIT_LINK_SOURCES})
+  target_include_directories(wirefit_client_shared PRIVATE ${PROJECT_SOURCE_DIR}/proto/link/include)
   set_target_properties(wirefit_client_shared PROPERTIES EXPORT_NAME client OUTPUT_NAME wirefit-client
                         VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
   target_include_directories(wirefit_client_shared PUBLIC
@@ -22,6 +23,6 @@ if(WIREFIT_SHARED_OBJECTS)
   # (proto::read_key_file, wirefit::to_string, ...).
   target_link_libraries(wirefit_client_shared
     PUBLIC Threads::Threads
-    PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,wirefit_proto_pic,wirefit_common_pic>" Boost::headers
+    PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,wirefit_proto_pic,wirefit_common_pic>" wirefit_dds Boost::headers
             $<BUILD_INTERFACE:wirefit_options>)
 endif()

@@ -30,3 +30,19 @@ add_library(wirefit_dds STATIC dds/src/qos.cpp)
 add_library(wirefit::dds ALIAS wirefit_dds)
 target_include_directories(wirefit_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/dds/include)
 target_link_libraries(wirefit_dds PUBLIC wirefit_dds_types CycloneDDS::ddsc PRIVATE wirefit_options)
+
+# Compiled position-independent: the installed client library takes them whole.
+set_target_properties(wirefit_dds_types wirefit_dds PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# What carries the datagrams (wirefit/link/link.hpp): UDP, Cyclone DDS, an
+# in-process bus. The installed client library compiles the same sources
+# (client/CMakeLists.txt), hence the list.
+set(WIREFIT_LINK_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/link/src/udp_link.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/link/src/memory_link.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/link/src/dds_link.cpp)
+set(WIREFIT_LINK_SOURCES ${WIREFIT_LINK_SOURCES} PARENT_SCOPE)
+add_library(wirefit_link STATIC ${WIREFIT_LINK_SOURCES})
+add_library(wirefit::link ALIAS wirefit_link)
+target_include_directories(wirefit_link PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/link/include)
+target_link_libraries(wirefit_link PUBLIC wirefit::proto Boost::headers PRIVATE wirefit::dds wirefit_options)

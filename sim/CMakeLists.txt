@@ -26,7 +26,7 @@ wirefit_add_library(sim
   ${CMAKE_CURRENT_BINARY_DIR}/nomad_maps.cpp
 )
 target_include_directories(wirefit_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(wirefit_sim PUBLIC wirefit::common wirefit::client)
+target_link_libraries(wirefit_sim PUBLIC wirefit::common wirefit::client PRIVATE wirefit::dds)
 
 add_executable(wirefit-sim src/main.cpp)
 target_link_libraries(wirefit-sim PRIVATE wirefit::sim wirefit_command_line nlohmann_json::nlohmann_json

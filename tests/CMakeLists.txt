@@ -50,7 +50,7 @@ gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60)
 # ThreadSanitizer: the Cyclone DDS library is not instrumented.
 if(NOT WIREFIT_TSAN)
   add_executable(wirefit-dds-tests dds/dds_test.cpp)
-  target_link_libraries(wirefit-dds-tests PRIVATE wirefit::dds GTest::gtest_main wirefit_options)
+  target_link_libraries(wirefit-dds-tests PRIVATE wirefit::dds wirefit::link GTest::gtest_main wirefit_options)
   gtest_discover_tests(wirefit-dds-tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml"
                                   TIMEOUT 120)
@@ -71,6 +71,18 @@ target_compile_definitions(wirefit-integration-tests PRIVATE
   WIREFIT_SERVER_BIN="$<TARGET_FILE:wirefit-server>" WIREFIT_SIM_BIN="$<TARGET_FILE:wirefit-sim>")
 add_dependencies(wirefit-integration-tests wirefit-server wirefit-sim)
 gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+# The behavioural client/server suite over every transport: the in-process bus
+# (the only one under ThreadSanitizer), UDP and Cyclone DDS with server processes.
+add_executable(wirefit-transport-tests integration/transport_suite_test.cpp)
+target_link_libraries(wirefit-transport-tests PRIVATE wirefit::sim wirefit::client wirefit::server GTest::gtest_main
+                      nlohmann_json::nlohmann_json Boost::headers wirefit_options)
+target_compile_definitions(wirefit-transport-tests PRIVATE
+  WIREFIT_SERVER_BIN="$<TARGET_FILE:wirefit-server>" WIREFIT_SIM_BIN="$<TARGET_FILE:wirefit-sim>")
+add_dependencies(wirefit-transport-tests wirefit-server)
+gtest_discover_tests(wirefit-transport-tests DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
+                                ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml")
 
 # Install, then build and run an out-of-tree robot project against the package
 # (not in sanitizer builds: the installed libraries would need the sanitizer runtime).

@@ -11,8 +11,8 @@ std::string transport_scheme(std::span<const std::string> servers, TransportSche
     const std::size_t end = url.find("://");
     if (end == std::string::npos) return "server '" + url + "' is not SCHEME://ADDRESS (udp://HOST:PORT)";
     const std::string_view scheme = std::string_view(url).substr(0, end);
-    if (scheme != "udp" && scheme != "dds") {
-      return "server '" + url + "': unknown scheme '" + std::string(scheme) + "' (udp:// or dds://)";
+    if (scheme != "udp" && scheme != "dds" && scheme != "mem") {
+      return "server '" + url + "': unknown scheme '" + std::string(scheme) + "' (udp://, dds:// or mem://)";
     }
     if (!chosen.empty() && scheme != chosen) {
       return "servers '" + servers.front() + "' and '" + url + "' use two transports; a client uses one";
@@ -20,7 +20,7 @@ std::string transport_scheme(std::span<const std::string> servers, TransportSche
     chosen = scheme;
   }
   if (chosen.empty()) return "no server given";
-  out = chosen == "udp" ? TransportScheme::udp : TransportScheme::dds;
+  out = chosen == "udp" ? TransportScheme::udp : chosen == "dds" ? TransportScheme::dds : TransportScheme::mem;
   return {};
 }
 
@@ -29,14 +29,7 @@ std::unique_ptr<Transport> make_transport(const ClientOptions& options, std::uin
   if (const std::string problem = transport_scheme(options.servers, scheme); !problem.empty()) {
     throw std::invalid_argument(problem);
   }
-  switch (scheme) {
-    case TransportScheme::udp:
-      return make_udp_transport(options, client_id);
-    case TransportScheme::dds:
-      break;
-  }
-  throw std::invalid_argument("server '" + options.servers.front() +
-                              "': the DDS transport is not available in this build (udp://HOST:PORT is)");
+  return make_datagram_transport(options, client_id, scheme);
 }
 
 }  // namespace wirefit

@@ -5,8 +5,8 @@
 /// owns the real-time side (acting, the experience queue, the weight
 /// mailbox); a transport owns an I/O thread that drains the queue towards
 /// its servers and offers the snapshots it receives back. `make_transport`
-/// chooses one by the servers' scheme; UDP is the first, and a DDS
-/// transport plugs in behind the same two interfaces.
+/// chooses one by the servers' scheme: the protocol's datagrams over UDP,
+/// Cyclone DDS or an in-process bus (wirefit/link/link.hpp).
 
 #include <cstdint>
 #include <memory>
@@ -51,12 +51,16 @@ class Transport {
   virtual void fill(ClientStats& stats) const noexcept = 0;
 };
 
-/// The UDP transport (PROTOCOL.md). Throws std::invalid_argument for an
-/// address that is not udp://HOST:PORT, std::runtime_error if it cannot be resolved.
-std::unique_ptr<Transport> make_udp_transport(const ClientOptions& options, std::uint32_t client_id);
+/// A scheme `make_transport` knows, by the text before "://": UDP to the
+/// servers named, Cyclone DDS (`dds://DOMAIN/PARTITION`) or the in-process
+/// bus of tests (`mem://NAME`), where the servers are found.
+enum class TransportScheme : std::uint8_t { udp, dds, mem };
 
-/// A scheme `make_transport` knows, by the text before "://".
-enum class TransportScheme : std::uint8_t { udp, dds };
+/// The protocol's transport over the link of `scheme` (PROTOCOL.md).
+/// Throws std::invalid_argument for an address the scheme does not take,
+/// std::runtime_error if it cannot be resolved or joined.
+std::unique_ptr<Transport> make_datagram_transport(const ClientOptions& options, std::uint32_t client_id,
+                                                   TransportScheme scheme);
 
 /// The one scheme of every entry of `servers`, or why there is none: an
 /// entry without "://", a scheme not known, or two schemes in one list (a
@@ -64,8 +68,7 @@ enum class TransportScheme : std::uint8_t { udp, dds };
 std::string transport_scheme(std::span<const std::string> servers, TransportScheme& out);
 
 /// The transport for `options.servers` (not empty), chosen by their scheme.
-/// Throws std::invalid_argument when `transport_scheme` says why not, or for
-/// `dds://`, which this build does not carry.
+/// Throws std::invalid_argument when `transport_scheme` says why not.
 std::unique_ptr<Transport> make_transport(const ClientOptions& options, std::uint32_t client_id);
 
 }  // namespace wirefit

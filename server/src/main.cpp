@@ -24,10 +24,12 @@ int main(int argc, char** argv) {
   wirefit::server::ServerOptions o;
   CLI::App app{"wirefit-server: the think server of the wire-fitted neural network learner"};
   app.set_config("--config", "", "read options from this file (key = value)");
-  app.add_option("--listen", o.listen, "UDP address to receive experiences on (loopback unless told)")
+  app.add_option("--listen", o.listen, "UDP address to receive experiences on (loopback unless told); '' for none")
       ->capture_default_str();
   app.add_option("--http", o.http, "HTTP address of /metrics and /status; '' for none")->capture_default_str();
-  app.add_option("--dds", "DDS DOMAIN/PARTITION (not available in this build)");
+  app.add_option("--dds", o.dds,
+                 "also serve Cyclone DDS DOMAIN/PARTITION (e.g. 0/lab), where clients of dds://0/lab find this "
+                 "server; CYCLONEDDS_URI configures DDS");
   app.add_option("--data-dir", o.data_dir, "keep experience logs and snapshots here and restore them on start");
   app.add_option("--think-threads", o.think_threads, "think threads; 0: one less than the cores")
       ->capture_default_str();
@@ -114,10 +116,6 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "wirefit-server: --session-key: session %u given twice\n", id);
       return 2;
     }
-  }
-  if (app.count("--dds") > 0) {
-    std::fprintf(stderr, "wirefit-server: the DDS transport is not available in this build (available: udp)\n");
-    return 2;
   }
   o.queue_bytes = static_cast<std::size_t>(queue_mb * (1 << 20));
   o.session_memory = static_cast<std::size_t>(session_mb * (1 << 20));

@@ -11,7 +11,8 @@
 #include "core.hpp"
 #include "dashboard.hpp"
 #include "http.hpp"
-#include "udp_listener.hpp"
+#include "listener.hpp"
+#include "wirefit/dds/qos.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/endpoint.hpp"
 
@@ -21,7 +22,14 @@ using Clock = std::chrono::steady_clock;
 
 std::string ServerOptions::validate() const {
   proto::Endpoint e;
-  if (std::string p = proto::parse_udp_address(listen, e); !p.empty()) return "--listen: " + p;
+  if (!listen.empty()) {
+    if (std::string p = proto::parse_udp_address(listen, e); !p.empty()) return "--listen: " + p;
+  }
+  if (!dds.empty()) {
+    dds::Address a;
+    if (std::string p = dds::parse_address(dds, a, false); !p.empty()) return "--dds: " + p;
+  }
+  if (listen.empty() && dds.empty() && bus.empty()) return "nothing to listen on: give --listen or --dds";
   if (!http.empty()) {
     if (std::string p = proto::parse_host_port(http, e); !p.empty()) return "--http: " + p;
   }
@@ -60,7 +68,7 @@ std::string ServerOptions::validate() const {
 /// that feeds it, and the HTTP endpoints.
 class Server::Impl {
  public:
-  explicit Impl(const ServerOptions& o) : options_(validated(o)), core_(options_), udp_(options_, core_) {
+  explicit Impl(const ServerOptions& o) : options_(validated(o)), core_(options_), listener_(options_, core_) {
     spdlog::default_logger_raw();  // create the logger registry before any of our threads logs
     if (!o.http.empty()) {
       proto::Endpoint h;
@@ -74,11 +82,13 @@ class Server::Impl {
 
   void start() {
     if (running_.exchange(true)) return;
-    core_.start(udp_);
-    udp_.start();
+    core_.start(listener_);
+    listener_.start();
     if (http_) http_->start();
-    spdlog::info("wirefit-server {:08x} listening on udp port {}{}, {} think thread(s) at {} priority{}",
-                 udp_.sender_id(), udp_.port(),
+    std::string links;
+    for (const std::string& name : listener_.links()) links += (links.empty() ? "" : ", ") + name;
+    spdlog::info("wirefit-server {:08x} listening on {}{}, {} think thread(s) at {} priority{}",
+                 listener_.sender_id(), links,
                  http_ ? ", http port " + std::to_string(http_->port()) : std::string(), core_.think_threads(),
                  think_priority_name(options_.think_priority), options_.budgeted ? ", budgeted thinking" : "");
   }
@@ -86,27 +96,27 @@ class Server::Impl {
   void stop() {
     if (!running_.exchange(false)) return;
     if (http_) http_->stop();
-    udp_.stop();   // no more ingest
+    listener_.stop();   // no more ingest
     core_.stop();  // stop thinking; flush every log and write every snapshot
     spdlog::info("wirefit-server stopped");
   }
 
-  std::uint16_t udp_port() const { return udp_.port(); }
+  std::uint16_t udp_port() const { return listener_.port(); }
   std::uint16_t http_port() const { return http_ ? http_->port() : 0; }
 
   std::string metrics() const {
     std::ostringstream m;
-    udp_.write_metrics(m);
+    listener_.write_metrics(m);
     core_.write_metrics(m);
     return m.str();
   }
 
   std::string status() const {
     nlohmann::json sessions = core_.status();
-    udp_.decorate(sessions);
+    listener_.decorate(sessions);
     std::uint64_t thinks = 0;
     for (const auto& s : sessions) thinks += s["thinks"].get<std::uint64_t>();
-    nlohmann::json j = udp_.status();
+    nlohmann::json j = listener_.status();
     j["uptime_seconds"] = std::chrono::duration<double>(Clock::now() - started_).count();
     j["think_threads"] = core_.think_threads();
     j["budgeted"] = options_.budgeted;
@@ -172,7 +182,7 @@ class Server::Impl {
 
   ServerOptions options_;
   Core core_;
-  UdpListener udp_;
+  Listener listener_;
   std::unique_ptr<HttpServer> http_;
   std::atomic<bool> running_{false};
   const Clock::time_point started_ = Clock::now();

@@ -1,3 +1,4 @@
+#include "wirefit/dds/qos.hpp"
 #include "wirefit/sim/controllers.hpp"
 
 #include <sstream>
@@ -19,11 +20,17 @@ constexpr std::chrono::seconds kLockstepWait{10};
 std::string parse_agent(const std::string& text, Agent& out) {
   out.servers.clear();
   if (text == "local") return {};
+  if (text.rfind("dds://", 0) == 0) {  // PROTOCOL.md §9: one partition, where the servers are found
+    dds::Address a;
+    if (std::string problem = dds::parse_address(text, a); !problem.empty()) return "--agent: " + problem;
+    out.servers.push_back(text);
+    return {};
+  }
   std::stringstream list(text);
   for (std::string url; std::getline(list, url, ',');) {
     proto::Endpoint e;
     if (std::string problem = proto::parse_udp_url(url, e); !problem.empty()) {
-      return "--agent: " + problem + " (use local or udp://HOST:PORT[,udp://HOST:PORT...])";
+      return "--agent: " + problem + " (use local, udp://HOST:PORT[,udp://HOST:PORT...] or dds://DOMAIN/PARTITION)";
     }
     out.servers.push_back(url);
   }

@@ -1,6 +1,6 @@
 // wirefit-sim: a simulated plant learning with the WFNN learner.
 //
-//   wirefit-sim TASK [--seed N] [--runs N] [--agent local|udp://H:P[,…]] [--session ID]
+//   wirefit-sim TASK [--seed N] [--runs N] [--agent local|udp://H:P[,…]|dds://D/P] [--session ID]
 //               [--realtime] [--out DIR] [--json]
 //               [--k --gamma --alpha --hidden --wires --thinks --smoothing …]
 //               [--sensing-delay N] [--actuation-delay N] [task options]
@@ -130,22 +130,23 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "seed of the first run; run i uses seed + i");
   app.add_option("--runs", runs, "independent runs")->check(CLI::Range(1, 10000));
   app.add_option("--agent", agent,
-                 "local (in-process act-learn-think-MT learner) or udp://HOST:PORT[,udp://HOST:PORT...] "
+                 "local (in-process act-learn-think-MT learner), udp://HOST:PORT[,udp://HOST:PORT...] or "
+                 "dds://DOMAIN/PARTITION, where the servers are found "
                  "(think servers; run them with --budgeted for the thesis's fixed thinks per action)");
   std::uint32_t session = 0;
-  app.add_option("--session", session, "with udp://: the session of the first run; run i uses session + i "
+  app.add_option("--session", session, "with servers: the session of the first run; run i uses session + i "
                                         "(default: the seed)");
   double server_wait = 30.0;
-  app.add_option("--server-wait", server_wait, "with udp://: seconds to wait for the first server's answer")
+  app.add_option("--server-wait", server_wait, "with servers: seconds to wait for the first server's answer")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
   std::string key_file;
   bool insecure = false;
-  app.add_option("--key", key_file, "with udp://: the session's key file (wirefit-keygen; PROTOCOL.md §8)");
-  app.add_flag("--insecure", insecure, "with udp://: no key (a server run with --insecure, trusted network only)");
+  app.add_option("--key", key_file, "with servers: the session's key file (wirefit-keygen; PROTOCOL.md §8)");
+  app.add_flag("--insecure", insecure, "with servers: no key (a server run with --insecure, trusted network only)");
   std::string server_key_file;
   app.add_option("--server-key", server_key_file,
-                 "with udp://: apply only snapshots signed by this server public key (wirefit-keygen --signing: FILE.pub)");
+                 "with servers: apply only snapshots signed by this server public key (wirefit-keygen --signing: FILE.pub)");
   app.add_flag("--realtime", o.realtime,
                "step at the task's control period and never wait for thinking, which runs beside the loop "
                "within its budget of `thinks` replays per experience (a robot's real time)");
@@ -423,10 +424,6 @@ int main(int argc, char** argv) {
     return kUsageError;
   }
   Agent where;
-  if (agent.rfind("dds://", 0) == 0) {
-    std::fprintf(stderr, "wirefit-sim: the DDS transport is not available in this build (available: local, udp://)\n");
-    return kUsageError;
-  }
   if (const std::string problem = parse_agent(agent, where); !problem.empty()) {
     std::fprintf(stderr, "wirefit-sim: %s\n", problem.c_str());
     return kUsageError;
@@ -438,7 +435,7 @@ int main(int argc, char** argv) {
   }
   if (!where.servers.empty()) {
     if (key_file.empty() == !insecure) {
-      std::fprintf(stderr, "wirefit-sim: with udp:// give the session's key (--key FILE) or --insecure\n");
+      std::fprintf(stderr, "wirefit-sim: with servers give the session's key (--key FILE) or --insecure\n");
       return kUsageError;
     }
     if (!key_file.empty() && !read_key_option("wirefit-sim", "--key", key_file, where.key)) return kUsageError;

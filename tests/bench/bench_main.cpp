@@ -274,6 +274,10 @@ int main(int argc, char** argv) {
   app.add_flag("--transport", transport,
                "with --json: also the client/server figures on loopback (ingest, propagation, "
                "act latency with snapshots arriving)");
+  bool carriers = false;
+  app.add_flag("--carriers", carriers,
+               "with --json: also UDP beside Cyclone DDS (ingest and propagation over each) and ddsperf for the "
+               "same payload sizes (CYCLONEDDS_URI as for the tests)");
   app.add_option("--ingest-rate", t.ingest_rate, "experiences/s offered in the ingest runs")->capture_default_str();
   app.add_option("--ingest-seconds", t.ingest_seconds, "seconds per ingest run")->capture_default_str();
   app.add_option("--propagation-samples", t.propagation_samples, "snapshots timed")->capture_default_str();
@@ -332,6 +336,7 @@ int main(int argc, char** argv) {
                        {"think_per_second", median(rates)}, {"ratio", median(ratios)}, {"ratio_runs", ratios}};
   }
   if (transport) out["transport"] = transport_figures(t);
+  if (carriers) out["carriers"] = carrier_figures(t);
   std::printf("%s\n", out.dump().c_str());
   return 0;
 }

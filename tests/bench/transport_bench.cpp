@@ -4,11 +4,13 @@
 #include "transport_bench.hpp"
 
 #include <stdlib.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <future>
 #include <thread>
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
 #include <boost/asio.hpp>
@@ -19,6 +21,7 @@
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/random.hpp"
 #include "wirefit/common/statistics.hpp"
+#include "wirefit/link/link.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/server/server.hpp"
 #include "wirefit/proto/snapshot.hpp"
@@ -31,6 +34,17 @@ using Clock = std::chrono::steady_clock;
 constexpr int kState = 7, kAction = 2;  // the boat's sizes
 // PROTOCOL.md §8: every datagram tagged (the default) or the --insecure mode, for the figures side by side.
 bool g_keyed = true;
+
+// What carries the datagrams (PROTOCOL.md §9), for the figures side by side.
+enum class Carrier { udp, dds };
+
+std::string udp_url(std::uint16_t port) { return "udp://127.0.0.1:" + std::to_string(port); }
+std::string dds_url(const std::string& partition) { return "dds://" + partition; }
+// "0/NAME", a partition of this process only.
+std::string fresh_partition() {
+  static int counter = 0;
+  return "0/bench-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+}
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -45,7 +59,7 @@ std::uint64_t session_experiences(const server::Server& s) {
   return n;
 }
 
-ClientOptions client_options(std::uint16_t port, std::uint32_t session, int state_size = kState,
+ClientOptions client_options(const std::string& url, std::uint32_t session, int state_size = kState,
                              int action_size = kAction) {
   ClientOptions o;
   o.state_size = state_size;
@@ -56,7 +70,7 @@ ClientOptions client_options(std::uint16_t port, std::uint32_t session, int stat
   o.parameters = LearnerParameters{};
   o.parameters.scaling.mode = ScalingMode::online;
   o.parameters.replay_capacity = 100000;
-  o.servers = {"udp://127.0.0.1:" + std::to_string(port)};
+  o.servers = {url};
   if (g_keyed) o.key = wirefit::testing::test_key();
   o.insecure = !g_keyed;
   o.session = session;
@@ -81,8 +95,9 @@ server::ServerOptions server_options() {
 // the server keeps a data directory (group commit, PROTOCOL.md §6) and the
 // acknowledgement delay is timed: from the learn() of the last experience of
 // each block of 1,024 until the client hears that the block is durable.
-nlohmann::json ingest(double rate, double seconds, bool durable) {
+nlohmann::json ingest(double rate, double seconds, bool durable, Carrier carrier = Carrier::udp) {
   server::ServerOptions so = server_options();
+  if (carrier == Carrier::dds) so.dds = fresh_partition();
   so.queue_capacity = 1 << 18;
   std::string data;
   if (durable) {
@@ -92,7 +107,7 @@ nlohmann::json ingest(double rate, double seconds, bool durable) {
   }
   server::Server server(so);
   server.start();
-  ClientOptions o = client_options(server.udp_port(), 1);
+  ClientOptions o = client_options(carrier == Carrier::udp ? udp_url(server.udp_port()) : dds_url(so.dds), 1);
   o.queue_capacity = 1 << 16;
   o.flush_interval = std::chrono::microseconds(200);
   Client client(o);
@@ -154,63 +169,101 @@ nlohmann::json ingest(double rate, double seconds, bool durable) {
           {"loss_fraction", 1.0 - static_cast<double>(received) / static_cast<double>(total)}};
 }
 
-// A server stand-in that sends snapshots with the codec the server uses.
+// A server stand-in that sends snapshots with the codec the server uses,
+// over a link (UDP or DDS, PROTOCOL.md §9), as a server does: a COOKIE for a
+// HELLO without one (a DDS client finds its servers by it), then its HELLO.
 class Publisher {
  public:
-  explicit Publisher(std::uint32_t session)
-      : socket_(io_, asio::ip::udp::endpoint(asio::ip::make_address("127.0.0.1"), 0)), session_(session) {
+  Publisher(std::uint32_t session, Carrier carrier) : session_(session) {
     LearnerParameters p;
     p.replay_capacity = 1;
     snapshot_ = Learner(kState, kAction, p).snapshot();
+    if (carrier == Carrier::udp) {
+      link_ = link::make_udp_link(io_, "127.0.0.1", 0, 1 << 21);
+      url_ = udp_url(link_->port());
+    } else {
+      url_ = dds_url(fresh_partition());
+      link_ = link::make_dds_link(io_, url_);
+    }
+    link_->start(0, [this](std::span<const std::uint8_t> b, const link::Address& from, bool) { receive(b, from); },
+                 [] {});
+    thread_ = std::thread([this] { io_.run(); });
   }
-  std::uint16_t port() const { return socket_.local_endpoint().port(); }
-  // Wait for the client's HELLO and answer it.
+  ~Publisher() {
+    work_.reset();
+    io_.stop();
+    thread_.join();
+    link_->stop();
+  }
+  const std::string& url() const { return url_; }
+  // Wait (at most 5 s) until the client's HELLO was answered.
   bool handshake(const LearnerParameters& parameters) {
-    socket_.non_blocking(true);
+    parameters_ = parameters;
     const auto until = Clock::now() + std::chrono::seconds(5);
-    std::array<std::uint8_t, 65536> buffer{};
-    while (Clock::now() < until) {
-      boost::system::error_code ec;
-      const std::size_t n = socket_.receive_from(asio::buffer(buffer), client_, 0, ec);
-      proto::DatagramView d;
-      if (!ec && proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok &&
-          d.header.type == proto::MessageType::hello) {
-        proto::Hello h;
-        h.state_size = kState;
-        h.action_size = kAction;
-        h.role = 1;
-        h.parameters = parameters;
-        std::vector<std::uint8_t> payload;
-        proto::encode_hello(h, payload);
-        send(proto::MessageType::hello, payload);
-        return true;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-    return false;
+    while (!answered_.load() && Clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return answered_.load();
   }
-  // Encode, chunk and send the next snapshot; returns its id.
+  // Encode, chunk and send the next snapshot on the link's thread; returns its id, and when
+  // encoding began in `started`.
+  std::uint64_t publish(Clock::time_point& started) {
+    std::promise<std::pair<std::uint64_t, Clock::time_point>> done;
+    auto result = done.get_future();
+    asio::post(io_, [&] {
+      const auto t0 = Clock::now();
+      snapshot_.snapshot_id = ++id_;
+      snapshot_.weights[0] = static_cast<double>(id_) * 1e-9;
+      const std::vector<std::uint8_t> bytes = encode_snapshot(snapshot_);
+      for (const auto& chunk : proto::split_snapshot(bytes, id_, 1400)) {
+        proto::encode_snapshot_chunk(chunk, payload_);
+        send(proto::MessageType::snapshot_chunk, payload_);
+      }
+      done.set_value({id_, t0});
+    });
+    const auto [id, t0] = result.get();
+    started = t0;
+    return id;
+  }
   std::uint64_t publish() {
-    snapshot_.snapshot_id = ++id_;
-    snapshot_.weights[0] = static_cast<double>(id_) * 1e-9;
-    const std::vector<std::uint8_t> bytes = encode_snapshot(snapshot_);
-    for (const auto& chunk : proto::split_snapshot(bytes, id_, 1400)) {
-      proto::encode_snapshot_chunk(chunk, payload_);
-      send(proto::MessageType::snapshot_chunk, payload_);
-    }
-    return id_;
+    Clock::time_point ignored;
+    return publish(ignored);
   }
   std::size_t snapshot_bytes() const { return encode_snapshot(snapshot_).size(); }
 
  private:
+  void receive(std::span<const std::uint8_t> bytes, const link::Address& from) {
+    proto::DatagramView d;
+    if (proto::decode_datagram(bytes, d) != proto::DecodeError::ok || d.header.type != proto::MessageType::hello) return;
+    proto::Hello theirs;
+    if (proto::decode_hello(d.payload, theirs) != proto::DecodeError::ok || theirs.role != 0) return;
+    client_ = from;
+    if (theirs.cookie == proto::Cookie{}) {
+      const proto::Cookie cookie{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+      send(proto::MessageType::cookie, std::vector<std::uint8_t>(cookie.begin(), cookie.end()));
+      return;
+    }
+    proto::Hello h;
+    h.state_size = kState;
+    h.action_size = kAction;
+    h.role = 1;
+    h.parameters = parameters_;
+    std::vector<std::uint8_t> payload;
+    proto::encode_hello(h, payload);
+    send(proto::MessageType::hello, payload);
+    answered_.store(true);
+  }
   void send(proto::MessageType type, const std::vector<std::uint8_t>& payload) {
     proto::encode_message(type, session_, 7, sequence_++, payload, datagram_,
                           g_keyed ? &wirefit::testing::test_key() : nullptr);
-    socket_.send_to(asio::buffer(datagram_), client_);
+    link_->send(datagram_, client_);
   }
   asio::io_context io_;
-  asio::ip::udp::socket socket_;
-  asio::ip::udp::endpoint client_;
+  asio::executor_work_guard<asio::io_context::executor_type> work_ = asio::make_work_guard(io_);
+  std::unique_ptr<link::Link> link_;
+  std::string url_;
+  std::thread thread_;
+  link::Address client_;
+  LearnerParameters parameters_;
+  std::atomic<bool> answered_{false};
   std::uint32_t session_;
   Snapshot snapshot_;
   std::uint64_t id_ = 0, sequence_ = 0;
@@ -219,15 +272,15 @@ class Publisher {
 
 // Publish to swap: from the start of encoding to the client's weights being
 // ready for its next act (the wait-free swap happens in that act).
-nlohmann::json propagation(int samples) {
-  auto publisher = std::make_unique<Publisher>(2);
-  const ClientOptions o = client_options(publisher->port(), 2);
+nlohmann::json propagation(int samples, Carrier carrier = Carrier::udp) {
+  auto publisher = std::make_unique<Publisher>(2, carrier);
+  ClientOptions o = client_options(publisher->url(), 2);
   auto client = std::make_unique<Client>(o);
   if (!publisher->handshake(o.parameters)) return {{"error", "no HELLO from the client"}};
   std::vector<double> latencies;
   for (int i = 0; i < samples; ++i) {
-    const auto t0 = Clock::now();
-    const std::uint64_t id = publisher->publish();
+    Clock::time_point t0;
+    const std::uint64_t id = publisher->publish(t0);
     while (client->stats().snapshot_id < id && Clock::now() - t0 < std::chrono::seconds(1)) {
     }
     latencies.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
@@ -241,8 +294,8 @@ nlohmann::json propagation(int samples) {
 
 // Act latency on a remote client, without and with snapshots arriving at `hz`.
 nlohmann::json act_while_publishing(int acts, double hz) {
-  auto publisher = std::make_unique<Publisher>(3);
-  const ClientOptions o = client_options(publisher->port(), 3);
+  auto publisher = std::make_unique<Publisher>(3, Carrier::udp);
+  const ClientOptions o = client_options(publisher->url(), 3);
   Client client(o);
   if (!publisher->handshake(o.parameters)) return {{"error", "no HELLO from the client"}};
   Rng rng(8);
@@ -293,8 +346,8 @@ nlohmann::json act_while_publishing(int acts, double hz) {
 nlohmann::json loop(double seconds, double hz, int state, int action) {
   server::Server server(server_options());
   server.start();
-  Client robot(client_options(server.udp_port(), 4, state, action));
-  Client load(client_options(server.udp_port(), 5));
+  Client robot(client_options(udp_url(server.udp_port()), 4, state, action));
+  Client load(client_options(udp_url(server.udp_port()), 5));
   robot.wait_for_server(std::chrono::seconds(5));
   std::atomic<bool> running{true};
   std::thread loader([&] {  // ~20,000 experiences/s of background load
@@ -348,7 +401,84 @@ nlohmann::json loop(double seconds, double hz, int state, int action) {
           {"snapshots_applied", r.snapshots_applied}, {"server_thinks", status["sessions"][0]["thinks"]}};
 }
 
+// Run a command and return its standard output (empty when it cannot run).
+std::string output_of(const std::string& command) {
+  std::string out;
+  if (FILE* pipe = ::popen(command.c_str(), "r")) {
+    char chunk[4096];
+    for (std::size_t n; (n = std::fread(chunk, 1, sizeof chunk, pipe)) > 0;) out.append(chunk, n);
+    ::pclose(pipe);
+  }
+  return out;
+}
+
+// The numbers following `key` on each line of `text` that has it.
+std::vector<double> numbers_after(const std::string& text, const std::string& key) {
+  std::vector<double> out;
+  for (std::size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + 1)) {
+    out.push_back(std::strtod(text.c_str() + at + key.size(), nullptr));
+  }
+  return out;
+}
+
+// Cyclone DDS's own ddsperf on the same loopback configuration, for the same payload sizes:
+// best-effort samples of `batch_bytes` published as fast as possible (kS/s received by a
+// subscriber process, the median second after the first), and ping-pong round trips of
+// `snapshot_bytes` (the median of the per-second medians). Null when ddsperf is not installed.
+nlohmann::json ddsperf_figures(std::size_t batch_bytes, std::size_t snapshot_bytes, int seconds) {
+  if (output_of("command -v ddsperf").empty()) return nullptr;
+  const std::string d = std::to_string(seconds), dd = std::to_string(seconds + 2);
+  const std::string sub = output_of("(ddsperf -D " + dd + " -u sub & sleep 0.5; ddsperf -D " + d + " -u pub size " +
+                                    std::to_string(batch_bytes) + " >/dev/null; wait) 2>&1");
+  std::vector<double> rates = numbers_after(sub, " rate ");  // kS/s
+  if (rates.size() > 2) rates.erase(rates.begin());           // the first second ramps up
+  const std::string ping = output_of("(ddsperf -D " + dd + " pong & sleep 0.5; ddsperf -D " + d + " ping size " +
+                                     std::to_string(snapshot_bytes) + "; wait) 2>&1");
+  const std::vector<double> round_trip_us = numbers_after(ping, " 50% ");
+  return {{"batch_bytes", batch_bytes},
+          {"samples_per_second", rates.empty() ? 0.0 : 1000.0 * median(rates)},
+          {"snapshot_bytes", snapshot_bytes},
+          {"round_trip_p50_us", round_trip_us.empty() ? 0.0 : median(round_trip_us)}};
+}
+
 }  // namespace
+
+// UDP beside Cyclone DDS (PROTOCOL.md §9) in one invocation: experience ingest
+// (keyed, in memory) and snapshot propagation over each, alternating, and
+// ddsperf for the same payload sizes.
+nlohmann::json carrier_figures(const TransportBenchOptions& o) {
+  std::vector<double> udp_rate, dds_rate;
+  nlohmann::json runs = nlohmann::json::array();
+  for (int r = 0; r < o.runs; ++r) {
+    const nlohmann::json u = ingest(o.ingest_rate, o.ingest_seconds, false, Carrier::udp);
+    const nlohmann::json d = ingest(o.ingest_rate, o.ingest_seconds, false, Carrier::dds);
+    udp_rate.push_back(u["received_per_second"]);
+    dds_rate.push_back(d["received_per_second"]);
+    runs.push_back({{"udp", u}, {"dds", d}});
+  }
+  const nlohmann::json udp_propagation = propagation(o.propagation_samples, Carrier::udp);
+  const nlohmann::json dds_propagation = propagation(o.propagation_samples, Carrier::dds);
+  const std::size_t batch_bytes = ClientOptions{}.max_datagram;
+  const std::size_t snapshot_bytes = udp_propagation.value("snapshot_bytes", std::size_t{0});
+  const nlohmann::json perf = ddsperf_figures(batch_bytes, snapshot_bytes, 4);
+  nlohmann::json out = {{"ingest", {{"udp_received_per_second_median", median(udp_rate)},
+                                    {"dds_received_per_second_median", median(dds_rate)},
+                                    {"dds_over_udp", median(dds_rate) / median(udp_rate)},
+                                    {"runs", runs}}},
+                        {"propagation", {{"udp", udp_propagation}, {"dds", dds_propagation}}},
+                        {"ddsperf", perf}};
+  if (!perf.is_null() && perf["samples_per_second"].get<double>() > 0) {
+    // Experiences per datagram at the default datagram size: what ddsperf's samples would carry.
+    const double per_datagram = static_cast<double>(
+        (batch_bytes - proto::kOverhead - proto::kTagSize - proto::kBatchHeaderSize) /
+        proto::experience_record_size(kState, kAction));
+    out["ingest"]["dds_datagrams_over_ddsperf_samples"] =
+        median(dds_rate) / per_datagram / perf["samples_per_second"].get<double>();
+    out["propagation"]["dds_one_way_p50_over_ddsperf_half_round_trip"] =
+        dds_propagation.value("p50_us", 0.0) / (0.5 * perf["round_trip_p50_us"].get<double>());
+  }
+  return out;
+}
 
 nlohmann::json transport_figures(const TransportBenchOptions& o) {
   nlohmann::json out;

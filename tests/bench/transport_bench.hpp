@@ -14,5 +14,7 @@ struct TransportBenchOptions {
 };
 
 nlohmann::json transport_figures(const TransportBenchOptions& options);
+/// UDP beside Cyclone DDS and ddsperf (wirefit-bench --carriers).
+nlohmann::json carrier_figures(const TransportBenchOptions& options);
 
 }  // namespace wirefit

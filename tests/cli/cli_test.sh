@@ -156,7 +156,11 @@ expect_code 2 "$inspect" info "$dir/text.wfs"
 grep -q bad_magic "$dir/err" || fail "bad_magic not named"
 expect_code 2 "$sim" nosuchtask
 expect_code 2 "$sim" boat --k 0
-expect_code 2 "$sim" boat --agent dds://0/robots        # not in this build
+expect_code 2 "$sim" boat --agent dds://0/robots        # a DDS partition, but no key
+grep -q "key" "$dir/err" || fail "dds:// without a key not explained: $(cat "$dir/err")"
+expect_code 2 "$sim" boat --agent dds://300/robots --insecure   # no such domain
+grep -q "domain" "$dir/err" || fail "a bad domain not named: $(cat "$dir/err")"
+expect_code 2 "$sim" boat --agent dds://0/a*b --insecure
 expect_code 2 "$sim" boat --agent tcp://127.0.0.1:1
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:99999
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:7700 --mirror 0.5   # replays happen on the server
@@ -283,7 +287,10 @@ if [ -n "$server" ]; then
   grep -q "listen" "$dir/err" || fail "bad --listen not explained: $(cat "$dir/err")"
   expect_code 2 "$server" --queue abc                  # a value CLI11 cannot convert
   expect_code 2 "$server" --listen 127.0.0.1:0 --http 127.0.0.1:99999
-  expect_code 2 "$server" --listen 127.0.0.1:0 --dds 0/robots
+  expect_code 2 "$server" --listen 127.0.0.1:0 --dds 0/a*b --insecure
+  grep -q "dds" "$dir/err" || fail "bad --dds not explained: $(cat "$dir/err")"
+  expect_code 2 "$server" --listen "" --http "" --insecure
+  grep -q "nothing to listen on" "$dir/err" || fail "no link not explained: $(cat "$dir/err")"
   expect_code 2 "$server" --listen 127.0.0.1:0 --chunk-bytes 10
   expect_code 2 "$server" --listen 127.0.0.1:0 --think-priority realtime
   expect_code 1 "$server" --listen 10.255.255.1:0 --http "" --insecure  # not an address of this machine

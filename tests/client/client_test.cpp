@@ -95,8 +95,11 @@ TEST(Client, TheServersSchemeChoosesTheTransportAndTheRestIsRefused) {
     }
     return std::string("accepted");
   };
-  EXPECT_NE(refusal({"dds://0/lab"}).find("DDS transport is not available in this build"), std::string::npos)
-      << refusal({"dds://0/lab"});
+  EXPECT_NE(refusal({"dds://0/lab", "dds://0/other"}).find("joins one dds:// partition"), std::string::npos);
+  EXPECT_NE(refusal({"dds://999/lab"}).find("domain"), std::string::npos) << refusal({"dds://999/lab"});
+  EXPECT_NE(refusal({"dds://0/a*b"}).find("partition"), std::string::npos);
+  EXPECT_NE(refusal({"mem://a", "mem://b"}).find("joins one mem:// partition"), std::string::npos);
+  EXPECT_EQ(refusal({"mem://TheServersScheme"}), "accepted");  // a bus: its servers are found, none yet
   EXPECT_NE(refusal({"udp://127.0.0.1:7700", "dds://0/lab"}).find("use two transports"), std::string::npos);
   EXPECT_NE(refusal({"127.0.0.1:7700"}).find("is not SCHEME://ADDRESS"), std::string::npos);
   EXPECT_NE(refusal({"tcp://127.0.0.1:7700"}).find("unknown scheme 'tcp'"), std::string::npos);

@@ -1,4 +1,4 @@
-// The DDS types, QoS and addresses (PROTOCOL.md §9) against Cyclone DDS on
+// The DDS type, QoS, addresses and link (PROTOCOL.md §9) against Cyclone DDS on
 // loopback (deploy/cyclonedds-loopback.xml, set by ctest as CYCLONEDDS_URI).
 // Every wait is bounded; every test uses a partition of its own (its process
 // id), so tests running at once do not hear each other.
@@ -7,11 +7,17 @@
 #include <unistd.h>
 
 #include <cstring>
+#include <mutex>
+#include <thread>
 #include <string>
 #include <vector>
 
 #include "wirefit.h"
 #include "wirefit/dds/qos.hpp"
+#include "wirefit/link/link.hpp"
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/post.hpp>
+#include "../support/eventually.hpp"
 
 namespace wirefit::dds {
 namespace {
@@ -74,16 +80,6 @@ std::vector<std::uint8_t> bytes_of(const dds_sequence_octet& seq) {
   return {seq._buffer, seq._buffer + seq._length};
 }
 
-wirefit_dds_Snapshot snapshot_sample(std::uint64_t id, const std::vector<std::uint8_t>& bytes) {
-  wirefit_dds_Snapshot s{};
-  s.session = 7;
-  s.server = 42;
-  s.serial = id;
-  s.snapshot_id = id;
-  fill(s.payload, bytes);
-  return s;
-}
-
 TEST(DdsAddress, DomainAndPartitionAreParsedAndTheRestRefused) {
   Address a;
   EXPECT_EQ(parse_address("dds://0/lab", a), "");
@@ -96,99 +92,13 @@ TEST(DdsAddress, DomainAndPartitionAreParsedAndTheRestRefused) {
     EXPECT_NE(parse_address(bad, a), "") << bad;
     EXPECT_EQ(a, before) << bad << " changed the address";
   }
+  EXPECT_NE(parse_address("0/lab", a), "") << "the scheme is required unless told";
+  EXPECT_EQ(parse_address("7/lab", a, false), "");
+  EXPECT_EQ(a, (Address{7, "lab"}));
+  EXPECT_EQ(parse_address("dds://8/lab", a, false), "");
+  EXPECT_EQ(a, (Address{8, "lab"}));
   EXPECT_NE(parse_address("dds://0/" + std::string(65, 'p'), a), "");
   EXPECT_EQ(parse_address("dds://0/" + std::string(64, 'p'), a), "");
-}
-
-// A snapshot writer or reader of `node`, with §9's snapshot QoS.
-dds_entity_t snapshot_writer(const Node& node) {
-  const dds_entity_t topic = node.topic(&wirefit_dds_Snapshot_desc, kSnapshotTopic, snapshot_qos());
-  return topic > 0 ? dds_create_writer(node.publisher, topic, snapshot_qos().get(), nullptr) : topic;
-}
-dds_entity_t snapshot_reader(const Node& node) {
-  const dds_entity_t topic = node.topic(&wirefit_dds_Snapshot_desc, kSnapshotTopic, snapshot_qos());
-  return topic > 0 ? dds_create_reader(node.subscriber, topic, snapshot_qos().get(), nullptr) : topic;
-}
-
-// Write two snapshots of session 7 from server 42, ids `id` and `id` + 1.
-bool write_two(dds_entity_t writer, std::uint64_t id, const std::vector<std::uint8_t>& older,
-               const std::vector<std::uint8_t>& newer) {
-  wirefit_dds_Snapshot a = snapshot_sample(id, older), b = snapshot_sample(id + 1, newer);
-  return writer > 0 && dds_write(writer, &a) == DDS_RETCODE_OK && dds_write(writer, &b) == DDS_RETCODE_OK;
-}
-
-struct Received {
-  std::uint32_t session, server;
-  std::uint64_t snapshot_id;
-  std::vector<std::uint8_t> payload;
-  bool operator==(const Received&) const = default;
-};
-
-// Wait for the reader's data, then take everything it holds (up to 4).
-std::vector<Received> take_snapshots(const Node& node, dds_entity_t reader) {
-  std::vector<Received> out;
-  if (!wait_for_data(node.participant, reader)) return out;
-  void* samples[4] = {};
-  dds_sample_info_t infos[4];
-  const dds_return_t n = dds_take(reader, samples, infos, 4, 4);
-  for (dds_return_t i = 0; i < n; ++i) {
-    if (!infos[i].valid_data) continue;
-    const auto* got = static_cast<const wirefit_dds_Snapshot*>(samples[i]);
-    out.push_back({got->session, got->server, got->snapshot_id, bytes_of(got->payload)});
-  }
-  if (n > 0) dds_return_loan(reader, samples, n);
-  return out;
-}
-
-// §9's snapshot QoS: a reader that joins after two snapshots were written
-// gets the newest one, and only it, from the writer's history.
-TEST(DdsQos, ALateJoiningReaderGetsTheNewestSnapshotOnly) {
-  const std::string partition = own_partition("late");
-  Node server(partition);
-  const std::vector<std::uint8_t> first(300, 1), second(5000, 2);
-  ASSERT_TRUE(write_two(snapshot_writer(server), 1, first, second));
-  Node client(partition);
-  const dds_entity_t reader = snapshot_reader(client);
-  ASSERT_GT(reader, 0);
-  EXPECT_EQ(take_snapshots(client, reader), (std::vector<Received>{{7, 42, 2, second}}));
-}
-
-// The same across processes, through the loopback configuration's
-// discovery: a server process writes, a client process started after it
-// reads the newest snapshot. (ctest runs each test in a process of its own,
-// so this one forks before its process has touched DDS.)
-TEST(DdsQos, AnotherProcessJoiningLateGetsTheNewestSnapshot) {
-  const std::string partition = own_partition("process");
-  const std::vector<std::uint8_t> old_one(100, 3), new_one(20000, 4);
-  int ready[2], done[2];
-  ASSERT_EQ(::pipe(ready), 0);
-  ASSERT_EQ(::pipe(done), 0);
-  const pid_t child = ::fork();  // before this process touches DDS
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    char status = 1;
-    {
-      Node server(partition);
-      status = write_two(snapshot_writer(server), 10, old_one, new_one) ? 0 : 1;
-      (void)!::write(ready[1], &status, 1);
-      char d = 0;
-      (void)!::read(done[0], &d, 1);  // keep the writer (and its history) until the reader has read
-    }
-    ::_exit(status);
-  }
-  char c = 1;
-  ASSERT_EQ(::read(ready[0], &c, 1), 1);
-  ASSERT_EQ(c, 0) << "the server process could not write";
-  {
-    Node client(partition);
-    const dds_entity_t reader = snapshot_reader(client);
-    EXPECT_GT(reader, 0);
-    EXPECT_EQ(take_snapshots(client, reader), (std::vector<Received>{{7, 42, 11, new_one}}));
-  }
-  (void)!::write(done[1], "x", 1);
-  int status = -1;
-  ASSERT_EQ(::waitpid(child, &status, 0), child);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
 }
 
 // The loopback configuration allows the participants a multi-process test
@@ -229,68 +139,138 @@ TEST(DdsConfiguration, SixteenProcessesHoldAParticipantEachAtOnce) {
   EXPECT_EQ(created, kProcesses);
 }
 
-// Experiences: best-effort and volatile, so a reader gets what is written
-// after it matched, in order, and nothing from before it existed.
-TEST(DdsQos, ExperienceBatchesArriveInOrderAndOnlyAfterTheReaderExists) {
-  const std::string partition = own_partition("batches");
-  Node client(partition), server(partition);
-  const dds_entity_t topic = client.topic(&wirefit_dds_ExperienceBatch_desc, kExperienceTopic, experience_qos(64));
-  const dds_entity_t writer = dds_create_writer(client.publisher, topic, experience_qos(64).get(), nullptr);
+
+dds_entity_t datagram_topic(const Node& node) {
+  return node.topic(&wirefit_dds_Datagram_desc, kDatagramTopic, datagram_qos(64));
+}
+
+// Datagrams: best-effort and volatile, so a reader gets what is written
+// after it matched, in order, and nothing from before it existed; a reader
+// in another partition gets nothing, and a writer's own participant does not
+// hear it back.
+TEST(DdsQos, DatagramsArriveInOrderOnlyAfterTheReaderExistsAndOnlyInTheirPartition) {
+  const std::string partition = own_partition("datagrams");
+  Node client(partition), server(partition), elsewhere(partition + "-other");
+  const dds_entity_t writer = dds_create_writer(client.publisher, datagram_topic(client), datagram_qos(64).get(), nullptr);
+  const dds_entity_t own = dds_create_reader(client.subscriber, datagram_topic(client), datagram_qos(64).get(), nullptr);
   ASSERT_GT(writer, 0);
   std::vector<std::uint8_t> early(10, 9);
-  wirefit_dds_ExperienceBatch b{};
-  b.session = 3;
-  b.client = 5;
-  b.serial = 0;
-  fill(b.payload, early);
-  ASSERT_EQ(dds_write(writer, &b), DDS_RETCODE_OK);  // before any reader: not kept (volatile)
+  wirefit_dds_Datagram d{};
+  d.to = 0;
+  d.from = 5;
+  fill(d.bytes, early);
+  ASSERT_EQ(dds_write(writer, &d), DDS_RETCODE_OK);  // before any reader of another participant: not kept
 
-  const dds_entity_t stopic = server.topic(&wirefit_dds_ExperienceBatch_desc, kExperienceTopic, experience_qos(64));
-  const dds_entity_t reader = dds_create_reader(server.subscriber, stopic, experience_qos(64).get(), nullptr);
+  const dds_entity_t reader = dds_create_reader(server.subscriber, datagram_topic(server), datagram_qos(64).get(), nullptr);
+  const dds_entity_t other = dds_create_reader(elsewhere.subscriber, datagram_topic(elsewhere), datagram_qos(64).get(), nullptr);
   ASSERT_GT(reader, 0);
+  ASSERT_GT(other, 0);
   ASSERT_TRUE(wait_for_readers(client.participant, writer, 1));
   std::vector<std::vector<std::uint8_t>> sent;
-  for (std::uint64_t i = 1; i <= 5; ++i) {
+  for (std::uint32_t i = 1; i <= 5; ++i) {
     sent.emplace_back(100 * i, static_cast<std::uint8_t>(i));
-    b.serial = i;
-    fill(b.payload, sent.back());
-    ASSERT_EQ(dds_write(writer, &b), DDS_RETCODE_OK);
+    d.to = i;  // as many destinations (instances) as datagrams
+    fill(d.bytes, sent.back());
+    ASSERT_EQ(dds_write(writer, &d), DDS_RETCODE_OK);
   }
-  std::vector<std::uint64_t> serials;
-  while (serials.size() < 5 && wait_for_data(server.participant, reader)) {
+  std::vector<std::uint32_t> order;
+  while (order.size() < 5 && wait_for_data(server.participant, reader)) {
     void* samples[8] = {};
     dds_sample_info_t infos[8];
     const dds_return_t n = dds_take(reader, samples, infos, 8, 8);
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;
-      const auto* got = static_cast<const wirefit_dds_ExperienceBatch*>(samples[i]);
-      serials.push_back(got->serial);
-      EXPECT_EQ(bytes_of(got->payload), sent.at(got->serial - 1));
+      const auto* got = static_cast<const wirefit_dds_Datagram*>(samples[i]);
+      order.push_back(got->to);
+      EXPECT_EQ(got->from, 5u);
+      EXPECT_EQ(bytes_of(got->bytes), sent.at(got->to - 1));
     }
     if (n > 0) dds_return_loan(reader, samples, n);
   }
-  EXPECT_EQ(serials, (std::vector<std::uint64_t>{1, 2, 3, 4, 5}));
+  EXPECT_EQ(order, (std::vector<std::uint32_t>{1, 2, 3, 4, 5}));
+  void* samples[8] = {};
+  dds_sample_info_t infos[8];
+  EXPECT_EQ(dds_take(other, samples, infos, 8, 8), 0) << "another partition heard it";
+  EXPECT_EQ(dds_take(own, samples, infos, 8, 8), 0) << "the writer's own participant heard it";
 }
 
-// Every sequence is bounded (the IDL): a writer refuses a batch beyond one
-// datagram's payload, and a HELLO beyond its bound, and sends nothing.
-TEST(DdsTypes, ASampleBeyondItsBoundIsRefused) {
+// The bound of the IDL: a writer refuses a datagram beyond a UDP payload and sends nothing.
+TEST(DdsTypes, ADatagramBeyondItsBoundIsRefused) {
   Node node(own_partition("bounds"));
-  const dds_entity_t topic = node.topic(&wirefit_dds_ExperienceBatch_desc, kExperienceTopic, experience_qos(4));
-  const dds_entity_t writer = dds_create_writer(node.publisher, topic, experience_qos(4).get(), nullptr);
+  const dds_entity_t writer = dds_create_writer(node.publisher, datagram_topic(node), datagram_qos(4).get(), nullptr);
   ASSERT_GT(writer, 0);
-  std::vector<std::uint8_t> too_long(wirefit_dds_kMaxBatchBytes + 1, 0), longest(wirefit_dds_kMaxBatchBytes, 0);
-  wirefit_dds_ExperienceBatch b{};
-  fill(b.payload, too_long);
-  EXPECT_LT(dds_write(writer, &b), 0);
-  fill(b.payload, longest);
-  EXPECT_EQ(dds_write(writer, &b), DDS_RETCODE_OK);
-  const dds_entity_t htopic = node.topic(&wirefit_dds_Hello_desc, kHelloTopic, latest_qos());
-  const dds_entity_t hwriter = dds_create_writer(node.publisher, htopic, latest_qos().get(), nullptr);
-  std::vector<std::uint8_t> hello(wirefit_dds_kMaxHelloBytes + 1, 0);
-  wirefit_dds_Hello h{};
-  fill(h.payload, hello);
-  EXPECT_LT(dds_write(hwriter, &h), 0);
+  std::vector<std::uint8_t> too_long(wirefit_dds_kMaxDatagramBytes + 1, 0), longest(wirefit_dds_kMaxDatagramBytes, 0);
+  wirefit_dds_Datagram d{};
+  fill(d.bytes, too_long);
+  EXPECT_LT(dds_write(writer, &d), 0);
+  fill(d.bytes, longest);
+  EXPECT_EQ(dds_write(writer, &d), DDS_RETCODE_OK);
+}
+
+// The link over DDS: a broadcast reaches every peer of the partition and an
+// answer to its sender reaches that peer only; a peer is told when another
+// can hear it; a datagram beyond the bound is refused.
+TEST(DdsLink, BroadcastsReachEveryPeerAndAnswersOnlyTheirSender) {
+  const std::string url = "dds://0/" + own_partition("link");
+  struct Peer {
+    explicit Peer(const std::string& url) : link(link::make_dds_link(io, url)) {
+      link->start(0, [this](std::span<const std::uint8_t> b, const link::Address& from, bool) {
+        std::lock_guard lock(mutex);
+        got.emplace_back(b.begin(), b.end());
+        last = from;
+      }, [this] { std::lock_guard lock(mutex); ++joined; });
+      thread = std::thread([this] { io.run(); });
+    }
+    ~Peer() {
+      io.stop();
+      thread.join();
+      link->stop();
+    }
+    std::size_t count() { std::lock_guard lock(mutex); return got.size(); }
+    boost::asio::io_context io;
+    boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work = boost::asio::make_work_guard(io);
+    std::unique_ptr<link::Link> link;
+    std::mutex mutex;
+    std::vector<std::vector<std::uint8_t>> got;
+    link::Address last;
+    int joined = 0;
+    std::thread thread;
+  };
+  Peer a(url), b(url), c(url);
+  ASSERT_TRUE(testing::eventually(std::chrono::seconds(30), [&] {
+    std::lock_guard lock(a.mutex);
+    return a.joined >= 1;
+  })) << "a is told that others hear it";
+  const std::vector<std::uint8_t> hello{1, 2, 3};
+  // Until both have matched a's writer a broadcast may reach one: send until both have one.
+  ASSERT_TRUE(testing::eventually(std::chrono::seconds(30), [&] {
+    boost::asio::post(a.io, [&] { a.link->send(hello, a.link->broadcast()); });
+    return b.count() > 0 && c.count() > 0;
+  }));
+  link::Address to_a;
+  {
+    std::lock_guard lock(b.mutex);
+    EXPECT_EQ(b.got.front(), hello);
+    to_a = b.last;
+  }
+  const std::size_t a_before = a.count();
+  const std::vector<std::uint8_t> answer(3000, 7);
+  ASSERT_TRUE(testing::eventually(std::chrono::seconds(30), [&] {
+    boost::asio::post(b.io, [&] { b.link->send(answer, to_a); });
+    return a.count() > a_before;
+  }));
+  {
+    std::lock_guard lock(a.mutex);
+    EXPECT_EQ(a.got.back(), answer);
+  }
+  {
+    std::lock_guard lock(c.mutex);
+    EXPECT_EQ(std::count(c.got.begin(), c.got.end(), answer), 0) << "an answer to a reached c";
+  }
+  std::vector<std::uint8_t> too_long(wirefit_dds_kMaxDatagramBytes + 1, 0);
+  EXPECT_FALSE(b.link->send(too_long, to_a));
+  EXPECT_EQ(a.link->name(), url);
+  EXPECT_THROW(link::make_dds_link(a.io, "dds://999/x"), std::invalid_argument);
 }
 
 }  // namespace

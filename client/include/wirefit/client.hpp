@@ -117,7 +117,10 @@ struct ClientOptions {
   std::size_t max_datagram = 1472;    ///< bytes per datagram (fits a 1500-byte MTU)
   std::chrono::microseconds flush_interval{1000};  ///< how often queued experiences are sent
   std::chrono::milliseconds hello_interval{250};   ///< HELLO and HEARTBEAT to every server
-  std::chrono::milliseconds server_timeout{1500};  ///< silence after which a server counts as gone
+  /// Silence after which a server counts as gone and the client follows another (checked every
+  /// flush): a server that serves speaks at least every heartbeat (250 ms), so failover takes
+  /// under a second.
+  std::chrono::milliseconds server_timeout{800};
 
   ThreadedOptions local;  ///< the in-process think thread (no servers)
 };
@@ -162,7 +165,10 @@ struct ClientStats {
   std::uint64_t snapshot_id = 0;           ///< id of the weights acted on (0: initial; in process: the count published)
   double weights_age_seconds = 0.0;        ///< since those weights were applied (in process: published), or the client started
   bool server_alive = false;               ///< the followed server spoke within server_timeout
-  int followed_server = -1;                ///< index in ClientOptions::servers of the server followed (-1: none yet)
+  int followed_server = -1;                ///< index in ClientOptions::servers (over dds:// and mem://: in the order found) of the server followed (-1: none yet)
+  std::uint32_t followed_server_id = 0;    ///< the followed server's sender id (its /status server_id; 0: none yet)
+  std::uint64_t servers_known = 0;         ///< servers named, or found on a dds:// or mem:// partition (at most 16 kept)
+  std::uint64_t servers_heard = 0;         ///< of those, the ones that spoke within server_timeout
   // The learner's counts (remote: as of the applied snapshot).
   std::uint64_t stored = 0;             ///< experiences in the learner's replay history
   std::uint64_t replay_overwritten = 0; ///< local: stored experiences overwritten, oldest first, by a full replay buffer (a server reports its own)

@@ -14,12 +14,13 @@ bool partition_character(char c) noexcept {
 
 }  // namespace
 
-std::string parse_address(std::string_view text, Address& out) {
+std::string parse_address(std::string_view text, Address& out, bool with_scheme) {
   constexpr std::string_view scheme = "dds://";
   // Appended rather than `+`, which GCC 12 misreports under -Wrestrict.
   const auto refusal = [&](std::string_view why) { return std::string("'").append(text).append("'").append(why); };
-  if (text.substr(0, scheme.size()) != scheme) return refusal(" is not dds://DOMAIN/PARTITION");
-  const std::string_view rest = text.substr(scheme.size());
+  const bool has_scheme = text.substr(0, scheme.size()) == scheme;
+  if (with_scheme && !has_scheme) return refusal(" is not dds://DOMAIN/PARTITION");
+  const std::string_view rest = has_scheme ? text.substr(scheme.size()) : text;
   const std::size_t slash = rest.find('/');
   if (slash == std::string_view::npos) return refusal(" is not dds://DOMAIN/PARTITION");
   const std::string_view domain = rest.substr(0, slash), partition = rest.substr(slash + 1);
@@ -37,23 +38,14 @@ std::string parse_address(std::string_view text, Address& out) {
   return {};
 }
 
-Qos snapshot_qos() {
-  Qos q = make();
-  dds_qset_reliability(q.get(), DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
-  dds_qset_durability(q.get(), DDS_DURABILITY_TRANSIENT_LOCAL);
-  dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, 1);
-  return q;
-}
-
-Qos experience_qos(int depth) {
+Qos datagram_qos(int depth) {
   Qos q = make();
   dds_qset_reliability(q.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
   dds_qset_durability(q.get(), DDS_DURABILITY_VOLATILE);
   dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, depth < 1 ? 1 : depth);
+  dds_qset_ignorelocal(q.get(), DDS_IGNORELOCAL_PARTICIPANT);
   return q;
 }
-
-Qos latest_qos() { return snapshot_qos(); }
 
 Qos partition_qos(const std::string& partition) {
   Qos q = make();

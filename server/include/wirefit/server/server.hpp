@@ -23,7 +23,9 @@
 namespace wirefit::server {
 
 struct ServerOptions {
-  std::string listen = "127.0.0.1:7700";   ///< UDP HOST:PORT (udp:// accepted); port 0 picks one
+  std::string listen = "127.0.0.1:7700";   ///< UDP HOST:PORT (udp:// accepted); port 0 picks one; empty: no UDP
+  std::string dds;                         ///< Cyclone DDS DOMAIN/PARTITION (dds:// accepted; PROTOCOL.md §9); empty: none
+  std::string bus;                         ///< an in-process bus (mem://NAME of a client in this process; tests); empty: none
   std::string http = "127.0.0.1:7780";     ///< HTTP HOST:PORT for /metrics and /status; empty: none
   std::string data_dir;                    ///< persistence; empty keeps everything in memory
   int think_threads = 0;                   ///< 0: one less than the cores, at least one

@@ -1,8 +1,10 @@
 #pragma once
-// The server's UDP transport (PROTOCOL.md): one I/O thread that owns the
-// socket, decodes and checks every datagram, keeps each session's clients
-// (address, sequence, acknowledgements), feeds the core and delivers its
-// snapshots and heartbeats.
+// The server's transport (PROTOCOL.md): one I/O thread that owns the links
+// (a UDP socket, a DDS partition, an in-process bus: wirefit/link/link.hpp),
+// decodes and checks every datagram, keeps each session's clients (link,
+// address, sequence, acknowledgements), feeds the core and delivers its
+// snapshots and heartbeats. One thread for every link, so a session's
+// experiences come from one thread whatever carries them.
 
 #include <array>
 #include <atomic>
@@ -11,6 +13,8 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <ostream>
+#include <string>
+#include <vector>
 
 #include "core.hpp"
 #include "wirefit/proto/datagram.hpp"
@@ -18,16 +22,19 @@
 
 namespace wirefit::server {
 
-class UdpListener final : public Delivery {
+class Listener final : public Delivery {
  public:
-  /// Binds the socket. Throws std::runtime_error when it cannot.
-  UdpListener(const ServerOptions& options, Core& core);
-  ~UdpListener() override;
+  /// Binds the socket and joins the DDS partition it is given. Throws
+  /// std::runtime_error when it cannot.
+  Listener(const ServerOptions& options, Core& core);
+  ~Listener() override;
 
   void start();
   void stop();  // idempotent
-  std::uint16_t port() const noexcept;
+  std::uint16_t port() const noexcept;  ///< the UDP port; 0 without UDP
   std::uint32_t sender_id() const noexcept;
+  /// What it listens on: udp://HOST:PORT, dds://DOMAIN/PARTITION, mem://NAME.
+  std::vector<std::string> links() const;
 
   void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
                bool complete) override;

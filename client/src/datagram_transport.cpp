@@ -1,7 +1,9 @@
-// The client's UDP transport (PROTOCOL.md): one I/O thread that batches
-// queued experiences into EXPERIENCE_BATCH datagrams for every server,
-// announces the session with HELLO and HEARTBEAT, and reassembles the
-// SNAPSHOT_CHUNKs of the server it follows.
+// The client's transport (PROTOCOL.md), over any link (UDP, DDS, the
+// in-process bus): one I/O thread that batches queued experiences into
+// EXPERIENCE_BATCH datagrams for every server, announces the session with
+// HELLO and HEARTBEAT, and reassembles the SNAPSHOT_CHUNKs of the server it
+// follows. Over UDP the servers are the ones named; over a bus they are
+// found (§9): a HELLO to every peer, answered by each server's COOKIE.
 
 #include <algorithm>
 #include <array>
@@ -15,6 +17,7 @@
 
 #include "transport.hpp"
 #include "wirefit/common/learner.hpp"
+#include "wirefit/link/link.hpp"
 #include "wirefit/common/snapshot.hpp"
 #include "wirefit/proto/endpoint.hpp"
 #include "wirefit/proto/snapshot_assembler.hpp"
@@ -24,45 +27,53 @@ namespace wirefit {
 namespace {
 
 namespace asio = boost::asio;
-using asio::ip::udp;
 using Clock = std::chrono::steady_clock;
 
 std::int64_t now_ns() { return Clock::now().time_since_epoch().count(); }
 
-class UdpTransport final : public Transport {
+class DatagramTransport final : public Transport {
  public:
-  UdpTransport(const ClientOptions& o, std::uint32_t id)
+  DatagramTransport(const ClientOptions& o, std::uint32_t id, TransportScheme scheme)
       : options_(o),
         id_(id),
         record_(o.state_size, o.action_size),
-        socket_(io_),
         flush_timer_(io_),
-        hello_timer_(io_) {
+        hello_timer_(io_),
+        burst_timer_(io_) {
     record_bytes_ = proto::experience_record_size(o.state_size, o.action_size);
     per_datagram_ = std::min<std::size_t>(
         0xffff, (o.max_datagram - proto::kOverhead - proto::kTagSize - proto::kBatchHeaderSize) / record_bytes_);
     ring_capacity_ = std::max(o.resend_capacity, per_datagram_);
     ring_.assign(ring_capacity_ * record_bytes_, 0);  // allocated once
-    udp::resolver resolver(io_);
-    for (const std::string& url : o.servers) {
-      proto::Endpoint e;
-      if (const std::string problem = proto::parse_udp_url(url, e); !problem.empty()) {
-        throw std::invalid_argument(problem);
-      }
-      boost::system::error_code ec;
-      const auto results = resolver.resolve(udp::v4(), e.host, std::to_string(e.port), ec);
-      if (ec || results.empty()) {
-        throw std::runtime_error("cannot resolve '" + url + "': " + ec.message());
-      }
-      servers_.emplace_back().endpoint = results.begin()->endpoint();
+    servers_.reserve(kMaxServers);
+    switch (scheme) {
+      case TransportScheme::udp:
+        for (const std::string& url : o.servers) {
+          link::Address address;
+          if (const std::string problem = link::udp_address(url, address); !problem.empty()) {
+            if (problem.rfind("cannot resolve", 0) == 0) throw std::runtime_error(problem);
+            throw std::invalid_argument(problem);
+          }
+          servers_.emplace_back().address = address;
+        }
+        link_ = link::make_udp_link(io_, "0.0.0.0", 0, 1 << 21);
+        break;
+      case TransportScheme::dds:
+      case TransportScheme::mem:
+        if (o.servers.size() != 1) {
+          throw std::invalid_argument("a client joins one " + std::string(scheme == TransportScheme::dds ? "dds" : "mem") +
+                                      ":// partition, and finds its servers there");
+        }
+        link_ = scheme == TransportScheme::dds ? link::make_dds_link(io_, o.servers.front())
+                                               : link::make_memory_link(io_, o.servers.front().substr(6));
+        break;
     }
-    socket_.open(udp::v4());
-    socket_.bind(udp::endpoint(udp::v4(), 0));
-    socket_.non_blocking(true);
-    socket_.set_option(asio::socket_base::receive_buffer_size(1 << 21));
   }
 
-  ~UdpTransport() override { stop(); }
+  ~DatagramTransport() override {
+    stop();
+    link_->stop();
+  }
 
   void start(TransportHost& host) override {
     host_ = &host;
@@ -70,7 +81,9 @@ class UdpTransport final : public Transport {
     if (pinned()) hello.exchange_key = exchange_.public_key;  // PROTOCOL.md §8: the restart handshake
     proto::encode_hello(hello, payload_);
     hello_payload_ = payload_;
-    receive();
+    link_->start(
+        0, [this](std::span<const std::uint8_t> bytes, const link::Address& from, bool) { handle(bytes, from); },
+        [this] { joined(); });
     on_hello_timer({});
     on_flush_timer({});
     thread_ = std::thread([this] { io_.run(); });
@@ -113,7 +126,10 @@ class UdpTransport final : public Transport {
     s.cookies_received = cookies_.load(std::memory_order_relaxed);
     s.server_switches = switches_.load(std::memory_order_relaxed);
     s.server_restarts = restarts_.load(std::memory_order_relaxed);
+    s.servers_known = servers_known_.load(std::memory_order_relaxed);
+    s.servers_heard = servers_heard_.load(std::memory_order_relaxed);
     s.followed_server = followed_index_.load(std::memory_order_relaxed);
+    s.followed_server_id = followed_id_.load(std::memory_order_relaxed);
     const std::int64_t heard = followed_heard_ns_.load(std::memory_order_relaxed);
     s.server_alive = heard > 0 && now_ns() - heard <
         std::chrono::duration_cast<std::chrono::nanoseconds>(options_.server_timeout).count();
@@ -121,7 +137,7 @@ class UdpTransport final : public Transport {
 
  private:
   struct Server {
-    udp::endpoint endpoint;
+    link::Address address;
     std::int64_t heard_ns = 0;   // last valid datagram
     std::uint32_t sender = 0;    // its sender id (new with every start)
     bool compatible = true;      // its HELLO agreed with ours
@@ -173,10 +189,8 @@ class UdpTransport final : public Transport {
     }
   }
 
-  void send_to(const udp::endpoint& to) {
-    boost::system::error_code ec;
-    socket_.send_to(asio::buffer(datagram_), to, 0, ec);
-    if (ec) {
+  void send_to(const link::Address& to) {
+    if (!link_->send(datagram_, to)) {
       send_errors_.fetch_add(1, std::memory_order_relaxed);
     } else {
       datagrams_sent_.fetch_add(1, std::memory_order_relaxed);
@@ -185,7 +199,7 @@ class UdpTransport final : public Transport {
 
   void send(proto::MessageType type, std::span<const std::uint8_t> payload) {
     proto::encode_message(type, options_.session, id_, sequence_++, payload, datagram_, key());
-    for (const Server& server : servers_) send_to(server.endpoint);
+    for (const Server& server : servers_) send_to(server.address);
   }
 
   // The experiences numbered [from, to), all in the resend buffer, as records.
@@ -241,7 +255,7 @@ class UdpTransport final : public Transport {
                             datagram_, key());
       for (Server& server : servers_) {
         if (server.cursor != from) continue;
-        send_to(server.endpoint);
+        send_to(server.address);
         server.cursor = to;
       }
       if (from < first_unsent_) {
@@ -257,12 +271,14 @@ class UdpTransport final : public Transport {
   void update_durable() {
     std::uint64_t all = next_number_;
     for (const Server& server : servers_) all = std::min(all, server.durable);
-    durable_all_.store(all, std::memory_order_relaxed);
+    // Monotone: a server found later has none of what the others acknowledged.
+    durable_all_.store(std::max(all, durable_all_.load(std::memory_order_relaxed)), std::memory_order_relaxed);
   }
 
   void on_flush_timer(const boost::system::error_code& ec) {
     if (ec) return;
     send_batches();
+    fail_over();
     flush_timer_.expires_after(options_.flush_interval);
     flush_timer_.async_wait([this](const boost::system::error_code& e) { on_flush_timer(e); });
   }
@@ -273,17 +289,49 @@ class UdpTransport final : public Transport {
     std::copy(server.challenge.begin(), server.challenge.end(), hello_payload_.begin() + proto::kHelloChallengeOffset);
     proto::encode_message(proto::MessageType::hello, options_.session, id_, sequence_++, hello_payload_, datagram_,
                           key());
-    send_to(server.endpoint);
+    send_to(server.address);
+  }
+
+  // §9: over a bus, a HELLO without a cookie to every peer, which every server of the session
+  // answers with a COOKIE; a server is taken once that COOKIE's tag checks. Sent with every HELLO
+  // round, and at once when a new peer can hear this client.
+  void announce() {
+    if (!link_->discovers()) return;
+    std::fill_n(hello_payload_.begin() + proto::kHelloCookieOffset, proto::Cookie{}.size(), std::uint8_t{0});
+    proto::encode_message(proto::MessageType::hello, options_.session, id_, sequence_++, hello_payload_, datagram_,
+                          key());
+    send_to(link_->broadcast());
+  }
+
+  // A peer can now hear (or answer) this client, but may not yet take what it sends: DDS matches
+  // the two ends of a pair one after the other. Announce at once and again after 5, 10, 20 and
+  // 40 ms, so that a server found late answers within milliseconds, not at the next HELLO round.
+  void joined() {
+    announce();
+    burst_left_ = 4;
+    burst_delay_ = std::chrono::milliseconds(5);
+    burst_timer_.expires_after(burst_delay_);
+    burst_timer_.async_wait([this](const boost::system::error_code& e) { on_burst_timer(e); });
+  }
+
+  void on_burst_timer(const boost::system::error_code& ec) {
+    if (ec || burst_left_ == 0) return;
+    announce();
+    if (--burst_left_ == 0) return;
+    burst_delay_ *= 2;
+    burst_timer_.expires_after(burst_delay_);
+    burst_timer_.async_wait([this](const boost::system::error_code& e) { on_burst_timer(e); });
   }
 
   void on_hello_timer(const boost::system::error_code& ec) {
     if (ec) return;
+    announce();
     for (const Server& server : servers_) send_hello(server);
     proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), experiences_sent_.load(), host_->applied_id(),
                         oldest_held()};
     proto::encode_heartbeat(hb, payload_);
     send(proto::MessageType::heartbeat, payload_);
-    fail_over();
+    count_servers();
     hello_timer_.expires_after(options_.hello_interval);
     hello_timer_.async_wait([this](const boost::system::error_code& e) { on_hello_timer(e); });
   }
@@ -314,15 +362,39 @@ class UdpTransport final : public Transport {
     assembler_ = exact_assembler();  // ids of another server are not comparable
     abandoned_.store(0);
     followed_heard_ns_.store(servers_[static_cast<std::size_t>(index)].heard_ns);
+    followed_id_.store(servers_[static_cast<std::size_t>(index)].sender, std::memory_order_relaxed);
   }
 
-  void receive() {
-    socket_.async_receive_from(asio::buffer(buffer_), from_,
-                               [this](const boost::system::error_code& ec, std::size_t n) {
-                                 if (ec == asio::error::operation_aborted) return;
-                                 if (!ec) handle(std::span(buffer_.data(), n));
-                                 receive();
-                               });
+  void count_servers() {
+    const std::int64_t now = now_ns();
+    servers_known_.store(servers_.size(), std::memory_order_relaxed);
+    servers_heard_.store(static_cast<std::uint64_t>(std::count_if(
+                             servers_.begin(), servers_.end(), [&](const Server& s) { return alive(s, now); })),
+                         std::memory_order_relaxed);
+  }
+
+  // §9: a peer found on a bus, whose COOKIE checked under the session's key, becomes a
+  // server of this client. At most kMaxServers: past that, one gone quiet (and not followed) makes
+  // room, or the peer is ignored. -1 when it is not taken.
+  int discovered(const link::Address& from) {
+    const std::int64_t now = now_ns();
+    std::size_t slot = servers_.size();
+    if (slot == kMaxServers) {
+      for (std::size_t i = 0; i < servers_.size(); ++i) {
+        if (static_cast<int>(i) != followed_ && !alive(servers_[i], now)) slot = i;
+      }
+      if (slot == kMaxServers) return -1;
+      servers_[slot] = Server{};
+    } else {
+      servers_.emplace_back();
+    }
+    Server& server = servers_[slot];
+    server.address = from;
+    // It may have missed what was sent before it was found: send it what the resend buffer holds.
+    server.cursor = oldest_held();
+    server.progress_ns = now;
+    count_servers();
+    return static_cast<int>(slot);
   }
 
   void reject(proto::DecodeError e) {
@@ -364,17 +436,30 @@ class UdpTransport final : public Transport {
     return true;
   }
 
-  void handle(std::span<const std::uint8_t> bytes) {
+  void handle(std::span<const std::uint8_t> bytes, const link::Address& from) {
     received_.fetch_add(1, std::memory_order_relaxed);
     proto::DatagramView d;
     if (const auto e = proto::decode_datagram(bytes, d); e != proto::DecodeError::ok) return reject(e);
     int index = -1;
     for (std::size_t i = 0; i < servers_.size(); ++i) {
-      if (servers_[i].endpoint == from_) index = static_cast<int>(i);
+      if (servers_[i].address == from) index = static_cast<int>(i);
     }
-    if (index < 0 || d.header.session != options_.session) {
+    if (d.header.session != options_.session) {
       ignored_.fetch_add(1, std::memory_order_relaxed);
       return;
+    }
+    if (index < 0) {
+      // Only a server's first answer, a COOKIE under the session's key, makes a server known (§9):
+      // the other clients of the partition send HELLOs too, and never COOKIEs.
+      if (!link_->discovers() || d.header.type != proto::MessageType::cookie) {
+        ignored_.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+      if (const auto e = proto::authenticate(d, key()); e != proto::DecodeError::ok) return reject(e);
+      if ((index = discovered(from)) < 0) {
+        ignored_.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
     }
     Server& server = servers_[static_cast<std::size_t>(index)];
     const bool from_current = server.sender != 0 && d.header.sender == server.sender;
@@ -409,6 +494,7 @@ class UdpTransport final : public Transport {
       }
       server.retire(server.sender);
       server.sender = d.header.sender;
+      if (index == followed_) followed_id_.store(server.sender, std::memory_order_relaxed);
       server.window = {};
       if (verified_pair_key) {
         // A new instance proved itself: its answer to this challenge must not serve twice.
@@ -508,10 +594,14 @@ class UdpTransport final : public Transport {
   std::uint64_t next_number_ = 0;             // experiences numbered so far (I/O thread)
   std::uint64_t first_unsent_ = 0;            // experiences numbered below this were sent at least once
   ExperienceRecord record_;
+  static constexpr std::size_t kMaxServers = 16;  // servers a client finds on a bus and keeps
   asio::io_context io_;
-  udp::socket socket_;
+  std::unique_ptr<link::Link> link_;
   asio::steady_timer flush_timer_;
   asio::steady_timer hello_timer_;
+  asio::steady_timer burst_timer_;  // announcements after a peer joined (joined())
+  int burst_left_ = 0;
+  std::chrono::milliseconds burst_delay_{5};
   std::thread thread_;
   std::vector<Server> servers_;
   int followed_ = -1;
@@ -525,23 +615,24 @@ class UdpTransport final : public Transport {
   proto::ExperienceBatchWriter writer_;
   std::vector<std::uint8_t> payload_, hello_payload_, datagram_;
   proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this client's, for pairwise keys (pinned)
-  std::array<std::uint8_t, 65536> buffer_{};
-  udp::endpoint from_;
   std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
   std::atomic<std::uint64_t> abandoned_before_{0};
   std::atomic<std::uint64_t> resent_{0}, durable_all_{0}, overwritten_{0}, skipped_{0}, rewinds_{0};
   std::atomic<std::uint64_t> experiences_sent_{0}, datagrams_sent_{0}, send_errors_{0}, received_{0},
       ignored_{0}, chunks_{0}, completed_{0}, abandoned_{0}, switches_{0}, restarts_{0}, wrong_size_{0},
       bad_signature_{0}, cookies_{0}, hellos_bad_signature_{0};
+  std::atomic<std::uint64_t> servers_known_{0}, servers_heard_{0};
   std::atomic<std::int64_t> followed_heard_ns_{0};
   std::atomic<int> followed_index_{-1};
+  std::atomic<std::uint32_t> followed_id_{0};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
 };
 
 }  // namespace
 
-std::unique_ptr<Transport> make_udp_transport(const ClientOptions& options, std::uint32_t client_id) {
-  return std::make_unique<UdpTransport>(options, client_id);
+std::unique_ptr<Transport> make_datagram_transport(const ClientOptions& options, std::uint32_t client_id,
+                                                   TransportScheme scheme) {
+  return std::make_unique<DatagramTransport>(options, client_id, scheme);
 }
 
 }  // namespace wirefit

@@ -1,4 +1,4 @@
-#include "udp_listener.hpp"
+#include "listener.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -12,13 +12,13 @@
 #include <vector>
 
 #include "prometheus.hpp"
+#include "wirefit/link/link.hpp"
 #include "wirefit/proto/endpoint.hpp"
 #include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit::server {
 
 namespace asio = boost::asio;
-using asio::ip::udp;
 using Clock = std::chrono::steady_clock;
 
 namespace {
@@ -26,7 +26,7 @@ namespace {
 std::int64_t now_ns() { return Clock::now().time_since_epoch().count(); }
 
 struct ClientEntry {
-  udp::endpoint endpoint;
+  link::Address endpoint;  // its link and address there
   std::uint32_t sender = 0;
   std::int64_t heard_ns = 0;
   std::uint64_t next_sequence = 0;
@@ -42,35 +42,66 @@ struct ClientEntry {
   proto::Key pair_of{};  // the client's exchange key `pair_key` was derived from
 };
 
+/// A client heard lately, as /status lists it.
+struct HeardClient {
+  std::uint32_t sender = 0;
+  std::string via;
+  double seconds_ago = 0;
+};
+
 /// This transport's view of one session, readable from the HTTP thread.
 struct SessionLink {
   std::vector<ClientEntry> clients;  // I/O thread
   std::atomic<std::uint64_t> client_count{0}, datagrams{0}, lost{0}, reordered{0};
+  // The newest snapshot delivered (signed if signing) and its id: a client admitted for the first
+  // time gets it at once, without waiting for the weights to change (I/O thread).
+  std::vector<std::uint8_t> latest;
+  std::uint64_t latest_id = 0;
+  mutable std::mutex heard_mutex;  // guards `heard`, refreshed by the I/O thread every heartbeat round
+  std::vector<HeardClient> heard;
 };
 
 }  // namespace
 
-class UdpListener::Impl {
+class Listener::Impl {
  public:
   Impl(const ServerOptions& o, Core& core)
-      : options_(o), core_(core), socket_(io_), publish_timer_(io_), heartbeat_timer_(io_) {
+      : options_(o), core_(core), publish_timer_(io_), heartbeat_timer_(io_) {
     while (id_ == 0) id_ = o.server_id != 0 ? o.server_id : std::random_device{}();
     if (o.signing_seed) signing_ = proto::signing_key_from_seed(*o.signing_seed);
-    proto::Endpoint e;
-    proto::parse_udp_address(o.listen, e);  // checked by ServerOptions::validate
-    boost::system::error_code ec;
-    const auto address = asio::ip::make_address(e.host, ec);
-    if (ec) throw std::runtime_error("--listen: '" + e.host + "' is not an IP address");
-    socket_.open(address.is_v6() ? udp::v6() : udp::v4());
-    socket_.set_option(asio::socket_base::receive_buffer_size(1 << 23));
-    socket_.bind(udp::endpoint(address, e.port), ec);
-    if (ec) throw std::runtime_error("cannot bind udp://" + o.listen + ": " + ec.message());
-    socket_.non_blocking(true);
-    port_ = socket_.local_endpoint().port();
+    // Checked by ServerOptions::validate.
+    if (!o.listen.empty()) {
+      proto::Endpoint e;
+      proto::parse_udp_address(o.listen, e);
+      try {
+        carriers_.push_back(link::make_udp_link(io_, e.host, e.port, 1 << 23));
+      } catch (const std::runtime_error& error) {
+        throw std::runtime_error(std::string("--listen: ") + error.what());
+      }
+      port_ = carriers_.back()->port();
+    }
+    if (!o.dds.empty()) {
+      carriers_.push_back(link::make_dds_link(io_, o.dds.rfind("dds://", 0) == 0 ? o.dds : "dds://" + o.dds));
+    }
+    if (!o.bus.empty()) carriers_.push_back(link::make_memory_link(io_, o.bus));
+  }
+
+  ~Impl() {
+    stop();
+    for (auto& l : carriers_) l->stop();
   }
 
   void start() {
-    receive();
+    for (std::size_t i = 0; i < carriers_.size(); ++i) {
+      carriers_[i]->start(
+          static_cast<std::uint8_t>(i),
+          [this](std::span<const std::uint8_t> bytes, const link::Address& from, bool oversize) {
+            from_ = from;
+            if (oversize) return reject(proto::DecodeError::oversize);
+            handle(bytes);
+          },
+          [] {});
+    }
     on_publish_timer({});
     on_heartbeat_timer({});
     thread_ = std::thread([this] { io_.run(); });
@@ -84,27 +115,29 @@ class UdpListener::Impl {
 
   std::uint16_t port() const noexcept { return port_; }
   std::uint32_t id() const noexcept { return id_; }
+  std::vector<std::string> links() const {
+    std::vector<std::string> names;
+    for (const auto& l : carriers_) names.push_back(l->name());
+    return names;
+  }
 
   // Delivery (I/O thread): the snapshot's chunks to every live client, then
   // the acknowledgement when it covers everything ingested.
   void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
                bool complete) {
     SessionLink& link = link_of(session);
+    link.latest.assign(snapshot.begin(), snapshot.end());
     if (signing_) {
       // PROTOCOL.md §8: the snapshot, then the server's signature over it, chunked as one.
-      signed_.assign(snapshot.begin(), snapshot.end());
       const proto::Signature signature = proto::sign_snapshot(session, snapshot_id, snapshot, *signing_);
-      signed_.insert(signed_.end(), signature.begin(), signature.end());
-      snapshot = signed_;
+      link.latest.insert(link.latest.end(), signature.begin(), signature.end());
     }
-    const auto chunks = proto::split_snapshot(snapshot, snapshot_id, options_.chunk_bytes);
+    link.latest_id = snapshot_id;
+    const auto chunks = proto::split_snapshot(link.latest, snapshot_id, options_.chunk_bytes);
     const std::int64_t now = now_ns();
     for (ClientEntry& c : link.clients) {
       if (now - c.heard_ns > timeout_ns()) continue;
-      for (const auto& chunk : chunks) {
-        proto::encode_snapshot_chunk(chunk, payload_);
-        send_to(session, proto::MessageType::snapshot_chunk, payload_, c.endpoint, c.pair_key);
-      }
+      send_chunks(session, chunks, c);
       if (complete) {
         c.acked = c.numbered;
         c.acked_snapshot = snapshot_id;
@@ -183,7 +216,10 @@ class UdpListener::Impl {
       rejected[std::string(proto::to_string(static_cast<proto::DecodeError>(i)))] =
           rejected_[static_cast<std::size_t>(i)].load();
     }
-    return {{"server_id", id_}, {"udp_port", port_}, {"authentication", options_.insecure ? "off" : "keyed"},
+    std::uint64_t dropped = 0;
+    for (const auto& l : carriers_) dropped += l->dropped();
+    return {{"server_id", id_}, {"udp_port", port_}, {"links", links()}, {"link_dropped", dropped},
+            {"authentication", options_.insecure ? "off" : "keyed"},
             {"snapshots_signed", signing_.has_value()}, {"cookies_sent", cookies_sent_.load()},
             {"datagrams_received", received_.load()},
             {"datagrams_rejected", rejected}, {"datagrams_unexpected", unexpected_.load()},
@@ -199,6 +235,15 @@ class UdpListener::Impl {
       s["datagrams"] = known ? it->second->datagrams.load() : 0;
       s["datagrams_lost"] = known ? it->second->lost.load() : 0;
       s["datagrams_reordered"] = known ? it->second->reordered.load() : 0;
+      // The clients heard within the client timeout, as of the last heartbeat round.
+      nlohmann::json heard = nlohmann::json::array();
+      if (known) {
+        std::lock_guard heard_lock(it->second->heard_mutex);
+        for (const HeardClient& c : it->second->heard) {
+          heard.push_back({{"sender", c.sender}, {"via", c.via}, {"heard_seconds_ago", c.seconds_ago}});
+        }
+      }
+      s["clients_heard"] = std::move(heard);
     }
   }
 
@@ -214,23 +259,11 @@ class UdpListener::Impl {
     return std::chrono::duration_cast<std::chrono::nanoseconds>(options_.client_timeout).count();
   }
 
-  void receive() {
-    socket_.async_receive_from(asio::buffer(buffer_), from_,
-                               [this](const boost::system::error_code& ec, std::size_t n) {
-                                 if (ec == asio::error::operation_aborted) return;
-                                 if (!ec) {
-                                   handle(std::span(buffer_.data(), n));
-                                 } else if (ec == asio::error::message_size) {
-                                   reject(proto::DecodeError::oversize);
-                                 }
-                                 receive();
-                               });
-  }
 
   void reject(proto::DecodeError e) { rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed); }
 
   // The entry of this sender at this address, if it has one.
-  ClientEntry* find_client(SessionLink& link, std::uint32_t sender, const udp::endpoint& from) {
+  ClientEntry* find_client(SessionLink& link, std::uint32_t sender, const link::Address& from) {
     for (ClientEntry& c : link.clients) {
       if (c.sender == sender && c.endpoint == from) return &c;
     }
@@ -251,7 +284,7 @@ class UdpListener::Impl {
   }
 
   // Admission at a HELLO: the client's entry, made if need be.
-  ClientEntry* client_of(SessionLink& link, std::uint32_t sender, const udp::endpoint& from) {
+  ClientEntry* client_of(SessionLink& link, std::uint32_t sender, const link::Address& from) {
     if (ClientEntry* c = find_client(link, sender, from)) return c;
     if (link.clients.size() >= options_.max_clients_per_session) {
       // Replace the client heard from least recently if it has gone quiet.
@@ -285,7 +318,7 @@ class UdpListener::Impl {
 
   // A client HELLO for a session that exists (PROTOCOL.md §4): the client is admitted (an entry in
   // the session's table) and answered.
-  void admit_client(std::uint32_t session, std::uint32_t sender, std::uint64_t sequence, const udp::endpoint& from,
+  void admit_client(std::uint32_t session, std::uint32_t sender, std::uint64_t sequence, const link::Address& from,
                     const proto::Hello& hello) {
     // PROTOCOL.md §8: a client that pins this server's key sends an exchange key; from then on
     // what this instance sends it is tagged with the key the two derive, which no other holder
@@ -303,6 +336,7 @@ class UdpListener::Impl {
         return reject(proto::DecodeError::malformed);
       }
     }
+    const bool first = find_client(link, sender, from) == nullptr;
     ClientEntry* c = client_of(link, sender, from);
     if (c == nullptr) return reject(proto::DecodeError::unknown_session);
     c->window.accept(sequence);
@@ -320,6 +354,17 @@ class UdpListener::Impl {
       std::copy(signature.begin(), signature.end(), payload_.begin() + proto::kHelloSignedSize);
     }
     send_to(session, proto::MessageType::hello, payload_, c->endpoint);
+    // A client that joins late has the newest weights at once (§9), not at the next change.
+    if (first && !link.latest.empty()) {
+      send_chunks(session, proto::split_snapshot(link.latest, link.latest_id, options_.chunk_bytes), *c);
+    }
+  }
+
+  void send_chunks(std::uint32_t session, const std::vector<proto::SnapshotChunk>& chunks, ClientEntry& c) {
+    for (const auto& chunk : chunks) {
+      proto::encode_snapshot_chunk(chunk, payload_);
+      send_to(session, proto::MessageType::snapshot_chunk, payload_, c.endpoint, c.pair_key);
+    }
   }
 
   void handle(std::span<const std::uint8_t> bytes) {
@@ -419,12 +464,10 @@ class UdpListener::Impl {
 
   // Tagged with the session's key, or with a client's pairwise key when it has one (PROTOCOL.md §8).
   void send_to(std::uint32_t session, proto::MessageType type, std::span<const std::uint8_t> payload,
-               const udp::endpoint& to, const std::optional<proto::Key>& pair_key = std::nullopt) {
+               const link::Address& to, const std::optional<proto::Key>& pair_key = std::nullopt) {
     proto::encode_message(type, session, id_, sequence_++, payload, datagram_,
                           pair_key ? &*pair_key : options_.key_for(session));
-    boost::system::error_code ec;
-    socket_.send_to(asio::buffer(datagram_), to, 0, ec);
-    if (ec) {
+    if (!carriers_[to.link]->send(datagram_, to)) {
       send_errors_.fetch_add(1, std::memory_order_relaxed);
     } else {
       sent_.fetch_add(1, std::memory_order_relaxed);
@@ -447,31 +490,24 @@ class UdpListener::Impl {
     publish_timer_.async_wait([this](const boost::system::error_code& e) { on_publish_timer(e); });
   }
 
-  // The sender's address (16 bytes, IPv4 in the first 4) and port, little-endian.
-  std::array<std::uint8_t, 18> source_bytes() const {
-    std::array<std::uint8_t, 18> out{};
-    const auto address = from_.address();
-    if (address.is_v4()) {
-      const auto b = address.to_v4().to_bytes();
-      std::copy(b.begin(), b.end(), out.begin());
-    } else {
-      const auto b = address.to_v6().to_bytes();
-      std::copy(b.begin(), b.end(), out.begin());
-    }
-    out[16] = static_cast<std::uint8_t>(from_.port());
-    out[17] = static_cast<std::uint8_t>(from_.port() >> 8);
+  // The sender's link, then its address there (an IP address, 16 bytes with IPv4 in the first 4,
+  // and port, little-endian; a bus peer's id).
+  std::array<std::uint8_t, 19> source_bytes() const {
+    std::array<std::uint8_t, 19> out{};
+    out[0] = from_.link;
+    std::copy(from_.bytes.begin(), from_.bytes.end(), out.begin() + 1);
     return out;
   }
 
   // A cookie binds the sender's address, its id and the session under a secret of this
   // instance; secrets change every two minutes and the previous one is still taken.
   proto::Cookie cookie_for(const proto::Key& secret, std::uint32_t session, std::uint32_t sender) const {
-    std::array<std::uint8_t, 16 + 2 + 4 + 4> in{};
+    std::array<std::uint8_t, 19 + 4 + 4> in{};
     const auto source = source_bytes();
     std::copy(source.begin(), source.end(), in.begin());
     for (int i = 0; i < 4; ++i) {
-      in[static_cast<std::size_t>(18 + i)] = static_cast<std::uint8_t>(session >> (8 * i));
-      in[static_cast<std::size_t>(22 + i)] = static_cast<std::uint8_t>(sender >> (8 * i));
+      in[static_cast<std::size_t>(19 + i)] = static_cast<std::uint8_t>(session >> (8 * i));
+      in[static_cast<std::size_t>(23 + i)] = static_cast<std::uint8_t>(sender >> (8 * i));
     }
     return proto::cookie_of(in, secret);
   }
@@ -489,9 +525,15 @@ class UdpListener::Impl {
       cookie_rotated_ns_ = now;
     }
     for (const std::uint32_t session : core_.sessions()) {
-      for (ClientEntry& c : link_of(session).clients) {
-        if (now - c.heard_ns <= timeout_ns()) send_heartbeat(session, c);
+      SessionLink& link = link_of(session);
+      std::vector<HeardClient> heard;
+      for (ClientEntry& c : link.clients) {
+        if (now - c.heard_ns > timeout_ns()) continue;
+        send_heartbeat(session, c);
+        heard.push_back({c.sender, carriers_[c.endpoint.link]->describe(c.endpoint), 1e-9 * static_cast<double>(now - c.heard_ns)});
       }
+      std::lock_guard heard_lock(link.heard_mutex);
+      link.heard = std::move(heard);
     }
     heartbeat_timer_.expires_after(options_.heartbeat_interval);
     heartbeat_timer_.async_wait([this](const boost::system::error_code& e) { on_heartbeat_timer(e); });
@@ -503,25 +545,23 @@ class UdpListener::Impl {
   std::uint32_t id_ = 0;
   std::uint16_t port_ = 0;
   asio::io_context io_;
-  udp::socket socket_;
+  std::vector<std::unique_ptr<link::Link>> carriers_;  // UDP, DDS, bus: as many as configured
   asio::steady_timer publish_timer_, heartbeat_timer_;
   std::thread thread_;
   mutable std::mutex links_mutex_;  // guards the map (not the client lists, which are I/O-thread-only)
   std::map<std::uint32_t, std::unique_ptr<SessionLink>> links_;
-  std::array<std::uint8_t, 65536> buffer_{};
-  udp::endpoint from_;
+  link::Address from_;  // of the datagram being handled
   std::vector<std::uint8_t> payload_, datagram_;
   std::optional<proto::SigningKey> signing_;
   proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this instance's, for pairwise keys
   proto::SourceRateLimiter limiter_{options_.rate_limit, options_.rate_limit};
   std::array<proto::Key, 2> cookie_secrets_{proto::random_key(), proto::random_key()};  // current, previous
   std::int64_t cookie_rotated_ns_ = now_ns();
-  std::vector<std::uint8_t> signed_;  // a snapshot and its signature
   // HELLOs for sessions being made, answered when they are (at most max_clients_per_session each).
   struct WaitingHello {
     std::uint32_t sender;
     std::uint64_t sequence;
-    udp::endpoint from;
+    link::Address from;
     proto::Hello hello;
   };
   std::map<std::uint32_t, std::vector<WaitingHello>> waiting_;
@@ -531,24 +571,25 @@ class UdpListener::Impl {
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
 };
 
-UdpListener::UdpListener(const ServerOptions& options, Core& core)
+Listener::Listener(const ServerOptions& options, Core& core)
     : impl_(std::make_unique<Impl>(options, core)) {
   impl_->set_owner(this);
 }
-UdpListener::~UdpListener() { stop(); }
-void UdpListener::start() { impl_->start(); }
-void UdpListener::stop() { impl_->stop(); }
-std::uint16_t UdpListener::port() const noexcept { return impl_->port(); }
-std::uint32_t UdpListener::sender_id() const noexcept { return impl_->id(); }
-void UdpListener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
+Listener::~Listener() { stop(); }
+void Listener::start() { impl_->start(); }
+void Listener::stop() { impl_->stop(); }
+std::uint16_t Listener::port() const noexcept { return impl_->port(); }
+std::uint32_t Listener::sender_id() const noexcept { return impl_->id(); }
+std::vector<std::string> Listener::links() const { return impl_->links(); }
+void Listener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
                           bool complete) {
   impl_->deliver(session, snapshot_id, snapshot, complete);
 }
-void UdpListener::publish_soon(std::uint32_t session) { impl_->publish_soon(session); }
-void UdpListener::durable_soon(std::uint32_t session) { impl_->durable_soon(session); }
-void UdpListener::session_opened(std::uint32_t session, bool created) { impl_->session_opened(session, created); }
-void UdpListener::write_metrics(std::ostream& out) const { impl_->write_metrics(out); }
-nlohmann::json UdpListener::status() const { return impl_->status(); }
-void UdpListener::decorate(nlohmann::json& sessions) const { impl_->decorate(sessions); }
+void Listener::publish_soon(std::uint32_t session) { impl_->publish_soon(session); }
+void Listener::durable_soon(std::uint32_t session) { impl_->durable_soon(session); }
+void Listener::session_opened(std::uint32_t session, bool created) { impl_->session_opened(session, created); }
+void Listener::write_metrics(std::ostream& out) const { impl_->write_metrics(out); }
+nlohmann::json Listener::status() const { return impl_->status(); }
+void Listener::decorate(nlohmann::json& sessions) const { impl_->decorate(sessions); }
 
 }  // namespace wirefit::server

@@ -1,0 +1,315 @@
+// The behavioural client/server suite, run over every transport (issue 17):
+// the in-process bus (servers in this process, no sockets; the suite
+// ThreadSanitizer runs), UDP with a list of servers and Cyclone DDS, where
+// the client finds its servers (both with wirefit-server processes, killed
+// with SIGKILL). Every wait is bounded; every fleet has a bus or partition of
+// its own, so tests running at once do not hear each other.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <thread>
+
+#include "harness.hpp"
+#include "wirefit/server/server.hpp"
+#include "wirefit/sim/boat_protocol.hpp"
+#include "wirefit/sim/controllers.hpp"
+
+namespace wirefit {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+enum class Carrier { mem, udp, dds };
+
+std::string name_of(Carrier c) { return c == Carrier::mem ? "mem" : c == Carrier::udp ? "udp" : "dds"; }
+
+// A bus or partition name no other test of any process uses.
+std::string fresh_name() {
+  static std::atomic<int> counter{0};
+  return "t" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+}
+
+struct ServerSetup {
+  bool budgeted = false;
+  int publish_ms = 20;
+};
+
+/// Several think servers of one transport: wirefit-server processes (UDP,
+/// DDS) or servers in this process on a bus (mem).
+class Fleet {
+ public:
+  Fleet(Carrier carrier, int count, ServerSetup setup) : carrier_(carrier), name_(fresh_name()) {
+    for (int i = 0; i < count; ++i) {
+      if (carrier == Carrier::mem) {
+        server::ServerOptions o;
+        o.listen = "";
+        o.http = "";
+        o.bus = name_;
+        o.key = testing::test_key();
+        o.think_threads = 1;
+        o.budgeted = setup.budgeted;
+        o.publish_interval = std::chrono::milliseconds(setup.publish_ms);
+        auto s = std::make_unique<server::Server>(o);
+        s->start();
+        local_.push_back(std::move(s));
+        processes_.emplace_back();
+      } else {
+        std::vector<std::string> args{"--think-threads", "1", "--publish-ms", std::to_string(setup.publish_ms)};
+        if (setup.budgeted) args.push_back("--budgeted");
+        if (carrier == Carrier::dds) args.insert(args.end(), {"--dds", "0/" + name_});
+        processes_.push_back(std::make_unique<testing::ServerProcess>(args));
+        local_.emplace_back();
+      }
+    }
+  }
+
+  /// ClientOptions::servers: the list over UDP; over a bus, where to find them.
+  std::vector<std::string> servers() const {
+    if (carrier_ == Carrier::mem) return {"mem://" + name_};
+    if (carrier_ == Carrier::dds) return {"dds://0/" + name_};
+    std::vector<std::string> urls;
+    for (const auto& p : processes_) urls.push_back(p->url());
+    return urls;
+  }
+
+  std::size_t size() const { return processes_.size(); }
+  bool alive(std::size_t i) const { return local_[i] != nullptr || processes_[i] != nullptr; }
+
+  nlohmann::json status(std::size_t i) const {
+    if (local_[i]) return nlohmann::json::parse(local_[i]->status());
+    if (!processes_[i]) return {};
+    const std::string body = testing::http_get(processes_[i]->http(), "/status");
+    return body.empty() ? nlohmann::json{} : nlohmann::json::parse(body);
+  }
+
+  nlohmann::json session(std::size_t i, std::uint32_t id) const {
+    const nlohmann::json s = status(i);
+    if (s.contains("sessions")) {
+      for (const auto& entry : s["sessions"]) {
+        if (entry["session"] == id) return entry;
+      }
+    }
+    return {};
+  }
+
+  /// The fleet member of this sender id; size() if none.
+  std::size_t index_of(std::uint32_t sender) const {
+    for (std::size_t i = 0; i < size(); ++i) {
+      if (alive(i) && status(i).value("server_id", 0u) == sender) return i;
+    }
+    return size();
+  }
+
+  /// SIGKILL (processes); a server in this process is stopped and destroyed.
+  void kill(std::size_t i) {
+    if (local_[i]) {
+      local_[i].reset();
+    } else if (processes_[i]) {
+      processes_[i]->child().signal(SIGKILL);
+      processes_[i]->child().wait();
+      processes_[i].reset();
+    }
+  }
+
+ private:
+  Carrier carrier_;
+  std::string name_;
+  std::vector<std::unique_ptr<server::Server>> local_;
+  std::vector<std::unique_ptr<testing::ServerProcess>> processes_;
+};
+
+ClientOptions boat_sized(const Fleet& fleet, std::uint32_t session) {
+  ClientOptions o = testing::keyed_client("", session, 7, 2);
+  o.servers = fleet.servers();
+  o.parameters.replay_capacity = 5000;
+  o.parameters.divergence.enabled = false;
+  return o;
+}
+
+/// A robot's loop: act on a changing state and learn every step, at a period.
+class Loop {
+ public:
+  Loop(Client& client, std::chrono::microseconds period) : client_(client), period_(period) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~Loop() { stop(); }
+  void stop() {
+    running_ = false;
+    if (thread_.joinable()) thread_.join();
+  }
+  std::uint64_t errors() const { return errors_.load(); }
+
+ private:
+  void run() {
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::vector<double> state(7), next(7), action(2);
+    for (double& x : state) x = u(rng);
+    auto due = Clock::now();
+    while (running_) {
+      due += period_;
+      std::this_thread::sleep_until(due);
+      if (client_.act(state, action) != Status::ok || !std::isfinite(action[0])) errors_++;
+      for (double& x : next) x = u(rng);
+      if (client_.learn({state, action, next, -std::abs(next[0])}) != Status::ok) errors_++;
+      state = next;
+    }
+  }
+
+  Client& client_;
+  std::chrono::microseconds period_;
+  std::atomic<bool> running_{true};
+  std::atomic<std::uint64_t> errors_{0};
+  std::thread thread_;
+};
+
+class Transports : public ::testing::TestWithParam<Carrier> {};
+
+// 1. One client, three servers: every server gets the experiences, and the
+// boat learns exactly as in process. Budgeted servers think the thesis's
+// fixed replays per experience with the same seeds on the same experiences in
+// the same order, so the followed server's weights, and the scores, are the
+// in-process ones bit for bit.
+TEST_P(Transports, OneClientWithThreeServersLearnsTheBoatAsInProcess) {
+  Fleet fleet(GetParam(), 3, {.budgeted = true, .publish_ms = 20});
+  sim::BoatProtocol protocol;
+  protocol.targets = 12;
+  const auto run = [&](const sim::Agent& agent) {
+    LearnerParameters parameters;  // the thesis's (§4.4)
+    parameters.seed = 1;
+    sim::LearnerController learner(7, 2, parameters, nullptr, agent, {}, {});
+    return sim::run_boat_protocol(learner, protocol, 1).score;
+  };
+  sim::Agent remote;
+  remote.servers = fleet.servers();
+  remote.session = 40;
+  remote.key = testing::test_key();
+  const double through_servers = run(remote);
+  const double in_process = run(sim::Agent{});
+  EXPECT_EQ(through_servers, in_process);
+  // Each of the 12 targets' 200 steps but its last is an experience (the next target starts afresh).
+  for (std::size_t i = 0; i < fleet.size(); ++i) {
+    const nlohmann::json s = fleet.session(i, 40);
+    ASSERT_FALSE(s.is_null()) << "server " << i << " never heard of the session";
+    EXPECT_EQ(s["experiences"].get<std::uint64_t>(), 12u * 199u) << "server " << i;
+  }
+}
+
+// 2. Kill the followed server: the client follows another within its server
+// timeout (800 ms by default) and learning continues; the experiences go on
+// to the survivors.
+TEST_P(Transports, KillingTheFollowedServerFailsOverAndLearningContinues) {
+  Fleet fleet(GetParam(), 3, {});
+  Client client(boat_sized(fleet, 31));
+  Loop loop(client, 5ms);
+  ASSERT_TRUE(testing::eventually(60s, [&] {
+    const ClientStats s = client.stats();
+    if (s.servers_heard != 3 || s.snapshots_applied <= 3) return false;
+    for (std::size_t i = 0; i < fleet.size(); ++i) {
+      const nlohmann::json j = fleet.session(i, 31);
+      if (j.is_null() || j["experiences"].get<std::uint64_t>() < 50) return false;
+    }
+    return true;
+  })) << "every server gets the experiences and the client hears all three";
+  EXPECT_EQ(client.stats().servers_known, 3u);
+  EXPECT_EQ(client.stats().server_switches, 0u);
+  const std::uint32_t followed = client.stats().followed_server_id;
+  const std::size_t dying = fleet.index_of(followed);
+  ASSERT_LT(dying, fleet.size()) << "the followed server " << followed << " is none of the fleet";
+  fleet.kill(dying);
+  const auto killed_at = Clock::now();
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const ClientStats s = client.stats();
+    return s.followed_server_id != followed && s.followed_server_id != 0 && s.server_alive;
+  })) << "the client follows another server";
+  const double failover_ms = std::chrono::duration<double, std::milli>(Clock::now() - killed_at).count();
+  std::printf("%s: followed another server %.0f ms after the kill\n", name_of(GetParam()).c_str(), failover_ms);
+  EXPECT_EQ(client.stats().server_switches, 1u);
+  EXPECT_LT(fleet.index_of(client.stats().followed_server_id), fleet.size());
+  const std::uint64_t applied = client.stats().snapshots_applied;
+  const std::size_t survivor = fleet.index_of(client.stats().followed_server_id);
+  const std::uint64_t experiences = fleet.session(survivor, 31)["experiences"];
+  EXPECT_TRUE(testing::eventually(30s, [&] {
+    return client.stats().snapshots_applied > applied + 5 &&
+           fleet.session(survivor, 31)["experiences"].get<std::uint64_t>() > experiences + 50;
+  })) << "learning continues on the survivor";
+  loop.stop();
+  EXPECT_EQ(loop.errors(), 0u);
+}
+
+// 3. A client that joins late gets the server's newest weights when it is
+// admitted, not at the next change: with a publish interval of 10 s, the
+// only snapshot a second client that joins just after a publish can get
+// before the next is the one sent at admission (a publish between fails the
+// test), and it is the one the first client acts on.
+TEST_P(Transports, AClientThatJoinsLateGetsTheLatestSnapshotWhenAdmitted) {
+  Fleet fleet(GetParam(), 1, {.budgeted = false, .publish_ms = 10000});
+  ClientOptions o = boat_sized(fleet, 52);
+  Client first(o);
+  {
+    // The server publishes when thinking meets the budget of a batch, and every publish interval.
+    Loop loop(first, 5ms);
+    ASSERT_TRUE(testing::eventually(60s, [&] { return first.stats().snapshots_applied >= 1; }));
+  }
+  const nlohmann::json before = fleet.session(0, 52);
+  const auto joined_at = Clock::now();
+  Client late(o);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return late.stats().snapshots_applied >= 1; }))
+      << "the late client got no snapshot";
+  const double join_ms = std::chrono::duration<double, std::milli>(Clock::now() - joined_at).count();
+  std::printf("%s: a late client applied the newest snapshot %.1f ms after it was made\n",
+              name_of(GetParam()).c_str(), join_ms);
+  const nlohmann::json after = fleet.session(0, 52);
+  EXPECT_EQ(after["snapshots"], before["snapshots"]) << "a publish came between: the test shows nothing";
+  EXPECT_EQ(late.stats().snapshot_id, after["snapshot_id"].get<std::uint64_t>());
+  EXPECT_EQ(late.stats().snapshot_id, first.stats().snapshot_id);
+}
+
+// 4. Four clients of one session, two servers: each server hears all four
+// (its /status lists them), each client hears both and learns.
+TEST_P(Transports, FourClientsWithTwoServers) {
+  Fleet fleet(GetParam(), 2, {});
+  std::vector<std::unique_ptr<Client>> clients;
+  std::vector<std::unique_ptr<Loop>> loops;
+  for (int i = 0; i < 4; ++i) {
+    clients.push_back(std::make_unique<Client>(boat_sized(fleet, 61)));
+    loops.push_back(std::make_unique<Loop>(*clients.back(), 10ms));
+  }
+  EXPECT_TRUE(testing::eventually(60s, [&] {
+    for (const auto& c : clients) {
+      const ClientStats s = c->stats();
+      if (s.servers_heard != 2 || s.snapshots_applied < 3) return false;
+    }
+    for (std::size_t i = 0; i < fleet.size(); ++i) {
+      const nlohmann::json s = fleet.session(i, 61);
+      if (s.is_null() || s["clients_heard"].size() != 4) return false;
+    }
+    return true;
+  })) << "every client hears both servers and learns, every server lists four clients";
+  const nlohmann::json heard = fleet.session(0, 61)["clients_heard"];
+  for (const auto& c : heard) {
+    EXPECT_EQ(c["via"].get<std::string>().substr(0, 3), name_of(GetParam()));
+    EXPECT_LT(c["heard_seconds_ago"].get<double>(), 10.0);
+  }
+  for (auto& l : loops) l->stop();
+  for (const auto& l : loops) EXPECT_EQ(l->errors(), 0u);
+}
+
+// ThreadSanitizer runs the suite over the bus only: the sockets' side is the
+// same code, and Cyclone DDS is not instrumented.
+#if defined(__SANITIZE_THREAD__)
+INSTANTIATE_TEST_SUITE_P(Carriers, Transports, ::testing::Values(Carrier::mem),
+                         [](const auto& info) { return name_of(info.param); });
+#else
+INSTANTIATE_TEST_SUITE_P(Carriers, Transports, ::testing::Values(Carrier::mem, Carrier::udp, Carrier::dds),
+                         [](const auto& info) { return name_of(info.param); });
+#endif
+
+}  // namespace
+}  // namespace wirefit
