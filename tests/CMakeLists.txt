@@ -70,7 +70,9 @@ target_link_libraries(wirefit-integration-tests PRIVATE wirefit::client wirefit:
 target_compile_definitions(wirefit-integration-tests PRIVATE
   WIREFIT_SERVER_BIN="$<TARGET_FILE:wirefit-server>" WIREFIT_SIM_BIN="$<TARGET_FILE:wirefit-sim>")
 add_dependencies(wirefit-integration-tests wirefit-server wirefit-sim)
-gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
+                                ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml")
 
 # The behavioural client/server suite over every transport: the in-process bus
 # (the only one under ThreadSanitizer), UDP and Cyclone DDS with server processes.

@@ -108,7 +108,9 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"experiences_sent", c.experiences_sent}, {"experiences_resent", c.experiences_resent},
           {"durable_acknowledged", c.durable_acknowledged},
           {"unacknowledged_overwritten", c.unacknowledged_overwritten}, {"snapshots_applied", c.snapshots_applied},
-          {"snapshots_refused", c.snapshots_refused}, {"weight_wait_timeouts", c.weight_wait_timeouts}};
+          {"snapshots_refused", c.snapshots_refused}, {"weight_wait_timeouts", c.weight_wait_timeouts},
+          {"servers_known", c.servers_known}, {"servers_heard", c.servers_heard},
+          {"server_switches", c.server_switches}, {"followed_server_id", c.followed_server_id}};
 }
 
 }  // namespace

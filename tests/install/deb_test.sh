@@ -29,7 +29,7 @@ done
 if grep -q '^\./usr/etc\|^\./usr/local' "$dir/contents"; then fail "files outside Debian's layout"; fi
 depends=$(dpkg-deb -f "$deb" Depends)
 grep -q '^\./usr/lib/python3/dist-packages/wirefit/_core.*\.so$' "$dir/contents" || fail "the Python module is not in the package"
-for d in libsodium23 zlib1g python3-numpy libspdlog libfmt libc6 libstdc++6; do
+for d in libsodium23 zlib1g libddsc0debian python3-numpy libspdlog libfmt libc6 libstdc++6; do
   [[ $depends == *"$d"* ]] || fail "Depends lacks $d: $depends"
 done
 # The client library is one shared object: building a robot against the package needs no -dev package.

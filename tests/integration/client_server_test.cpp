@@ -117,6 +117,28 @@ TEST(ClientServer, BoatLearnsThroughTheServerAsInProcess) {
 
 // `wirefit-sim TASK --agent udp://…` works for every task, and a budgeted
 // server makes it the same computation as in process.
+// The same over Cyclone DDS with no address configured (PROTOCOL.md §9):
+// wirefit-sim --agent dds://0/P finds wirefit-server --dds 0/P, and the
+// scores are the in-process ones.
+TEST(ClientServer, SimAndServerFindEachOtherOverDdsAndLearnAsInProcess) {
+#if defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "Cyclone DDS is not instrumented for ThreadSanitizer";
+#endif
+  const std::string partition = "sim-" + std::to_string(::getpid());
+  ServerProcess server({"--budgeted", "--think-threads", "1", "--dds", "0/" + partition});
+  const std::vector<std::string> protocol{"boat", "--runs", "1", "--targets", "10", "--seed", "3"};
+  auto remote_args = protocol;
+  remote_args.insert(remote_args.end(), {"--agent", "dds://0/" + partition, "--session", "41"});
+  const auto local = run_sim(protocol);
+  const auto remote = run_sim(remote_args);
+  EXPECT_EQ(remote["scores"], local["scores"]);
+  const auto& learner = remote["run_details"][0]["learner"];
+  EXPECT_EQ(learner["servers_known"], 1);
+  EXPECT_EQ(learner["followed_server_id"], status_of(server)["server_id"]);
+  EXPECT_EQ(status_of(server)["links"], nlohmann::json::array({"udp://127.0.0.1:" + std::to_string(server.udp()),
+                                                               "dds://0/" + partition}));
+}
+
 TEST(ClientServer, EveryTaskRunsThroughTheServerWithTheInProcessScores) {
   ServerProcess server({"--budgeted", "--think-threads", "1"});
   const std::vector<std::vector<std::string>> tasks{
