@@ -11,6 +11,8 @@
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
 #include <boost/asio.hpp>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -130,6 +132,8 @@ class DatagramTransport final : public Transport {
     s.servers_heard = servers_heard_.load(std::memory_order_relaxed);
     s.followed_server = followed_index_.load(std::memory_order_relaxed);
     s.followed_server_id = followed_id_.load(std::memory_order_relaxed);
+    s.followed_quality = followed_quality_.load(std::memory_order_relaxed);
+    s.best_switches = best_switches_.load(std::memory_order_relaxed);
     const std::int64_t heard = followed_heard_ns_.load(std::memory_order_relaxed);
     s.server_alive = heard > 0 && now_ns() - heard <
         std::chrono::duration_cast<std::chrono::nanoseconds>(options_.server_timeout).count();
@@ -143,6 +147,7 @@ class DatagramTransport final : public Transport {
     bool compatible = true;      // its HELLO agreed with ours
     std::uint64_t cursor = 0;    // the number of the next experience to send it
     std::uint64_t durable = 0;   // it keeps every experience numbered below this (PROTOCOL.md §6)
+    double quality = std::numeric_limits<double>::quiet_NaN();  // its last HEARTBEAT's (PROTOCOL.md §4)
     std::int64_t progress_ns = 0;  // when `durable` last moved (or the cursor was last rewound)
     proto::ReplayWindow window;  // the sequence numbers seen from this sender (PROTOCOL.md §8)
     proto::Cookie cookie{};      // what it asked this client to echo in its HELLO
@@ -279,6 +284,7 @@ class DatagramTransport final : public Transport {
     if (ec) return;
     send_batches();
     fail_over();
+    count_servers();
     flush_timer_.expires_after(options_.flush_interval);
     flush_timer_.async_wait([this](const boost::system::error_code& e) { on_flush_timer(e); });
   }
@@ -331,7 +337,7 @@ class DatagramTransport final : public Transport {
                         oldest_held()};
     proto::encode_heartbeat(hb, payload_);
     send(proto::MessageType::heartbeat, payload_);
-    count_servers();
+    if (options_.follow_best) follow_best();
     hello_timer_.expires_after(options_.hello_interval);
     hello_timer_.async_wait([this](const boost::system::error_code& e) { on_hello_timer(e); });
   }
@@ -355,6 +361,25 @@ class DatagramTransport final : public Transport {
     }
   }
 
+  // ClientOptions::follow_best: the alive, compatible server with the lowest quality figure, if it
+  // is at least 10% below the followed one's (or the followed one's is unknown), so that noise in
+  // the figures does not make the client move back and forth.
+  void follow_best() {
+    const std::int64_t now = now_ns();
+    int best = -1;
+    for (std::size_t i = 0; i < servers_.size(); ++i) {
+      const Server& s = servers_[i];
+      if (!s.compatible || !alive(s, now) || !std::isfinite(s.quality)) continue;
+      if (best < 0 || s.quality < servers_[static_cast<std::size_t>(best)].quality) best = static_cast<int>(i);
+    }
+    if (best < 0 || best == followed_) return;
+    const double current = followed_ >= 0 ? servers_[static_cast<std::size_t>(followed_)].quality
+                                          : std::numeric_limits<double>::quiet_NaN();
+    if (std::isfinite(current) && servers_[static_cast<std::size_t>(best)].quality > 0.9 * current) return;
+    follow(best);
+    best_switches_.fetch_add(1, std::memory_order_relaxed);
+  }
+
   void follow(int index) {
     followed_ = index;
     followed_index_.store(index, std::memory_order_relaxed);
@@ -363,6 +388,7 @@ class DatagramTransport final : public Transport {
     abandoned_.store(0);
     followed_heard_ns_.store(servers_[static_cast<std::size_t>(index)].heard_ns);
     followed_id_.store(servers_[static_cast<std::size_t>(index)].sender, std::memory_order_relaxed);
+    followed_quality_.store(servers_[static_cast<std::size_t>(index)].quality, std::memory_order_relaxed);
   }
 
   void count_servers() {
@@ -528,6 +554,8 @@ class DatagramTransport final : public Transport {
           return reject(e);
         }
         if (index == followed_) host_->acknowledged(hb.experiences, hb.snapshot_id);
+        server.quality = hb.quality;
+        if (index == followed_) followed_quality_.store(hb.quality, std::memory_order_relaxed);
         if (hb.durable != server.durable) server.progress_ns = now_ns();
         server.durable = std::min(hb.durable, next_number_);
         update_durable();
@@ -625,6 +653,8 @@ class DatagramTransport final : public Transport {
   std::atomic<std::int64_t> followed_heard_ns_{0};
   std::atomic<int> followed_index_{-1};
   std::atomic<std::uint32_t> followed_id_{0};
+  std::atomic<double> followed_quality_{std::numeric_limits<double>::quiet_NaN()};
+  std::atomic<std::uint64_t> best_switches_{0};
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
 };
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace wirefit {
@@ -264,6 +265,30 @@ Status Learner::q_value(std::span<const double> state, std::span<const double> a
   network_.forward(state.data(), workspace_);
   *q = wire_fit(fitter(), workspace_.outputs.data(), action.data()).q;
   return Status::ok;
+}
+
+double Learner::recent_error(std::size_t newest) noexcept {
+  const std::size_t n = std::min(newest, replay_.size());
+  if (n == 0 || !scaling_fixed_) return std::numeric_limits<double>::quiet_NaN();
+  double sum = 0.0;
+  for (std::size_t i = replay_.size() - n; i < replay_.size(); ++i) {
+    const StoredExperience e = replay_.at(i);
+    // As train_one computes its target, without the update.
+    const double scaled = e.reward * reward_scale_;
+    const double r = parameters_.reward_transform ? transform_reward(scaled, parameters_.gamma) : scaled;
+    double max_next = 0.0;
+    if (!e.terminal) {
+      network_.forward(e.next_state, workspace_);
+      max_next = max_value(workspace_.outputs.data());
+    }
+    network_.forward(e.state, workspace_);
+    const double max_current = max_value(workspace_.outputs.data());
+    const double target = advantage_target(r, e.terminal, max_next, max_current, parameters_.gamma,
+                                           parameters_.advantage_k);
+    const double error = target - wire_fit(fitter(), workspace_.outputs.data(), e.action).q;
+    sum += error * error;
+  }
+  return std::sqrt(sum / static_cast<double>(n));
 }
 
 void Learner::reset_weights() noexcept {

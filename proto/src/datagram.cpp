@@ -279,6 +279,7 @@ void encode_heartbeat(const Heartbeat& h, std::vector<std::uint8_t>& out) {
   w.u64(h.experiences);
   w.u64(h.snapshot_id);
   w.u64(h.durable);
+  w.f64(h.quality);
 }
 
 DecodeError decode_heartbeat(std::span<const std::uint8_t> p, Heartbeat& out) noexcept {
@@ -288,6 +289,7 @@ DecodeError decode_heartbeat(std::span<const std::uint8_t> p, Heartbeat& out) no
   out.experiences = r.u64();
   out.snapshot_id = r.u64();
   out.durable = r.u64();
+  out.quality = r.f64();
   return DecodeError::ok;
 }
 

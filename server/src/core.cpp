@@ -8,10 +8,12 @@
 #include <array>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
 #include <cstring>
 #include <unistd.h>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 
 #include "wirefit/parameter_json.hpp"
@@ -56,6 +58,14 @@ std::size_t half_the_memory() noexcept {
 
 /// One learning session: a think engine (learner, replay buffer, queue,
 /// divergence watch), fed by any number of clients.
+/// A population's servers may train one session from different seeds
+/// (ServerOptions::seed_offset): the weights' initialisation and the replay
+/// sampling differ, the session's HELLO does not.
+LearnerParameters with_seed_offset(LearnerParameters p, std::uint64_t offset) {
+  p.seed += offset;
+  return p;
+}
+
 struct Session {
   Session(std::uint32_t session_id, const proto::Hello& h, const ServerOptions& o, std::size_t queue_capacity,
           std::size_t reservation)
@@ -64,7 +74,8 @@ struct Session {
         state_size(static_cast<int>(h.state_size)),
         action_size(static_cast<int>(h.action_size)),
         reserved(reservation),
-        engine(state_size, action_size, h.parameters, session_think_options(o, h), queue_capacity),
+        engine(state_size, action_size, with_seed_offset(h.parameters, o.seed_offset), session_think_options(o, h),
+               queue_capacity),
         incoming(kIngestChunk, ExperienceRecord(state_size, action_size)) {
     hello.role = 1;
   }
@@ -88,6 +99,10 @@ struct Session {
   std::uint64_t replays_at_publish = ~0ULL;
   std::uint64_t stored_at_publish = ~0ULL;  // while an online scaling watches, only the stored count moves
   std::uint64_t resets_at_publish = 0;
+  /// The quality figure of the weights last published (Learner::recent_error over the newest
+  /// kQualitySlice experiences; NaN until known): written at publish, read by any thread.
+  std::atomic<double> quality{std::numeric_limits<double>::quiet_NaN()};
+  static constexpr std::size_t kQualitySlice = 256;
 
   // Ingest side: guarded by `io_mutex`.
   std::mutex io_mutex;
@@ -743,6 +758,7 @@ void Core::publish(std::uint32_t id, Delivery& delivery) {
     s.stored_at_publish = c.experiences_stored;
     s.resets_at_publish = c.divergence_resets;
     snap = s.engine.learner().snapshot();
+    s.quality.store(s.engine.learner().recent_error(Session::kQualitySlice), std::memory_order_relaxed);
     s.engine.published();
     // Everything ingested so far is stored (and, budgeted, thought about):
     // this snapshot can acknowledge every client's experiences.
@@ -755,6 +771,11 @@ void Core::publish(std::uint32_t id, Delivery& delivery) {
   s.snapshot_id.store(snap.snapshot_id, std::memory_order_relaxed);
   delivery.deliver(s.id, snap.snapshot_id, encode_snapshot(snap), complete);
   s.published.fetch_add(1, std::memory_order_relaxed);
+}
+
+double Core::quality(std::uint32_t session) const {
+  const Session* s = find(session);
+  return s == nullptr ? std::numeric_limits<double>::quiet_NaN() : s->quality.load(std::memory_order_relaxed);
 }
 
 void Core::publish_all(Delivery& delivery) {
@@ -917,6 +938,7 @@ nlohmann::json Core::status() const {
                         {"replay_overwritten", c.replay_overwritten},
                         {"thinks", c.replays}, {"snapshot_id", s.snapshot_id.load()},
                         {"snapshots", s.published.load()}, {"divergence_resets", c.divergence_resets},
+                        {"quality", std::isnan(s.quality.load()) ? nlohmann::json(nullptr) : nlohmann::json(s.quality.load())},
                         {"nonfinite_restores", c.nonfinite_restores},
                         {"rewards_saturated", c.rewards_saturated},
                         {"memory_reserved_bytes", s.reserved}, {"replay_bytes", c.replay_bytes},

@@ -92,6 +92,9 @@ class Core {
   /// Publish `session`'s weights through `delivery` if they changed.
   void publish(std::uint32_t session, Delivery& delivery);
   void publish_all(Delivery& delivery);
+  /// The quality figure of `session`'s weights last published: the root mean square advantage-learning
+  /// error over its newest 256 experiences (Learner::recent_error; lower is better); NaN until known.
+  double quality(std::uint32_t session) const;
   /// Sessions and their ids, for heartbeats.
   std::vector<std::uint32_t> sessions() const;
 

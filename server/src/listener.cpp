@@ -478,7 +478,8 @@ class Listener::Impl {
   // experiences the snapshot `snapshot_id` was trained on.
   void send_heartbeat(std::uint32_t session, ClientEntry& c) {
     c.durable_sent = core_.durable(session, c.sender);
-    const proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), c.acked, c.acked_snapshot, c.durable_sent};
+    const proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), c.acked, c.acked_snapshot, c.durable_sent,
+                              core_.quality(session)};
     proto::encode_heartbeat(hb, payload_);
     send_to(session, proto::MessageType::heartbeat, payload_, c.endpoint, c.pair_key);
   }

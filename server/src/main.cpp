@@ -79,6 +79,9 @@ int main(int argc, char** argv) {
   app.add_option("--memory-mb", memory_mb, "memory all sessions may reserve together, MiB (0: half the machine's)")
       ->capture_default_str()->check(CLI::Range(0.0, 1048576.0 * 64));
   app.add_option("--chunk-bytes", o.chunk_bytes, "snapshot bytes per datagram")->capture_default_str();
+  app.add_option("--seed-offset", o.seed_offset,
+                 "add this to every session's learner seed: servers of a population train from different seeds")
+      ->capture_default_str();
   app.add_option("--rate-limit", o.rate_limit,
                  "datagrams a second one source address and port may send (bursts as many); 0: no limit")
       ->capture_default_str()->check(CLI::Range(0.0, 1e9));

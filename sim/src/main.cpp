@@ -109,7 +109,7 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"durable_acknowledged", c.durable_acknowledged},
           {"unacknowledged_overwritten", c.unacknowledged_overwritten}, {"snapshots_applied", c.snapshots_applied},
           {"snapshots_refused", c.snapshots_refused}, {"weight_wait_timeouts", c.weight_wait_timeouts},
-          {"servers_known", c.servers_known}, {"servers_heard", c.servers_heard},
+          {"servers_known", c.servers_known}, {"servers_heard", c.servers_heard}, {"best_switches", c.best_switches},
           {"server_switches", c.server_switches}, {"followed_server_id", c.followed_server_id}};
 }
 
@@ -146,6 +146,12 @@ int main(int argc, char** argv) {
   bool insecure = false;
   app.add_option("--key", key_file, "with servers: the session's key file (wirefit-keygen; PROTOCOL.md §8)");
   app.add_flag("--insecure", insecure, "with servers: no key (a server run with --insecure, trusted network only)");
+  std::string follow = "first";
+  app.add_option("--follow", follow,
+                 "with several servers: follow the first that answers (until it goes silent) or the best, the one "
+                 "whose weights' error over the newest experiences is lowest (PROTOCOL.md §4)")
+      ->check(CLI::IsMember({"first", "best"}))
+      ->capture_default_str();
   std::string server_key_file;
   app.add_option("--server-key", server_key_file,
                  "with servers: apply only snapshots signed by this server public key (wirefit-keygen --signing: FILE.pub)");
@@ -448,6 +454,7 @@ int main(int argc, char** argv) {
   }
   if (session == 0) session = static_cast<std::uint32_t>(seed);
   where.server_wait_seconds = server_wait;
+  where.follow_best = follow == "best";
   p.exploration.probability = exploration;
   p.exploration.kind = exploration_kind.empty() ? spec->learner_setup(o, 0).exploration
                                                 : exploration_kinds.at(exploration_kind);
@@ -608,7 +615,7 @@ int main(int argc, char** argv) {
       {"seed", seed},
       {"seconds", seconds},
       {"run_details", details},
-      {"parameters", {{"defaults", defaults}, {"exploration", exploration},
+      {"parameters", {{"defaults", defaults}, {"exploration", exploration}, {"follow", follow},
                       {"phantom", o.phantom}, {"mirror", o.mirror},
                       {"passive_steps", o.passive_steps},
                       {"boat_baseline_gain", o.boat_baseline_gain},

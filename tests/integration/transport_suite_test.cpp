@@ -38,14 +38,18 @@ std::string fresh_name() {
 struct ServerSetup {
   bool budgeted = false;
   int publish_ms = 20;
+  double think_rate = 0;  // replays a second at most; 0: as many as it can
+  std::uint64_t seed_offset = 0;
 };
 
 /// Several think servers of one transport: wirefit-server processes (UDP,
 /// DDS) or servers in this process on a bus (mem).
 class Fleet {
  public:
-  Fleet(Carrier carrier, int count, ServerSetup setup) : carrier_(carrier), name_(fresh_name()) {
-    for (int i = 0; i < count; ++i) {
+  Fleet(Carrier carrier, int count, ServerSetup setup)
+      : Fleet(carrier, std::vector<ServerSetup>(static_cast<std::size_t>(count), setup)) {}
+  Fleet(Carrier carrier, const std::vector<ServerSetup>& setups) : carrier_(carrier), name_(fresh_name()) {
+    for (const ServerSetup& setup : setups) {
       if (carrier == Carrier::mem) {
         server::ServerOptions o;
         o.listen = "";
@@ -55,6 +59,8 @@ class Fleet {
         o.think_threads = 1;
         o.budgeted = setup.budgeted;
         o.publish_interval = std::chrono::milliseconds(setup.publish_ms);
+        o.think_rate = setup.think_rate;
+        o.seed_offset = setup.seed_offset;
         auto s = std::make_unique<server::Server>(o);
         s->start();
         local_.push_back(std::move(s));
@@ -62,6 +68,8 @@ class Fleet {
       } else {
         std::vector<std::string> args{"--think-threads", "1", "--publish-ms", std::to_string(setup.publish_ms)};
         if (setup.budgeted) args.push_back("--budgeted");
+        if (setup.think_rate > 0) args.insert(args.end(), {"--think-rate", std::to_string(setup.think_rate)});
+        if (setup.seed_offset > 0) args.insert(args.end(), {"--seed-offset", std::to_string(setup.seed_offset)});
         if (carrier == Carrier::dds) args.insert(args.end(), {"--dds", "0/" + name_});
         processes_.push_back(std::make_unique<testing::ServerProcess>(args));
         local_.emplace_back();
@@ -301,14 +309,44 @@ TEST_P(Transports, FourClientsWithTwoServers) {
   for (const auto& l : loops) EXPECT_EQ(l->errors(), 0u);
 }
 
+// 5. Following the best (ClientOptions::follow_best): of two servers of one
+// session, one thinks freely and one a replay a second; each reports its
+// quality figure (the RMS advantage-learning error of its weights over the
+// newest experiences, PROTOCOL.md §4) in /status and in its heartbeats, and
+// the client ends up following the one whose figure is lower, whichever
+// answered first.
+TEST_P(Transports, AClientThatFollowsTheBestFollowsTheServerWithTheLowerError) {
+  Fleet fleet(GetParam(), std::vector<ServerSetup>{{.think_rate = 0}, {.think_rate = 1}});
+  ClientOptions o = boat_sized(fleet, 71);
+  o.follow_best = true;
+  Client client(o);
+  Loop loop(client, 5ms);
+  std::size_t best = fleet.size();
+  ASSERT_TRUE(testing::eventually(60s, [&] {
+    const nlohmann::json a = fleet.session(0, 71), b = fleet.session(1, 71);
+    if (a.is_null() || b.is_null() || !a["quality"].is_number() || !b["quality"].is_number()) return false;
+    const double qa = a["quality"], qb = b["quality"];
+    if (!(qa < 0.9 * qb)) return false;  // the free thinker must be clearly better first
+    best = 0;
+    return client.stats().followed_server_id == fleet.status(0)["server_id"].get<std::uint32_t>();
+  })) << "the client does not follow the server with the lower error";
+  EXPECT_EQ(best, 0u);
+  const ClientStats s = client.stats();
+  EXPECT_TRUE(std::isfinite(s.followed_quality));
+  EXPECT_EQ(s.servers_heard, 2u);
+  EXPECT_EQ(s.server_switches, 0u) << "nobody went silent";
+  loop.stop();
+  EXPECT_EQ(loop.errors(), 0u);
+}
+
 // ThreadSanitizer runs the suite over the bus only: the sockets' side is the
 // same code, and Cyclone DDS is not instrumented.
 #if defined(__SANITIZE_THREAD__)
 INSTANTIATE_TEST_SUITE_P(Carriers, Transports, ::testing::Values(Carrier::mem),
-                         [](const auto& info) { return name_of(info.param); });
+                         [](const ::testing::TestParamInfo<Carrier>& p) { return name_of(p.param); });
 #else
 INSTANTIATE_TEST_SUITE_P(Carriers, Transports, ::testing::Values(Carrier::mem, Carrier::udp, Carrier::dds),
-                         [](const auto& info) { return name_of(info.param); });
+                         [](const ::testing::TestParamInfo<Carrier>& p) { return name_of(p.param); });
 #endif
 
 }  // namespace

@@ -4,6 +4,8 @@
 // duplication, reordering and mixing.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <algorithm>
 #include <cstring>
 #include <vector>
@@ -35,7 +37,7 @@ TEST(Datagram, HeaderLayoutByHand) {
   const auto d = sample_datagram();
   ASSERT_EQ(d.size(), kOverhead + 37);
   const std::vector<std::uint8_t> head(d.begin(), d.begin() + 28);
-  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 5, 0, 2, 0,
+  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 6, 0, 2, 0,
                                        0x04, 0x03, 0x02, 0x01, 0xd0, 0xc0, 0xb0, 0xa0,
                                        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,
                                        37, 0, 0, 0};
@@ -88,8 +90,8 @@ void reseal(std::vector<std::uint8_t>& d) {
 
 TEST(Datagram, FieldBoundariesAndReasons) {
   DatagramView v;
-  // 1 (no durable acknowledgements), 2 (no tags), 3 (no restart handshake), 4 (no scaling), a future one
-  for (const int version : {1, 2, 3, 4, 6}) {
+  // 1 (no durable acknowledgements), 2 (no tags), 3 (no restart handshake), 4 (no scaling), 5 (no quality), a future one
+  for (const int version : {1, 2, 3, 4, 5, 7}) {
     auto d = sample_datagram();
     d[4] = static_cast<std::uint8_t>(version);
     reseal(d);
@@ -311,6 +313,15 @@ TEST(Messages, HeartbeatAndChunkBounds) {
   Heartbeat h;
   ASSERT_EQ(decode_heartbeat(p, h), DecodeError::ok);
   EXPECT_EQ(h.experiences, 2u);
+  EXPECT_TRUE(std::isnan(h.quality)) << "a quality not given is unknown";
+  EXPECT_EQ(p.size(), 40u);
+  encode_heartbeat({1, 2, 3, 4, 0.125}, p);
+  ASSERT_EQ(decode_heartbeat(p, h), DecodeError::ok);
+  EXPECT_EQ(h.durable, 4u);
+  EXPECT_EQ(h.quality, 0.125);
+  // The f64 is little-endian IEEE-754 at bytes 32..39 (PROTOCOL.md §1, §4): 0.125 is 0x3FC0000000000000.
+  EXPECT_EQ(std::vector<std::uint8_t>(p.begin() + 32, p.end()), (std::vector<std::uint8_t>{0, 0, 0, 0, 0, 0, 0xc0, 0x3f}));
+  EXPECT_EQ(decode_heartbeat(std::span(p).first(32), h), DecodeError::malformed) << "version 5's heartbeat";
   EXPECT_EQ(decode_heartbeat(std::span(p).first(23), h), DecodeError::malformed);
   const std::vector<std::uint8_t> bytes{1, 2, 3};
   encode_snapshot_chunk({9, 10, 3, 4, bytes}, p);

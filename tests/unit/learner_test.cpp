@@ -188,6 +188,49 @@ std::vector<double> trained_by_hand(const Learner& before, const std::vector<dou
   return {copy.parameters().begin(), copy.parameters().end()};
 }
 
+// The quality figure (a think server's, PROTOCOL.md §4 HEARTBEAT): by hand,
+// from a copy of the network, the root mean square of target - Q(x, u) over
+// the newest stored experiences; nothing changes; NaN with nothing stored.
+TEST(Learner, TheRecentErrorIsTheRootMeanSquareOfTargetLessQOverTheNewest) {
+  LearnerParameters p;
+  p.reward_transform = false;
+  p.replay_capacity = 64;
+  Learner l(2, 1, p);
+  EXPECT_TRUE(std::isnan(l.recent_error(8)));
+  Rng rng(11);
+  struct E { std::vector<double> s, a, n; double r; bool terminal; };
+  std::vector<E> stored;
+  for (int i = 0; i < 20; ++i) {
+    E e{{rng.uniform(-1, 1), rng.uniform(-1, 1)}, {rng.uniform(-1, 1)}, {rng.uniform(-1, 1), rng.uniform(-1, 1)},
+        rng.uniform(-1, 1), i % 7 == 6};
+    ASSERT_EQ(l.learn({e.s, e.a, e.terminal ? std::span<const double>{} : std::span<const double>(e.n), e.r,
+                       e.terminal}), Status::ok);
+    stored.push_back(e);
+  }
+  l.think(200);
+  const std::vector<double> weights(l.network().parameters().begin(), l.network().parameters().end());
+  Network copy = l.network();
+  NetworkWorkspace ws(copy.shape());
+  const WireFitter& f = l.fitter();
+  const auto top_q = [&](const std::vector<double>& x) {
+    copy.forward(x.data(), ws);
+    return ws.outputs[top_wire(f, ws.outputs.data()) * f.stride() + f.actions];
+  };
+  double sum = 0.0;
+  for (std::size_t i = stored.size() - 8; i < stored.size(); ++i) {
+    const E& e = stored[i];
+    const double max_next = e.terminal ? 0.0 : top_q(e.n);
+    const double max_current = top_q(e.s);
+    const double target = advantage_target(e.r, e.terminal, max_next, max_current, p.gamma, p.advantage_k);
+    double q = 0.0;
+    ASSERT_EQ(l.q_value(e.s, e.a, &q), Status::ok);
+    sum += (target - q) * (target - q);
+  }
+  EXPECT_NEAR(l.recent_error(8), std::sqrt(sum / 8.0), 1e-12);
+  EXPECT_NEAR(l.recent_error(1000), l.recent_error(20), 0.0) << "capped at what is stored";
+  EXPECT_EQ(std::vector<double>(l.network().parameters().begin(), l.network().parameters().end()), weights);
+}
+
 TEST(Learner, BoundedTargetsClampTheMovedWiresBeforeBackpropagation) {
   for (double bound : {0.999, 0.5, 0.0}) {
     LearnerParameters p;

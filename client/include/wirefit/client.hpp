@@ -121,6 +121,11 @@ struct ClientOptions {
   /// flush): a server that serves speaks at least every heartbeat (250 ms), so failover takes
   /// under a second.
   std::chrono::milliseconds server_timeout{800};
+  /// With several servers: follow the one whose quality figure (PROTOCOL.md §4 HEARTBEAT: the RMS
+  /// advantage-learning error of its weights over the session's newest experiences) is lowest,
+  /// re-chosen every hello_interval, moving only for one at least 10% lower. Off: follow the first
+  /// server that answers until it goes silent.
+  bool follow_best = false;
 
   ThreadedOptions local;  ///< the in-process think thread (no servers)
 };
@@ -167,6 +172,8 @@ struct ClientStats {
   bool server_alive = false;               ///< the followed server spoke within server_timeout
   int followed_server = -1;                ///< index in ClientOptions::servers (over dds:// and mem://: in the order found) of the server followed (-1: none yet)
   std::uint32_t followed_server_id = 0;    ///< the followed server's sender id (its /status server_id; 0: none yet)
+  double followed_quality = 0.0;           ///< the followed server's quality figure (lower is better; NaN: unknown)
+  std::uint64_t best_switches = 0;         ///< follow_best: moves to a server with a better quality figure
   std::uint64_t servers_known = 0;         ///< servers named, or found on a dds:// or mem:// partition (at most 16 kept)
   std::uint64_t servers_heard = 0;         ///< of those, the ones that spoke within server_timeout
   // The learner's counts (remote: as of the applied snapshot).

@@ -145,6 +145,13 @@ class Learner {
   /// Q(x, u) by Eq 3.1.
   Status q_value(std::span<const double> state, std::span<const double> action,
                  double* q) noexcept;
+  /// How well the current weights predict: the root mean square of the
+  /// advantage-learning error (Fig 3.8 step b's target with Eq 4.1's
+  /// advantage, as the update computes it, less Q(x, u) of Eq 3.1) over the `newest`
+  /// newest stored experiences, in the learner's (scaled) reward units.
+  /// Lower is better; NaN when nothing is stored or online scaling still
+  /// watches. Changes no weight and no counter.
+  double recent_error(std::size_t newest) noexcept;
 
   // ---- Divergence and weights -------------------------------------------
   /// Fresh small random weights; the buffer is kept (§7.6.2). Counted.

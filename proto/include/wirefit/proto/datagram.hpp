@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -22,7 +23,7 @@
 namespace wirefit::proto {
 
 inline constexpr std::uint32_t kMagic = 0x47444657;  ///< "WFDG" in byte order
-inline constexpr std::uint16_t kVersion = 5;
+inline constexpr std::uint16_t kVersion = 6;
 inline constexpr std::size_t kHeaderSize = 28;
 inline constexpr std::size_t kTrailerSize = 4;       ///< the CRC-32
 inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
@@ -213,8 +214,12 @@ struct Heartbeat {
   /// has a data directory; PROTOCOL.md §6). Client: the lowest number it can still send (its resend
   /// buffer's oldest), below which a server stops waiting for what it is missing.
   std::uint64_t durable = 0;
+  /// Server: the quality figure of the session's weights last published (PROTOCOL.md §4: RMS
+  /// advantage-learning error over the newest 256 experiences; lower is better). NaN: unknown
+  /// (and always from a client).
+  double quality = std::numeric_limits<double>::quiet_NaN();
 };
-inline constexpr std::size_t kHeartbeatSize = 32;
+inline constexpr std::size_t kHeartbeatSize = 40;
 void encode_heartbeat(const Heartbeat& heartbeat, std::vector<std::uint8_t>& out);
 DecodeError decode_heartbeat(std::span<const std::uint8_t> payload, Heartbeat& out) noexcept;
 

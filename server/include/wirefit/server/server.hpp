@@ -68,6 +68,9 @@ struct ServerOptions {
   std::size_t max_datagram = 65507;             ///< larger datagrams are refused as oversize
   /// Sender id; 0 picks a random one. It must change at every start: that is how clients notice a restart.
   std::uint32_t server_id = 0;
+  /// Added to every session's learner seed (a population's servers train from different seeds;
+  /// PROTOCOL.md §9). The session's HELLO is unchanged.
+  std::uint64_t seed_offset = 0;
   /// PROTOCOL.md §8: the pre-shared key of every session not in `session_keys`.
   /// Without it only the sessions in `session_keys` are served.
   std::optional<proto::Key> key;
