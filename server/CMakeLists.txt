@@ -6,10 +6,11 @@ wirefit_add_library(server
   src/http.cpp
   src/server.cpp
   src/listener.cpp
+  src/population.cpp
 )
 target_link_libraries(wirefit_server
   PUBLIC wirefit::common wirefit::proto
-  PRIVATE wirefit::link wirefit::dds Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json $<BUILD_INTERFACE:wirefit_command_line>)
+  PRIVATE wirefit::client wirefit::link wirefit::dds Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json $<BUILD_INTERFACE:wirefit_command_line>)
 target_include_directories(wirefit_server PRIVATE src)
 
 add_executable(wirefit-server src/main.cpp)

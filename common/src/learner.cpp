@@ -336,6 +336,15 @@ bool assign_weights(const Snapshot& s, Network& network) noexcept {
   return true;
 }
 
+SnapshotError Learner::adopt(const Snapshot& s, double alpha) noexcept {
+  if (!(alpha > 0.0 && alpha <= 1.0)) return SnapshotError::malformed;
+  const LearnerCounters kept = counters_;
+  const SnapshotError e = restore(s);
+  counters_ = kept;
+  if (e == SnapshotError::ok) parameters_.alpha = alpha;
+  return e;
+}
+
 SnapshotError Learner::restore(const Snapshot& s) noexcept {
   if (!same_shape(s, state_size_, action_size_, parameters_)) return SnapshotError::wrong_shape;
   if (!assign_weights(s, network_)) return SnapshotError::malformed;

@@ -103,6 +103,8 @@ struct Session {
   /// kQualitySlice experiences; NaN until known): written at publish, read by any thread.
   std::atomic<double> quality{std::numeric_limits<double>::quiet_NaN()};
   static constexpr std::size_t kQualitySlice = 256;
+  std::atomic<std::uint64_t> adopted{0};  // population-based training: weights taken from a better server
+  std::atomic<double> alpha{std::numeric_limits<double>::quiet_NaN()};  // the learning rate since (NaN: the HELLO's)
 
   // Ingest side: guarded by `io_mutex`.
   std::mutex io_mutex;
@@ -778,6 +780,18 @@ double Core::quality(std::uint32_t session) const {
   return s == nullptr ? std::numeric_limits<double>::quiet_NaN() : s->quality.load(std::memory_order_relaxed);
 }
 
+bool Core::adopt(std::uint32_t session, const Snapshot& weights, double factor) {
+  Session* s = find(session);
+  if (s == nullptr) return false;
+  const auto lock = lock_session(*s);
+  Learner& learner = s->engine.learner();
+  const double alpha = std::clamp(learner.parameters().alpha * factor, 1e-4, 1.0);
+  if (learner.adopt(weights, alpha) != SnapshotError::ok) return false;
+  s->adopted.fetch_add(1, std::memory_order_relaxed);
+  s->alpha.store(alpha, std::memory_order_relaxed);
+  return true;
+}
+
 void Core::publish_all(Delivery& delivery) {
   for (const std::uint32_t id : sessions()) publish(id, delivery);
 }
@@ -939,6 +953,8 @@ nlohmann::json Core::status() const {
                         {"thinks", c.replays}, {"snapshot_id", s.snapshot_id.load()},
                         {"snapshots", s.published.load()}, {"divergence_resets", c.divergence_resets},
                         {"quality", std::isnan(s.quality.load()) ? nlohmann::json(nullptr) : nlohmann::json(s.quality.load())},
+                        {"pbt_adopted", s.adopted.load()},
+                        {"alpha", std::isnan(s.alpha.load()) ? s.hello.parameters.alpha : s.alpha.load()},
                         {"nonfinite_restores", c.nonfinite_restores},
                         {"rewards_saturated", c.rewards_saturated},
                         {"memory_reserved_bytes", s.reserved}, {"replay_bytes", c.replay_bytes},

@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "wirefit/common/snapshot.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/server/server.hpp"
 
@@ -95,6 +96,10 @@ class Core {
   /// The quality figure of `session`'s weights last published: the root mean square advantage-learning
   /// error over its newest 256 experiences (Learner::recent_error; lower is better); NaN until known.
   double quality(std::uint32_t session) const;
+  /// Population-based training: learn on from `weights` (a better server's) at `factor` times this
+  /// session's learning rate (kept in [1e-4, 1]); the replay buffer and counters stay. False when the
+  /// session is unknown or the weights are not of its shape.
+  bool adopt(std::uint32_t session, const Snapshot& weights, double factor);
   /// Sessions and their ids, for heartbeats.
   std::vector<std::uint32_t> sessions() const;
 

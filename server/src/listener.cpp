@@ -115,6 +115,15 @@ class Listener::Impl {
 
   std::uint16_t port() const noexcept { return port_; }
   std::uint32_t id() const noexcept { return id_; }
+  void ignore_sender(std::uint32_t sender) {
+    std::lock_guard lock(ignored_mutex_);
+    ignored_.push_back(sender);
+  }
+  bool ignored(std::uint32_t sender) const {
+    std::lock_guard lock(ignored_mutex_);
+    return std::find(ignored_.begin(), ignored_.end(), sender) != ignored_.end();
+  }
+
   std::vector<std::string> links() const {
     std::vector<std::string> names;
     for (const auto& l : carriers_) names.push_back(l->name());
@@ -380,6 +389,7 @@ class Listener::Impl {
     const proto::Key* key = options_.key_for(session);
     if (!options_.insecure && key == nullptr) return reject(proto::DecodeError::bad_tag);
     if (const auto e = proto::authenticate(d, key); e != proto::DecodeError::ok) return reject(e);
+    if (ignored(d.header.sender)) return;  // this server's own client (Population)
     switch (d.header.type) {
       case proto::MessageType::hello: {
         proto::Hello hello;
@@ -552,6 +562,8 @@ class Listener::Impl {
   mutable std::mutex links_mutex_;  // guards the map (not the client lists, which are I/O-thread-only)
   std::map<std::uint32_t, std::unique_ptr<SessionLink>> links_;
   link::Address from_;  // of the datagram being handled
+  mutable std::mutex ignored_mutex_;
+  std::vector<std::uint32_t> ignored_;  // sender ids of this server's own clients
   std::vector<std::uint8_t> payload_, datagram_;
   std::optional<proto::SigningKey> signing_;
   proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this instance's, for pairwise keys
@@ -582,6 +594,7 @@ void Listener::stop() { impl_->stop(); }
 std::uint16_t Listener::port() const noexcept { return impl_->port(); }
 std::uint32_t Listener::sender_id() const noexcept { return impl_->id(); }
 std::vector<std::string> Listener::links() const { return impl_->links(); }
+void Listener::ignore_sender(std::uint32_t sender) { impl_->ignore_sender(sender); }
 void Listener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
                           bool complete) {
   impl_->deliver(session, snapshot_id, snapshot, complete);

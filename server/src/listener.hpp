@@ -35,6 +35,9 @@ class Listener final : public Delivery {
   std::uint32_t sender_id() const noexcept;
   /// What it listens on: udp://HOST:PORT, dds://DOMAIN/PARTITION, mem://NAME.
   std::vector<std::string> links() const;
+  /// Take nothing from this sender id from now on (this server's own clients: population-based
+  /// training). Any thread.
+  void ignore_sender(std::uint32_t sender);
 
   void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
                bool complete) override;

@@ -82,6 +82,12 @@ int main(int argc, char** argv) {
   app.add_option("--seed-offset", o.seed_offset,
                  "add this to every session's learner seed: servers of a population train from different seeds")
       ->capture_default_str();
+  app.add_option("--pbt-peers", o.pbt_peers,
+                 "population-based training (off unless given): the other servers of the population, "
+                 "udp://H:P[,...] or dds://D/P; a session whose quality lags the best's by 20% takes its weights");
+  int pbt_ms = static_cast<int>(o.pbt_interval.count());
+  app.add_option("--pbt-interval-ms", pbt_ms, "how often population-based training compares (ms)")
+      ->capture_default_str();
   app.add_option("--rate-limit", o.rate_limit,
                  "datagrams a second one source address and port may send (bursts as many); 0: no limit")
       ->capture_default_str()->check(CLI::Range(0.0, 1e9));
@@ -127,6 +133,7 @@ int main(int argc, char** argv) {
   o.persist_interval = std::chrono::milliseconds(persist_ms);
   o.commit_interval = std::chrono::microseconds(static_cast<long>(commit_ms * 1000.0));
   o.client_timeout = std::chrono::milliseconds(client_timeout_ms);
+  o.pbt_interval = std::chrono::milliseconds(pbt_ms);
   // Logs go to stderr (journald under systemd); stdout carries only the ports line.
   spdlog::set_default_logger(spdlog::stderr_color_mt("wirefit-server"));
   spdlog::set_level(spdlog::level::from_str(level));

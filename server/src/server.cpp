@@ -12,6 +12,7 @@
 #include "dashboard.hpp"
 #include "http.hpp"
 #include "listener.hpp"
+#include "population.hpp"
 #include "wirefit/dds/qos.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/endpoint.hpp"
@@ -30,6 +31,19 @@ std::string ServerOptions::validate() const {
     if (std::string p = dds::parse_address(dds, a, false); !p.empty()) return "--dds: " + p;
   }
   if (listen.empty() && dds.empty() && bus.empty()) return "nothing to listen on: give --listen or --dds";
+  if (!pbt_peers.empty()) {
+    std::stringstream list(pbt_peers);
+    for (std::string url; std::getline(list, url, ',');) {
+      proto::Endpoint peer;
+      dds::Address a;
+      const bool udp = proto::parse_udp_url(url, peer).empty();
+      const bool bus_peer = url.rfind("mem://", 0) == 0 && url.size() > 6;
+      if (!udp && !bus_peer && !dds::parse_address(url, a).empty()) {
+        return "--pbt-peers: '" + url + "' is not udp://HOST:PORT or dds://DOMAIN/PARTITION";
+      }
+    }
+    if (pbt_interval.count() < 100) return "--pbt-interval-ms must be at least 100";
+  }
   if (!http.empty()) {
     if (std::string p = proto::parse_host_port(http, e); !p.empty()) return "--http: " + p;
   }
@@ -69,6 +83,10 @@ std::string ServerOptions::validate() const {
 class Server::Impl {
  public:
   explicit Impl(const ServerOptions& o) : options_(validated(o)), core_(options_), listener_(options_, core_) {
+    if (!options_.pbt_peers.empty()) {
+      population_ = std::make_unique<Population>(options_, core_,
+                                                 [this](std::uint32_t sender) { listener_.ignore_sender(sender); });
+    }
     spdlog::default_logger_raw();  // create the logger registry before any of our threads logs
     if (!o.http.empty()) {
       proto::Endpoint h;
@@ -84,6 +102,7 @@ class Server::Impl {
     if (running_.exchange(true)) return;
     core_.start(listener_);
     listener_.start();
+    if (population_) population_->start();
     if (http_) http_->start();
     std::string links;
     for (const std::string& name : listener_.links()) links += (links.empty() ? "" : ", ") + name;
@@ -96,6 +115,7 @@ class Server::Impl {
   void stop() {
     if (!running_.exchange(false)) return;
     if (http_) http_->stop();
+    if (population_) population_->stop();
     listener_.stop();   // no more ingest
     core_.stop();  // stop thinking; flush every log and write every snapshot
     spdlog::info("wirefit-server stopped");
@@ -140,6 +160,10 @@ class Server::Impl {
     j["sessions_refused_memory"] = core_.refused_for_memory();
     j["sessions_pending"] = core_.pending_sessions();
     j["sessions"] = sessions;
+    j["pbt"] = population_ ? nlohmann::json{{"peers", options_.pbt_peers},
+                                            {"interval_ms", options_.pbt_interval.count()},
+                                            {"rounds", population_->rounds()}, {"adopted", population_->adopted()}}
+                           : nlohmann::json(nullptr);
     return j.dump();
   }
 
@@ -183,6 +207,7 @@ class Server::Impl {
   ServerOptions options_;
   Core core_;
   Listener listener_;
+  std::unique_ptr<Population> population_;  // population-based training, when --pbt-peers
   std::unique_ptr<HttpServer> http_;
   std::atomic<bool> running_{false};
   const Clock::time_point started_ = Clock::now();

@@ -161,6 +161,7 @@ grep -q "key" "$dir/err" || fail "dds:// without a key not explained: $(cat "$di
 expect_code 2 "$sim" boat --agent dds://300/robots --insecure   # no such domain
 grep -q "domain" "$dir/err" || fail "a bad domain not named: $(cat "$dir/err")"
 expect_code 2 "$sim" boat --agent dds://0/a*b --insecure
+expect_code 2 "$sim" boat --follow worst
 expect_code 2 "$sim" boat --agent tcp://127.0.0.1:1
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:99999
 expect_code 2 "$sim" boat --agent udp://127.0.0.1:7700 --mirror 0.5   # replays happen on the server
@@ -289,6 +290,9 @@ if [ -n "$server" ]; then
   expect_code 2 "$server" --listen 127.0.0.1:0 --http 127.0.0.1:99999
   expect_code 2 "$server" --listen 127.0.0.1:0 --dds 0/a*b --insecure
   grep -q "dds" "$dir/err" || fail "bad --dds not explained: $(cat "$dir/err")"
+  expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --insecure --pbt-peers tcp://127.0.0.1:1
+  grep -q "pbt-peers" "$dir/err" || fail "bad --pbt-peers not explained: $(cat "$dir/err")"
+  expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --insecure --pbt-peers dds://0/lab --pbt-interval-ms 10
   expect_code 2 "$server" --listen "" --http "" --insecure
   grep -q "nothing to listen on" "$dir/err" || fail "no link not explained: $(cat "$dir/err")"
   expect_code 2 "$server" --listen 127.0.0.1:0 --chunk-bytes 10

@@ -40,6 +40,7 @@ struct ServerSetup {
   int publish_ms = 20;
   double think_rate = 0;  // replays a second at most; 0: as many as it can
   std::uint64_t seed_offset = 0;
+  bool pbt = false;  // population-based training towards the servers made before it (UDP) or the partition
 };
 
 /// Several think servers of one transport: wirefit-server processes (UDP,
@@ -61,6 +62,10 @@ class Fleet {
         o.publish_interval = std::chrono::milliseconds(setup.publish_ms);
         o.think_rate = setup.think_rate;
         o.seed_offset = setup.seed_offset;
+        if (setup.pbt) {
+          o.pbt_peers = "mem://" + name_;
+          o.pbt_interval = std::chrono::milliseconds(500);
+        }
         auto s = std::make_unique<server::Server>(o);
         s->start();
         local_.push_back(std::move(s));
@@ -70,6 +75,11 @@ class Fleet {
         if (setup.budgeted) args.push_back("--budgeted");
         if (setup.think_rate > 0) args.insert(args.end(), {"--think-rate", std::to_string(setup.think_rate)});
         if (setup.seed_offset > 0) args.insert(args.end(), {"--seed-offset", std::to_string(setup.seed_offset)});
+        if (setup.pbt) {
+          std::string peers;
+          for (const std::string& url : servers()) peers += (peers.empty() ? "" : ",") + url;
+          args.insert(args.end(), {"--pbt-peers", peers, "--pbt-interval-ms", "500"});
+        }
         if (carrier == Carrier::dds) args.insert(args.end(), {"--dds", "0/" + name_});
         processes_.push_back(std::make_unique<testing::ServerProcess>(args));
         local_.emplace_back();
@@ -337,6 +347,36 @@ TEST_P(Transports, AClientThatFollowsTheBestFollowsTheServerWithTheLowerError) {
   EXPECT_EQ(s.server_switches, 0u) << "nobody went silent";
   loop.stop();
   EXPECT_EQ(loop.errors(), 0u);
+}
+
+// 6. Population-based training: a server thinking one replay a second, told
+// of the others, finds that its quality figure lags the free thinker's, takes
+// its weights and goes on at a perturbed learning rate (x0.8 or x1.25 per
+// adoption); it never takes its own weights (it finds itself on a bus and
+// ignores its own client).
+TEST_P(Transports, PopulationBasedTrainingTakesTheWeightsOfTheBetterServer) {
+  Fleet fleet(GetParam(), std::vector<ServerSetup>{{}, {.think_rate = 1, .pbt = true}});
+  Client client(boat_sized(fleet, 81));
+  Loop loop(client, 5ms);
+  ASSERT_TRUE(testing::eventually(60s, [&] {
+    const nlohmann::json lagging = fleet.session(1, 81);
+    return !lagging.is_null() && lagging["pbt_adopted"].get<std::uint64_t>() >= 1;
+  })) << "the lagging server never took the better one's weights: " << fleet.status(1)["pbt"];
+  const nlohmann::json status = fleet.status(1);
+  EXPECT_GE(status["pbt"]["adopted"].get<std::uint64_t>(), 1u);
+  const double alpha = fleet.session(1, 81)["alpha"];
+  const auto adopted = fleet.session(1, 81)["pbt_adopted"].get<int>();
+  const double base = fleet.session(0, 81)["alpha"];  // the session's, as its HELLO gave it
+  bool reachable = false;  // base x 0.8^i x 1.25^j, i + j adoptions (one more may land meanwhile)
+  for (int i = 0; i <= adopted + 2; ++i) {
+    for (int j = 0; i + j <= adopted + 2; ++j) {
+      reachable = reachable || std::abs(alpha - base * std::pow(0.8, i) * std::pow(1.25, j)) < 1e-12;
+    }
+  }
+  EXPECT_TRUE(reachable) << alpha;
+  EXPECT_EQ(fleet.session(0, 81)["pbt_adopted"], 0) << "the better server does not train by population";
+  EXPECT_TRUE(fleet.status(0)["pbt"].is_null());
+  loop.stop();
 }
 
 // ThreadSanitizer runs the suite over the bus only: the sockets' side is the

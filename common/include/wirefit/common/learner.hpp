@@ -163,6 +163,11 @@ class Learner {
   /// Load weights and counters from a snapshot of the same shape; wrong_shape
   /// otherwise (and nothing changes).
   SnapshotError restore(const Snapshot& snapshot) noexcept;
+  /// Population-based training (a think server's, PROTOCOL.md §9): take a
+  /// better learner's weights (and its reward scale and scaling state) and
+  /// learn on at `alpha`, keeping this learner's replay buffer and counters.
+  /// Nothing changes unless the snapshot is of this shape and alpha is in (0, 1].
+  SnapshotError adopt(const Snapshot& snapshot, double alpha) noexcept;
 
   // ---- Signal scaling (SignalScaling) ------------------------------------
   /// False while an online scaling watches its first experiences; until then

@@ -71,6 +71,11 @@ struct ServerOptions {
   /// Added to every session's learner seed (a population's servers train from different seeds;
   /// PROTOCOL.md §9). The session's HELLO is unchanged.
   std::uint64_t seed_offset = 0;
+  /// Population-based training (off when empty): the other servers of the population, as a client
+  /// names them (udp://H:P[,...] or dds://D/P), and how often a lagging session takes the best one's
+  /// weights (PROTOCOL.md §9).
+  std::string pbt_peers;
+  std::chrono::milliseconds pbt_interval{5000};
   /// PROTOCOL.md §8: the pre-shared key of every session not in `session_keys`.
   /// Without it only the sessions in `session_keys` are served.
   std::optional<proto::Key> key;
