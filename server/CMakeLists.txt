@@ -1,5 +1,8 @@
 wirefit_add_library(server
   src/core.cpp
+  src/core_report.cpp
+  src/store.cpp
+  src/think_scheduler.cpp
   src/dashboard.cpp
   src/disk.cpp
   src/experience_log.cpp

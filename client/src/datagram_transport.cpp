@@ -333,10 +333,15 @@ class DatagramTransport final : public Transport {
     if (ec) return;
     announce();
     for (const Server& server : servers_) send_hello(server);
-    proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), experiences_sent_.load(), host_->applied_id(),
-                        oldest_held()};
-    proto::encode_heartbeat(hb, payload_);
-    send(proto::MessageType::heartbeat, payload_);
+    // PROTOCOL.md §4: the followed server hears the id of the snapshot acted on, the others 0.
+    for (std::size_t i = 0; i < servers_.size(); ++i) {
+      const proto::Heartbeat hb{static_cast<std::uint64_t>(now_ns()), experiences_sent_.load(),
+                                static_cast<int>(i) == followed_ ? host_->applied_id() : 0, oldest_held()};
+      proto::encode_heartbeat(hb, payload_);
+      proto::encode_message(proto::MessageType::heartbeat, options_.session, id_, sequence_++, payload_, datagram_,
+                            key());
+      send_to(servers_[i].address);
+    }
     if (options_.follow_best) follow_best();
     hello_timer_.expires_after(options_.hello_interval);
     hello_timer_.async_wait([this](const boost::system::error_code& e) { on_hello_timer(e); });

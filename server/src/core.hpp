@@ -1,7 +1,10 @@
 #pragma once
 // The transport-independent think server: sessions (a learner, its replay
 // buffer, queue and experience log each), the think threads that share them,
-// persistence and the session counters. A transport (UDP today; DDS next)
+// persistence and the session counters. Its parts live in files of their
+// own: the session registry (core.cpp), the store (store.cpp), the think
+// scheduler and publishing (think_scheduler.cpp) and one table of counters
+// behind /metrics and /status (core_report.cpp), over session.hpp. A transport (UDP today; DDS next)
 // feeds it through `open` and `ingest` and delivers what it publishes
 // through `Delivery`; per-client state (addresses, sequence numbers,
 // acknowledgements) is the transport's.

@@ -40,6 +40,8 @@ struct ClientEntry {
   // chunks and heartbeats are tagged with, known only to this instance and that client.
   std::optional<proto::Key> pair_key;
   proto::Key pair_of{};  // the client's exchange key `pair_key` was derived from
+  std::uint64_t applied = 0;   // the snapshot id its HEARTBEAT says it acts on
+  int stalled_rounds = 0;      // heartbeat rounds since `applied` last changed while it is not our newest
 };
 
 /// A client heard lately, as /status lists it.
@@ -463,6 +465,10 @@ class Listener::Impl {
         if (!c->window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
         heard(link_of(session), *c, d.header.sequence);
         core_.forget_below(session, d.header.sender, hb.durable);  // a client's lowest number it still holds
+        if (hb.snapshot_id != c->applied) {
+          c->applied = hb.snapshot_id;
+          c->stalled_rounds = 0;
+        }
         return;
       }
       case proto::MessageType::snapshot_chunk:
@@ -540,6 +546,14 @@ class Listener::Impl {
       std::vector<HeardClient> heard;
       for (ClientEntry& c : link.clients) {
         if (now - c.heard_ns > timeout_ns()) continue;
+        // PROTOCOL.md §4: a client that follows us (it reports a non-zero id) but has acted on
+        // another snapshot than our newest for two rounds came to follow us (a failover,
+        // follow_best) after our last publish: it gets the newest again, so that a client waiting
+        // for weights (lockstep) is not left waiting for a change its waiting holds back.
+        if (!link.latest.empty() && c.applied != 0 && c.applied != link.latest_id && ++c.stalled_rounds >= 2) {
+          send_chunks(session, proto::split_snapshot(link.latest, link.latest_id, options_.chunk_bytes), c);
+          c.stalled_rounds = 0;
+        }
         send_heartbeat(session, c);
         heard.push_back({c.sender, carriers_[c.endpoint.link]->describe(c.endpoint), 1e-9 * static_cast<double>(now - c.heard_ns)});
       }
