@@ -99,6 +99,8 @@ class Core {
   /// The quality figure of `session`'s weights last published: the root mean square advantage-learning
   /// error over its newest 256 experiences (Learner::recent_error; lower is better); NaN until known.
   double quality(std::uint32_t session) const;
+  /// Experiences `session` has stored so far (0 when unknown).
+  std::uint64_t stored(std::uint32_t session) const;
   /// Population-based training: learn on from `weights` (a better server's) at `factor` times this
   /// session's learning rate (kept in [1e-4, 1]); the replay buffer and counters stay. False when the
   /// session is unknown or the weights are not of its shape.

@@ -44,7 +44,17 @@ void Population::loop() {
 void Population::round() {
   rounds_.fetch_add(1, std::memory_order_relaxed);
   for (const std::uint32_t session : core_.sessions()) {
+    // A session that stored nothing new for three rounds is idle: its client of the other servers
+    // (a thread and, over DDS, a participant) goes until the session is fed again.
+    const std::uint64_t stored = core_.stored(session);
+    Idle& idle = idle_[session];
+    idle.rounds = stored == idle.stored ? idle.rounds + 1 : 0;
+    idle.stored = stored;
     auto it = peers_.find(session);
+    if (idle.rounds >= 3) {
+      if (it != peers_.end()) peers_.erase(it);
+      continue;
+    }
     if (it == peers_.end()) {
       // A client of the session towards the other servers, following the best of them; it acts
       // and learns nothing. Its first round only finds them.
@@ -65,6 +75,7 @@ void Population::round() {
       o.follow_best = true;
       o.queue_capacity = 1;
       o.resend_capacity = 1;
+      o.flush_interval = std::chrono::milliseconds(50);  // it sends no experiences: no need to wake each ms
       while (o.client_id == 0) o.client_id = static_cast<std::uint32_t>(rng_());
       ignore_(o.client_id);  // its HELLOs reach this server too on a bus
       try {

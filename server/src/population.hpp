@@ -48,6 +48,11 @@ class Population {
   Core& core_;
   std::function<void(std::uint32_t)> ignore_;
   std::map<std::uint32_t, std::unique_ptr<Client>> peers_;  // per session: a client of the other servers
+  struct Idle {
+    std::uint64_t stored = 0;  // the session's experiences stored at the last round
+    int rounds = 0;            // rounds since that changed
+  };
+  std::map<std::uint32_t, Idle> idle_;
   std::mt19937_64 rng_{std::random_device{}()};
   std::thread thread_;
   std::mutex mutex_;

@@ -45,6 +45,11 @@ double Core::quality(std::uint32_t session) const {
   return s == nullptr ? std::numeric_limits<double>::quiet_NaN() : s->quality.load(std::memory_order_relaxed);
 }
 
+std::uint64_t Core::stored(std::uint32_t session) const {
+  const Session* s = find(session);
+  return s == nullptr ? 0 : s->engine.counters().stored;
+}
+
 bool Core::adopt(std::uint32_t session, const Snapshot& weights, double factor) {
   Session* s = find(session);
   if (s == nullptr) return false;
