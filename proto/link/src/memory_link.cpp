@@ -72,7 +72,8 @@ class MemoryLink final : public Link {
     std::lock_guard lock(bus_->mutex);
     do id_ = random_peer_id();
     while (bus_->peers.count(id_) != 0);
-    for (const auto& [other, peer] : bus_->peers) {
+    for (const auto& entry : bus_->peers) {
+      std::shared_ptr<Peer> peer = entry.second;
       asio::post(*peer->io, [peer] { peer->joined(); });
     }
     if (!bus_->peers.empty()) asio::post(*self_->io, [self = self_] { self->joined(); });
