@@ -262,12 +262,13 @@ TEST_P(Transports, KillingTheFollowedServerFailsOverAndLearningContinues) {
 }
 
 // 3. A client that joins late gets the server's newest weights when it is
-// admitted, not at the next change: with a publish interval of 10 s, the
-// only snapshot a second client that joins just after a publish can get
-// before the next is the one sent at admission (a publish between fails the
-// test), and it is the one the first client acts on.
+// admitted, not at the next change: the server thinks at most a replay every
+// 1,000 s, so its weights change once (its first publish, within the 10 s
+// publish interval) and never again; the only snapshot a second client can
+// get is the one sent at admission (a publish between fails the test), and
+// it is the one the first client acts on.
 TEST_P(Transports, AClientThatJoinsLateGetsTheLatestSnapshotWhenAdmitted) {
-  Fleet fleet(GetParam(), 1, {.budgeted = false, .publish_ms = 10000});
+  Fleet fleet(GetParam(), 1, {.budgeted = false, .publish_ms = 10000, .think_rate = 0.001});
   ClientOptions o = boat_sized(fleet, 52);
   Client first(o);
   {
