@@ -339,7 +339,9 @@ TEST_P(Transports, AClientThatFollowsTheBestFollowsTheServerWithTheLowerError) {
     const double qa = a["quality"], qb = b["quality"];
     if (!(qa < 0.9 * qb)) return false;  // the free thinker must be clearly better first
     best = 0;
-    return client.stats().followed_server_id == fleet.status(0)["server_id"].get<std::uint32_t>();
+    // Followed, and its figure heard (a client may follow it first because it answered first).
+    const ClientStats s = client.stats();
+    return s.followed_server_id == fleet.status(0)["server_id"].get<std::uint32_t>() && std::isfinite(s.followed_quality);
   })) << "the client does not follow the server with the lower error";
   EXPECT_EQ(best, 0u);
   const ClientStats s = client.stats();
