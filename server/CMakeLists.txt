@@ -1,6 +1,7 @@
 wirefit_add_library(server
   src/core.cpp
-  src/core_report.cpp
+  src/metrics_table.cpp
+  src/session_registry.cpp
   src/store.cpp
   src/think_scheduler.cpp
   src/dashboard.cpp

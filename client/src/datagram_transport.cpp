@@ -134,9 +134,7 @@ class DatagramTransport final : public Transport {
     s.followed_server_id = followed_id_.load(std::memory_order_relaxed);
     s.followed_quality = followed_quality_.load(std::memory_order_relaxed);
     s.best_switches = best_switches_.load(std::memory_order_relaxed);
-    const std::int64_t heard = followed_heard_ns_.load(std::memory_order_relaxed);
-    s.server_alive = heard > 0 && now_ns() - heard <
-        std::chrono::duration_cast<std::chrono::nanoseconds>(options_.server_timeout).count();
+    s.server_alive = heard_within(followed_heard_ns_.load(std::memory_order_relaxed), now_ns());
   }
 
  private:
@@ -347,10 +345,12 @@ class DatagramTransport final : public Transport {
     hello_timer_.async_wait([this](const boost::system::error_code& e) { on_hello_timer(e); });
   }
 
-  bool alive(const Server& s, std::int64_t now) const {
-    return s.heard_ns > 0 && now - s.heard_ns <
-        std::chrono::duration_cast<std::chrono::nanoseconds>(options_.server_timeout).count();
+  // Heard from (at `heard_ns`, 0: never) within the server timeout of `now`.
+  bool heard_within(std::int64_t heard_ns, std::int64_t now) const {
+    return heard_ns > 0 &&
+           now - heard_ns < std::chrono::duration_cast<std::chrono::nanoseconds>(options_.server_timeout).count();
   }
+  bool alive(const Server& s, std::int64_t now) const { return heard_within(s.heard_ns, now); }
 
   // §6 (several think servers): follow one server's weights; when it goes
   // quiet, follow another that is alive.

@@ -188,6 +188,25 @@ class Listener::Impl {
 
   void set_owner(Delivery* owner) { owner_ = owner; }
 
+  // The transport's counters of a session, in /metrics and in the session's /status object alike
+  // (the core's are its metrics table's).
+  struct SessionRow {
+    const char* key;
+    const char* metric;
+    const char* type;
+    const char* help;
+    std::atomic<std::uint64_t> SessionLink::*field;
+  };
+  static constexpr SessionRow kSessionRows[] = {
+      {"clients", "wirefit_session_clients", "gauge", "clients known", &SessionLink::client_count},
+      {"datagrams", "wirefit_session_datagrams_total", "counter", "experience datagrams accepted",
+       &SessionLink::datagrams},
+      {"datagrams_lost", "wirefit_session_datagrams_lost_total", "counter",
+       "datagrams missing from the clients' sequences", &SessionLink::lost},
+      {"datagrams_reordered", "wirefit_session_datagrams_reordered_total", "counter",
+       "datagrams that arrived after a later one of the same client", &SessionLink::reordered},
+  };
+
   void write_metrics(std::ostream& m) const {
     using prometheus::family;
     family(m, "wirefit_datagrams_received_total", "counter", "UDP datagrams received");
@@ -209,16 +228,10 @@ class Listener::Impl {
     std::vector<std::pair<std::uint32_t, const SessionLink*>> links;
     for (const auto& [id, link] : links_) links.emplace_back(id, link.get());
     const auto id = [&](std::size_t i) { return links[i].first; };
-    prometheus::per_session(m, "wirefit_session_clients", "gauge", "clients known", links.size(), id,
-                            [&](std::size_t i) { return links[i].second->client_count.load(); });
-    prometheus::per_session(m, "wirefit_session_datagrams_total", "counter", "experience datagrams accepted",
-                            links.size(), id, [&](std::size_t i) { return links[i].second->datagrams.load(); });
-    prometheus::per_session(m, "wirefit_session_datagrams_lost_total", "counter",
-                            "datagrams missing from the clients' sequences", links.size(), id,
-                            [&](std::size_t i) { return links[i].second->lost.load(); });
-    prometheus::per_session(m, "wirefit_session_datagrams_reordered_total", "counter",
-                            "datagrams that arrived after a later one of the same client", links.size(), id,
-                            [&](std::size_t i) { return links[i].second->reordered.load(); });
+    for (const SessionRow& r : kSessionRows) {
+      prometheus::per_session(m, r.metric, r.type, r.help, links.size(), id,
+                              [&](std::size_t i) { return ((*links[i].second).*r.field).load(); });
+    }
   }
 
   nlohmann::json status() const {
@@ -242,10 +255,7 @@ class Listener::Impl {
     for (auto& s : sessions) {
       const auto it = links_.find(s["session"].get<std::uint32_t>());
       const bool known = it != links_.end();
-      s["clients"] = known ? it->second->client_count.load() : 0;
-      s["datagrams"] = known ? it->second->datagrams.load() : 0;
-      s["datagrams_lost"] = known ? it->second->lost.load() : 0;
-      s["datagrams_reordered"] = known ? it->second->reordered.load() : 0;
+      for (const SessionRow& r : kSessionRows) s[r.key] = known ? ((*it->second).*r.field).load() : 0;
       // The clients heard within the client timeout, as of the last heartbeat round.
       nlohmann::json heard = nlohmann::json::array();
       if (known) {

@@ -2,7 +2,9 @@
 // Prometheus text exposition (format 0.0.4), shared by every part of the
 // server that reports metrics.
 
+#include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <ostream>
 
 namespace wirefit::server::prometheus {
@@ -10,6 +12,19 @@ namespace wirefit::server::prometheus {
 /// The HELP and TYPE lines that open a metric family.
 inline void family(std::ostream& m, const char* name, const char* type, const char* help) {
   m << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+}
+
+/// A real value as the text format writes it: NaN, +Inf, -Inf or the shortest exact decimal.
+inline void real(std::ostream& m, double v) {
+  if (std::isnan(v)) {
+    m << "NaN";
+  } else if (std::isinf(v)) {
+    m << (v > 0 ? "+Inf" : "-Inf");
+  } else {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.17g", v);
+    m << text;
+  }
 }
 
 /// One sample with a session label.

@@ -1,14 +1,20 @@
 #pragma once
 // A think server's session (private to server/src): its think engine, its
-// ingest side and its counters, shared by the parts of Core that live in
-// core.cpp (the session registry: making, finding, feeding sessions),
-// store.cpp (experience logs, snapshots, restore), think_scheduler.cpp
-// (think threads and publishing) and core_report.cpp (/metrics, /status).
+// ingest side and its counters, shared by the parts of the core: the session
+// registry that makes and finds sessions, the store (experience logs,
+// snapshots, restore), the think scheduler (think threads, publishing), the
+// metrics table (/metrics, /status) and Core itself (feeding sessions).
 
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -26,7 +32,8 @@
 #include "wirefit/server/experience_log.hpp"
 #include "wirefit/proto/snapshot.hpp"
 
-#include "core.hpp"
+#include "wirefit/proto/datagram.hpp"
+#include "wirefit/server/server.hpp"
 
 namespace wirefit::server {
 
@@ -89,7 +96,7 @@ struct Session {
   const std::uint32_t id;
   proto::Hello hello;  // as the server answers it
   const int state_size, action_size;
-  const std::size_t reserved;  // bytes held against ServerOptions::memory (Core::reservation)
+  const std::size_t reserved;  // bytes held against ServerOptions::memory (SessionRegistry::reservation)
 
   // Think side: guarded by `mutex` (the engine's producer side by `io_mutex`).
   std::mutex mutex;
@@ -213,13 +220,5 @@ inline std::unique_lock<std::mutex> lock_session(Session& s) {
   s.waiting.fetch_sub(1, std::memory_order_relaxed);
   return lock;
 }
-
-/// The store's files of a session directory (store.cpp).
-void write_hello(const std::string& dir, const proto::Hello& hello);
-/// The newest snapshot that decodes: `snapshot.bin`, else the one kept before it. Returns the file
-/// used ("" when neither). A damaged file is moved aside (`set_aside`), so that it never becomes the
-/// kept previous one; `problems` says why each was passed over.
-std::string load_newest_snapshot(const std::string& dir, Snapshot& out, std::vector<std::string>& problems,
-                                 std::vector<std::string>& set_aside);
 
 }  // namespace wirefit::server

@@ -1,14 +1,14 @@
 // The think server's store: session directories, the HELLO and snapshot
 // files, restoring every session at start, group commit of the experience
 // logs and the snapshot files (PROTOCOL.md §6-7).
+#include "store.hpp"
+
 #include "session.hpp"
+#include "session_registry.hpp"
 
 namespace wirefit::server {
 
-std::string Core::session_dir(std::uint32_t id) const {
-  return options_.data_dir + "/session-" + std::to_string(id);
-}
-
+namespace {
 
 void write_hello(const std::string& dir, const proto::Hello& hello) {
   std::vector<std::uint8_t> payload;
@@ -17,6 +17,9 @@ void write_hello(const std::string& dir, const proto::Hello& hello) {
   if (!replace_file(path, payload, false)) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
 }
 
+// The newest snapshot that decodes: `snapshot.bin`, else the one kept before it. Returns the file
+// used ("" when neither). A damaged file is moved aside (`set_aside`), so that it never becomes the
+// kept previous one; `problems` says why each was passed over.
 std::string load_newest_snapshot(const std::string& dir, Snapshot& out, std::vector<std::string>& problems,
                                  std::vector<std::string>& set_aside) {
   for (const std::string name : {"snapshot.bin", "snapshot.bin.1"}) {
@@ -29,9 +32,6 @@ std::string load_newest_snapshot(const std::string& dir, Snapshot& out, std::vec
   }
   return {};
 }
-
-
-namespace {
 
 // The data directory must take a file, its fsync and a rename now, or the server cannot keep what it
 // acknowledges: refuse to start rather than run without persistence (exit status 1).
@@ -49,7 +49,16 @@ void probe_data_dir(const std::string& dir) {
 
 }  // namespace
 
-void Core::restore_all() {
+Store::Store(const ServerOptions& o) : options_(o) {}
+
+Store::~Store() { stop(); }
+
+std::string Store::session_dir(std::uint32_t id) const {
+  return options_.data_dir + "/session-" + std::to_string(id);
+}
+
+void Store::restore_all(SessionRegistry& registry) {
+  if (!keeps()) return;
   probe_data_dir(options_.data_dir);
   for (const auto& entry : std::filesystem::directory_iterator(options_.data_dir)) {
     const std::string name = entry.path().filename().string();
@@ -68,9 +77,8 @@ void Core::restore_all() {
       continue;
     }
     try {
-      std::lock_guard lock(index_mutex_);
       Open why = Open::full;
-      if (create(id, hello, true, why) == nullptr) {
+      if (registry.restore(id, hello, why) == nullptr) {
         spdlog::error("session {}: not restored: {}", id,
                       why == Open::full ? "too many sessions" : "over the memory budget (--memory-mb, --session-memory-mb)");
       }
@@ -80,7 +88,110 @@ void Core::restore_all() {
   }
 }
 
-bool Core::commit(Session& s) {
+void Store::open(Session& s, const proto::Hello& hello, bool from_disk) const {
+  if (!keeps()) return;
+  const std::uint32_t id = s.id;
+  const std::string dir = session_dir(id);
+  std::filesystem::create_directories(dir);
+  if (!from_disk) write_hello(dir, hello);
+  Snapshot snap;
+  std::vector<std::string> snapshot_problems;
+  std::vector<std::string> snapshots_aside;
+  s.restored_from = load_newest_snapshot(dir, snap, snapshot_problems, snapshots_aside);
+  for (const auto& p : snapshot_problems) spdlog::error("session {}: {}; not used", id, p);
+  const bool have_snapshot = !s.restored_from.empty();
+  LogRestore restore;
+  s.log = std::make_unique<ExperienceLog>(
+      dir, s.state_size, s.action_size, hello.parameters.replay_capacity, restore,
+      [&s](std::uint64_t, std::uint32_t, std::uint64_t, const ExperienceView& e) { s.engine.learner().replay().add(e); });
+  s.next_index = restore.next_index;
+  for (const auto& [client, ranges] : restore.clients) {
+    // From the client's lowest logged number (older ones may have rotated out of the log).
+    Session::ClientMark& mark = s.clients[client];
+    mark.next = ranges.front().second;
+    for (std::size_t r = 1; r < ranges.size(); ++r) mark.ahead.emplace(ranges[r].first, ranges[r].second);
+    s.durable[client] = mark.next;
+  }
+  s.damaged_records.store(restore.damaged_records);
+  s.set_aside = restore.set_aside;
+  s.set_aside.insert(s.set_aside.end(), snapshots_aside.begin(), snapshots_aside.end());
+  if (restore.damaged_records > 0) {
+    spdlog::error("session {}: {} damaged record(s) in the experience log skipped; the others restored", id,
+                  restore.damaged_records);
+  }
+  if (restore.header_repaired) spdlog::error("session {}: the experience log's header was damaged and rewritten", id);
+  for (const auto& f : restore.set_aside) spdlog::error("session {}: {} kept aside (unreadable or damaged)", id, f);
+  if (have_snapshot) {
+    snap.experiences = std::max(snap.experiences, restore.next_index);
+    if (s.engine.learner().restore(snap) != SnapshotError::ok) {
+      spdlog::warn("session {}: snapshot in {} is of another shape; starting from fresh weights", id, dir);
+    } else {
+      s.last_snapshot_id = snap.snapshot_id;
+      s.restored_snapshot.store(snap.snapshot_id);
+      s.persisted_snapshot.store(snap.snapshot_id);
+    }
+  } else {
+    Snapshot counts = s.engine.learner().snapshot();
+    counts.experiences = restore.next_index;
+    s.engine.learner().restore(counts);
+  }
+  s.restored.store(restore.records);
+  s.persisted.store(restore.next_index);
+  s.torn_bytes.store(restore.torn_bytes);
+  if (restore.records > 0 || have_snapshot) {
+    spdlog::info("session {}: restored {} experiences (next index {}) and snapshot {}", id, restore.records,
+                 restore.next_index,
+                 have_snapshot ? std::to_string(snap.snapshot_id) + " from " + s.restored_from : "none");
+  }
+  if (restore.torn) {
+    spdlog::warn("session {}: cut {} bytes of a torn or damaged record off the experience log", id,
+                 restore.torn_bytes);
+  }
+}
+
+void Store::start(const SessionRegistry& registry, Delivery& delivery) {
+  std::lock_guard lock(mutex_);
+  if (running_ || !keeps()) return;
+  running_ = true;
+  registry_ = &registry;
+  delivery_ = &delivery;
+  // Every `interval`, `each` of every session, until stop.
+  const auto every = [this](auto interval, auto each) {
+    return std::thread([this, interval, each] {
+      std::unique_lock held(mutex_);
+      while (running_) {
+        wake_.wait_for(held, interval);
+        if (!running_) break;
+        held.unlock();
+        const std::size_t n = registry_->count();
+        for (std::size_t i = 0; i < n; ++i) each(registry_->at(i));
+        held.lock();
+      }
+    });
+  };
+  committer_ = every(options_.commit_interval, [this](Session& s) { commit(s); });
+  persister_ = every(options_.persist_interval, [this](Session& s) { persist(s); });
+}
+
+void Store::stop() {
+  {
+    std::lock_guard lock(mutex_);
+    if (!running_) return;
+    running_ = false;
+    wake_.notify_all();
+  }
+  committer_.join();
+  persister_.join();
+  // Commit the logs and write the final snapshot of every session.
+  const std::size_t n = registry_->count();
+  for (std::size_t i = 0; i < n; ++i) {
+    commit(registry_->at(i));
+    persist(registry_->at(i));
+  }
+  spdlog::info("{} session(s) saved", n);
+}
+
+bool Store::commit(Session& s) {
   if (!s.log) return true;
   std::map<std::uint32_t, std::uint64_t> marks;
   {
@@ -110,16 +221,10 @@ bool Core::commit(Session& s) {
   return true;
 }
 
-void Core::commit_loop() {
-  while (running_.load(std::memory_order_acquire)) {
-    std::this_thread::sleep_for(options_.commit_interval);
-    for (std::size_t i = 0; i < session_count_.load(std::memory_order_acquire); ++i) commit(*slots_[i]);
-  }
-}
 
 // Write the snapshot file (the log is the commit thread's). The previous one is kept as
 // snapshot.bin.1, so that a damaged newest one still leaves good weights (SnapshotError on load).
-void Core::persist(Session& s) {
+void Store::persist(Session& s) {
   if (!s.log) return;
   std::uint64_t snapshot_id = 0;
   {
@@ -143,10 +248,11 @@ void Core::persist(Session& s) {
   }
 }
 
-bool Core::healthy(std::string& why) const {
+bool Store::healthy(const SessionRegistry& registry, std::string& why) const {
   why.clear();
-  for (std::size_t i = 0; i < session_count_.load(std::memory_order_acquire); ++i) {
-    const Session& s = *slots_[i];
+  const std::size_t n = registry.count();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Session& s = registry.at(i);
     if (s.log && s.log->failing()) {
       why += "session " + std::to_string(s.id) + ": experience log: " + std::strerror(s.log->last_errno()) + "; ";
     }

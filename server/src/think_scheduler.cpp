@@ -1,16 +1,44 @@
 // The think scheduler and publishing: the think threads that give every
 // session a round of its engine in turn, and each session's snapshots to the
 // delivery paths with their quality figure (PROTOCOL.md §4).
+#include "think_scheduler.hpp"
+
 #include "session.hpp"
+#include "session_registry.hpp"
 
 namespace wirefit::server {
 
+ThinkScheduler::ThinkScheduler(const ServerOptions& o, const SessionRegistry& registry)
+    : options_(o), registry_(registry), threads_(o.think_threads) {
+  if (threads_ == 0) threads_ = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) - 1);
+}
+
+ThinkScheduler::~ThinkScheduler() { stop(); }
+
+void ThinkScheduler::start(Delivery& delivery) {
+  if (running_.exchange(true)) return;
+  delivery_ = &delivery;
+  for (int t = 0; t < threads_; ++t) {
+    thinkers_.emplace_back([this, t] { loop(t); });
+    // §5.2: idle priority keeps thinking below ingest and everything else on
+    // the machine; normal (the default) suits a dedicated think server.
+    if (options_.think_priority != ThinkPriority::normal) set_think_priority(thinkers_.back(), options_.think_priority);
+  }
+}
+
+void ThinkScheduler::stop() {
+  if (!running_.exchange(false)) return;
+  {
+    std::lock_guard lock(wake_mutex_);
+    wake_.notify_all();
+  }
+  for (auto& t : thinkers_) t.join();
+  thinkers_.clear();
+}
+
 // ---- publishing -------------------------------------------------------------
 
-void Core::publish(std::uint32_t id, Delivery& delivery) {
-  Session* found = find(id);
-  if (found == nullptr) return;
-  Session& s = *found;
+void ThinkScheduler::publish(Session& s, Delivery& delivery) {
   s.publish_due.store(false, std::memory_order_relaxed);
   Snapshot snap;
   bool complete = false;
@@ -40,41 +68,25 @@ void Core::publish(std::uint32_t id, Delivery& delivery) {
   s.published.fetch_add(1, std::memory_order_relaxed);
 }
 
-double Core::quality(std::uint32_t session) const {
-  const Session* s = find(session);
-  return s == nullptr ? std::numeric_limits<double>::quiet_NaN() : s->quality.load(std::memory_order_relaxed);
-}
-
-std::uint64_t Core::stored(std::uint32_t session) const {
-  const Session* s = find(session);
-  return s == nullptr ? 0 : s->engine.counters().stored;
-}
-
-bool Core::adopt(std::uint32_t session, const Snapshot& weights, double factor) {
-  Session* s = find(session);
-  if (s == nullptr) return false;
-  const auto lock = lock_session(*s);
-  Learner& learner = s->engine.learner();
+bool ThinkScheduler::adopt(Session& s, const Snapshot& weights, double factor) {
+  const auto lock = lock_session(s);
+  Learner& learner = s.engine.learner();
   const double alpha = std::clamp(learner.parameters().alpha * factor, 1e-4, 1.0);
   if (learner.adopt(weights, alpha) != SnapshotError::ok) return false;
-  s->adopted.fetch_add(1, std::memory_order_relaxed);
-  s->alpha.store(alpha, std::memory_order_relaxed);
+  s.adopted.fetch_add(1, std::memory_order_relaxed);
+  s.alpha.store(alpha, std::memory_order_relaxed);
   return true;
-}
-
-void Core::publish_all(Delivery& delivery) {
-  for (const std::uint32_t id : sessions()) publish(id, delivery);
 }
 
 // ---- thinking -----------------------------------------------------------------
 
-void Core::think_loop(int thread) {
+void ThinkScheduler::loop(int thread) {
   std::size_t start = static_cast<std::size_t>(thread);
   while (running_.load(std::memory_order_acquire)) {
     bool worked = false;
-    const std::size_t n = session_count_.load(std::memory_order_acquire);
+    const std::size_t n = registry_.count();
     for (std::size_t k = 0; k < n; ++k) {
-      Session& s = *slots_[(start + k) % n];
+      Session& s = registry_.at((start + k) % n);
       if (s.waiting.load(std::memory_order_relaxed) > 0) continue;  // someone waits for it: let them have it
       std::unique_lock lock(s.mutex, std::try_to_lock);
       if (lock.owns_lock()) worked = think_once(s) || worked;
@@ -88,7 +100,7 @@ void Core::think_loop(int thread) {
 }
 
 // One fair share of a session: one round of its engine.
-bool Core::think_once(Session& s) {
+bool ThinkScheduler::think_once(Session& s) {
   const std::uint64_t resets = s.engine.counters().divergence_resets;
   const ThinkEngine::Round round = s.engine.step(s.rate, ReplayRate::Clock::now());
   const ThinkCounters after = s.engine.counters();

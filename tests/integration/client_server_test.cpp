@@ -7,10 +7,12 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "harness.hpp"
@@ -20,6 +22,7 @@
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/snapshot.hpp"
+#include "wirefit/server/server.hpp"
 
 namespace wirefit {
 namespace {
@@ -198,6 +201,95 @@ TEST(ClientServer, GracefulStopWritesEverythingAndARestartRestoresIt) {
   EXPECT_EQ(after["experiences"], 500);
   EXPECT_EQ(after["torn_bytes"], 0);
   EXPECT_GE(after["restored_snapshot_id"].get<std::uint64_t>(), before["snapshot_id"].get<std::uint64_t>());
+  std::filesystem::remove_all(data);
+}
+
+// /status and /metrics are written from one table of counters: every counter
+// of a session's /status object is a /metrics sample of the same value, by
+// the names the documentation gives (a server at rest, so nothing moves
+// between the two readings). A counter added to /status alone fails here.
+TEST(ClientServer, StatusAndMetricsShowEverySessionCounterAlike) {
+  const std::string data = testing::temp_dir("table");
+  server::ServerOptions o;
+  o.listen = "";
+  o.http = "";
+  o.bus = "table-" + std::to_string(::getpid());
+  o.key = testing::test_key();
+  o.think_threads = 1;
+  o.data_dir = data;
+  server::Server think(o);
+  think.start();
+  {
+    Client client(small_client("mem://" + o.bus, 31));
+    ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(10)));
+    std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+    for (int i = 0; i < 300; ++i) {
+      s[0] = i * 1e-3;
+      ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+      if (i % 50 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    ASSERT_TRUE(testing::eventually(10s, [&] { return client.stats().snapshots_applied >= 1; }));
+    ASSERT_TRUE(testing::eventually(10s, [&] {
+      const auto st = session_of(nlohmann::json::parse(think.status()), 31);
+      return !st.is_null() && st["experiences"] == 300 && st["persisted"] == 300;
+    }));
+  }
+  think.stop();  // at rest: nothing thinks, commits or publishes
+  const auto session = session_of(nlohmann::json::parse(think.status()), 31);
+  ASSERT_FALSE(session.is_null());
+  const std::string metrics = think.metrics();
+  const std::map<std::string, std::string> names{
+      {"experiences", "wirefit_session_experiences_total"},
+      {"stored", "wirefit_session_stored_total"},
+      {"replay_overwritten", "wirefit_session_replay_overwritten_total"},
+      {"thinks", "wirefit_session_thinks_total"},
+      {"snapshot_id", "wirefit_session_snapshot_id"},
+      {"snapshots", "wirefit_session_snapshots_total"},
+      {"divergence_resets", "wirefit_session_divergence_resets_total"},
+      {"quality", "wirefit_session_quality"},
+      {"pbt_adopted", "wirefit_session_pbt_adopted_total"},
+      {"alpha", "wirefit_session_alpha"},
+      {"nonfinite_restores", "wirefit_session_nonfinite_restores_total"},
+      {"rewards_saturated", "wirefit_session_rewards_saturated_total"},
+      {"memory_reserved_bytes", "wirefit_session_memory_reserved_bytes"},
+      {"replay_bytes", "wirefit_session_replay_bytes"},
+      {"recent_reward", "wirefit_session_recent_reward"},
+      {"queue_dropped", "wirefit_session_queue_dropped_total"},
+      {"persisted", "wirefit_session_persisted_experiences"},
+      {"restored_experiences", "wirefit_session_restored_experiences"},
+      {"restored_snapshot_id", "wirefit_session_restored_snapshot_id"},
+      {"persisted_snapshot_id", "wirefit_session_persisted_snapshot_id"},
+      {"torn_bytes", "wirefit_session_torn_bytes"},
+      {"duplicates", "wirefit_session_duplicates_total"},
+      {"missing", "wirefit_session_missing_total"},
+      {"forgotten", "wirefit_session_forgotten_total"},
+      {"damaged_records", "wirefit_session_damaged_records_total"},
+      {"snapshot_errors", "wirefit_session_snapshot_errors_total"},
+      {"log_errors", "wirefit_session_log_errors_total"},
+      {"log_refused", "wirefit_session_log_refused_total"},
+      {"can_persist", "wirefit_session_can_persist"},
+      {"clients", "wirefit_session_clients"},
+      {"datagrams", "wirefit_session_datagrams_total"},
+      {"datagrams_lost", "wirefit_session_datagrams_lost_total"},
+      {"datagrams_reordered", "wirefit_session_datagrams_reordered_total"},
+  };
+  // What the session is rather than what it counts: its shape and parameters.
+  const std::set<std::string> identity{"session", "state_size", "action_size", "hidden", "wires", "parameter_digest"};
+  for (const auto& [key, value] : session.items()) {
+    if (!value.is_number() || identity.count(key) > 0) continue;
+    const auto name = names.find(key);
+    ASSERT_NE(name, names.end()) << key << " is in /status but not in this test's list of /metrics names";
+    const double sample = testing::metric(metrics, name->second + "{session=\"31\"}");
+    EXPECT_DOUBLE_EQ(sample, value.get<double>()) << key << " / " << name->second;
+  }
+  for (const auto& [key, name] : names) EXPECT_TRUE(session.contains(key)) << key;
+  // The figures are of this run, not zeros everywhere.
+  EXPECT_EQ(session["experiences"], 300);
+  EXPECT_GT(session["thinks"].get<double>(), 0);
+  EXPECT_GT(session["snapshot_id"].get<double>(), 0);
+  EXPECT_TRUE(session["quality"].is_number());
+  EXPECT_EQ(session["can_persist"], 1);
+  EXPECT_GT(session["datagrams"].get<double>(), 0);
   std::filesystem::remove_all(data);
 }
 
@@ -427,54 +519,6 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
   }
 }
 
-// A robot-like control loop at a fixed period around a remote Client.
-class Loop {
- public:
-  Loop(Client& client, std::chrono::microseconds period) : client_(client), period_(period) {
-    thread_ = std::thread([this] { run(); });
-  }
-  ~Loop() { stop(); }
-  void stop() {
-    running_ = false;
-    if (thread_.joinable()) thread_.join();
-  }
-  std::uint64_t acts() const { return acts_.load(); }
-  std::uint64_t errors() const { return errors_.load(); }
-  std::uint64_t overruns() const { return overruns_.load(); }
-  double worst_lateness_ms() const { return static_cast<double>(worst_ns_.load()) * 1e-6; }
-  void reset_lateness() { worst_ns_ = 0; }
-
- private:
-  void run() {
-    std::mt19937_64 rng(3);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    std::vector<double> state(7), next(7), action(2);
-    for (double& x : state) x = u(rng);
-    auto due = std::chrono::steady_clock::now();
-    while (running_) {
-      due += period_;
-      std::this_thread::sleep_until(due);
-      const auto late = std::chrono::steady_clock::now() - due;
-      worst_ns_ = std::max<std::int64_t>(worst_ns_.load(), late.count());
-      if (late > period_ / 2) overruns_++;
-      if (client_.act(state, action) != Status::ok || !std::isfinite(action[0])) {
-        errors_++;
-        continue;
-      }
-      acts_++;
-      for (double& x : next) x = u(rng);
-      client_.learn({state, action, next, -std::abs(next[0])});
-      state = next;
-    }
-  }
-  Client& client_;
-  std::chrono::microseconds period_;
-  std::thread thread_;
-  std::atomic<bool> running_{true};
-  std::atomic<std::uint64_t> acts_{0}, errors_{0}, overruns_{0};
-  std::atomic<std::int64_t> worst_ns_{0};
-};
-
 ClientOptions boat_sized(const std::string& url, std::uint32_t session) {
   ClientOptions o = testing::keyed_client(url, session, 7, 2);
   o.parameters.replay_capacity = 5000;
@@ -493,7 +537,7 @@ TEST(ClientServer, ServerKilledMidRunRestoresAndLearningContinues) {
                                "--persist-ms", "50"});
   const std::uint16_t port = server->udp();
   Client client(boat_sized(server->url(), 9));
-  Loop loop(client, 10ms);  // 100 Hz
+  testing::ActLoop loop(client, 10ms);  // 100 Hz
   ASSERT_TRUE(testing::eventually(5s, [&] {
     const auto s = session_of(status_of(*server), 9);
     return !s.is_null() && s["persisted"].get<std::uint64_t>() >= 100 && client.stats().snapshots_applied > 5;
@@ -548,7 +592,7 @@ TEST(ClientServer, ExperiencesFanOutAndTheClientFailsOverToAnotherServer) {
   ClientOptions o = boat_sized(servers[0]->url(), 31);
   o.servers.push_back(servers[1]->url());
   Client client(o);
-  Loop loop(client, 5ms);
+  testing::ActLoop loop(client, 5ms);
   ASSERT_TRUE(testing::eventually(5s, [&] {
     const auto a = session_of(status_of(*servers[0]), 31), b = session_of(status_of(*servers[1]), 31);
     return !a.is_null() && !b.is_null() && a["experiences"].get<std::uint64_t>() > 50 &&
@@ -753,7 +797,7 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   EXPECT_EQ(testing::metric(metrics, "wirefit_sessions"), 0);  // nothing damaged created a session
   // The server still serves: a client's session learns and its weights arrive.
   Client client(boat_sized(server.url(), 78));
-  Loop loop(client, 2ms);
+  testing::ActLoop loop(client, 2ms);
   EXPECT_TRUE(testing::eventually(5s, [&] { return client.stats().snapshots_applied >= 3; }));
   loop.stop();
   EXPECT_EQ(loop.errors(), 0u);
@@ -1111,7 +1155,7 @@ TEST(ClientServer, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
   wrong.server_public_key = proto::signing_key_from_seed(proto::random_key()).public_key;
   const ClientOptions unpinned = boat_sized(server.url(), 80);
   Client a(pinned), b(wrong), c(unpinned);
-  Loop loop(a, 2ms);
+  testing::ActLoop loop(a, 2ms);
   ASSERT_TRUE(testing::eventually(30s, [&] {
     return a.stats().snapshots_applied >= 3 && b.stats().hellos_bad_signature >= 3 &&
            c.stats().chunks_wrong_size >= 3;
@@ -1139,7 +1183,7 @@ TEST(ClientServer, APinnedClientFollowsItsServersRestartThroughTheHandshake) {
   ClientOptions o = boat_sized(server->url(), 12);
   o.server_public_key = proto::signing_key_from_seed(seed).public_key;
   Client client(o);
-  Loop loop(client, 5ms);
+  testing::ActLoop loop(client, 5ms);
   ASSERT_TRUE(testing::eventually(30s, [&] { return client.stats().snapshots_applied > 3; }));
   server->child().signal(SIGKILL);
   EXPECT_EQ(server->child().wait(), -SIGKILL);

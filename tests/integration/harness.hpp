@@ -11,11 +11,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cmath>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -210,5 +213,60 @@ inline std::string temp_dir(const std::string& name) {
   std::filesystem::create_directories(dir);
   return dir.string();
 }
+
+/// A robot-like control loop at a fixed period around a Client: act on a
+/// changing 7-component state, learn every step. Counts the acts, the acts
+/// that failed or gave a non-finite action (`errors`, and then no learn),
+/// the learns refused, the periods it woke more than half a period late and
+/// the worst lateness.
+class ActLoop {
+ public:
+  ActLoop(Client& client, std::chrono::microseconds period) : client_(client), period_(period) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~ActLoop() { stop(); }
+  ActLoop(const ActLoop&) = delete;
+  ActLoop& operator=(const ActLoop&) = delete;
+  void stop() {
+    running_ = false;
+    if (thread_.joinable()) thread_.join();
+  }
+  std::uint64_t acts() const { return acts_.load(); }
+  std::uint64_t errors() const { return errors_.load(); }
+  std::uint64_t learn_errors() const { return learn_errors_.load(); }
+  std::uint64_t overruns() const { return overruns_.load(); }
+  double worst_lateness_ms() const { return static_cast<double>(worst_ns_.load()) * 1e-6; }
+  void reset_lateness() { worst_ns_ = 0; }
+
+ private:
+  void run() {
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::vector<double> state(7), next(7), action(2);
+    for (double& x : state) x = u(rng);
+    auto due = std::chrono::steady_clock::now();
+    while (running_) {
+      due += period_;
+      std::this_thread::sleep_until(due);
+      const auto late = std::chrono::steady_clock::now() - due;
+      worst_ns_ = std::max<std::int64_t>(worst_ns_.load(), late.count());
+      if (late > period_ / 2) overruns_++;
+      if (client_.act(state, action) != Status::ok || !std::isfinite(action[0])) {
+        errors_++;
+        continue;
+      }
+      acts_++;
+      for (double& x : next) x = u(rng);
+      if (client_.learn({state, action, next, -std::abs(next[0])}) != Status::ok) learn_errors_++;
+      state = next;
+    }
+  }
+  Client& client_;
+  std::chrono::microseconds period_;
+  std::thread thread_;
+  std::atomic<bool> running_{true};
+  std::atomic<std::uint64_t> acts_{0}, errors_{0}, learn_errors_{0}, overruns_{0};
+  std::atomic<std::int64_t> worst_ns_{0};
+};
 
 }  // namespace wirefit::testing

@@ -150,43 +150,6 @@ ClientOptions boat_sized(const Fleet& fleet, std::uint32_t session) {
   return o;
 }
 
-/// A robot's loop: act on a changing state and learn every step, at a period.
-class Loop {
- public:
-  Loop(Client& client, std::chrono::microseconds period) : client_(client), period_(period) {
-    thread_ = std::thread([this] { run(); });
-  }
-  ~Loop() { stop(); }
-  void stop() {
-    running_ = false;
-    if (thread_.joinable()) thread_.join();
-  }
-  std::uint64_t errors() const { return errors_.load(); }
-
- private:
-  void run() {
-    std::mt19937_64 rng(3);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    std::vector<double> state(7), next(7), action(2);
-    for (double& x : state) x = u(rng);
-    auto due = Clock::now();
-    while (running_) {
-      due += period_;
-      std::this_thread::sleep_until(due);
-      if (client_.act(state, action) != Status::ok || !std::isfinite(action[0])) errors_++;
-      for (double& x : next) x = u(rng);
-      if (client_.learn({state, action, next, -std::abs(next[0])}) != Status::ok) errors_++;
-      state = next;
-    }
-  }
-
-  Client& client_;
-  std::chrono::microseconds period_;
-  std::atomic<bool> running_{true};
-  std::atomic<std::uint64_t> errors_{0};
-  std::thread thread_;
-};
-
 class Transports : public ::testing::TestWithParam<Carrier> {};
 
 // 1. One client, three servers: every server gets the experiences, and the
@@ -225,7 +188,7 @@ TEST_P(Transports, OneClientWithThreeServersLearnsTheBoatAsInProcess) {
 TEST_P(Transports, KillingTheFollowedServerFailsOverAndLearningContinues) {
   Fleet fleet(GetParam(), 3, {});
   Client client(boat_sized(fleet, 31));
-  Loop loop(client, 5ms);
+  testing::ActLoop loop(client, 5ms);
   ASSERT_TRUE(testing::eventually(60s, [&] {
     const ClientStats s = client.stats();
     if (s.servers_heard != 3 || s.snapshots_applied <= 3) return false;
@@ -258,7 +221,7 @@ TEST_P(Transports, KillingTheFollowedServerFailsOverAndLearningContinues) {
            fleet.session(survivor, 31)["experiences"].get<std::uint64_t>() > experiences + 50;
   })) << "learning continues on the survivor";
   loop.stop();
-  EXPECT_EQ(loop.errors(), 0u);
+  EXPECT_EQ(loop.errors() + loop.learn_errors(), 0u);
 }
 
 // 3. A client that joins late gets the server's newest weights when it is
@@ -273,7 +236,7 @@ TEST_P(Transports, AClientThatJoinsLateGetsTheLatestSnapshotWhenAdmitted) {
   Client first(o);
   {
     // The server publishes when thinking meets the budget of a batch, and every publish interval.
-    Loop loop(first, 5ms);
+    testing::ActLoop loop(first, 5ms);
     ASSERT_TRUE(testing::eventually(60s, [&] { return first.stats().snapshots_applied >= 1; }));
   }
   const nlohmann::json before = fleet.session(0, 52);
@@ -295,10 +258,10 @@ TEST_P(Transports, AClientThatJoinsLateGetsTheLatestSnapshotWhenAdmitted) {
 TEST_P(Transports, FourClientsWithTwoServers) {
   Fleet fleet(GetParam(), 2, {});
   std::vector<std::unique_ptr<Client>> clients;
-  std::vector<std::unique_ptr<Loop>> loops;
+  std::vector<std::unique_ptr<testing::ActLoop>> loops;
   for (int i = 0; i < 4; ++i) {
     clients.push_back(std::make_unique<Client>(boat_sized(fleet, 61)));
-    loops.push_back(std::make_unique<Loop>(*clients.back(), 10ms));
+    loops.push_back(std::make_unique<testing::ActLoop>(*clients.back(), 10ms));
   }
   EXPECT_TRUE(testing::eventually(60s, [&] {
     for (const auto& c : clients) {
@@ -317,7 +280,7 @@ TEST_P(Transports, FourClientsWithTwoServers) {
     EXPECT_LT(c["heard_seconds_ago"].get<double>(), 10.0);
   }
   for (auto& l : loops) l->stop();
-  for (const auto& l : loops) EXPECT_EQ(l->errors(), 0u);
+  for (const auto& l : loops) EXPECT_EQ(l->errors() + l->learn_errors(), 0u);
 }
 
 // 5. Following the best (ClientOptions::follow_best): of two servers of one
@@ -331,7 +294,7 @@ TEST_P(Transports, AClientThatFollowsTheBestFollowsTheServerWithTheLowerError) {
   ClientOptions o = boat_sized(fleet, 71);
   o.follow_best = true;
   Client client(o);
-  Loop loop(client, 5ms);
+  testing::ActLoop loop(client, 5ms);
   std::size_t best = fleet.size();
   ASSERT_TRUE(testing::eventually(60s, [&] {
     const nlohmann::json a = fleet.session(0, 71), b = fleet.session(1, 71);
@@ -349,7 +312,7 @@ TEST_P(Transports, AClientThatFollowsTheBestFollowsTheServerWithTheLowerError) {
   EXPECT_EQ(s.servers_heard, 2u);
   EXPECT_EQ(s.server_switches, 0u) << "nobody went silent";
   loop.stop();
-  EXPECT_EQ(loop.errors(), 0u);
+  EXPECT_EQ(loop.errors() + loop.learn_errors(), 0u);
 }
 
 // 6. Population-based training: a server thinking one replay a second, told
@@ -360,7 +323,7 @@ TEST_P(Transports, AClientThatFollowsTheBestFollowsTheServerWithTheLowerError) {
 TEST_P(Transports, PopulationBasedTrainingTakesTheWeightsOfTheBetterServer) {
   Fleet fleet(GetParam(), std::vector<ServerSetup>{{}, {.think_rate = 1, .pbt = true}});
   Client client(boat_sized(fleet, 81));
-  Loop loop(client, 5ms);
+  testing::ActLoop loop(client, 5ms);
   ASSERT_TRUE(testing::eventually(60s, [&] {
     const nlohmann::json lagging = fleet.session(1, 81);
     return !lagging.is_null() && lagging["pbt_adopted"].get<std::uint64_t>() >= 1;

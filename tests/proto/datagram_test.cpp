@@ -203,9 +203,9 @@ TEST(Messages, HelloRoundTripAndBounds) {
   EXPECT_EQ(decode_hello(p, back), DecodeError::malformed);
   p.pop_back();
   auto refused = [&](std::size_t at, std::uint8_t value) {
-    std::vector<std::uint8_t> q = p;
-    q[at] = value;
-    return decode_hello(q, back);
+    std::vector<std::uint8_t> changed = p;
+    changed[at] = value;
+    return decode_hello(changed, back);
   };
   EXPECT_EQ(refused(8, 2), DecodeError::malformed);   // no such role
   EXPECT_EQ(refused(0, 0), DecodeError::malformed);   // sizes must be non-zero... (state 7 -> 0)
