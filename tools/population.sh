@@ -2,25 +2,31 @@
 # The boat through a population of think servers over Cyclone DDS on loopback
 # (docs/RESULTS.md, "A population of servers"): 20 runs each with one budgeted
 # server; three (seed offsets 0, 1, 2) followed first or best; and three
-# followed best with population-based training.
-#   tools/population.sh [RESULTS_DIR]   (default results/population; about 1 hour on 2 cores)
+# followed best with population-based training; following the best by either
+# quality figure (--quality fresh, the default, or replay).
+#   tools/population.sh [RESULTS_DIR [CONFIG...]]   (default results/population and every
+#   configuration: one three-first three-best three-best-replay three-best-pbt
+#   three-best-pbt-replay; about 25 minutes on 2 cores)
 # Needs a release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-results/population}
+shift || true
+configs=("$@")
+[ ${#configs[@]} -gt 0 ] || configs=(one three-first three-best three-best-replay three-best-pbt three-best-pbt-replay)
 mkdir -p "$out"
 export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$PWD/deploy/cyclonedds-loopback.xml}
 bin=build/release
 key=$(mktemp -u)
 "$bin/server/wirefit-keygen" "$key" >/dev/null
 pids=()
-servers() {  # partition, then each server's extra options as one word per server
-  local partition=$1; shift
+servers() {  # log file (one per server: .0, .1, ...), partition, then each server's extra options as one word per server
+  local log=$1 partition=$2; shift 2
   local offset=0
   for extra in "$@"; do
     # shellcheck disable=SC2086
     "$bin/server/wirefit-server" --listen '' --http '' --dds "0/$partition" --key "$key" --budgeted \
-      --think-threads 1 --seed-offset "$offset" --log-level warn $extra &
+      --think-threads 1 --seed-offset "$offset" --log-level info $extra >"$log.$offset" 2>&1 &
     pids+=($!)
     offset=$((offset + 1))
   done
@@ -33,28 +39,40 @@ run() {  # name, partition, follow rule
     | tail -1 >"$out/$1.json"
 }
 part=pop-$$
-servers "$part-1" ""
-run one "$part-1" first
-stop
-servers "$part-3f" "" "" ""
-run three-first "$part-3f" first
-stop
-servers "$part-3b" "" "" ""
-run three-best "$part-3b" best
-stop
-pbt="--pbt-peers=dds://0/$part-3p --pbt-interval-ms=2000"
-servers "$part-3p" "$pbt" "$pbt" "$pbt"
-run three-best-pbt "$part-3p" best
-stop
+for config in "${configs[@]}"; do
+  quality=fresh
+  case $config in *-replay) quality=replay ;; esac
+  q="--quality=$quality"
+  pbt="--pbt-peers=dds://0/$part-$config --pbt-interval-ms=2000"
+  case $config in
+    one) servers "$out/$config.log" "$part-$config" "$q"; run "$config" "$part-$config" first ;;
+    three-first) servers "$out/$config.log" "$part-$config" "$q" "$q" "$q"; run "$config" "$part-$config" first ;;
+    three-best | three-best-replay) servers "$out/$config.log" "$part-$config" "$q" "$q" "$q"; run "$config" "$part-$config" best ;;
+    three-best-pbt*) servers "$out/$config.log" "$part-$config" "$q $pbt" "$q $pbt" "$q $pbt"; run "$config" "$part-$config" best ;;
+    *) echo "unknown configuration $config" >&2; exit 2 ;;
+  esac
+  stop
+done
 rm -f "$key"
-/usr/bin/python3 - "$out" <<'EOF'
+/usr/bin/python3 - "$out" "${configs[@]}" <<'EOF'
 import json, statistics, sys
 out = sys.argv[1]
-print("| servers | median | mean | runs > 0.5 | weight waits timed out | moves to a better server |")
-print("|---|---:|---:|---:|---:|---:|")
-for name in ["one", "three-first", "three-best", "three-best-pbt"]:
+import glob, re
+print("| servers | median | mean | runs > 0.5 | weight waits timed out | moves to a better server | weights taken (PBT) | learning rates after |")
+print("|---|---:|---:|---:|---:|---:|---:|---|")
+for name in sys.argv[2:]:
     j = json.load(open(f"{out}/{name}.json"))
     s, d = j["scores"], j["run_details"]
+    taken, values = [], []
+    for log in glob.glob(f"{out}/{name}.log.*"):
+        # Per server and session (one session per run): the learning rate after its adoptions, from 0.25.
+        final = {}
+        for m in re.finditer(r"session (\d+): quality .* took its weights, learning rate x([0-9.]+)", open(log).read()):
+            taken.append(m.group(2))
+            final[m.group(1)] = final.get(m.group(1), 0.25) * float(m.group(2))
+        values += final.values()
+    rates = f"{min(values):.3f}-{max(values):.3f}" if values else "—"
     print(f"| {name} | {j['median']:.4f} | {statistics.mean(s):.4f} | {sum(x > 0.5 for x in s)} |"
-          f" {sum(r['learner']['weight_wait_timeouts'] for r in d)} | {sum(r['learner'].get('best_switches', 0) for r in d)} |")
+          f" {sum(r['learner']['weight_wait_timeouts'] for r in d)} | {sum(r['learner'].get('best_switches', 0) for r in d)} |"
+          f" {len(taken)} | {rates} |")
 EOF

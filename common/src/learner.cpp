@@ -163,8 +163,7 @@ double Learner::max_value(const double* outputs) const noexcept {
   return outputs[top_wire(f, outputs) * f.stride() + f.actions];
 }
 
-void Learner::train_one(const double* state, const double* action, const double* next_state,
-                        double reward, bool terminal) noexcept {
+double Learner::target_of(const double* state, const double* next_state, double reward, bool terminal) noexcept {
   const double scaled = reward * reward_scale_;  // SignalScaling
   const double r = parameters_.reward_transform ? transform_reward(scaled, parameters_.gamma) : scaled;
   // Part 2 (Fig 3.8): max_u Q(x_{t+1}, u) = max_i q'_i, from the next state's wires.
@@ -173,11 +172,16 @@ void Learner::train_one(const double* state, const double* action, const double*
     network_.forward(next_state, workspace_);
     max_next = max_value(workspace_.outputs.data());
   }
-  // Part 3 (Fig 3.9): wires for x_t, the target, the moved wires, backpropagation.
+  // Part 3 (Fig 3.9): wires for x_t, and the target.
   network_.forward(state, workspace_);
   const double max_current = max_value(workspace_.outputs.data());
-  const double q_new = advantage_target(r, terminal, max_next, max_current, parameters_.gamma,
-                                        parameters_.advantage_k);
+  return advantage_target(r, terminal, max_next, max_current, parameters_.gamma, parameters_.advantage_k);
+}
+
+void Learner::train_one(const double* state, const double* action, const double* next_state,
+                        double reward, bool terminal) noexcept {
+  // Fig 3.9: the target, the moved wires, backpropagation.
+  const double q_new = target_of(state, next_state, reward, terminal);
   wire_fit_update(fitter(), workspace_.outputs.data(), action, q_new, parameters_.derivatives,
                   new_wires_.data());
   if (const double bound = parameters_.wire_bound; bound > 0.0) {
@@ -273,22 +277,26 @@ double Learner::recent_error(std::size_t newest) noexcept {
   double sum = 0.0;
   for (std::size_t i = replay_.size() - n; i < replay_.size(); ++i) {
     const StoredExperience e = replay_.at(i);
-    // As train_one computes its target, without the update.
-    const double scaled = e.reward * reward_scale_;
-    const double r = parameters_.reward_transform ? transform_reward(scaled, parameters_.gamma) : scaled;
-    double max_next = 0.0;
-    if (!e.terminal) {
-      network_.forward(e.next_state, workspace_);
-      max_next = max_value(workspace_.outputs.data());
-    }
-    network_.forward(e.state, workspace_);
-    const double max_current = max_value(workspace_.outputs.data());
-    const double target = advantage_target(r, e.terminal, max_next, max_current, parameters_.gamma,
-                                           parameters_.advantage_k);
-    const double error = target - wire_fit(fitter(), workspace_.outputs.data(), e.action).q;
+    const double error = error_at(e.state, e.action, e.next_state, e.reward, e.terminal);
     sum += error * error;
   }
   return std::sqrt(sum / static_cast<double>(n));
+}
+
+double Learner::error_of(const ExperienceView& e) noexcept {
+  if (!scaling_fixed_ || e.state.size() != static_cast<std::size_t>(state_size_) ||
+      e.action.size() != static_cast<std::size_t>(action_size_) ||
+      (!e.terminal && e.next_state.size() != static_cast<std::size_t>(state_size_))) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return error_at(e.state.data(), e.action.data(), e.terminal ? nullptr : e.next_state.data(), e.reward, e.terminal);
+}
+
+double Learner::error_at(const double* state, const double* action, const double* next_state, double reward,
+                         bool terminal) noexcept {
+  // train_one's target, without the update.
+  const double target = target_of(state, next_state, reward, terminal);
+  return target - wire_fit(fitter(), workspace_.outputs.data(), action).q;
 }
 
 void Learner::reset_weights() noexcept {

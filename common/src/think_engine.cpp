@@ -79,6 +79,14 @@ ThinkEngine::Round ThinkEngine::step(int allowance) noexcept {
     const Status s = learner_.learn(scratch_.view());  // Fig 3.7 step i
     if (s == Status::ok) {
       stored = true;
+      if (options_.score_fresh) {
+        // Scored before train_newest: by weights that have never seen it.
+        if (const double error = learner_.error_of(scratch_.view()); std::isfinite(error)) {
+          fresh_squares_[fresh_next_] = error * error;
+          fresh_next_ = (fresh_next_ + 1) % kFreshScores;
+          fresh_count_ = std::min(fresh_count_ + 1, kFreshScores);
+        }
+      }
       const std::uint64_t before = learner_.counters().replays;
       learner_.train_newest(scratch_.view());
       const std::uint64_t newest = learner_.counters().replays - before;  // 0 or 1
@@ -143,11 +151,29 @@ SnapshotError ThinkEngine::restore(const Snapshot& snapshot) noexcept {
   const SnapshotError e = learner_.restore(snapshot);
   if (e == SnapshotError::ok) {
     remember_weights();
+    forget_fresh_scores();
     budget_ = learner_.counters().replays + owed;
     reset_pending_ = true;  // publish the restored weights
   }
   publish_counts();
   return e;
+}
+
+SnapshotError ThinkEngine::adopt(const Snapshot& weights, double alpha) noexcept {
+  const SnapshotError e = learner_.adopt(weights, alpha);
+  if (e == SnapshotError::ok) {
+    remember_weights();
+    forget_fresh_scores();
+    reset_pending_ = true;  // publish the adopted weights
+  }
+  return e;
+}
+
+double ThinkEngine::fresh_error() const noexcept {
+  if (fresh_count_ == 0) return std::numeric_limits<double>::quiet_NaN();
+  double sum = 0.0;
+  for (std::size_t i = 0; i < fresh_count_; ++i) sum += fresh_squares_[i];
+  return std::sqrt(sum / static_cast<double>(fresh_count_));
 }
 
 void ThinkEngine::settle_budget() noexcept {
@@ -159,6 +185,7 @@ void ThinkEngine::reset_weights() noexcept {
   learner_.reset_weights();
   monitor_.reset();
   remember_weights();
+  forget_fresh_scores();
   reset_pending_ = true;  // publish the fresh weights at once
   publish_counts();
 }

@@ -50,7 +50,7 @@ const Row rows[] = {
     {"divergence_resets", "wirefit_session_divergence_resets_total", "counter", "weight resets after divergence",
      [](const Session& s) -> Value { return s.engine.counters().divergence_resets; }},
     {"quality", "wirefit_session_quality", "gauge",
-     "RMS advantage-learning error of the weights last published over the newest 256 experiences (lower is better)",
+     "the quality figure of the weights last published (--quality; lower is better)",
      [](const Session& s) -> Value { return s.quality.load(); }},
     {"pbt_adopted", "wirefit_session_pbt_adopted_total", "counter",
      "weights taken from a better server by population-based training",

@@ -149,6 +149,7 @@ class Server::Impl {
       j["think_cap"] = options_.think_cap;
     }
     j["think_priority"] = think_priority_name(options_.think_priority);
+    j["quality_figure"] = options_.quality == ServerOptions::Quality::fresh ? "fresh" : "replay";
     j["data_dir"] = options_.data_dir;
     std::string why;
     j["can_persist"] = core_.healthy(why);

@@ -45,6 +45,7 @@ inline ThinkOptions session_think_options(const ServerOptions& o, const proto::H
   t.max_replays_per_second = o.budgeted ? 0.0 : o.think_rate;
   t.thinks_per_experience = o.budgeted ? h.parameters.thinks : o.think_cap;  // a sentinel is resolved by the engine
   t.replay_growth = ReplayGrowth::lazy;  // memory follows what is stored, not what a HELLO asks for
+  t.score_fresh = o.quality == ServerOptions::Quality::fresh;  // the quality figure (PROTOCOL.md §4)
   return t;
 }
 
@@ -108,8 +109,9 @@ struct Session {
   std::uint64_t replays_at_publish = ~0ULL;
   std::uint64_t stored_at_publish = ~0ULL;  // while an online scaling watches, only the stored count moves
   std::uint64_t resets_at_publish = 0;
-  /// The quality figure of the weights last published (Learner::recent_error over the newest
-  /// kQualitySlice experiences; NaN until known): written at publish, read by any thread.
+  /// The quality figure of the weights last published (ServerOptions::quality: ThinkEngine::fresh_error,
+  /// or Learner::recent_error over the newest kQualitySlice experiences; NaN until known): written at
+  /// publish, read by any thread.
   std::atomic<double> quality{std::numeric_limits<double>::quiet_NaN()};
   static constexpr std::size_t kQualitySlice = 256;
   std::atomic<std::uint64_t> adopted{0};  // population-based training: weights taken from a better server

@@ -53,7 +53,9 @@ void ThinkScheduler::publish(Session& s, Delivery& delivery) {
     s.stored_at_publish = c.experiences_stored;
     s.resets_at_publish = c.divergence_resets;
     snap = s.engine.learner().snapshot();
-    s.quality.store(s.engine.learner().recent_error(Session::kQualitySlice), std::memory_order_relaxed);
+    s.quality.store(s.engine.options().score_fresh ? s.engine.fresh_error()
+                                                   : s.engine.learner().recent_error(Session::kQualitySlice),
+                    std::memory_order_relaxed);
     s.engine.published();
     // Everything ingested so far is stored (and, budgeted, thought about):
     // this snapshot can acknowledge every client's experiences.
@@ -70,9 +72,8 @@ void ThinkScheduler::publish(Session& s, Delivery& delivery) {
 
 bool ThinkScheduler::adopt(Session& s, const Snapshot& weights, double factor) {
   const auto lock = lock_session(s);
-  Learner& learner = s.engine.learner();
-  const double alpha = std::clamp(learner.parameters().alpha * factor, 1e-4, 1.0);
-  if (learner.adopt(weights, alpha) != SnapshotError::ok) return false;
+  const double alpha = std::clamp(s.engine.learner().parameters().alpha * factor, 1e-4, 1.0);
+  if (s.engine.adopt(weights, alpha) != SnapshotError::ok) return false;
   s.adopted.fetch_add(1, std::memory_order_relaxed);
   s.alpha.store(alpha, std::memory_order_relaxed);
   return true;

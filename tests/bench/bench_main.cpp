@@ -24,6 +24,7 @@
 #include "wirefit/common/fast_tanh.hpp"
 #include "wirefit/common/statistics.hpp"
 #include "wirefit/common/learner.hpp"
+#include "wirefit/common/think_engine.hpp"
 #include "wirefit/common/threaded_learner.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/sim/boat_protocol.hpp"
@@ -191,6 +192,38 @@ void BM_BoatLockstep(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<std::int64_t>(replays));
 }
 BENCHMARK(BM_BoatLockstep)->Unit(benchmark::kMillisecond);
+
+// What a think server's quality figure costs per experience stored
+// (ThinkOptions::score_fresh: two forward passes before train_newest): the
+// engine stores and trains on each experience once and replays nothing, so
+// the scoring is all the difference. Compare with BM_Think (a replay), of
+// which the thesis's boat owes 200 per experience.
+void BM_EngineStore(benchmark::State& state, Task task, bool score_fresh) {
+  LearnerParameters p;
+  p.hidden = task.hidden;
+  p.divergence.enabled = false;
+  ThinkOptions o;
+  o.thinks_per_experience = 0;
+  o.score_fresh = score_fresh;
+  ThinkEngine engine(task.state_size, task.action_size, p, o, 64);
+  Rng rng(99);
+  std::vector<std::vector<double>> states(1025, std::vector<double>(task.state_size));
+  for (auto& s : states)
+    for (auto& v : s) v = rng.uniform(-1, 1);
+  std::vector<double> a(task.action_size, 0.1);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    engine.submit({states[i % 1024], a, states[i % 1024 + 1], -0.5});
+    engine.step();
+    ++i;
+  }
+  benchmark::DoNotOptimize(engine.fresh_error());
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK_CAPTURE(BM_EngineStore, boat, kBoat, false);
+BENCHMARK_CAPTURE(BM_EngineStore, boat_score_fresh, kBoat, true);
+BENCHMARK_CAPTURE(BM_EngineStore, hydra4x4, kHydra, false);
+BENCHMARK_CAPTURE(BM_EngineStore, hydra4x4_score_fresh, kHydra, true);
 
 // PROTOCOL.md §8: what a tag costs per datagram. A full experience batch of
 // the boat (1,472-byte datagrams: 6 records of 7 states and 2 actions),

@@ -109,6 +109,7 @@ TEST(ClientServer, BoatLearnsThroughTheServerAsInProcess) {
   const auto remote = run_sim(remote_args);
   EXPECT_EQ(remote["scores"], local["scores"]);
   EXPECT_EQ(status_of(server)["think_priority"], "normal");  // a dedicated server's default
+  EXPECT_EQ(status_of(server)["quality_figure"], "fresh");
   const double r = remote["median"];
   EXPECT_LT(r, 0.5 * static_cast<double>(remote["random"]));
   for (const auto& run : remote["run_details"]) {
@@ -231,7 +232,7 @@ TEST(ClientServer, StatusAndMetricsShowEverySessionCounterAlike) {
     ASSERT_TRUE(testing::eventually(10s, [&] { return client.stats().snapshots_applied >= 1; }));
     ASSERT_TRUE(testing::eventually(10s, [&] {
       const auto st = session_of(nlohmann::json::parse(think.status()), 31);
-      return !st.is_null() && st["experiences"] == 300 && st["persisted"] == 300;
+      return !st.is_null() && st["experiences"] == 300 && st["persisted"] == 300 && st["quality"].is_number();
     }));
   }
   think.stop();  // at rest: nothing thinks, commits or publishes

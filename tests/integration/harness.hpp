@@ -215,13 +215,18 @@ inline std::string temp_dir(const std::string& name) {
 }
 
 /// A robot-like control loop at a fixed period around a Client: act on a
-/// changing 7-component state, learn every step. Counts the acts, the acts
+/// changing 7-component state, learn every step. `noise`: random states, the
+/// reward -|x'0| of the next one, which no Q function predicts better than
+/// its mean; `learnable`: every step a terminal one rewarded -|u0 - x0|, a
+/// function of the state and the action that thinking fits. Counts the acts, the acts
 /// that failed or gave a non-finite action (`errors`, and then no learn),
 /// the learns refused, the periods it woke more than half a period late and
 /// the worst lateness.
 class ActLoop {
  public:
-  ActLoop(Client& client, std::chrono::microseconds period) : client_(client), period_(period) {
+  enum class Rewards { noise, learnable };
+  ActLoop(Client& client, std::chrono::microseconds period, Rewards rewards = Rewards::noise)
+      : client_(client), period_(period), rewards_(rewards) {
     thread_ = std::thread([this] { run(); });
   }
   ~ActLoop() { stop(); }
@@ -257,12 +262,16 @@ class ActLoop {
       }
       acts_++;
       for (double& x : next) x = u(rng);
-      if (client_.learn({state, action, next, -std::abs(next[0])}) != Status::ok) learn_errors_++;
+      const Status learned = rewards_ == Rewards::noise
+                                 ? client_.learn({state, action, next, -std::abs(next[0])})
+                                 : client_.learn({state, action, {}, -std::abs(action[0] - state[0]), true});
+      if (learned != Status::ok) learn_errors_++;
       state = next;
     }
   }
   Client& client_;
   std::chrono::microseconds period_;
+  Rewards rewards_;
   std::thread thread_;
   std::atomic<bool> running_{true};
   std::atomic<std::uint64_t> acts_{0}, errors_{0}, learn_errors_{0}, overruns_{0};

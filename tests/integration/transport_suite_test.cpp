@@ -284,17 +284,17 @@ TEST_P(Transports, FourClientsWithTwoServers) {
 }
 
 // 5. Following the best (ClientOptions::follow_best): of two servers of one
-// session, one thinks freely and one a replay a second; each reports its
-// quality figure (the RMS advantage-learning error of its weights over the
-// newest experiences, PROTOCOL.md §4) in /status and in its heartbeats, and
-// the client ends up following the one whose figure is lower, whichever
-// answered first.
+// session, one thinks freely and one a replay a second, on rewards that
+// thinking fits; each reports its quality figure (the RMS advantage-learning
+// error of the newest experiences, each scored before training on it,
+// PROTOCOL.md §4) in /status and in its heartbeats, and the client ends up
+// following the one whose figure is lower, whichever answered first.
 TEST_P(Transports, AClientThatFollowsTheBestFollowsTheServerWithTheLowerError) {
   Fleet fleet(GetParam(), std::vector<ServerSetup>{{.think_rate = 0}, {.think_rate = 1}});
   ClientOptions o = boat_sized(fleet, 71);
   o.follow_best = true;
   Client client(o);
-  testing::ActLoop loop(client, 5ms);
+  testing::ActLoop loop(client, 5ms, testing::ActLoop::Rewards::learnable);
   std::size_t best = fleet.size();
   ASSERT_TRUE(testing::eventually(60s, [&] {
     const nlohmann::json a = fleet.session(0, 71), b = fleet.session(1, 71);
@@ -316,14 +316,15 @@ TEST_P(Transports, AClientThatFollowsTheBestFollowsTheServerWithTheLowerError) {
 }
 
 // 6. Population-based training: a server thinking one replay a second, told
-// of the others, finds that its quality figure lags the free thinker's, takes
+// of the others, finds that its quality figure lags the free thinker's (on
+// rewards that thinking fits; on noise no figure lags by 20%), takes
 // its weights and goes on at a perturbed learning rate (x0.8 or x1.25 per
 // adoption); it never takes its own weights (it finds itself on a bus and
 // ignores its own client).
 TEST_P(Transports, PopulationBasedTrainingTakesTheWeightsOfTheBetterServer) {
   Fleet fleet(GetParam(), std::vector<ServerSetup>{{}, {.think_rate = 1, .pbt = true}});
   Client client(boat_sized(fleet, 81));
-  testing::ActLoop loop(client, 5ms);
+  testing::ActLoop loop(client, 5ms, testing::ActLoop::Rewards::learnable);
   ASSERT_TRUE(testing::eventually(60s, [&] {
     const nlohmann::json lagging = fleet.session(1, 81);
     return !lagging.is_null() && lagging["pbt_adopted"].get<std::uint64_t>() >= 1;

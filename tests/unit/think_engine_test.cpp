@@ -187,6 +187,62 @@ TEST(ThinkEngine, RestoreKeepsTheReplaysStillOwed) {
   EXPECT_EQ(engine.counters().replays, 106u);
 }
 
+// The fresh quality figure (ThinkOptions::score_fresh; a think server's,
+// PROTOCOL.md §4): every experience is scored by the weights as they were
+// before any training on it. By hand, from a copy of the weights taken
+// before each experience is given: the root mean square of target - Q(x, u)
+// over the newest 256. Scoring moves no weight (bit for bit an engine that
+// does not score), and the figure is forgotten when the weights are replaced.
+TEST(ThinkEngine, TheFreshErrorScoresEachExperienceBeforeItIsTrainedOn) {
+  LearnerParameters p = small();
+  p.reward_transform = false;
+  p.divergence.enabled = false;
+  ThinkOptions o;
+  o.thinks_per_experience = 30;
+  o.score_fresh = true;
+  ThinkOptions plain = o;
+  plain.score_fresh = false;
+  ThinkEngine engine(3, 1, p, o, 64), reference(3, 1, p, plain, 64);
+  EXPECT_TRUE(std::isnan(engine.fresh_error()));
+  const Stream s = stream(300, 5);
+  std::vector<double> squares;
+  for (std::size_t i = 0; i < 300; ++i) {
+    Network copy = engine.learner().network();
+    NetworkWorkspace ws(copy.shape());
+    const WireFitter& f = engine.learner().fitter();
+    const auto top_q = [&](const std::vector<double>& x) {
+      copy.forward(x.data(), ws);
+      return ws.outputs[static_cast<std::size_t>(top_wire(f, ws.outputs.data())) * f.stride() + f.actions];
+    };
+    const double max_next = top_q(s.states[i + 1]);
+    const double max_current = top_q(s.states[i]);
+    const double target = advantage_target(s.rewards[i], false, max_next, max_current, p.gamma, p.advantage_k);
+    copy.forward(s.states[i].data(), ws);
+    const double q = wire_fit(f, ws.outputs.data(), s.actions[i].data()).q;
+    squares.push_back((target - q) * (target - q));
+    engine.submit(at(s, i));
+    engine.run_until_idle();
+    reference.submit(at(s, i));
+    reference.run_until_idle();
+  }
+  double sum = 0.0;
+  for (std::size_t i = squares.size() - ThinkEngine::kFreshScores; i < squares.size(); ++i) sum += squares[i];
+  EXPECT_NEAR(engine.fresh_error(), std::sqrt(sum / static_cast<double>(ThinkEngine::kFreshScores)), 1e-12);
+  EXPECT_EQ(weights(engine.learner()), weights(reference.learner()));
+  EXPECT_TRUE(std::isnan(reference.fresh_error()));
+  // Out of sample against in sample: the weights predict what they were trained on better.
+  EXPECT_LT(engine.learner().recent_error(ThinkEngine::kFreshScores), engine.fresh_error());
+  engine.reset_weights();
+  EXPECT_TRUE(std::isnan(engine.fresh_error()));
+  engine.submit(at(s, 0));
+  engine.run_until_idle();
+  EXPECT_TRUE(std::isfinite(engine.fresh_error()));
+  ASSERT_EQ(engine.adopt(reference.learner().snapshot(), 0.125), SnapshotError::ok);
+  EXPECT_TRUE(std::isnan(engine.fresh_error()));
+  EXPECT_EQ(weights(engine.learner()), weights(reference.learner()));
+  EXPECT_EQ(engine.learner().parameters().alpha, 0.125);
+}
+
 // The budget counts experiences stored, not offered: a refused one (here
 // invalid) is counted by reason and earns no replays.
 TEST(ThinkEngine, RefusedExperiencesAreCountedAndEarnNoBudget) {

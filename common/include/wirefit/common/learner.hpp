@@ -152,6 +152,10 @@ class Learner {
   /// Lower is better; NaN when nothing is stored or online scaling still
   /// watches. Changes no weight and no counter.
   double recent_error(std::size_t newest) noexcept;
+  /// The same error of one experience, stored or not, under the current
+  /// weights: scored before the learner trains on it, an out-of-sample
+  /// figure (ThinkOptions::score_fresh). NaN while online scaling watches.
+  double error_of(const ExperienceView& experience) noexcept;
 
   // ---- Divergence and weights -------------------------------------------
   /// Fresh small random weights; the buffer is kept (§7.6.2). Counted.
@@ -189,6 +193,12 @@ class Learner {
   const LearnerCounters& counters() const noexcept { return counters_; }
 
  private:
+  // The advantage-learning target of one experience (Fig 3.8 step b with Eq 4.1) under the current
+  // weights; leaves the wires of `state` in the workspace (train_one, error_at).
+  double target_of(const double* state, const double* next_state, double reward, bool terminal) noexcept;
+  // The advantage-learning error of one experience (recent_error, error_of).
+  double error_at(const double* state, const double* action, const double* next_state, double reward,
+                  bool terminal) noexcept;
   Status check(const ExperienceView& experience) const noexcept;
   void train_experience(const ExperienceView& experience) noexcept;
   void train_one(const double* state, const double* action, const double* next_state,

@@ -126,6 +126,18 @@ class ThinkEngine {
   void settle_budget() noexcept;
   /// Fresh weights, experiences kept (§7.6.2); publication due.
   void reset_weights() noexcept;
+  /// Population-based training: another learner's weights, learned on at
+  /// `alpha` (Learner::adopt); the scores of fresh experiences, which were
+  /// of the weights before, are forgotten.
+  SnapshotError adopt(const Snapshot& weights, double alpha) noexcept;
+  /// With ThinkOptions::score_fresh: the root mean square of the errors of
+  /// the newest kFreshScores experiences (fewer at first), each scored by
+  /// the weights as they were when it was stored, before any training on it:
+  /// an out-of-sample figure of prediction, in the learner's scaled reward
+  /// units. NaN before any is scored, and after the weights were replaced
+  /// (reset, restored, adopted) until one is.
+  double fresh_error() const noexcept;
+  static constexpr std::size_t kFreshScores = 256;
 
   Learner& learner() noexcept { return learner_; }
   const Learner& learner() const noexcept { return learner_; }
@@ -140,6 +152,7 @@ class ThinkEngine {
   void keep_finite() noexcept;
   /// The weights as they are now are the ones to fall back on.
   void remember_weights() noexcept;
+  void forget_fresh_scores() noexcept { fresh_count_ = fresh_next_ = 0; }
 
   ThinkOptions options_;
   Learner learner_;
@@ -153,6 +166,8 @@ class ThinkEngine {
   std::uint64_t budget_ = 0;
   std::uint64_t since_publish_ = 0;
   bool reset_pending_ = false;
+  std::array<double, kFreshScores> fresh_squares_{};  // squared errors, a ring (score_fresh)
+  std::size_t fresh_count_ = 0, fresh_next_ = 0;
   // Mirrors of the consumer's counts for other threads.
   std::atomic<std::uint64_t> stored_{0}, overwritten_{0}, replays_{0}, budget_seen_{0}, resets_{0},
       nonfinite_{0}, replay_bytes_{0};

@@ -49,6 +49,11 @@ struct ThinkOptions {
   /// How the replay buffer gets its memory: eager by default (storing never
   /// allocates); a think server's sessions grow theirs lazily.
   ReplayGrowth replay_growth = ReplayGrowth::eager;
+  /// Score every experience as it is stored, before it is trained on
+  /// (Learner::error_of), for ThinkEngine::fresh_error: two more forward
+  /// passes per experience. A think server's sessions do, for their quality
+  /// figure (PROTOCOL.md §4).
+  bool score_fresh = false;
 };
 
 /// Options of the think thread: how its engine thinks (ThinkOptions), plus

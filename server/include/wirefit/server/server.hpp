@@ -71,6 +71,12 @@ struct ServerOptions {
   /// Added to every session's learner seed (a population's servers train from different seeds;
   /// PROTOCOL.md §9). The session's HELLO is unchanged.
   std::uint64_t seed_offset = 0;
+  /// The quality figure a server reports for a session's weights (PROTOCOL.md §4), lower is better:
+  /// `fresh`, the RMS advantage-learning error of the newest 256 experiences, each scored before any
+  /// training on it (out of sample); `replay`, the same error of the weights last published over the
+  /// newest 256 stored experiences, which they were trained on (in sample). docs/RESULTS.md compares them.
+  enum class Quality : std::uint8_t { fresh, replay };
+  Quality quality = Quality::fresh;
   /// Population-based training (off when empty): the other servers of the population, as a client
   /// names them (udp://H:P[,...] or dds://D/P), and how often a lagging session takes the best one's
   /// weights (PROTOCOL.md §9).
