@@ -112,6 +112,9 @@ function render(status, now) {
       ["recent reward (raw, mean of about 1,000)", s.recent_reward, "reward"],
       ["snapshot id", s.snapshot_id, "snapshot-id"],
       ["weights age, s", now - h.id_at, "weight-age"],
+      ["quality figure (error of new experiences; lower is better)", s.quality, "quality"],
+      ["learning rate", s.alpha, "alpha"],
+      ["weights taken from a better server", s.pbt_adopted, "pbt-adopted"],
       ["divergence resets", s.divergence_resets, "divergence-resets"],
       ["non-finite rounds undone", s.nonfinite_restores, "nonfinite"],
       ["datagrams lost", s.datagrams_lost, "lost"],
@@ -124,7 +127,7 @@ function render(status, now) {
       const tr = el("tr");
       tr.appendChild(el("td", {}, label));
       tr.appendChild(el("td", { class: "value", id: `s${s.session}-${key}` },
-                        typeof value === "number" ? fmt(value, key.endsWith("rate") || key === "weight-age" ? 1 : undefined) : value));
+                        typeof value === "number" || value === null ? fmt(value, key.endsWith("rate") || key === "weight-age" ? 1 : undefined) : value));
       table.appendChild(tr);
     }
     card.appendChild(table);

@@ -49,6 +49,14 @@ for attempt in $(seq 60); do
   [ -n "$second" ] && [ "$second" != "$first" ] && break
 done
 [ -n "$second" ] && [ "$second" != "$first" ] || fail "experiences did not change between two loads ($first, $second)"
+# The session's quality figure, once its weights have scored new experiences (PROTOCOL.md §4).
+for attempt in $(seq 30); do
+  [[ "$(value 2 quality)" =~ ^[0-9] ]] && break
+  sleep 1
+  page 2
+done
+[[ "$(value 2 quality)" =~ ^[0-9] ]] || fail "no quality figure: $(value 2 quality)"
+[ "$(value 2 alpha)" = "0.25" ] || fail "learning rate: $(value 2 alpha)"
 timeout 120 "$browser" --headless=new --no-sandbox --disable-gpu --hide-scrollbars --user-data-dir="$dir/profile-shot" \
   --window-size=1280,760 --virtual-time-budget=8000 --screenshot="$shot" "http://127.0.0.1:$http/" 2>/dev/null
 [ "$(stat -c %s "$shot")" -gt 20000 ] || fail "the screenshot is empty"
