@@ -18,15 +18,14 @@ Core::~Core() {
   // Then the sessions go, and their logs flush in their destructors.
 }
 
+// Each part starts and stops once however often it is asked.
 void Core::start(Delivery& delivery) {
-  if (running_.exchange(true)) return;
   scheduler_.start(delivery);
   store_.start(registry_, delivery);
   registry_.start(delivery);
 }
 
 void Core::stop() {
-  if (!running_.exchange(false)) return;
   registry_.stop();   // nothing new is made
   scheduler_.stop();  // nothing thinks
   store_.stop();      // every log committed and every snapshot written

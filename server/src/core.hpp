@@ -11,7 +11,6 @@
 // marks of what each client sent, by its own numbering, are the core's
 // (core.cpp).
 
-#include <atomic>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -109,7 +108,6 @@ class Core {
   SessionRegistry registry_;
   ThinkScheduler scheduler_;
   MetricsTable metrics_;
-  std::atomic<bool> running_{false};
 };
 
 }  // namespace wirefit::server

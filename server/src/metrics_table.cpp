@@ -118,16 +118,6 @@ nlohmann::json to_json(const Value& v) {
   return std::isnan(d) ? nlohmann::json(nullptr) : nlohmann::json(d);
 }
 
-void sample(std::ostream& m, const char* name, std::uint32_t session, const Value& v) {
-  m << name << "{session=\"" << session << "\"} ";
-  if (const auto* n = std::get_if<std::uint64_t>(&v)) {
-    m << *n;
-  } else {
-    prometheus::real(m, std::get<double>(v));
-  }
-  m << '\n';
-}
-
 }  // namespace
 
 void MetricsTable::write_metrics(std::ostream& m) const {
@@ -143,7 +133,10 @@ void MetricsTable::write_metrics(std::ostream& m) const {
   m << "wirefit_sessions_refused_memory_total " << registry_.refused_for_memory() << '\n';
   for (const Row& r : rows) {
     prometheus::family(m, r.metric, r.type, r.help);
-    for (std::size_t i = 0; i < n; ++i) sample(m, r.metric, registry_.at(i).id, r.read(registry_.at(i)));
+    for (std::size_t i = 0; i < n; ++i) {
+      const Session& s = registry_.at(i);
+      std::visit([&](auto value) { prometheus::session_sample(m, r.metric, s.id, value); }, r.read(s));
+    }
   }
   prometheus::family(m, "wirefit_session_experiences_rejected_total", "counter", "experiences refused, by reason");
   for (std::size_t i = 0; i < n; ++i) {

@@ -31,6 +31,11 @@ inline void real(std::ostream& m, double v) {
 inline void session_sample(std::ostream& m, const char* name, std::uint32_t session, std::uint64_t value) {
   m << name << "{session=\"" << session << "\"} " << value << '\n';
 }
+inline void session_sample(std::ostream& m, const char* name, std::uint32_t session, double value) {
+  m << name << "{session=\"" << session << "\"} ";
+  real(m, value);
+  m << '\n';
+}
 
 /// A family with one sample per session: `value(i)` for session `id(i)`, i < n.
 template <typename Id, typename Value>

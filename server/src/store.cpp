@@ -221,7 +221,6 @@ bool Store::commit(Session& s) {
   return true;
 }
 
-
 // Write the snapshot file (the log is the commit thread's). The previous one is kept as
 // snapshot.bin.1, so that a damaged newest one still leaves good weights (SnapshotError on load).
 void Store::persist(Session& s) {
