@@ -1,5 +1,6 @@
 set(WIREFIT_COMMON_SOURCES
   src/actor.cpp
+  src/batch_trainer.cpp
   src/experience_queue.cpp
   src/exploration.cpp
   src/learner.cpp
@@ -26,5 +27,5 @@ target_include_directories(wirefit_common_pic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(wirefit_common_pic PUBLIC Threads::Threads PRIVATE Eigen3::Eigen wirefit_options)
 # GCC 12 reports false positives inside Eigen's AVX-512 kernels.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(src/network.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+  set_source_files_properties(src/network.cpp src/batch_trainer.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
 endif()

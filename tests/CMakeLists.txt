@@ -3,6 +3,7 @@ include(GoogleTest)
 # Unit tests of the learning core, one file per unit.
 add_executable(wirefit-common-tests
   unit/adaptive_thinks_test.cpp
+  unit/batch_trainer_test.cpp
   unit/experience_queue_test.cpp
   unit/exploration_test.cpp
   unit/fast_tanh_test.cpp
@@ -15,7 +16,7 @@ add_executable(wirefit-common-tests
   unit/weight_mailbox_test.cpp
   unit/wire_fitter_test.cpp
 )
-target_link_libraries(wirefit-common-tests PRIVATE wirefit::common GTest::gtest_main wirefit_options)
+target_link_libraries(wirefit-common-tests PRIVATE wirefit::common Eigen3::Eigen GTest::gtest_main wirefit_options)
 gtest_discover_tests(wirefit-common-tests DISCOVERY_TIMEOUT 60)
 
 # The allocation tests replace global operator new, so they get a binary of their own.

@@ -12,7 +12,7 @@ Actor::Actor(int state_size, int action_size, const LearnerParameters& parameter
       explorer_(parameters.exploration, action_size),
       divergence_(parameters.divergence),
       rng_(seed),
-      workspace_(NetworkShape{state_size, parameters.hidden, fitter_.outputs()}) {}
+      workspace_(learner_shape(state_size, action_size, parameters)) {}
 
 std::string Actor::set_limits(SanityLimits limits) {
   std::string problem = limits.validate(state_size_);

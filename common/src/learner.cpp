@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
+
+#include "batch_trainer.hpp"
+#include "wirefit/common/wire_fit_exact.hpp"
 
 namespace wirefit {
 namespace {
@@ -43,7 +47,20 @@ LearnerParameters with_state_vectors(LearnerParameters parameters, int state_siz
 }
 
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters) {
-  return NetworkShape{state_size, parameters.hidden, parameters.wires * (action_size + 1)};
+  const int outputs = parameters.wires * (action_size + 1);
+  if (parameters.algorithm == Algorithm::modern) {
+    // ReLU hidden layers; each wire's action tanh, its value linear.
+    return NetworkShape{state_size, parameters.hidden, outputs, parameters.modern.hidden2, true, action_size + 1};
+  }
+  return NetworkShape{state_size, parameters.hidden, outputs};
+}
+
+std::size_t training_bytes(int state_size, int action_size, const LearnerParameters& parameters) noexcept {
+  if (parameters.algorithm != Algorithm::modern) return 0;
+  const NetworkShape shape = learner_shape(state_size, action_size, parameters);
+  const auto batch = static_cast<std::size_t>(parameters.modern.batch);
+  return BatchTrainer::bytes_for(shape, parameters) + sizeof(double) * shape.parameter_count() +
+         sizeof(double) * batch * (2 * static_cast<std::size_t>(state_size) + static_cast<std::size_t>(action_size));
 }
 
 namespace {
@@ -92,6 +109,19 @@ Learner::Learner(int state_size, int action_size, const LearnerParameters& param
       new_wires_(static_cast<std::size_t>(network_.shape().outputs)),
       transformed_(static_cast<std::size_t>(2 * state_size + action_size)) {
   network_.randomize(weight_rng_, parameters_.init_scale);
+  if (parameters_.algorithm == Algorithm::modern) {
+    const ModernParameters& m = parameters_.modern;
+    trainer_ = std::make_unique<BatchTrainer>(network_.shape(), action_size, parameters_);
+    twin_.assign(network_.parameters().size(), 0.0);
+    if (m.twin) {
+      Network twin(network_.shape(), parameters_.fast_tanh);
+      twin.randomize(weight_rng_, parameters_.init_scale);
+      std::copy(twin.parameters().begin(), twin.parameters().end(), twin_.begin());
+    }
+    batch_.resize(static_cast<std::size_t>(m.batch));
+    batch_copies_.resize(static_cast<std::size_t>(m.batch) * (2 * state_size + action_size));
+    modern_load();
+  }
   const SignalScaling& scaling = parameters_.scaling;
   if (scaling.mode == ScalingMode::fixed) {
     network_.set_input_scaling(scaling.state_offset, scaling.state_scale);  // written out by with_state_vectors
@@ -101,6 +131,10 @@ Learner::Learner(int state_size, int action_size, const LearnerParameters& param
     state_extent_.assign(static_cast<std::size_t>(state_size), 0.0);
   }
 }
+
+Learner::~Learner() = default;
+Learner::Learner(Learner&&) noexcept = default;
+Learner& Learner::operator=(Learner&&) noexcept = default;
 
 void Learner::watch_scaling(const ExperienceView& e) noexcept {
   // SignalScaling::online: the largest |x_i| over both states and the largest |r| ...
@@ -194,8 +228,95 @@ void Learner::train_one(const double* state, const double* action, const double*
   ++counters_.replays;
 }
 
+double Learner::learner_reward(double raw) const noexcept {
+  const double scaled = raw * reward_scale_;  // SignalScaling
+  return parameters_.reward_transform ? transform_reward(scaled, parameters_.gamma) : scaled;  // Eq 3.6
+}
+
+BatchSample Learner::modern_sample(const double* state, const double* action, const double* next_state,
+                                   double reward, bool terminal) const noexcept {
+  return BatchSample{state, action, next_state, learner_reward(reward), terminal ? 0.0 : parameters_.gamma};
+}
+
+BatchSample Learner::modern_sample(std::size_t index) const noexcept {
+  StoredExperience e = replay_.at(index);
+  BatchSample s = modern_sample(e.state, e.action, e.next_state, e.reward, e.terminal);
+  // n-step returns: follow the experiences stored after this one while each
+  // continues the last (its state is the last one's next state).
+  const auto bytes = static_cast<std::size_t>(state_size_) * sizeof(double);
+  double discount = parameters_.gamma;
+  for (int m = 1; m < parameters_.modern.n_step && s.discount > 0.0 && index + m < replay_.size(); ++m) {
+    const StoredExperience next = replay_.at(index + static_cast<std::size_t>(m));
+    if (std::memcmp(next.state, e.next_state, bytes) != 0) break;
+    s.reward += discount * learner_reward(next.reward);
+    discount *= parameters_.gamma;
+    s.next_state = next.next_state;
+    s.discount = next.terminal ? 0.0 : discount;
+    e = next;
+  }
+  return s;
+}
+
+double Learner::n_step_return(std::size_t index, double* discount) const noexcept {
+  if (!trainer_ || index >= replay_.size()) return std::numeric_limits<double>::quiet_NaN();
+  const BatchSample s = modern_sample(index);
+  if (discount != nullptr) *discount = s.discount;
+  return s.reward;
+}
+
+void Learner::modern_update() noexcept {
+  const auto s = static_cast<std::size_t>(state_size_), a = static_cast<std::size_t>(action_size_);
+  for (std::size_t b = 0; b < batch_.size(); ++b) {
+    const std::size_t index = replay_rng_.below(replay_.size());  // Fig 3.8 step a, for each of the batch
+    if (transform_ == nullptr) {
+      batch_[b] = modern_sample(index);
+      continue;
+    }
+    // §2.4.1: a transformed copy of one experience (one step: the transform
+    // may not hold for the experiences after it).
+    const StoredExperience e = replay_.at(index);
+    double* copy = batch_copies_.data() + b * (2 * s + a);
+    std::copy_n(e.state, s, copy);
+    std::copy_n(e.action, a, copy + s);
+    std::copy_n(e.next_state, s, copy + s + a);
+    MutableExperience m{{copy, s}, {copy + s, a}, {copy + s + a, s}, e.reward, e.terminal};
+    transform_->apply(m, replay_rng_);
+    batch_[b] = modern_sample(copy, copy + s, copy + s + a, m.reward, m.terminal);
+  }
+  trainer_->set_input_scaling(network_.input_offset(), network_.input_scale());
+  trainer_->update(batch_, replay_rng_);
+  ++counters_.updates;
+  counters_.updates_skipped = trainer_->skipped();
+}
+
+void Learner::modern_load() noexcept {
+  trainer_->load(network_.parameters(), twin_);
+}
+
+void Learner::weights_replaced() noexcept {
+  if (!trainer_) return;
+  if (!std::all_of(twin_.begin(), twin_.end(), [](double v) { return std::isfinite(v); })) {
+    std::copy(network_.parameters().begin(), network_.parameters().end(), twin_.begin());
+  }
+  modern_load();
+}
+
 int Learner::think(int n) noexcept {
   if (replay_.size() == 0 || n <= 0 || !scaling_fixed_) return 0;
+  if (trainer_) {
+    // Algorithm::modern: n replays are n experiences of minibatches; a batch
+    // is trained when its experiences are owed in full.
+    owed_ += n;
+    const int batch = parameters_.modern.batch;
+    bool trained = false;
+    for (; owed_ >= batch; owed_ -= batch, trained = true) modern_update();
+    counters_.replays += static_cast<std::uint64_t>(n);
+    if (trained) {
+      trainer_->store_first(network_.parameters());
+      if (parameters_.modern.twin) trainer_->store_second(twin_);
+    }
+    return n;
+  }
   for (int i = 0; i < n; ++i) {
     const StoredExperience e = replay_.sample(replay_rng_);  // Fig 3.8 step a
     if (transform_ == nullptr) {
@@ -227,6 +348,24 @@ Status Learner::train(const ExperienceView& experience) noexcept {
 
 void Learner::train_experience(const ExperienceView& e) noexcept {
   if (!scaling_fixed_) return;  // SignalScaling::online: nothing is trained while it watches
+  if (trainer_) {
+    // Algorithm::modern: one minibatch update whose first experience is this
+    // one, the rest drawn from the buffer (all this one when it is empty).
+    for (std::size_t b = 0; b < batch_.size(); ++b) {
+      batch_[b] = b == 0 || replay_.size() == 0
+                      ? modern_sample(e.state.data(), e.action.data(), e.terminal ? nullptr : e.next_state.data(),
+                                      e.reward, e.terminal)
+                      : modern_sample(replay_rng_.below(replay_.size()));
+    }
+    trainer_->set_input_scaling(network_.input_offset(), network_.input_scale());
+    trainer_->update(batch_, replay_rng_);
+    ++counters_.updates;
+    counters_.updates_skipped = trainer_->skipped();
+    ++counters_.replays;
+    trainer_->store_first(network_.parameters());
+    if (parameters_.modern.twin) trainer_->store_second(twin_);
+    return;
+  }
   train_one(e.state.data(), e.action.data(), e.terminal ? nullptr : e.next_state.data(), e.reward, e.terminal);
 }
 
@@ -267,6 +406,11 @@ Status Learner::q_value(std::span<const double> state, std::span<const double> a
     if (!std::isfinite(v)) return Status::not_finite;
   }
   network_.forward(state.data(), workspace_);
+  if (trainer_) {
+    *q = wire_fit_exact<double>(exact_fit(parameters_, action_size_), workspace_.outputs.data(), action.data(),
+                                nullptr, new_wires_.data());
+    return Status::ok;
+  }
   *q = wire_fit(fitter(), workspace_.outputs.data(), action.data()).q;
   return Status::ok;
 }
@@ -294,6 +438,10 @@ double Learner::error_of(const ExperienceView& e) noexcept {
 
 double Learner::error_at(const double* state, const double* action, const double* next_state, double reward,
                          bool terminal) noexcept {
+  if (trainer_) {
+    trainer_->set_input_scaling(network_.input_offset(), network_.input_scale());
+    return trainer_->error(modern_sample(state, action, next_state, reward, terminal));
+  }
   // train_one's target, without the update.
   const double target = target_of(state, next_state, reward, terminal);
   return target - wire_fit(fitter(), workspace_.outputs.data(), action).q;
@@ -301,6 +449,16 @@ double Learner::error_at(const double* state, const double* action, const double
 
 void Learner::reset_weights() noexcept {
   network_.randomize(weight_rng_, parameters_.init_scale);
+  if (trainer_) {
+    if (parameters_.modern.twin) {
+      // The twin from the same stream, after the first (its own draws).
+      std::copy(network_.parameters().begin(), network_.parameters().end(), twin_.begin());
+      network_.randomize(weight_rng_, parameters_.init_scale);
+      std::swap_ranges(twin_.begin(), twin_.end(), network_.parameters().begin());
+    }
+    owed_ = 0;
+    modern_load();
+  }
   actor_.divergence().reset();
   ++counters_.divergence_resets;
 }
@@ -319,6 +477,7 @@ Snapshot Learner::snapshot() const {
   s.state_offset.assign(network_.input_offset().begin(), network_.input_offset().end());
   s.state_scale.assign(network_.input_scale().begin(), network_.input_scale().end());
   s.weights.assign(network_.parameters().begin(), network_.parameters().end());
+  if (trainer_ && parameters_.modern.twin) s.twin_weights = twin_;
   return s;
 }
 
@@ -326,7 +485,8 @@ bool same_shape(const Snapshot& s, int state_size, int action_size,
                 const LearnerParameters& parameters) noexcept {
   return s.state_size == static_cast<std::uint32_t>(state_size) &&
          s.action_size == static_cast<std::uint32_t>(action_size) && s.parameters.hidden == parameters.hidden &&
-         s.parameters.wires == parameters.wires;
+         s.parameters.wires == parameters.wires && s.parameters.algorithm == parameters.algorithm &&
+         (parameters.algorithm != Algorithm::modern || s.parameters.modern.hidden2 == parameters.modern.hidden2);
 }
 
 bool assign_weights(const Snapshot& s, Network& network) noexcept {
@@ -356,6 +516,13 @@ SnapshotError Learner::adopt(const Snapshot& s, double alpha) noexcept {
 SnapshotError Learner::restore(const Snapshot& s) noexcept {
   if (!same_shape(s, state_size_, action_size_, parameters_)) return SnapshotError::wrong_shape;
   if (!assign_weights(s, network_)) return SnapshotError::malformed;
+  if (trainer_) {
+    // The twin as it was, or (a snapshot without it) a copy of the first network.
+    if (s.twin_weights.size() == twin_.size()) std::copy(s.twin_weights.begin(), s.twin_weights.end(), twin_.begin());
+    else std::copy(network_.parameters().begin(), network_.parameters().end(), twin_.begin());
+    owed_ = 0;
+    modern_load();
+  }
   reward_scale_ = s.reward_scale;
   if (s.scaling_fixed) {
     scaling_fixed_ = true;

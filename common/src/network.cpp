@@ -38,7 +38,13 @@ Network::Network(const NetworkShape& shape, bool fast_tanh)
       input_scale_(static_cast<std::size_t>(shape.inputs), 1.0) {
   b1_ = static_cast<std::size_t>(shape_.hidden) * shape_.inputs;
   w2_ = b1_ + shape_.hidden;
-  b2_ = w2_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden;
+  if (shape_.hidden2 > 0) {
+    b2_ = w2_ + static_cast<std::size_t>(shape_.hidden2) * shape_.hidden;
+    w3_ = b2_ + shape_.hidden2;
+    b3_ = w3_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden2;
+  } else {
+    b2_ = w2_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden;
+  }
 }
 
 void Network::set_input_scaling(std::span<const double> offset, std::span<const double> scale) noexcept {
@@ -60,11 +66,61 @@ void Network::copy_from(const Network& other) noexcept {
 }
 
 void Network::randomize(Rng& rng, double scale) noexcept {
+  if (!shape_.thesis()) {
+    // Layer by layer, weights then biases, each within +-scale / sqrt(fan-in).
+    const int fan_in[3] = {shape_.inputs, shape_.hidden, shape_.hidden2 > 0 ? shape_.hidden2 : 0};
+    const std::size_t ends[3] = {w2_, shape_.hidden2 > 0 ? w3_ : parameters_.size(), parameters_.size()};
+    std::size_t i = 0;
+    for (int layer = 0; layer < 3 && i < parameters_.size(); ++layer) {
+      const double range = scale / std::sqrt(static_cast<double>(fan_in[layer]));
+      for (; i < ends[layer]; ++i) parameters_[i] = rng.uniform(-range, range);
+    }
+    return;
+  }
   const double hidden_range = scale / std::sqrt(static_cast<double>(shape_.inputs));
   const double output_range = scale / std::sqrt(static_cast<double>(shape_.hidden));
   for (std::size_t i = 0; i < w2_; ++i) parameters_[i] = rng.uniform(-hidden_range, hidden_range);
   for (std::size_t i = w2_; i < parameters_.size(); ++i) {
     parameters_[i] = rng.uniform(-output_range, output_range);
+  }
+}
+
+namespace {
+
+void relu_inplace(double* v, int n) noexcept {
+  for (int i = 0; i < n; ++i) v[i] = v[i] > 0.0 ? v[i] : 0.0;
+}
+
+}  // namespace
+
+void Network::forward_general(NetworkWorkspace& ws) const noexcept {
+  const double* p = parameters_.data();
+  ConstVectorMap input(ws.used_input, shape_.inputs);
+  VectorMap hidden(ws.hidden.data(), shape_.hidden);
+  hidden = ConstVectorMap(p + b1_, shape_.hidden);
+  hidden.noalias() += ConstMatrixMap(p, shape_.hidden, shape_.inputs) * input;
+  if (shape_.relu) relu_inplace(hidden.data(), shape_.hidden);
+  else tanh_inplace(hidden.data(), shape_.hidden, fast_tanh_);
+  const double* last = ws.hidden.data();
+  std::size_t wo = w2_, bo = b2_;
+  if (shape_.hidden2 > 0) {
+    VectorMap hidden2(ws.hidden2.data(), shape_.hidden2);
+    hidden2 = ConstVectorMap(p + b2_, shape_.hidden2);
+    hidden2.noalias() += ConstMatrixMap(p + w2_, shape_.hidden2, shape_.hidden) * hidden;
+    if (shape_.relu) relu_inplace(hidden2.data(), shape_.hidden2);
+    else tanh_inplace(hidden2.data(), shape_.hidden2, fast_tanh_);
+    last = ws.hidden2.data();
+    wo = w3_;
+    bo = b3_;
+  }
+  const int h = shape_.last_hidden();
+  VectorMap out(ws.outputs.data(), shape_.outputs);
+  out = ConstVectorMap(p + bo, shape_.outputs);
+  out.noalias() += ConstMatrixMap(p + wo, shape_.outputs, h) * ConstVectorMap(last, h);
+  const int stride = shape_.linear_stride;
+  for (int i = 0; i < shape_.outputs; ++i) {
+    if (stride > 0 && i % stride == stride - 1) continue;  // a wire's value: linear
+    out[i] = fast_tanh_ ? wirefit::fast_tanh(out[i]) : std::tanh(out[i]);
   }
 }
 
@@ -82,6 +138,10 @@ void Network::forward(const double* x, NetworkWorkspace& ws) const noexcept {
     scaled = (ConstVectorMap(x, shape_.inputs) - ConstVectorMap(input_offset_.data(), shape_.inputs))
                  .cwiseProduct(ConstVectorMap(input_scale_.data(), shape_.inputs));
     ws.used_input = ws.input.data();
+  }
+  if (!shape_.thesis()) {
+    forward_general(ws);
+    return;
   }
   ConstVectorMap input(ws.used_input, shape_.inputs);
   VectorMap hidden(ws.hidden.data(), shape_.hidden);

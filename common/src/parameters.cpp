@@ -23,6 +23,14 @@ const char* mode_name(ScalingMode mode) noexcept {
   return "unknown";
 }
 
+const char* mode_name(Algorithm algorithm) noexcept {
+  switch (algorithm) {
+    case Algorithm::thesis: return "thesis";
+    case Algorithm::modern: return "modern";
+  }
+  return "unknown";
+}
+
 const char* derivative_mode_name(DerivativeMode mode) noexcept {
   switch (mode) {
     case DerivativeMode::approximate: return "approximate";
@@ -64,9 +72,35 @@ std::string LearnerParameters::validate() const {
     return range_message("exploration retune probability", exploration.retune_probability, "[0, 1]");
   }
   if (divergence.window < 1) return range_message("divergence window", divergence.window, "[1, inf)");
-  if (!(divergence.threshold >= -2.0 && divergence.threshold <= 2.0)) {
+  if (static_cast<std::uint8_t>(algorithm) >= mode_count(algorithm)) return "algorithm is unknown";
+  if (algorithm == Algorithm::thesis && !(divergence.threshold >= -2.0 && divergence.threshold <= 2.0)) {
     // The network's values lie in [-1, 1] (§3.3): -2 makes every act suspicious, 2 none.
     return range_message("divergence threshold", divergence.threshold, "[-2, 2]");
+  }
+  // Linear values: the modern learner's threshold is in its value units.
+  if (algorithm == Algorithm::modern && !(std::abs(divergence.threshold) <= 1e9)) {
+    return range_message("divergence threshold", divergence.threshold, "[-1e9, 1e9]");
+  }
+  {  // checked whichever learner, so that no record carries a value out of range
+    const ModernParameters& m = modern;
+    if (m.hidden2 < 0 || m.hidden2 > 4096) return range_message("hidden2", m.hidden2, "[0, 4096]");
+    if (m.batch < 1 || m.batch > 4096) return range_message("batch", m.batch, "[1, 4096]");
+    if (!(m.learning_rate > 0.0 && m.learning_rate <= 1.0)) {
+      return range_message("learning_rate", m.learning_rate, "(0, 1]");
+    }
+    if (!(m.tau > 0.0 && m.tau <= 1.0)) return range_message("tau", m.tau, "(0, 1]");
+    if (!(m.target_noise >= 0.0 && m.target_noise <= 2.0)) {
+      return range_message("target_noise", m.target_noise, "[0, 2]");
+    }
+    if (!(m.target_noise_clip >= 0.0 && m.target_noise_clip <= 2.0)) {
+      return range_message("target_noise_clip", m.target_noise_clip, "[0, 2]");
+    }
+    if (!(m.gradient_clip >= 0.0 && m.gradient_clip <= 1e6)) {
+      return range_message("gradient_clip", m.gradient_clip, "[0, 1e6]");
+    }
+    if (!(m.diversity >= 0.0 && m.diversity <= 100.0)) return range_message("diversity", m.diversity, "[0, 100]");
+    if (m.relevance < 0 || m.relevance > wires) return range_message("relevance", m.relevance, "[0, wires]");
+    if (m.n_step < 1 || m.n_step > 64) return range_message("n_step", m.n_step, "[1, 64]");
   }
   if (static_cast<std::uint8_t>(scaling.mode) >= mode_count(scaling.mode)) return "scaling mode is unknown";
   if (scaling.experiences < 1) return "scaling experiences must be at least 1";
@@ -84,6 +118,26 @@ std::string LearnerParameters::validate() const {
     if (!(v > 0.0 && v <= 1e12)) return range_message("state scale", v, "(0, 1e12]");
   }
   return {};
+}
+
+LearnerParameters modern_parameters() {
+  LearnerParameters p;
+  p.algorithm = Algorithm::modern;
+  p.hidden = 64;
+  p.modern.hidden2 = 64;
+  p.wires = 9;
+  p.thinks = p.modern.batch;
+  p.gamma = 0.99;
+  p.advantage_k = 1.0;
+  p.reward_transform = false;
+  p.smoothing = 0.1;
+  p.init_scale = 1.0;
+  p.wire_bound = 0.0;
+  p.scaling.mode = ScalingMode::online;
+  p.exploration.kind = ExplorationKind::gaussian;
+  p.exploration.sigma = 0.1;
+  p.divergence.threshold = 1000.0;
+  return p;
 }
 
 LearnerParameters recorded_parameters(const LearnerParameters& p) {

@@ -1,5 +1,7 @@
 #include "wirefit/common/snapshot.hpp"
 
+#include "wirefit/common/network.hpp"
+
 namespace wirefit {
 
 std::string_view to_string(SnapshotError error) noexcept {
@@ -19,6 +21,10 @@ std::string_view to_string(SnapshotError error) noexcept {
 
 std::uint64_t Snapshot::expected_weight_count() const noexcept {
   const std::uint64_t h = hidden(), i = state_size, o = outputs();
+  if (parameters.algorithm == Algorithm::modern && parameters.modern.hidden2 > 0) {
+    const std::uint64_t h2 = static_cast<std::uint64_t>(parameters.modern.hidden2);
+    return h * i + h + h2 * h + h2 + o * h2 + o;  // network.hpp's two hidden layers
+  }
   return h * i + h + o * h + o;
 }
 

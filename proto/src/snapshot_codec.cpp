@@ -28,29 +28,38 @@ constexpr std::uint64_t kMaxWeights = 1ull << 26;
 // bound, two flags, six reserved bytes); version 3 the shape, the seed, the
 // parameter record of 19 fields and the counters; version 4 the whole record
 // and, after the counters, the scaling in use (flag, reward scale, S offsets,
-// S scales).
+// S scales); version 5 the record with the learner's algorithm and the
+// modern learner's parameters, and after the weight count a twin count.
 std::size_t fixed_body_size(std::uint32_t version, std::size_t state_size) noexcept {
   if (version == 1) return 112;
   if (version == 2) return 128;
   if (version == 3) return 4 + 4 + 8 + proto::parameter_record_size(proto::kRecordFieldsVersion3) + 4 * 8 + 8;
-  return 4 + 4 + 8 + proto::parameter_record_size() + 4 * 8 + 1 + 8 + 16 * state_size + 8;
+  if (version == 4) {
+    return 4 + 4 + 8 + proto::parameter_record_size(proto::kRecordFieldsVersion4) + 4 * 8 + 1 + 8 + 16 * state_size + 8;
+  }
+  return 4 + 4 + 8 + proto::parameter_record_size() + 4 * 8 + 1 + 8 + 16 * state_size + 8 + 8;
+}
+
+std::size_t record_fields(std::uint32_t version) noexcept {
+  return version == 3 ? proto::kRecordFieldsVersion3 : version == 4 ? proto::kRecordFieldsVersion4 : proto::kAllRecordFields;
 }
 
 bool in_scale_range(double v) noexcept { return v > 0.0 && v <= 1e12; }
 
 }  // namespace
 
-std::size_t encoded_snapshot_size(std::size_t weights, std::size_t state_size) noexcept {
-  return kHeaderSize + fixed_body_size(snapshot_format_version, state_size) + 8 * weights + kCrcSize;
+std::size_t encoded_snapshot_size(std::size_t weights, std::size_t state_size, std::size_t twin_weights) noexcept {
+  return kHeaderSize + fixed_body_size(snapshot_format_version, state_size) + 8 * (weights + twin_weights) + kCrcSize;
 }
 
 std::vector<std::uint8_t> encode_snapshot(const Snapshot& s) {
   std::vector<std::uint8_t> out;
-  out.reserve(encoded_snapshot_size(s.weights.size(), s.state_size));
+  out.reserve(encoded_snapshot_size(s.weights.size(), s.state_size, s.twin_weights.size()));
   ByteWriter w(out);
   w.bytes(kMagic);
   w.u32(snapshot_format_version);
-  w.u32(static_cast<std::uint32_t>(fixed_body_size(snapshot_format_version, s.state_size) + 8 * s.weights.size()));
+  w.u32(static_cast<std::uint32_t>(fixed_body_size(snapshot_format_version, s.state_size) +
+                                   8 * (s.weights.size() + s.twin_weights.size())));
   w.u32(s.state_size);
   w.u32(s.action_size);
   w.u64(s.parameters.seed);
@@ -65,7 +74,9 @@ std::vector<std::uint8_t> encode_snapshot(const Snapshot& s) {
   for (std::uint32_t i = 0; i < s.state_size; ++i) w.f64(i < s.state_offset.size() ? s.state_offset[i] : 0.0);
   for (std::uint32_t i = 0; i < s.state_size; ++i) w.f64(i < s.state_scale.size() ? s.state_scale[i] : 1.0);
   w.u64(s.weights.size());
+  w.u64(s.twin_weights.size());
   for (double v : s.weights) w.f64(v);
+  for (double v : s.twin_weights) w.f64(v);
   w.u32(crc32_of(out));
   return out;
 }
@@ -142,8 +153,7 @@ SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out
   if (body_length < fixed) return SnapshotError::malformed;
   if (version >= 3) {
     s.parameters.seed = r.u64();
-    const std::size_t fields = version == 3 ? proto::kRecordFieldsVersion3 : proto::kAllRecordFields;
-    if (!proto::read_parameter_record(r, s.parameters, fields)) return SnapshotError::malformed;
+    if (!proto::read_parameter_record(r, s.parameters, record_fields(version))) return SnapshotError::malformed;
     s.snapshot_id = r.u64();
     s.experiences = r.u64();
     s.replays = r.u64();
@@ -179,19 +189,28 @@ SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out
     }
   }
   const std::uint64_t count = r.u64();
+  const std::uint64_t twin_count = version >= 5 ? r.u64() : 0;
 
   for (std::uint64_t d : {std::uint64_t{s.state_size}, std::uint64_t{s.action_size},
-                          static_cast<std::uint64_t>(s.parameters.hidden), static_cast<std::uint64_t>(s.parameters.wires)}) {
+                          static_cast<std::uint64_t>(s.parameters.hidden), static_cast<std::uint64_t>(s.parameters.wires),
+                          s.parameters.algorithm == Algorithm::modern ? static_cast<std::uint64_t>(s.parameters.modern.hidden2) + 1 : 1}) {
     if (d == 0 || d > kMaxDimension) return SnapshotError::malformed;
   }
-  if (count > kMaxWeights || count != s.expected_weight_count() || body_length != fixed + 8 * count) {
+  if (count > kMaxWeights || count != s.expected_weight_count()) return SnapshotError::malformed;
+  // A twin (Algorithm::modern's clipped double Q) has the first network's shape, or is absent.
+  const bool twin_allowed = s.parameters.algorithm == Algorithm::modern && s.parameters.modern.twin;
+  if ((twin_count != 0 && (twin_count != count || !twin_allowed)) || body_length != fixed + 8 * (count + twin_count)) {
     return SnapshotError::malformed;
   }
+
   if (!(s.parameters.wire_bound >= 0.0 && s.parameters.wire_bound <= 1.0)) return SnapshotError::malformed;
   s.weights.resize(count);
-  for (auto& v : s.weights) {
-    v = r.f64();
-    if (!std::isfinite(v)) return SnapshotError::malformed;
+  s.twin_weights.resize(twin_count);
+  for (auto* block : {&s.weights, &s.twin_weights}) {
+    for (auto& v : *block) {
+      v = r.f64();
+      if (!std::isfinite(v)) return SnapshotError::malformed;
+    }
   }
   if (!r.ok()) return SnapshotError::malformed;
   out = std::move(s);

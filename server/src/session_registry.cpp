@@ -70,7 +70,9 @@ std::size_t SessionRegistry::reservation(const proto::Hello& hello) const noexce
   // The weights, their last finite copy, gradients, the snapshot being encoded and its chunks.
   const NetworkShape shape = learner_shape(static_cast<int>(hello.state_size), static_cast<int>(hello.action_size),
                                            hello.parameters);
-  const std::size_t network = 16 * shape.parameter_count() * sizeof(double);
+  const std::size_t network = 16 * shape.parameter_count() * sizeof(double) +
+                              training_bytes(static_cast<int>(hello.state_size), static_cast<int>(hello.action_size),
+                                             hello.parameters);
   return replay + queue + log + network + (std::size_t{256} << 10);
 }
 

@@ -66,6 +66,9 @@ void ThinkScheduler::publish(Session& s, Delivery& delivery) {
   s.last_snapshot_id = std::max(s.last_snapshot_id + 1, snap.replays);
   snap.snapshot_id = s.last_snapshot_id;
   s.snapshot_id.store(snap.snapshot_id, std::memory_order_relaxed);
+  // A robot acts on the first network only: the twin (Algorithm::modern) stays
+  // on the server, in its own snapshot files (SNAPSHOT.md, "The twin").
+  snap.twin_weights.clear();
   delivery.deliver(s.id, snap.snapshot_id, encode_snapshot(snap), complete);
   s.published.fetch_add(1, std::memory_order_relaxed);
 }

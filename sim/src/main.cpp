@@ -81,6 +81,14 @@ std::string defaults_named(int argc, char** argv) {
   return name;
 }
 
+/// The name under which `kinds` lists `kind`.
+std::string kind_name(const std::map<std::string, ExplorationKind>& kinds, ExplorationKind kind) {
+  for (const auto& [name, k] : kinds) {
+    if (k == kind) return name;
+  }
+  return "unknown";
+}
+
 /// What one learning run leaves behind.
 struct RunRecord {
   RunResult result;
@@ -122,7 +130,9 @@ int main(int argc, char** argv) {
   int runs = 1;
   bool json = false, trace = false;
   std::string defaults = defaults_named(argc, argv);
-  LearnerParameters p = defaults == "client" ? client_parameters() : LearnerParameters{};
+  LearnerParameters p = defaults == "client"          ? client_parameters()
+                        : defaults == "client-thesis" ? thesis_client_parameters()
+                                                      : LearnerParameters{};
   SimOptions o;
   double exploration = p.exploration.probability;
 
@@ -166,10 +176,42 @@ int main(int argc, char** argv) {
   app.add_flag("--trace", trace, "with --out: also write each run's per-step trajectory");
   app.add_flag("--json", json, "print the summary as one JSON object, last line of stdout");
   app.add_option("--defaults", defaults,
-                 "the parameters the options below start from: thesis (§4.4, raw signals) or client (what "
-                 "wirefit::ClientOptions starts from for a plant of one's own: online scaling, gamma 0.9, k 0.3, "
-                 "20 hidden units, wire bound 0.95; README, The client's defaults); --help shows the chosen ones")
-      ->check(CLI::IsMember({"thesis", "client"}))->capture_default_str();
+                 "the parameters the options below start from: thesis (§4.4, raw signals), client (what "
+                 "wirefit::ClientOptions starts from for a plant of one's own: the modern learner, online scaling, "
+                 "gamma 0.99, Gaussian exploration; README, The client's defaults) or client-thesis (the thesis's "
+                 "learner as a client started it before: online scaling, gamma 0.9, k 0.3, 20 hidden units, wire "
+                 "bound 0.95); --help shows the chosen ones")
+      ->check(CLI::IsMember({"thesis", "client", "client-thesis"}))->capture_default_str();
+  std::map<std::string, Algorithm> algorithms{{"thesis", Algorithm::thesis}, {"modern", Algorithm::modern}};
+  std::string algorithm = mode_name(p.algorithm);
+  app.add_option("--algorithm", algorithm,
+                 "the learner: thesis (incremental backpropagation, 3.2-4.4) or modern (wire fitting with TD3's "
+                 "target networks, clipped double Q, target smoothing and minibatch Adam; README, Two learners)")
+      ->check(CLI::IsMember(algorithms))->capture_default_str();
+  auto* modern = app.add_option_group("modern learner");
+  modern->add_option("--hidden2", p.modern.hidden2, "modern: units of the second hidden layer (0: one layer)")
+      ->capture_default_str();
+  modern->add_option("--batch", p.modern.batch, "modern: experiences per minibatch update")->capture_default_str();
+  modern->add_option("--learning-rate", p.modern.learning_rate, "modern: Adam's step size")->capture_default_str();
+  modern->add_option("--tau", p.modern.tau, "modern: Polyak averaging of the target networks")
+      ->capture_default_str();
+  bool no_twin = false;
+  modern->add_flag("--no-twin", no_twin, "modern: one network, no clipped double Q");
+  modern->add_option("--target-noise", p.modern.target_noise, "modern: target smoothing's sigma (0: none)")
+      ->capture_default_str();
+  modern->add_option("--target-noise-clip", p.modern.target_noise_clip, "modern: target smoothing's clip")
+      ->capture_default_str();
+  modern->add_option("--gradient-clip", p.modern.gradient_clip, "modern: largest gradient norm (0: none)")
+      ->capture_default_str();
+  modern->add_option("--diversity", p.modern.diversity, "modern: weight of the wires' repulsion term")
+      ->capture_default_str();
+  modern->add_option("--relevance", p.modern.relevance, "modern: wires nearest the action in Eq 3.1 (0: all)")
+      ->capture_default_str();
+  bool absolute_smoothing = false;
+  modern->add_flag("--absolute-smoothing", absolute_smoothing,
+                   "modern: c (max q - q_i) as Eq 3.1, not relative to the values' range");
+  modern->add_option("--n-step", p.modern.n_step, "modern: rewards summed per target (n-step returns)")
+      ->capture_default_str();
   app.add_option("--k", p.advantage_k, "advantage learning factor k (Eq 4.1)")->capture_default_str();
   app.add_option("--gamma", p.gamma, "discount factor")->capture_default_str();
   app.add_option("--alpha", p.alpha, "learning rate (per layer alpha/sqrt(fan-in))")->capture_default_str();
@@ -456,8 +498,14 @@ int main(int argc, char** argv) {
   where.server_wait_seconds = server_wait;
   where.follow_best = follow == "best";
   p.exploration.probability = exploration;
-  p.exploration.kind = exploration_kind.empty() ? spec->learner_setup(o, 0).exploration
-                                                : exploration_kinds.at(exploration_kind);
+  p.algorithm = algorithms.at(algorithm);
+  if (no_twin) p.modern.twin = false;
+  if (absolute_smoothing) p.modern.relative_smoothing = false;
+  // The modern learner's defaults choose their exploration (Gaussian); the
+  // thesis's learner takes the task's.
+  const bool defaults_explore = defaults == "client" && p.algorithm == Algorithm::modern;
+  if (!exploration_kind.empty()) p.exploration.kind = exploration_kinds.at(exploration_kind);
+  else if (!defaults_explore) p.exploration.kind = spec->learner_setup(o, 0).exploration;
   if (no_divergence) p.divergence.enabled = false;
   if (raw_reward) p.reward_transform = false;
   p.scaling.mode = scaling_modes.at(scaling);
@@ -624,7 +672,9 @@ int main(int argc, char** argv) {
                       {"sensing_delay", o.delays.sensing}, {"actuation_delay", o.delays.actuation},
                       {"pending_commands_in_state", o.delays.pending_commands_in_state},
                       {"veto_learns_executed_only", veto_executed_only},
-                      {"exploration_kind", exploration_kind.empty() ? std::string("task default") : exploration_kind},
+                      {"exploration_kind", !exploration_kind.empty() ? exploration_kind
+                                           : defaults_explore  ? kind_name(exploration_kinds, p.exploration.kind)
+                                                               : std::string("task default")},
                       {"exploration_sigma", p.exploration.sigma}}},
   };
   add_parameter_record(summary["parameters"], p);

@@ -62,16 +62,26 @@ PY
 "$sim" pendulum --runs 1 --train-steps 200 --thinks 5 --defaults client --json >"$dir/client.json"
 "$sim" pendulum --runs 1 --train-steps 200 --thinks 5 --gamma 0.8 --defaults=client --hidden 12 --json >"$dir/client_set.json"
 "$sim" pendulum --runs 1 --train-steps 200 --thinks 5 --json >"$dir/thesis.json"
-python3 - "$dir/client.json" "$dir/client_set.json" "$dir/thesis.json" <<'PY'
+"$sim" pendulum --runs 1 --train-steps 200 --thinks 5 --defaults client-thesis --json >"$dir/client_thesis.json"
+"$sim" pendulum --runs 1 --train-steps 200 --thinks 5 --algorithm modern --batch 32 --n-step 3 --json >"$dir/switched.json"
+python3 - "$dir/client.json" "$dir/client_set.json" "$dir/thesis.json" "$dir/client_thesis.json" "$dir/switched.json" <<'PY'
 import json, sys
-client, given, thesis = (json.loads(open(f).read().strip().splitlines()[-1])["parameters"] for f in sys.argv[1:])
+client, given, thesis, old, switched = (json.loads(open(f).read().strip().splitlines()[-1])["parameters"] for f in sys.argv[1:])
 assert client["defaults"] == "client" and thesis["defaults"] == "thesis", (client, thesis)
-assert (client["scaling"], client["gamma"], client["k"], client["hidden"], client["wire_bound"]) == \
-    ("online", 0.9, 0.3, 20, 0.95), client
-assert (thesis["scaling"], thesis["gamma"], thesis["k"], thesis["hidden"], thesis["wire_bound"]) == \
-    ("none", 0.8, 0.2, 10, 0.9), thesis
-assert (given["gamma"], given["hidden"], given["k"], given["scaling"]) == (0.8, 12, 0.3, "online"), given
+assert (client["algorithm"], client["scaling"], client["gamma"], client["k"], client["hidden"], client["hidden2"],
+        client["batch"], client["twin"], client["reward_transform"], client["exploration_kind"]) == \
+    ("modern", "online", 0.99, 1.0, 64, 64, 64, True, False, "gaussian"), client
+assert (old["algorithm"], old["scaling"], old["gamma"], old["k"], old["hidden"], old["wire_bound"]) == \
+    ("thesis", "online", 0.9, 0.3, 20, 0.95), old
+assert (thesis["algorithm"], thesis["scaling"], thesis["gamma"], thesis["k"], thesis["hidden"], thesis["wire_bound"]) == \
+    ("thesis", "none", 0.8, 0.2, 10, 0.9), thesis
+assert (given["gamma"], given["hidden"], given["k"], given["scaling"]) == (0.8, 12, 1.0, "online"), given
+assert (switched["algorithm"], switched["batch"], switched["n_step"], switched["gamma"]) == ("modern", 32, 3, 0.8), switched
 PY
+expect_code 2 "$sim" pendulum --algorithm actor-critic
+grep -q "algorithm" "$dir/err" || fail "--algorithm actor-critic: $(cat "$dir/err")"
+expect_code 2 "$sim" pendulum --defaults client --batch 0
+grep -q "batch" "$dir/err" || fail "--batch 0: $(cat "$dir/err")"
 expect_code 2 "$sim" pendulum --defaults tuned
 grep -q "defaults" "$dir/err" || fail "--defaults tuned: $(cat "$dir/err")"
 # Delays and a vetoing safety system (§5.4) are counted in the summary.

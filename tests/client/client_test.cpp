@@ -493,25 +493,42 @@ std::vector<double> restored_greedy(const Snapshot& s, const std::vector<double>
   return a;
 }
 
-// A client starts from client_parameters(), which differs from the thesis's
-// set in the five documented fields only (README, "The client's defaults").
-TEST(Client, ItsDefaultsDifferFromTheThesisInTheDocumentedFieldsOnly) {
+// A client starts from client_parameters(): the modern learner's defaults
+// (README, "The client's defaults"), which differ from the thesis's set in
+// the documented fields only.
+TEST(Client, ItsDefaultsAreTheModernLearnersAndDifferFromTheThesisInTheDocumentedFieldsOnly) {
   const ClientOptions o;
   EXPECT_EQ(o.parameters, client_parameters());
   LearnerParameters p = client_parameters();
+  EXPECT_EQ(p, modern_parameters());
+  EXPECT_EQ(p.algorithm, Algorithm::modern);
   EXPECT_EQ(p.scaling.mode, ScalingMode::online);
-  EXPECT_EQ(p.gamma, 0.9);
-  EXPECT_EQ(p.advantage_k, 0.3);
-  EXPECT_EQ(p.hidden, 20);
-  EXPECT_EQ(p.wire_bound, 0.95);
+  EXPECT_EQ(p.gamma, 0.99);
+  EXPECT_EQ(p.advantage_k, 1.0);
+  EXPECT_EQ(p.hidden, 64);
+  EXPECT_EQ(p.modern.hidden2, 64);
+  EXPECT_EQ(p.thinks, p.modern.batch);
+  EXPECT_FALSE(p.reward_transform);
+  EXPECT_EQ(p.exploration.kind, ExplorationKind::gaussian);
   EXPECT_TRUE(p.validate().empty()) << p.validate();
   const LearnerParameters thesis;
+  p.algorithm = thesis.algorithm;
   p.scaling.mode = thesis.scaling.mode;
   p.gamma = thesis.gamma;
   p.advantage_k = thesis.advantage_k;
   p.hidden = thesis.hidden;
+  p.thinks = thesis.thinks;
+  p.reward_transform = thesis.reward_transform;
+  p.smoothing = thesis.smoothing;
+  p.init_scale = thesis.init_scale;
   p.wire_bound = thesis.wire_bound;
+  p.exploration = thesis.exploration;
+  p.divergence = thesis.divergence;
   EXPECT_EQ(p, thesis);
+  // The thesis's learner as clients started it before, for comparison.
+  LearnerParameters old = thesis_client_parameters();
+  EXPECT_EQ(old.algorithm, Algorithm::thesis);
+  EXPECT_EQ(old.gamma, 0.9);
 }
 
 // The client's defaults scale online (SignalScaling): the first 1,000

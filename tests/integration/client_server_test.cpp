@@ -402,10 +402,14 @@ TEST(ClientServer, TheDefaultThinkCapIsTheSessionsThinks) {
 // sends a reward of 1e308: the server undoes the overflowing training and
 // counts it, every snapshot it publishes or saves has finite weights (the
 // decoder refuses any other), and the session keeps learning.
+// The thesis's learner: a reward of 1e308 overflows its training, and the
+// weights are put back (nonfinite_restores). The modern learner skips a
+// non-finite gradient instead (BatchTrainer.NeverStepsOnANonFiniteGradient).
 TEST(ClientServer, AnOverflowingRewardNeverReachesAPublishedOrSavedSnapshot) {
   const std::string data = testing::temp_dir("overflow");
   ServerProcess server({"--data-dir", data, "--budgeted", "--think-threads", "1", "--persist-ms", "50"});
   ClientOptions o;
+  o.parameters = thesis_client_parameters();
   o.state_size = 2;
   o.action_size = 1;
   o.servers = {server.url()};
@@ -812,10 +816,11 @@ class FakeServer {
  public:
   FakeServer() : socket_(io_, udp::endpoint(boost::asio::ip::make_address("127.0.0.1"), 0)) { socket_.non_blocking(true); }
   std::string url() const { return "udp://127.0.0.1:" + std::to_string(socket_.local_endpoint().port()); }
-  /// A boat-shaped client of session 3 with a small network (hidden 6, wires 4), following this server.
+  /// A boat-shaped client of session 3 with a small network (hidden 6, one layer, wires 4), following this server.
   ClientOptions client_options() const {
     ClientOptions o = boat_sized(url(), 3);
     o.parameters.hidden = 6;
+    o.parameters.modern.hidden2 = 0;
     o.parameters.wires = 4;
     return o;
   }
@@ -894,6 +899,7 @@ TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
     p.seed = id;
     if (wrong_shape) p.hidden = 7;
     Snapshot s = Learner(7, 2, p).snapshot();
+    s.twin_weights.clear();  // as a server sends it: a robot acts on the first network only
     s.snapshot_id = id;
     std::vector<std::uint8_t> bytes = encode_snapshot(s);
     if (corrupt) bytes[bytes.size() / 2] ^= 0x04;
@@ -1079,6 +1085,7 @@ TEST(ClientServer, ASpoofedOrReplayedSnapshotIsNeverApplied) {
     LearnerParameters p = o.parameters;
     p.seed = id;
     Snapshot s = Learner(7, 2, p).snapshot();
+    s.twin_weights.clear();  // as a server sends it: a robot acts on the first network only
     s.snapshot_id = id;
     const std::vector<std::uint8_t> bytes = encode_snapshot(s);
     for (const auto& c : proto::split_snapshot(bytes, id, 1000)) {
@@ -1237,6 +1244,7 @@ TEST(ClientServer, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrItsRestart
     LearnerParameters p = o.parameters;
     p.seed = id;
     Snapshot s = Learner(7, 2, p).snapshot();
+    s.twin_weights.clear();  // as a server sends it: a robot acts on the first network only
     s.snapshot_id = id;
     std::vector<std::uint8_t> bytes = encode_snapshot(s);
     const proto::Signature signature = proto::sign_snapshot(3, id, bytes, server_key);

@@ -37,7 +37,7 @@ TEST(Datagram, HeaderLayoutByHand) {
   const auto d = sample_datagram();
   ASSERT_EQ(d.size(), kOverhead + 37);
   const std::vector<std::uint8_t> head(d.begin(), d.begin() + 28);
-  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 6, 0, 2, 0,
+  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 7, 0, 2, 0,
                                        0x04, 0x03, 0x02, 0x01, 0xd0, 0xc0, 0xb0, 0xa0,
                                        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,
                                        37, 0, 0, 0};
@@ -90,8 +90,9 @@ void reseal(std::vector<std::uint8_t>& d) {
 
 TEST(Datagram, FieldBoundariesAndReasons) {
   DatagramView v;
-  // 1 (no durable acknowledgements), 2 (no tags), 3 (no restart handshake), 4 (no scaling), 5 (no quality), a future one
-  for (const int version : {1, 2, 3, 4, 5, 7}) {
+  // 1 (no durable acknowledgements), 2 (no tags), 3 (no restart handshake), 4 (no scaling), 5 (no quality),
+  // 6 (no learner algorithm in HELLO), a future one
+  for (const int version : {1, 2, 3, 4, 5, 6, 8}) {
     auto d = sample_datagram();
     d[4] = static_cast<std::uint8_t>(version);
     reseal(d);
@@ -168,6 +169,32 @@ TEST(Messages, HelloRoundTripAndBounds) {
   EXPECT_TRUE(back.parameters.train_newest);
   EXPECT_FALSE(back.parameters.rate_counts_bias);
   EXPECT_EQ(p[17 + 80 + 8], 1);  // train_newest, after the wire bound at the block's end
+  EXPECT_EQ(kHelloSize, 319u);
+  // The learner's algorithm and the modern learner's parameters close the block (PROTOCOL.md §4).
+  Hello modern = h;
+  modern.parameters.algorithm = wirefit::Algorithm::modern;
+  modern.parameters.modern.hidden2 = 33;
+  modern.parameters.modern.batch = 100;
+  modern.parameters.modern.tau = 0.01;
+  modern.parameters.modern.twin = false;
+  modern.parameters.modern.relevance = 4;
+  modern.parameters.modern.n_step = 3;
+  std::vector<std::uint8_t> m;
+  encode_hello(modern, m);
+  EXPECT_EQ(m[17 + 103], 1);       // algorithm: modern
+  EXPECT_EQ(m[17 + 104], 33);      // hidden2
+  EXPECT_EQ(m[17 + 108], 100);     // batch
+  double tau = 0.0;
+  std::memcpy(&tau, m.data() + 17 + 120, 8);
+  EXPECT_EQ(tau, 0.01);
+  EXPECT_EQ(m[17 + 128], 0);       // twin
+  EXPECT_EQ(m[17 + 161], 4);       // relevance
+  EXPECT_EQ(m[17 + 166], 3);       // n-step, the block's last field
+  Hello modern_back;
+  ASSERT_EQ(decode_hello(m, modern_back), DecodeError::ok);
+  EXPECT_EQ(modern_back.parameters, modern.parameters);
+  m[17 + 103] = 2;  // no such learner
+  EXPECT_EQ(decode_hello(m, modern_back), DecodeError::malformed);
   // The cookie, exchange key, challenge and signature, at their offsets (PROTOCOL.md §4).
   Hello shaken = h;
   shaken.cookie.fill(0xc1);

@@ -43,7 +43,7 @@ void reseal(std::vector<std::uint8_t>& bytes) {
 TEST(Snapshot, RoundTripIsBitExact) {
   const Snapshot s = trained_snapshot();
   const auto bytes = encode_snapshot(s);
-  EXPECT_EQ(bytes.size(), 16 + 216 + 8 * s.weights.size() + 4);
+  EXPECT_EQ(bytes.size(), 16 + 291 + 8 * s.weights.size() + 4);
   EXPECT_EQ(bytes.size(), encoded_snapshot_size(s.weights.size(), s.state_size));
   Snapshot d;
   ASSERT_EQ(decode_snapshot(bytes, d), SnapshotError::ok);
@@ -118,8 +118,8 @@ TEST(Snapshot, LayoutMatchesTheSpecification) {
   const Snapshot s = trained_snapshot();
   const auto b = encode_snapshot(s);
   EXPECT_EQ(std::string(b.begin(), b.begin() + 8), "WFNNSNAP");
-  EXPECT_EQ(u32_at(b, 8), 4u);                               // version
-  EXPECT_EQ(u32_at(b, 12), 216 + 8 * s.weights.size());      // body length: 168 + 16 S + 8 W
+  EXPECT_EQ(u32_at(b, 8), 5u);                               // version
+  EXPECT_EQ(u32_at(b, 12), 291 + 8 * s.weights.size());      // body length: 243 + 16 S + 8 W + 8 T
   EXPECT_EQ(u32_at(b, 16), 3u);                              // state size
   EXPECT_EQ(u32_at(b, 20), 2u);                              // action size
   EXPECT_EQ(u64_at(b, 24), 1u);                              // seed
@@ -145,32 +145,47 @@ TEST(Snapshot, LayoutMatchesTheSpecification) {
   EXPECT_EQ(b[122], 2);                                      // scaling: online
   EXPECT_EQ(u32_at(b, 123), 1u);                             // scaling experiences
   EXPECT_EQ(f64_at(b, 127), 1.0);                            // reward scale (of a fixed scaling)
-  EXPECT_EQ(u64_at(b, 135), s.snapshot_id);
-  EXPECT_EQ(u64_at(b, 143), s.experiences);
-  EXPECT_EQ(u64_at(b, 151), s.replays);
-  EXPECT_EQ(u64_at(b, 159), s.divergence_resets);
-  EXPECT_EQ(b[167], 1);                                      // scaling fixed
-  EXPECT_EQ(f64_at(b, 168), 2.0 / 0.3);                      // reward scale in use: 2 / max |r|
+  const ModernParameters m;
+  EXPECT_EQ(b[135], 0);                                      // algorithm: thesis
+  EXPECT_EQ(u32_at(b, 136), 64u);                            // hidden2
+  EXPECT_EQ(u32_at(b, 140), 64u);                            // batch
+  EXPECT_EQ(f64_at(b, 144), m.learning_rate);                // learning rate
+  EXPECT_EQ(f64_at(b, 152), m.tau);                          // tau
+  EXPECT_EQ(b[160], 1);                                      // twin
+  EXPECT_EQ(f64_at(b, 161), m.target_noise);                 // target noise
+  EXPECT_EQ(f64_at(b, 169), m.target_noise_clip);            // target noise clip
+  EXPECT_EQ(f64_at(b, 177), m.gradient_clip);                // gradient clip
+  EXPECT_EQ(f64_at(b, 185), m.diversity);                    // diversity
+  EXPECT_EQ(u32_at(b, 193), 0u);                             // relevance
+  EXPECT_EQ(b[197], 1);                                      // relative smoothing
+  EXPECT_EQ(u32_at(b, 198), 1u);                             // n-step
+  EXPECT_EQ(u64_at(b, 202), s.snapshot_id);
+  EXPECT_EQ(u64_at(b, 210), s.experiences);
+  EXPECT_EQ(u64_at(b, 218), s.replays);
+  EXPECT_EQ(u64_at(b, 226), s.divergence_resets);
+  EXPECT_EQ(b[234], 1);                                      // scaling fixed
+  EXPECT_EQ(f64_at(b, 235), 2.0 / 0.3);                      // reward scale in use: 2 / max |r|
   const std::vector<double> largest = {0.1, 0.2, 0.3};     // max |x_i| over both states
   for (std::size_t i = 0; i < 3; ++i) {
-    EXPECT_EQ(f64_at(b, 176 + 8 * i), 0.0);                  // state offsets
-    EXPECT_EQ(f64_at(b, 200 + 8 * i), 1.0 / largest[i]);     // state scales: 1 / max |x_i|
+    EXPECT_EQ(f64_at(b, 243 + 8 * i), 0.0);                  // state offsets
+    EXPECT_EQ(f64_at(b, 267 + 8 * i), 1.0 / largest[i]);     // state scales: 1 / max |x_i|
   }
-  EXPECT_EQ(u64_at(b, 224), s.weights.size());               // weight count
-  EXPECT_EQ(f64_at(b, 232), s.weights[0]);                   // first weight
+  EXPECT_EQ(u64_at(b, 291), s.weights.size());               // weight count
+  EXPECT_EQ(u64_at(b, 299), 0u);                             // twin count: none
+  EXPECT_EQ(f64_at(b, 307), s.weights[0]);                   // first weight
   EXPECT_EQ(u32_at(b, b.size() - 4), crc32_of(std::span(b).first(b.size() - 4)));
 }
 
-// Offsets 32..134 are HELLO's parameter block: one record, one encoding.
+// Offsets 32..201 are HELLO's parameter block: one record, one encoding.
 TEST(Snapshot, ItsParametersAreHellosParameterBlock) {
   const Snapshot s = trained_snapshot();
   const auto b = encode_snapshot(s);
   std::vector<std::uint8_t> block;
   ByteWriter w(block);
   proto::write_parameter_record(w, s.parameters);
-  ASSERT_EQ(block.size(), 103u);
+  ASSERT_EQ(block.size(), 170u);
   EXPECT_TRUE(std::equal(block.begin(), block.end(), b.begin() + 32));
-  EXPECT_EQ(proto::parameter_digest(s.parameters), crc32_of(std::span(b).subspan(32, 103)));
+  EXPECT_EQ(proto::parameter_digest(s.parameters), crc32_of(std::span(b).subspan(32, 170)));
 }
 
 // Version 2, written by hand from its table (SNAPSHOT.md, "Earlier versions").
@@ -252,13 +267,14 @@ TEST(Snapshot, VersionThreeSnapshotsAreStillRead) {
   p.wires = 4;
   p.gamma = 0.9;
   const Snapshot s = trained_with(p);
-  const auto v4 = encode_snapshot(s);
-  std::vector<std::uint8_t> v3(v4.begin(), v4.begin() + 122);  // header, shape, seed, 19 fields
+  const auto v5 = encode_snapshot(s);
+  std::vector<std::uint8_t> v3(v5.begin(), v5.begin() + 122);  // header, shape, seed, 19 fields
   v3[8] = 3;
   const auto body = static_cast<std::uint32_t>(146 + 8 * s.weights.size());
   for (int i = 0; i < 4; ++i) v3[12 + i] = static_cast<std::uint8_t>(body >> (8 * i));
-  v3.insert(v3.end(), v4.begin() + 135, v4.begin() + 167);  // the counters
-  v3.insert(v3.end(), v4.begin() + 224, v4.end());          // weight count, weights, CRC (resealed)
+  v3.insert(v3.end(), v5.begin() + 202, v5.begin() + 234);  // the counters
+  v3.insert(v3.end(), v5.begin() + 291, v5.begin() + 299);  // weight count
+  v3.insert(v3.end(), v5.begin() + 307, v5.end());          // weights, CRC (resealed)
   reseal(v3);
   Snapshot d;
   ASSERT_EQ(decode_snapshot(v3, d), SnapshotError::ok);
@@ -269,6 +285,62 @@ TEST(Snapshot, VersionThreeSnapshotsAreStillRead) {
   EXPECT_EQ(d.reward_scale, 1.0);
   EXPECT_EQ(d.state_offset, std::vector<double>(3, 0.0));  // the identity, written out
   EXPECT_EQ(d.state_scale, std::vector<double>(3, 1.0));
+}
+
+// Version 4 (SNAPSHOT.md, "Earlier versions"): the record's first 22 fields
+// (no algorithm: the thesis's learner) and no twin count.
+TEST(Snapshot, VersionFourSnapshotsAreStillRead) {
+  const Snapshot s = trained_snapshot();
+  const auto v5 = encode_snapshot(s);
+  std::vector<std::uint8_t> v4(v5.begin(), v5.begin() + 135);  // header, shape, seed, 22 fields
+  v4[8] = 4;
+  const auto body = static_cast<std::uint32_t>(216 + 8 * s.weights.size());
+  for (int i = 0; i < 4; ++i) v4[12 + i] = static_cast<std::uint8_t>(body >> (8 * i));
+  v4.insert(v4.end(), v5.begin() + 202, v5.begin() + 299);  // counters, scaling in use, weight count
+  v4.insert(v4.end(), v5.begin() + 307, v5.end());          // weights, CRC (resealed)
+  reseal(v4);
+  Snapshot d;
+  ASSERT_EQ(decode_snapshot(v4, d), SnapshotError::ok);
+  EXPECT_EQ(d, s);
+  EXPECT_EQ(d.parameters.algorithm, Algorithm::thesis);
+}
+
+// A modern learner's snapshot holds its two hidden layers and its twin; the
+// twin's count is the first network's or 0, and only a modern learner with a
+// twin may carry one.
+TEST(Snapshot, AModernLearnersSnapshotCarriesItsTwin) {
+  LearnerParameters p = modern_parameters();
+  p.hidden = 6;
+  p.modern.hidden2 = 5;
+  p.wires = 4;
+  p.modern.batch = 4;
+  p.scaling.mode = ScalingMode::none;
+  const Snapshot s = trained_with(p);
+  EXPECT_EQ(s.weights.size(), std::size_t{6 * 3 + 6 + 5 * 6 + 5 + 12 * 5 + 12});
+  ASSERT_EQ(s.twin_weights.size(), s.weights.size());
+  EXPECT_NE(s.twin_weights, s.weights);
+  const auto bytes = encode_snapshot(s);
+  EXPECT_EQ(bytes.size(), encoded_snapshot_size(s.weights.size(), 3, s.twin_weights.size()));
+  EXPECT_EQ(u64_at(bytes, 299), s.weights.size());  // twin count
+  Snapshot d;
+  ASSERT_EQ(decode_snapshot(bytes, d), SnapshotError::ok);
+  EXPECT_EQ(d, s);
+  // Restored into a fresh modern learner, both networks come back bit for bit.
+  LearnerParameters q = p;
+  q.seed = 42;
+  Learner other(3, 2, q);
+  ASSERT_EQ(other.restore(d), SnapshotError::ok);
+  EXPECT_EQ(other.snapshot().weights, s.weights);
+  EXPECT_EQ(other.snapshot().twin_weights, s.twin_weights);
+  // A twin whose count is not the first network's: malformed.
+  auto shorter = bytes;
+  shorter[299] = static_cast<std::uint8_t>(shorter[299] - 1);
+  reseal(shorter);
+  EXPECT_EQ(decode_snapshot(shorter, d), SnapshotError::malformed);
+  // The thesis's learner into a modern one (and back): another shape.
+  Learner thesis(3, 2);
+  EXPECT_EQ(thesis.restore(s), SnapshotError::wrong_shape);
+  EXPECT_EQ(other.restore(trained_snapshot()), SnapshotError::wrong_shape);
 }
 
 // The scaling in use travels with the weights: restoring a snapshot into a
@@ -300,7 +372,7 @@ TEST(Snapshot, TheScalingInUseRoundTripsIntoALearner) {
   EXPECT_EQ(mine, theirs);
 
   auto bad = encode_snapshot(l.snapshot());
-  const std::size_t first_scale = 176 + 8 * 2;  // after the 2 offsets
+  const std::size_t first_scale = 243 + 8 * 2;  // after the 2 offsets
   for (int i = 0; i < 8; ++i) bad[first_scale + i] = 0;  // a scale of 0
   reseal(bad);
   EXPECT_EQ(decode_snapshot(bad, d), SnapshotError::malformed);
@@ -325,7 +397,7 @@ TEST(Snapshot, EachDamageClassHasItsOwnError) {
   EXPECT_EQ(decode_snapshot(bad_magic, out), SnapshotError::bad_magic);
 
   auto version = good;
-  version[8] = 5;
+  version[8] = 6;
   EXPECT_EQ(decode_snapshot(version, out), SnapshotError::unsupported_version);
 
   auto longer = good;
@@ -347,7 +419,7 @@ TEST(Snapshot, EachDamageClassHasItsOwnError) {
   reseal(wrong_count);
   EXPECT_EQ(decode_snapshot(wrong_count, out), SnapshotError::malformed);
   auto nan_weight = good;
-  for (int i = 0; i < 8; ++i) nan_weight[162 + i] = 0xff;  // first weight: NaN
+  for (int i = 0; i < 8; ++i) nan_weight[307 + i] = 0xff;  // first weight: NaN
   reseal(nan_weight);
   EXPECT_EQ(decode_snapshot(nan_weight, out), SnapshotError::malformed);
   auto nan_gamma = good;
@@ -366,7 +438,15 @@ TEST(Snapshot, EachDamageClassHasItsOwnError) {
   derivatives[97] = 3;
   reseal(derivatives);
   EXPECT_EQ(decode_snapshot(derivatives, out), SnapshotError::malformed);
-  for (std::size_t at : {96, 98, 99, 120, 121}) {  // flags above 1
+  auto algorithm = good;
+  algorithm[135] = 2;  // no such learner
+  reseal(algorithm);
+  EXPECT_EQ(decode_snapshot(algorithm, out), SnapshotError::malformed);
+  auto thesis_twin = good;  // the thesis's learner carries no twin
+  thesis_twin[299] = 1;
+  reseal(thesis_twin);
+  EXPECT_EQ(decode_snapshot(thesis_twin, out), SnapshotError::malformed);
+  for (std::size_t at : {96, 98, 99, 120, 121, 160, 197}) {  // flags above 1
     auto flag = good;
     flag[at] = 2;
     reseal(flag);

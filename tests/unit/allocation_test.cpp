@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <cstdlib>
 #include <new>
@@ -88,6 +89,44 @@ TEST(Allocation, LearnerActLearnThinkAllocateNothing) {
         ASSERT_EQ(l.learn_and_think({s, a, {}, -1.0, true}), Status::ok);
       }
       EXPECT_EQ(guard.count(), 0);
+      EXPECT_GT(l.counters().divergence_resets, 0u);
+    }
+  }
+}
+
+// The modern learner's minibatch kernel, at the client's network size and a
+// larger one: act, learn, think (batched updates, n-step returns,
+// transformed replays) allocate nothing.
+TEST(Allocation, ModernLearnerActLearnThinkAllocateNothing) {
+  for (const int hidden : {64, 256}) {
+    for (const int n_step : {1, 3}) {
+      LearnerParameters p = modern_parameters();
+      p.hidden = hidden;
+      p.modern.hidden2 = hidden;
+      p.modern.n_step = n_step;
+      p.modern.relevance = 4;
+      p.modern.diversity = 0.01;
+      p.scaling.mode = ScalingMode::none;
+      p.divergence.threshold = -1e9;  // exercise the divergence reset inside act
+      p.divergence.window = 10;
+      Learner l(16, 4, p);
+      TransformChain chain;
+      chain.add(std::make_unique<RandomlyApplied>(
+          [](MutableExperience& e) noexcept { e.action[0] = -e.action[0]; }, 0.5));
+      if (n_step == 1) l.set_replay_transform(&chain);
+      std::vector<double> s(16, 0.1), n(16, 0.2), a(4);
+      ActResult r;
+      AllocationGuard guard;
+      for (int i = 0; i < 100; ++i) {
+        ASSERT_EQ(l.act(s, a, &r), Status::ok);
+        ASSERT_EQ(l.learn({s, a, n, -0.5}), Status::ok);
+        l.think(p.modern.batch);
+        ASSERT_EQ(l.learn_and_think({s, a, {}, -1.0, true}), Status::ok);
+        l.train_newest({s, a, n, 0.5});
+        EXPECT_TRUE(std::isfinite(l.error_of({s, a, n, 0.5})));
+      }
+      EXPECT_EQ(guard.count(), 0) << "hidden " << hidden << " n-step " << n_step;
+      EXPECT_GT(l.counters().updates, 100u);
       EXPECT_GT(l.counters().divergence_resets, 0u);
     }
   }

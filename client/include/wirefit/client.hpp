@@ -60,20 +60,22 @@ struct ActionFilter {
 
 /// The learner parameters a client starts from, for a plant the project has
 /// never seen, sampled at 10-50 Hz in its own units (README, "The client's
-/// defaults"; docs/RESULTS.md measures each change). From the thesis's
-/// (§4.4), four differ:
-/// - online signal scaling (SignalScaling), so that signals far from
-///   [-1, 1] are learned without hand-tuning;
-/// - gamma 0.9: 0.8 looks about 5 steps ahead, 0.25 s at 20 Hz, too short
-///   for a plant to see the return of an effort (the pendulum learned to
-///   hold itself part-way up, the best that horizon shows; the thesis
-///   chose 0.8 on the boat and calls it too low for pure delayed reward,
-///   §4.4.1);
-/// - k 0.3 (Eq 4.1), which suits the longer horizon;
-/// - 20 hidden units and a wire bound of 0.95, since the longer horizon's
-///   values need more of the network and more of the tanh outputs' range.
+/// defaults"; docs/RESULTS.md measures them): the modern learner's defaults
+/// (modern_parameters(): wire fitting with TD3's target networks, clipped
+/// double Q, target smoothing and minibatch Adam, online signal scaling,
+/// gamma 0.99). On Gymnasium's Pendulum-v1 it reaches a median greedy
+/// return of -155 in 20,000 steps on held-out seeds, where the thesis's
+/// learner with the earlier client defaults reached -325.
 /// LearnerParameters{} stays the thesis's, for its tasks.
-inline LearnerParameters client_parameters() {
+inline LearnerParameters client_parameters() { return modern_parameters(); }
+
+/// The thesis's learner as a client started it before the modern learner:
+/// online scaling, gamma 0.9, k 0.3, 20 hidden units and a wire bound of
+/// 0.95 (gamma 0.8 looks about 5 steps ahead, too short for a plant to see
+/// the return of an effort; the thesis chose 0.8 on the boat and calls it
+/// too low for pure delayed reward, §4.4.1). Kept for comparison
+/// (`wirefit-sim --defaults client-thesis`, docs/RESULTS.md).
+inline LearnerParameters thesis_client_parameters() {
   LearnerParameters p;
   p.scaling.mode = ScalingMode::online;
   p.gamma = 0.9;

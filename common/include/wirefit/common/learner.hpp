@@ -13,6 +13,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -28,6 +29,9 @@
 
 namespace wirefit {
 
+class BatchTrainer;  // the modern learner's think kernel (common/src/batch_trainer.hpp)
+struct BatchSample;
+
 /// Running totals; nothing a user gives the learner is dropped without a count here.
 struct LearnerCounters {
   std::uint64_t acts = 0;
@@ -39,6 +43,10 @@ struct LearnerCounters {
   /// Experiences stored whose reward the transform saturates (|r| > reward_saturation_limit,
   /// with the transform on): the learner can hardly tell their rewards apart.
   std::uint64_t rewards_saturated = 0;
+  /// Algorithm::modern: minibatch updates done, and those skipped because a
+  /// network's gradient was not finite (its weights then stay as they were).
+  std::uint64_t updates = 0;
+  std::uint64_t updates_skipped = 0;
 
   std::uint64_t rejected_total() const noexcept {
     std::uint64_t total = 0;
@@ -76,8 +84,10 @@ double advantage_target(double reward, bool terminal, double max_next, double ma
 /// so that its memory is the network's, whatever capacity was recorded.
 LearnerParameters without_replay(LearnerParameters parameters) noexcept;
 
-/// Construct the network shape a learner with these sizes uses.
-NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters);
+/// Bytes the modern learner's training state adds to the network (its
+/// trainer, twin and batch copies; 0 for the thesis's learner), so that a
+/// server can bound a session's memory from its HELLO.
+std::size_t training_bytes(int state_size, int action_size, const LearnerParameters& parameters) noexcept;
 
 /// True when `snapshot` has the shape (sizes, hidden units, wires) of a
 /// learner with these sizes and parameters.
@@ -101,6 +111,9 @@ class Learner {
   /// Throws std::invalid_argument, naming the bad value, when sizes or parameters are invalid.
   Learner(int state_size, int action_size, const LearnerParameters& parameters = {},
           ReplayGrowth replay_growth = ReplayGrowth::eager);
+  ~Learner();
+  Learner(Learner&&) noexcept;
+  Learner& operator=(Learner&&) noexcept;
 
   // ---- Part 1: acting (real-time safe) -----------------------------------
   /// Greedy action with exploration (Fig 3.7 c-e). Errors leave `action` unchanged.
@@ -157,9 +170,23 @@ class Learner {
   /// figure (ThinkOptions::score_fresh). NaN while online scaling watches.
   double error_of(const ExperienceView& experience) noexcept;
 
+  /// Algorithm::modern: the return the update trains stored experience
+  /// `index` (0 the oldest) on, its up to `n_step` rewards in the learner's
+  /// units summed with gamma, and in `*discount` the factor of its bootstrap
+  /// (gamma^m after m rewards; 0 when they reach a terminal experience). NaN
+  /// for the thesis's learner or an index out of range.
+  double n_step_return(std::size_t index, double* discount) const noexcept;
+
   // ---- Divergence and weights -------------------------------------------
   /// Fresh small random weights; the buffer is kept (§7.6.2). Counted.
   void reset_weights() noexcept;
+  /// The network's weights were replaced from outside (ThinkEngine's
+  /// non-finite guard): the modern learner's training networks follow them
+  /// (its twin keeps its own weights when they are finite). Nothing for the thesis's learner.
+  void weights_replaced() noexcept;
+  /// Algorithm::modern: the second wire-fitted network's weights (clipped
+  /// double Q), in the network's order; empty for the thesis's learner.
+  std::span<const double> twin_weights() const noexcept { return twin_; }
 
   // ---- Snapshots ---------------------------------------------------------
   /// Weights, shape, parameters and counters.
@@ -205,6 +232,14 @@ class Learner {
                  double reward, bool terminal) noexcept;
   double max_value(const double* outputs) const noexcept;
   void watch_scaling(const ExperienceView& experience) noexcept;
+  // Algorithm::modern: a batch sample of stored experience `index` (its n-step return), one
+  // update, and the acting network taken from the trainer.
+  BatchSample modern_sample(std::size_t index) const noexcept;
+  BatchSample modern_sample(const double* state, const double* action, const double* next_state,
+                            double reward, bool terminal) const noexcept;
+  void modern_update() noexcept;
+  void modern_load() noexcept;
+  double learner_reward(double raw) const noexcept;
 
   int state_size_;
   int action_size_;
@@ -219,6 +254,13 @@ class Learner {
   const ReplayTransform* transform_ = nullptr;
   std::vector<double> transformed_;  // state, action, next state of a transformed replay
   LearnerCounters counters_;
+  // Algorithm::modern: the trainer, the twin's weights (double, for snapshots), a batch being
+  // built, the replays owed to the next batch, and copies of transformed replays.
+  std::unique_ptr<BatchTrainer> trainer_;
+  std::vector<double> twin_;
+  std::vector<BatchSample> batch_;
+  std::vector<double> batch_copies_;
+  int owed_ = 0;
   // SignalScaling: in use, and an online scaling's watch (largest |x_i| and |r| so far).
   bool scaling_fixed_ = true;
   double reward_scale_ = 1.0;

@@ -1,11 +1,16 @@
 #pragma once
 /// @file
-/// The feedforward network of the WFNN (§3.2, §5.5): one hidden layer of tanh
-/// units and tanh outputs, trained by incremental backpropagation with a
-/// per-layer learning rate alpha / sqrt(fan-in) (§4.4.3).
+/// The feedforward network of the WFNN (§3.2, §5.5): the thesis's one hidden
+/// layer of tanh units and tanh outputs, trained by incremental
+/// backpropagation with a per-layer learning rate alpha / sqrt(fan-in)
+/// (§4.4.3); or the modern learner's (Algorithm::modern) one or two hidden
+/// ReLU layers with tanh wire actions and linear wire values, which this
+/// class evaluates (the modern learner trains it elsewhere, batch_trainer.hpp).
 ///
 /// Parameters live in one contiguous vector, in the order (all column-major):
-///   W1 (hidden x inputs), b1 (hidden), W2 (outputs x hidden), b2 (outputs).
+///   W1 (hidden x inputs), b1 (hidden), W2 (outputs x hidden), b2 (outputs),
+/// or with a second hidden layer
+///   W1 (hidden x inputs), b1, W2 (hidden2 x hidden), b2, W3 (outputs x hidden2), b3.
 /// That order is the weight block of the snapshot format (proto/SNAPSHOT.md).
 
 #include <cstddef>
@@ -16,25 +21,42 @@
 
 namespace wirefit {
 
-/// Sizes of the three layers.
+struct LearnerParameters;
+
+/// Sizes of the layers and their units.
 struct NetworkShape {
   int inputs = 0;
   int hidden = 0;
   int outputs = 0;
+  int hidden2 = 0;     ///< a second hidden layer's units; 0: none
+  bool relu = false;   ///< hidden units ReLU (max(0, z)) instead of tanh
+  /// 0: every output tanh. Otherwise output i is linear when
+  /// i % linear_stride == linear_stride - 1 (each wire's value) and tanh
+  /// otherwise (the wire's action).
+  int linear_stride = 0;
 
+  /// The thesis's network: one tanh hidden layer, tanh outputs.
+  bool thesis() const noexcept { return hidden2 == 0 && !relu && linear_stride == 0; }
+  /// Units of the last hidden layer.
+  int last_hidden() const noexcept { return hidden2 > 0 ? hidden2 : hidden; }
   /// Number of weights and biases.
   std::size_t parameter_count() const noexcept {
-    return static_cast<std::size_t>(hidden) * inputs + hidden +
-           static_cast<std::size_t>(outputs) * hidden + outputs;
+    std::size_t n = static_cast<std::size_t>(hidden) * inputs + hidden;
+    if (hidden2 > 0) n += static_cast<std::size_t>(hidden2) * hidden + hidden2;
+    return n + static_cast<std::size_t>(outputs) * last_hidden() + outputs;
   }
   bool operator==(const NetworkShape&) const = default;
 };
+
+/// The network shape a learner with these sizes uses (learner.cpp).
+NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters);
 
 /// Scratch space for one forward (and backward) pass; allocate once, reuse.
 struct NetworkWorkspace {
   explicit NetworkWorkspace(const NetworkShape& shape)
       : input(static_cast<std::size_t>(shape.inputs)),
         hidden(static_cast<std::size_t>(shape.hidden)),
+        hidden2(static_cast<std::size_t>(shape.hidden2)),
         outputs(static_cast<std::size_t>(shape.outputs)),
         output_delta(static_cast<std::size_t>(shape.outputs)),
         hidden_delta(static_cast<std::size_t>(shape.hidden)) {}
@@ -42,14 +64,16 @@ struct NetworkWorkspace {
   /// The input the last forward pass used: its own x when the scaling is
   /// the identity (no copy), else `input`. Backpropagation reads it.
   const double* used_input = nullptr;
-  std::vector<double> hidden;        ///< hidden activations after tanh
+  std::vector<double> hidden;        ///< hidden activations after tanh (or ReLU)
+  std::vector<double> hidden2;       ///< the second hidden layer's activations (if any)
   std::vector<double> outputs;       ///< outputs after tanh
   std::vector<double> output_delta;  ///< dE/d(output pre-activation)
   std::vector<double> hidden_delta;  ///< dE/d(hidden pre-activation)
 };
 
-/// A one-hidden-layer tanh network. Forward passes are const and allocate
-/// nothing, so several threads may evaluate one network at once.
+/// A feedforward network of one of those shapes. Forward passes are const and
+/// allocate nothing, so several threads may evaluate one network at once.
+/// Backpropagation and `gradient` are the thesis's network's only.
 class Network {
  public:
   /// Shape must have positive sizes (checked by the learner's parameter validation).
@@ -73,7 +97,7 @@ class Network {
   /// Take the weights and the input scaling of a network of the same shape. Allocates nothing.
   void copy_from(const Network& other) noexcept;
 
-  /// Draw every weight uniformly from +-scale / sqrt(fan-in) of its unit.
+  /// Draw every weight and bias uniformly from +-scale / sqrt(fan-in) of its unit.
   void randomize(Rng& rng, double scale) noexcept;
 
   /// Forward pass: x has `inputs` values; the scaled input lands in
@@ -98,6 +122,7 @@ class Network {
 
  private:
   void compute_deltas(const double* target, NetworkWorkspace& ws) const noexcept;
+  void forward_general(NetworkWorkspace& ws) const noexcept;  // a shape that is not the thesis's
 
   NetworkShape shape_;
   bool fast_tanh_;
@@ -105,7 +130,7 @@ class Network {
   std::vector<double> input_offset_, input_scale_;
   bool identity_ = true;  // offsets 0 and scales 1: forward uses x as it is
   // Offsets of the four blocks in parameters_.
-  std::size_t b1_ = 0, w2_ = 0, b2_ = 0;
+  std::size_t b1_ = 0, w2_ = 0, b2_ = 0, w3_ = 0, b3_ = 0;
 };
 
 }  // namespace wirefit

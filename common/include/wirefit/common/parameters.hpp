@@ -28,12 +28,28 @@ enum class ScalingMode : std::uint8_t {
   online = 2,  ///< estimated from the first SignalScaling::experiences stored experiences
 };
 
+/// Which learner trains the wires (README, "Two learners"; docs/DESIGN.md).
+enum class Algorithm : std::uint8_t {
+  /// The thesis's (§3.2-§4.4): one hidden tanh layer, tanh wires, incremental
+  /// backpropagation of each replay in double precision, Eq 3.2-3.5 and 4.1.
+  thesis = 0,
+  /// Wire fitting with TD3's machinery (Fujimoto et al. 2018; as in Q3C,
+  /// Korkmaz et al. 2025): one or two hidden ReLU layers, tanh wire actions
+  /// and linear wire values, the squared error of Eq 3.1's Q against a
+  /// target from Polyak-averaged target networks (clipped double Q from two
+  /// wire-fitted networks, target smoothing), minibatch Adam in single
+  /// precision. The greedy action is still the highest wire's (§3.2).
+  modern = 1,
+};
+
 /// Stable names as command lines and JSON spell them.
 const char* mode_name(DerivativeMode mode) noexcept;
 const char* mode_name(ScalingMode mode) noexcept;
+const char* mode_name(Algorithm algorithm) noexcept;
 /// Values of each mode enum (its record byte is below this).
 constexpr std::uint8_t mode_count(DerivativeMode) noexcept { return 3; }
 constexpr std::uint8_t mode_count(ScalingMode) noexcept { return 3; }
+constexpr std::uint8_t mode_count(Algorithm) noexcept { return 2; }
 
 /// What the network sees: component i of a state enters the network as
 /// (x_i - offset_i) * scale_i, and a reward enters Eq 3.6 as
@@ -90,8 +106,38 @@ struct DivergenceParameters {
   bool operator==(const DivergenceParameters&) const = default;
 };
 
+/// The modern learner's own parameters (Algorithm::modern; the thesis's
+/// learner ignores them). Each is an option that docs/RESULTS.md ablates.
+struct ModernParameters {
+  int hidden2 = 64;             ///< units of a second hidden ReLU layer; 0: one hidden layer
+  int batch = 64;               ///< experiences per minibatch update (`thinks` counts experiences)
+  double learning_rate = 1e-3;  ///< Adam's step size (beta 0.9, 0.999; epsilon 1e-8)
+  double tau = 0.005;           ///< Polyak averaging of the target networks per update; 1: copy
+  bool twin = true;             ///< clipped double Q: two networks, the smaller target
+  double target_noise = 0.2;    ///< target smoothing: sigma of the noise on the next action; 0: none
+  double target_noise_clip = 0.5;  ///< that noise clipped to +-this
+  double gradient_clip = 10.0;  ///< largest gradient norm per network and update; 0: no clipping
+  /// Control-point diversity: weight of the mean inverse distance between
+  /// the wires' actions (Q3C's repulsion), added to each network's loss.
+  double diversity = 0.0;
+  /// Relevance filtering: Eq 3.1 over only the `relevance` wires nearest
+  /// the action (largest 1 / d_i); 0 uses every wire.
+  int relevance = 0;
+  /// Smoothing relative to the wires' value range: c (max q - q_i) / (max q - min q)
+  /// in d_i, so that c means the same whatever the values' scale (Q3C).
+  bool relative_smoothing = true;
+  /// n-step returns: the target sums up to n rewards of consecutive stored
+  /// experiences (one continues another when its state is the other's next
+  /// state) before bootstrapping with gamma^n.
+  int n_step = 1;
+  bool operator==(const ModernParameters&) const = default;
+};
+
 /// The learner's parameters. `validate` says what is wrong, if anything.
 struct LearnerParameters {
+  /// Which learner: the thesis's (the default, every figure of the thesis) or the modern one.
+  Algorithm algorithm = Algorithm::thesis;
+  ModernParameters modern;
   // Method (§4.4 defaults).
   double advantage_k = 0.2;   ///< k of Eq 4.1; 1 gives one-step Q-learning
   double gamma = 0.8;         ///< discount factor
@@ -171,7 +217,29 @@ constexpr void for_each_recorded_parameter(F&& f, P&... p) {
   f("scaling", p.scaling.mode...);
   f("scaling_experiences", p.scaling.experiences...);
   f("reward_scale", p.scaling.reward_scale...);
+  f("algorithm", p.algorithm...);
+  f("hidden2", p.modern.hidden2...);
+  f("batch", p.modern.batch...);
+  f("learning_rate", p.modern.learning_rate...);
+  f("tau", p.modern.tau...);
+  f("twin", p.modern.twin...);
+  f("target_noise", p.modern.target_noise...);
+  f("target_noise_clip", p.modern.target_noise_clip...);
+  f("gradient_clip", p.modern.gradient_clip...);
+  f("diversity", p.modern.diversity...);
+  f("relevance", p.modern.relevance...);
+  f("relative_smoothing", p.modern.relative_smoothing...);
+  f("n_step", p.modern.n_step...);
 }
+
+/// The modern learner's defaults (Algorithm::modern; README, "Two
+/// learners"; docs/RESULTS.md measures each): two hidden layers of 64 ReLU
+/// units, 9 wires, minibatches of 64 with one update per experience
+/// (`thinks` 64), gamma 0.99 and k 1 (Q-learning), the raw reward (no
+/// Eq 3.6) after online scaling, relative smoothing c 0.1, Gaussian
+/// exploration of sigma 0.1, and a divergence threshold of 1000: five times
+/// the largest value that scaled rewards (|r| <= 2) allow at gamma 0.99.
+LearnerParameters modern_parameters();
 
 /// The recorded part of `p` (its record, a fixed scaling's state vectors and
 /// the seed) over default exploration: what a HELLO or a snapshot of a

@@ -54,6 +54,9 @@ struct Snapshot {
   std::vector<double> state_offset, state_scale;
   // Network parameters in the order of network.hpp.
   std::vector<double> weights;
+  /// Algorithm::modern with a twin (clipped double Q): the second network's
+  /// weights, same order and count; empty otherwise. Acting needs only `weights`.
+  std::vector<double> twin_weights;
 
   std::uint32_t hidden() const noexcept { return static_cast<std::uint32_t>(parameters.hidden); }
   std::uint32_t wires() const noexcept { return static_cast<std::uint32_t>(parameters.wires); }

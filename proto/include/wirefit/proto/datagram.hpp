@@ -23,7 +23,7 @@
 namespace wirefit::proto {
 
 inline constexpr std::uint32_t kMagic = 0x47444657;  ///< "WFDG" in byte order
-inline constexpr std::uint16_t kVersion = 6;
+inline constexpr std::uint16_t kVersion = 7;
 inline constexpr std::size_t kHeaderSize = 28;
 inline constexpr std::size_t kTrailerSize = 4;       ///< the CRC-32
 inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;

@@ -21,6 +21,8 @@ namespace wirefit::proto {
 inline constexpr std::size_t kAllRecordFields = 1000;
 /// The fields of the record of snapshot format 3 (before the scaling joined it).
 inline constexpr std::size_t kRecordFieldsVersion3 = 19;
+/// The fields of the record of snapshot format 4 and protocol version 6 (before the learner's algorithm joined it).
+inline constexpr std::size_t kRecordFieldsVersion4 = 22;
 
 /// Bytes of the record's first `fields` fields (all of them: 103), counted from the list itself.
 constexpr std::size_t parameter_record_size(std::size_t fields = kAllRecordFields) noexcept {

@@ -13,13 +13,13 @@
 namespace wirefit {
 
 /// Current format version written by `encode_snapshot`; versions 1 to 3 are still read.
-inline constexpr std::uint32_t snapshot_format_version = 4;
+inline constexpr std::uint32_t snapshot_format_version = 5;
 
 /// Serialise (always succeeds for a snapshot whose weights match its shape).
 std::vector<std::uint8_t> encode_snapshot(const Snapshot& snapshot);
 
 /// The size `encode_snapshot` gives a snapshot of `weights` weights and `state_size` inputs.
-std::size_t encoded_snapshot_size(std::size_t weights, std::size_t state_size) noexcept;
+std::size_t encoded_snapshot_size(std::size_t weights, std::size_t state_size, std::size_t twin_weights = 0) noexcept;
 
 /// Parse and check bytes; on any error `out` is unchanged.
 SnapshotError decode_snapshot(std::span<const std::uint8_t> bytes, Snapshot& out);

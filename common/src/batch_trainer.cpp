@@ -1,0 +1,342 @@
+#include "batch_trainer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace wirefit {
+namespace {
+
+using Matrix = BatchNetwork::Matrix;
+using MatrixMap = Eigen::Map<Matrix>;
+using ConstMatrixMap = Eigen::Map<const Matrix>;
+using Vector = Eigen::Matrix<float, Eigen::Dynamic, 1>;
+using VectorMap = Eigen::Map<Vector>;
+using ConstVectorMap = Eigen::Map<const Vector>;
+
+// Adam (Kingma and Ba 2015) as PyTorch's defaults.
+constexpr double kBeta1 = 0.9, kBeta2 = 0.999, kAdamEpsilon = 1e-8;
+
+void activate(Matrix& m, bool relu) noexcept {
+  if (relu) m = m.cwiseMax(0.0f);
+  else m = m.array().tanh().matrix();
+}
+
+// dL/d(activation) to dL/d(pre-activation), from the activation's values.
+void through_activation(Matrix& d, const Matrix& activation, bool relu) noexcept {
+  if (relu) d = (activation.array() > 0.0f).select(d, 0.0f);
+  else d = d.cwiseProduct((1.0f - activation.array().square()).matrix());
+}
+
+}  // namespace
+
+ExactWireFit exact_fit(const LearnerParameters& p, int action_size) noexcept {
+  return ExactWireFit{p.wires, action_size, p.smoothing, p.epsilon, p.modern.relative_smoothing, p.modern.relevance};
+}
+
+BatchNetwork::Pass::Pass(const NetworkShape& shape, int columns)
+    : input(shape.inputs, columns),
+      hidden(shape.hidden, columns),
+      hidden2(shape.hidden2, columns),
+      outputs(shape.outputs, columns),
+      d_outputs(shape.outputs, columns),
+      d_hidden2(shape.hidden2, columns),
+      d_hidden(shape.hidden, columns),
+      batch(columns) {}
+
+BatchNetwork::BatchNetwork(const NetworkShape& shape) : shape_(shape) {
+  b1_ = static_cast<std::size_t>(shape_.hidden) * shape_.inputs;
+  w2_ = b1_ + shape_.hidden;
+  if (shape_.hidden2 > 0) {
+    b2_ = w2_ + static_cast<std::size_t>(shape_.hidden2) * shape_.hidden;
+    w3_ = b2_ + shape_.hidden2;
+    b3_ = w3_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden2;
+  } else {
+    b2_ = w2_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden;
+  }
+}
+
+void BatchNetwork::forward(const float* p, Pass& pass) const noexcept {
+  const int h = shape_.hidden, h2 = shape_.hidden2, out = shape_.outputs;
+  pass.hidden.noalias() = ConstMatrixMap(p, h, shape_.inputs) * pass.input;
+  pass.hidden.colwise() += ConstVectorMap(p + b1_, h);
+  activate(pass.hidden, shape_.relu);
+  const Matrix* last = &pass.hidden;
+  std::size_t wo = w2_, bo = b2_;
+  if (h2 > 0) {
+    pass.hidden2.noalias() = ConstMatrixMap(p + w2_, h2, h) * pass.hidden;
+    pass.hidden2.colwise() += ConstVectorMap(p + b2_, h2);
+    activate(pass.hidden2, shape_.relu);
+    last = &pass.hidden2;
+    wo = w3_;
+    bo = b3_;
+  }
+  pass.outputs.noalias() = ConstMatrixMap(p + wo, out, shape_.last_hidden()) * *last;
+  pass.outputs.colwise() += ConstVectorMap(p + bo, out);
+  // tanh on the wires' actions, the values linear (NetworkShape::linear_stride).
+  const int stride = shape_.linear_stride;
+  if (stride == 0) {
+    pass.outputs = pass.outputs.array().tanh().matrix();
+    return;
+  }
+  pass.d_outputs = pass.outputs.array().tanh().matrix();  // scratch until backward
+  for (int c = 0; c < pass.batch; ++c) {
+    float* o = pass.outputs.col(c).data();
+    const float* t = pass.d_outputs.col(c).data();
+    for (int i = 0; i < out; ++i) {
+      if (i % stride != stride - 1) o[i] = t[i];
+    }
+  }
+}
+
+void BatchNetwork::backward(const float* p, Pass& pass, float* g) const noexcept {
+  const int h = shape_.hidden, h2 = shape_.hidden2, out = shape_.outputs;
+  const int stride = shape_.linear_stride;
+  for (int c = 0; c < pass.batch; ++c) {
+    float* d = pass.d_outputs.col(c).data();
+    const float* y = pass.outputs.col(c).data();
+    for (int i = 0; i < out; ++i) {
+      if (stride == 0 || i % stride != stride - 1) d[i] *= 1.0f - y[i] * y[i];
+    }
+  }
+  const Matrix& last = h2 > 0 ? pass.hidden2 : pass.hidden;
+  const std::size_t wo = h2 > 0 ? w3_ : w2_, bo = h2 > 0 ? b3_ : b2_;
+  const int hl = shape_.last_hidden();
+  MatrixMap(g + wo, out, hl).noalias() = pass.d_outputs * last.transpose();
+  VectorMap(g + bo, out) = pass.d_outputs.rowwise().sum();
+  const Matrix* below = &pass.d_outputs;
+  if (h2 > 0) {
+    pass.d_hidden2.noalias() = ConstMatrixMap(p + w3_, out, h2).transpose() * pass.d_outputs;
+    through_activation(pass.d_hidden2, pass.hidden2, shape_.relu);
+    MatrixMap(g + w2_, h2, h).noalias() = pass.d_hidden2 * pass.hidden.transpose();
+    VectorMap(g + b2_, h2) = pass.d_hidden2.rowwise().sum();
+    below = &pass.d_hidden2;
+  }
+  pass.d_hidden.noalias() = ConstMatrixMap(p + w2_, below->rows(), h).transpose() * *below;
+  through_activation(pass.d_hidden, pass.hidden, shape_.relu);
+  MatrixMap(g, h, shape_.inputs).noalias() = pass.d_hidden * pass.input.transpose();
+  VectorMap(g + b1_, h) = pass.d_hidden.rowwise().sum();
+}
+
+BatchTrainer::BatchTrainer(const NetworkShape& shape, int action_size, const LearnerParameters& parameters)
+    : shape_(shape),
+      actions_(action_size),
+      parameters_(parameters),
+      network_(shape),
+      fit_(exact_fit(parameters, action_size)),
+      twin_(parameters.modern.twin),
+      count_(shape.parameter_count()),
+      offset_(static_cast<std::size_t>(shape.inputs), 0.0f),
+      scale_(static_cast<std::size_t>(shape.inputs), 1.0f),
+      now_(shape, parameters.modern.batch),
+      next_(shape, parameters.modern.batch),
+      single_now_(shape, 1),
+      single_next_(shape, 1),
+      y_(static_cast<std::size_t>(parameters.modern.batch)),
+      weights_(static_cast<std::size_t>(parameters.wires)),
+      wire_gradient_(static_cast<std::size_t>(shape.outputs)),
+      noisy_(static_cast<std::size_t>(action_size) * parameters.modern.batch) {
+  if (shape.outputs != parameters.wires * (action_size + 1)) {
+    throw std::invalid_argument("the batch trainer's shape does not hold the wires");
+  }
+  for (int j = 0; j < 2; ++j) {
+    for (auto* v : {&online_[j], &target_[j], &gradient_[j], &m_[j], &v_[j]}) v->assign(count_, 0.0f);
+  }
+}
+
+void BatchTrainer::load(std::span<const double> first, std::span<const double> second) noexcept {
+  for (int j = 0; j < 2; ++j) {
+    const std::span<const double> from = j == 0 || second.size() != count_ ? first : second;
+    std::transform(from.begin(), from.begin() + static_cast<std::ptrdiff_t>(count_), online_[j].begin(),
+                   [](double v) { return static_cast<float>(v); });
+    target_[j] = online_[j];
+    std::fill(m_[j].begin(), m_[j].end(), 0.0f);
+    std::fill(v_[j].begin(), v_[j].end(), 0.0f);
+  }
+  adam_steps_ = 0;
+}
+
+void BatchTrainer::store_first(std::span<double> out) const noexcept {
+  std::copy(online_[0].begin(), online_[0].end(), out.begin());
+}
+
+void BatchTrainer::store_second(std::span<double> out) const noexcept {
+  std::copy(online_[1].begin(), online_[1].end(), out.begin());
+}
+
+void BatchTrainer::set_input_scaling(std::span<const double> offset, std::span<const double> scale) noexcept {
+  std::copy(offset.begin(), offset.end(), offset_.begin());
+  std::copy(scale.begin(), scale.end(), scale_.begin());
+}
+
+void BatchTrainer::fill_inputs(std::span<const BatchSample> batch, BatchNetwork::Pass& now,
+                               BatchNetwork::Pass& next) noexcept {
+  const int n = shape_.inputs;
+  for (std::size_t b = 0; b < batch.size(); ++b) {
+    float* x = now.input.col(static_cast<Eigen::Index>(b)).data();
+    float* x1 = next.input.col(static_cast<Eigen::Index>(b)).data();
+    const BatchSample& s = batch[b];
+    for (int i = 0; i < n; ++i) {
+      x[i] = static_cast<float>((s.state[i] - offset_[i]) * scale_[i]);  // SignalScaling
+      x1[i] = s.discount > 0.0 ? static_cast<float>((s.next_state[i] - offset_[i]) * scale_[i]) : 0.0f;
+    }
+  }
+}
+
+void BatchTrainer::targets(std::span<const BatchSample> batch, BatchNetwork::Pass& next, float* y,
+                           Rng* rng) noexcept {
+  const int stride = fit_.stride(), na = actions_;
+  const auto sigma = static_cast<float>(parameters_.modern.target_noise);
+  const auto clip = static_cast<float>(parameters_.modern.target_noise_clip);
+  // The next action: the first target network's highest wire (§3.2), smoothed.
+  network_.forward(target_[0].data(), next);
+  for (int b = 0; b < next.batch; ++b) {
+    const float* wires = next.outputs.col(b).data();
+    float* u = noisy_.data() + static_cast<std::size_t>(b) * na;
+    int top = 0;
+    for (int i = 1; i < fit_.wires; ++i) {
+      if (wires[i * stride + na] > wires[top * stride + na]) top = i;
+    }
+    for (int j = 0; j < na; ++j) {
+      float noise = 0.0f;
+      if (rng != nullptr && sigma > 0.0f) noise = std::clamp(static_cast<float>(rng->normal()) * sigma, -clip, clip);
+      u[j] = std::clamp(wires[top * stride + j] + noise, -1.0f, 1.0f);
+    }
+    y[b] = wire_fit_exact<float>(fit_, wires, u, nullptr, weights_.data());
+  }
+  if (twin_) {
+    // Clipped double Q: the smaller of the two target networks' values at that action.
+    network_.forward(target_[1].data(), next);
+    for (int b = 0; b < next.batch; ++b) {
+      const float q = wire_fit_exact<float>(fit_, next.outputs.col(b).data(),
+                                            noisy_.data() + static_cast<std::size_t>(b) * na, nullptr,
+                                            weights_.data());
+      y[b] = std::min(y[b], q);
+    }
+  }
+  for (int b = 0; b < next.batch; ++b) {
+    const BatchSample& s = batch[static_cast<std::size_t>(b)];
+    y[b] = static_cast<float>(s.reward + (s.discount > 0.0 ? s.discount * y[b] : 0.0));  // Fig 3.8 step b
+  }
+}
+
+void BatchTrainer::update(std::span<const BatchSample> batch, Rng& rng) noexcept {
+  fill_inputs(batch, now_, next_);
+  targets(batch, next_, y_.data(), &rng);
+  const int stride = fit_.stride(), na = actions_, nb = now_.batch;
+  const double k = parameters_.advantage_k;
+  const float inverse_batch = 1.0f / static_cast<float>(nb);
+  const auto diversity = static_cast<float>(parameters_.modern.diversity);
+  const int pairs = fit_.wires * (fit_.wires - 1);
+  for (int j = 0; j < networks(); ++j) {
+    network_.forward(online_[j].data(), now_);
+    for (int b = 0; b < nb; ++b) {
+      const float* wires = now_.outputs.col(b).data();
+      float* d = now_.d_outputs.col(b).data();
+      float u[64];
+      const double* action = batch[static_cast<std::size_t>(b)].action;
+      for (int a = 0; a < na; ++a) u[a] = static_cast<float>(action[a]);
+      float target = y_[b];
+      if (k != 1.0) {
+        // Eq 4.1: A_new = (1/k) [target] + (1 - 1/k) max_i q_i(x_t).
+        float top = wires[na];
+        for (int i = 1; i < fit_.wires; ++i) top = std::max(top, wires[i * stride + na]);
+        target = static_cast<float>(target / k + (1.0 - 1.0 / k) * top);
+      }
+      const float q = wire_fit_exact<float>(fit_, wires, u, d, weights_.data());
+      const float dq = (q - target) * inverse_batch;
+      for (int i = 0; i < fit_.outputs(); ++i) d[i] *= dq;
+      if (diversity > 0.0f && pairs > 0) {
+        // Diversity: diversity * mean over ordered pairs of 1 / (|u_i - u_l| + 1e-6).
+        const float scale = 2.0f * diversity * inverse_batch / static_cast<float>(pairs);
+        for (int i = 0; i < fit_.wires; ++i) {
+          for (int l = i + 1; l < fit_.wires; ++l) {
+            float squared = 0.0f;
+            for (int a = 0; a < na; ++a) {
+              const float e = wires[i * stride + a] - wires[l * stride + a];
+              squared += e * e;
+            }
+            const float distance = std::sqrt(squared) + 1e-12f;
+            const float inverse = 1.0f / (distance + 1e-6f);
+            const float g = -scale * inverse * inverse / distance;  // d/d(u_i) of the pair's term, per (u_i - u_l)
+            for (int a = 0; a < na; ++a) {
+              const float e = wires[i * stride + a] - wires[l * stride + a];
+              d[i * stride + a] += g * e;
+              d[l * stride + a] -= g * e;
+            }
+          }
+        }
+      }
+    }
+    network_.backward(online_[j].data(), now_, gradient_[j].data());
+    double squared = 0.0;
+    for (const float g : gradient_[j]) squared += static_cast<double>(g) * g;
+    const double norm = std::sqrt(squared);
+    if (!std::isfinite(norm)) {  // never step on a non-finite gradient
+      ++skipped_;
+      continue;
+    }
+    const double limit = parameters_.modern.gradient_clip;
+    adam(j, limit > 0.0 && norm > limit ? static_cast<float>(limit / norm) : 1.0f);
+  }
+  ++updates_;
+  ++adam_steps_;
+  // Target networks: theta' <- tau theta + (1 - tau) theta'.
+  const auto tau = static_cast<float>(parameters_.modern.tau);
+  for (int j = 0; j < networks(); ++j) {
+    VectorMap t(target_[j].data(), static_cast<Eigen::Index>(count_));
+    t += tau * (ConstVectorMap(online_[j].data(), static_cast<Eigen::Index>(count_)) - t);
+  }
+}
+
+void BatchTrainer::adam(int j, float scale) noexcept {
+  const auto n = static_cast<Eigen::Index>(count_);
+  const double t = static_cast<double>(adam_steps_ + 1);
+  const auto step = static_cast<float>(parameters_.modern.learning_rate / (1.0 - std::pow(kBeta1, t)));
+  const auto correction2 = static_cast<float>(1.0 / (1.0 - std::pow(kBeta2, t)));
+  auto g = ConstVectorMap(gradient_[j].data(), n).array() * scale;
+  auto m = VectorMap(m_[j].data(), n).array();
+  auto v = VectorMap(v_[j].data(), n).array();
+  m = static_cast<float>(kBeta1) * m + static_cast<float>(1.0 - kBeta1) * g;
+  v = static_cast<float>(kBeta2) * v + static_cast<float>(1.0 - kBeta2) * g.square();
+  VectorMap(online_[j].data(), n).array() -=
+      step * m / ((v * correction2).sqrt() + static_cast<float>(kAdamEpsilon));
+}
+
+double BatchTrainer::error(const BatchSample& sample) noexcept {
+  const std::span<const BatchSample> one(&sample, 1);
+  fill_inputs(one, single_now_, single_next_);
+  float y = 0.0f;
+  targets(one, single_next_, &y, nullptr);
+  network_.forward(online_[0].data(), single_now_);
+  const float* wires = single_now_.outputs.col(0).data();
+  float u[64];
+  for (int a = 0; a < actions_; ++a) u[a] = static_cast<float>(sample.action[a]);
+  if (parameters_.advantage_k != 1.0) {
+    float top = wires[actions_];
+    for (int i = 1; i < fit_.wires; ++i) top = std::max(top, wires[i * fit_.stride() + actions_]);
+    const double k = parameters_.advantage_k;
+    y = static_cast<float>(y / k + (1.0 - 1.0 / k) * top);
+  }
+  return static_cast<double>(y) - wire_fit_exact<float>(fit_, wires, u, nullptr, weights_.data());
+}
+
+std::size_t BatchTrainer::bytes_for(const NetworkShape& shape, const LearnerParameters& p) noexcept {
+  const std::size_t count = shape.parameter_count();
+  const std::size_t pass_floats = static_cast<std::size_t>(shape.inputs) + 2 * shape.hidden +
+                                  2 * static_cast<std::size_t>(shape.hidden2) + 2 * static_cast<std::size_t>(shape.outputs);
+  const auto columns = static_cast<std::size_t>(p.modern.batch) + 1;
+  return sizeof(float) * (10 * count + 2 * columns * pass_floats) +
+         static_cast<std::size_t>(p.modern.batch) * (sizeof(BatchSample) + sizeof(float) * (1 + 64));
+}
+
+double BatchTrainer::flops_per_update() const noexcept {
+  const double in = shape_.inputs, h = shape_.hidden, h2 = shape_.hidden2, out = shape_.outputs;
+  const double hl = shape_.last_hidden();
+  const double forward = in * h + h * h2 + hl * out;               // multiply-adds per sample
+  const double backward = in * h + 2.0 * h * h2 + 2.0 * hl * out;  // weight gradients, and deltas below the top
+  const double nets = networks();
+  return 2.0 * static_cast<double>(parameters_.modern.batch) * (nets * forward + nets * (forward + backward));
+}
+
+}  // namespace wirefit
