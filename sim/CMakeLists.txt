@@ -20,6 +20,8 @@ wirefit_add_library(sim
   src/nomad.cpp
   src/nomad_protocol.cpp
   src/pendulum.cpp
+  src/episodes.cpp
+  src/reacher.cpp
   src/nomad_world.cpp
   src/suite.cpp
   src/track1d.cpp

@@ -30,7 +30,7 @@ add_subdirectory(bench)
 
 add_executable(wirefit-sim-tests sim/boat_test.cpp sim/cartpole_test.cpp sim/track1d_test.cpp
                sim/delayed_plant_test.cpp sim/control_loop_test.cpp sim/nomad_test.cpp
-               sim/hydra_test.cpp sim/pendulum_test.cpp
+               sim/hydra_test.cpp sim/pendulum_test.cpp sim/reacher_test.cpp
                sim/transforms_test.cpp)
 target_link_libraries(wirefit-sim-tests PRIVATE wirefit::sim GTest::gtest_main wirefit_options)
 gtest_discover_tests(wirefit-sim-tests DISCOVERY_TIMEOUT 60)

@@ -329,14 +329,18 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1L, 1000000000L))->capture_default_str();
   cart->add_option("--track-length", o.cartpole.track_length, "cartpole: track length, m")
       ->capture_default_str();
-  auto* pendulum = app.add_option_group("pendulum");
-  pendulum->add_option("--train-steps", o.pendulum.train_steps, "pendulum: training steps (episodes of 200)")
-      ->check(CLI::Range(200L, 100000000L))->capture_default_str();
-  pendulum->add_option("--evaluation-episodes", o.pendulum.evaluation_episodes,
-                       "pendulum: greedy episodes after training, their mean return the score")
-      ->check(CLI::Range(1, 100000))->capture_default_str();
-  pendulum->add_option("--control-hz", o.pendulum.control_hz,
-                       "pendulum, with --realtime: steps per second of wall-clock time (default: the plant's 20)")
+  auto* pendulum = app.add_option_group("pendulum and reacher");
+  long train_steps = 0;
+  int evaluation_episodes = 0;
+  double control_hz = 0.0;
+  pendulum->add_option("--train-steps", train_steps,
+                       "pendulum, reacher: training steps (episodes of 200 and 100; default 20000 and 30000)")
+      ->check(CLI::Range(200L, 100000000L));
+  pendulum->add_option("--evaluation-episodes", evaluation_episodes,
+                       "pendulum, reacher: greedy episodes after training, their mean return the score (default 10)")
+      ->check(CLI::Range(1, 100000));
+  pendulum->add_option("--control-hz", control_hz,
+                       "pendulum, reacher, with --realtime: steps per second of wall-clock time (default: the plant's 20)")
       ->check(CLI::Range(0.0, 1000.0));
   auto* track = app.add_option_group("track1d");
   track->add_option("--steps", o.track.steps, "track1d: steps per run")
@@ -497,6 +501,11 @@ int main(int argc, char** argv) {
   if (session == 0) session = static_cast<std::uint32_t>(seed);
   where.server_wait_seconds = server_wait;
   where.follow_best = follow == "best";
+  for (EpisodeProtocol* e : {static_cast<EpisodeProtocol*>(&o.pendulum), static_cast<EpisodeProtocol*>(&o.reacher)}) {
+    if (train_steps > 0) e->train_steps = train_steps;
+    if (evaluation_episodes > 0) e->evaluation_episodes = evaluation_episodes;
+    e->control_hz = control_hz;
+  }
   p.exploration.probability = exploration;
   p.algorithm = algorithms.at(algorithm);
   if (no_twin) p.modern.twin = false;

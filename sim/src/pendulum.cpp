@@ -82,45 +82,14 @@ void PendulumBaseline::act(std::span<const double> state, std::span<double> acti
 RunResult run_pendulum_protocol(Controller& controller, const PendulumProtocol& protocol, std::uint64_t seed,
                                 const Progress& progress, const Trace& trace) {
   PendulumTask plant;
-  DelayedPlant task(plant, protocol.delays);
-  task.reset(seed);
-  ControlLoop loop(task, controller, protocol.realtime);
-  if (protocol.control_hz > 0.0) loop.set_pace(1.0 / protocol.control_hz);
-  RunResult run;
-  const int training_episodes = static_cast<int>(std::max<long>(1, protocol.train_steps / protocol.episode_steps));
-  const int episodes = training_episodes + protocol.evaluation_episodes;
-  double evaluated = 0.0;
-  for (int episode = 0; episode < episodes; ++episode) {
-    const bool evaluating = episode >= training_episodes;
-    if (episode == training_episodes) controller.set_evaluating(true);
-    double episode_return = 0.0;
-    for (int step = 0; step < protocol.episode_steps; ++step) {
-      loop.step();
-      episode_return += loop.result().reward;
-      if (trace) {
+  return run_episodes(
+      plant, [&plant] { plant.begin_episode(); }, controller, protocol, seed, progress, trace,
+      [&plant](int episode, const Trace& write) {
         const PendulumState& p = plant.physical();
-        const std::array<double, 4> row{static_cast<double>(episode + 1), wrap_angle(p.theta), p.theta_dot,
+        const std::array<double, 4> row{static_cast<double>(episode), wrap_angle(p.theta), p.theta_dot,
                                         plant.last_torque()};
-        trace(row);
-      }
-    }
-    if (evaluating) {
-      evaluated += episode_return;
-    } else {
-      run.series.push_back(episode_return);
-    }
-    plant.begin_episode();
-    task.restart();
-    if (progress) progress(episode + 1, episodes);
-  }
-  controller.set_evaluating(false);
-  account(loop.counts(), run);
-  run.score = evaluated / std::max(1, protocol.evaluation_episodes);
-  const std::size_t n = run.series.size();
-  run.metrics = {{"training_episodes", static_cast<double>(n)},
-                 {"last_10_training_return", mean_of(run.series, n > 10 ? n - 10 : 0, n)},
-                 {"evaluation_episodes", protocol.evaluation_episodes}};
-  return run;
+        write(row);
+      });
 }
 
 }  // namespace wirefit::sim

@@ -147,6 +147,40 @@ class PendulumSpec final : public TaskSpec {
   std::string check_task(const SimOptions&) const override { return {}; }
 };
 
+class ReacherSpec final : public TaskSpec {
+ public:
+  std::string_view name() const noexcept override { return "reacher"; }
+  int state_size(int) const noexcept override { return ReacherTask::kStateSize; }
+  int action_size() const noexcept override { return 2; }
+  std::string score_name() const override { return "greedy_return"; }
+  std::string score_detail(const SimOptions& o) const override {
+    return "mean return of " + std::to_string(o.reacher.evaluation_episodes) + " greedy episodes of " +
+           std::to_string(o.reacher.episode_steps) + " steps after " + std::to_string(o.reacher.train_steps) +
+           " training steps (two-link planar arm, random targets)";
+  }
+  std::string series_name() const override { return "episode_return"; }
+  std::string trace_columns() const override { return "episode,q1,q2,target_x,target_y,distance"; }
+  bool lower_is_better() const noexcept override { return false; }
+  int units(const SimOptions& o) const noexcept override {
+    return static_cast<int>(o.reacher.train_steps / o.reacher.episode_steps) + o.reacher.evaluation_episodes;
+  }
+  std::string unit_name() const override { return "episodes"; }
+  std::unique_ptr<Controller> baseline(const SimOptions&, int) const override {
+    return std::make_unique<ReacherBaseline>();
+  }
+  RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
+                const Progress& progress, const Trace& trace) const override {
+    ReacherProtocol p = o.reacher;
+    p.realtime = o.realtime;
+    p.delays = o.delays;
+    return run_reacher_protocol(*controllers[0], p, seed, progress, trace);
+  }
+  RandomlyApplied::Function mirror(int) const noexcept override { return nullptr; }
+
+ protected:
+  std::string check_task(const SimOptions&) const override { return {}; }
+};
+
 class TrackSpec final : public TaskSpec {
  public:
   std::string_view name() const noexcept override { return "track1d"; }
@@ -400,12 +434,13 @@ const BoatSpec kBoat;
 const CartPoleSpec kCartPole;
 const TrackSpec kTrack;
 const PendulumSpec kPendulum;
+const ReacherSpec kReacher;
 const NomadWanderSpec kNomadWander;
 const NomadServoSpec kNomadServo;
 const NomadForageSpec kNomadForage;
 const HydraSpec kHydra;
-const std::array<const TaskSpec*, 8> kTasks{&kBoat,        &kCartPole,    &kTrack, &kNomadWander,
-                                            &kNomadServo, &kNomadForage, &kHydra, &kPendulum};
+const std::array<const TaskSpec*, 9> kTasks{&kBoat,        &kCartPole,    &kTrack, &kNomadWander,
+                                            &kNomadServo, &kNomadForage, &kHydra, &kPendulum, &kReacher};
 
 }  // namespace
 

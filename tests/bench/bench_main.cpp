@@ -13,6 +13,8 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <time.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -60,13 +62,102 @@ std::unique_ptr<Learner> make_learner(const Task& task, std::size_t experiences,
   return l;
 }
 
-double think_rate(const Task& task, int replays) {
+/// This thread's CPU time, in seconds: what a shared machine's load does not inflate.
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+/// Replays per second of `replays` replays: per second of this thread's CPU
+/// time, and in `wall_rate` per wall-clock second (which on a loaded
+/// machine measures the load as well).
+double think_rate(const Task& task, int replays, double* wall_rate = nullptr) {
   auto l = make_learner(task, 10000);
   l->think(1000);  // warm caches
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = thread_cpu_seconds();
   l->think(replays);
+  const double cpu = thread_cpu_seconds() - cpu_start;
   const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - start;
-  return replays / elapsed.count();
+  if (wall_rate != nullptr) *wall_rate = replays / elapsed.count();
+  return replays / cpu;
+}
+
+// ---- The modern learner's batched kernel ------------------------------------
+
+/// A network the modern learner trains: its inputs and actions, and its hidden layers.
+struct ModernTask {
+  const char* name;
+  int state_size, action_size, hidden, hidden2;
+};
+constexpr ModernTask kModernBoat{"boat_10", 7, 2, 10, 0};  // the boat's network (one layer of 10)
+constexpr ModernTask kModern64{"pendulum_64_64", 3, 1, 64, 64};
+constexpr ModernTask kModern256{"pendulum_256_256", 3, 1, 256, 256};
+
+std::unique_ptr<Learner> make_modern(const ModernTask& task) {
+  LearnerParameters p = modern_parameters();
+  p.hidden = task.hidden;
+  p.modern.hidden2 = task.hidden2;
+  p.scaling.mode = ScalingMode::none;
+  auto l = std::make_unique<Learner>(task.state_size, task.action_size, p);
+  Rng rng(99);
+  std::vector<double> s(task.state_size), a(task.action_size), n(task.state_size);
+  for (int i = 0; i < 10000; ++i) {
+    for (auto& v : s) v = rng.uniform(-1, 1);
+    for (auto& v : a) v = rng.uniform(-1, 1);
+    for (auto& v : n) v = rng.uniform(-1, 1);
+    l->learn({s, a, n, -rng.uniform(), i % 200 == 199});
+  }
+  return l;
+}
+
+/// Floating-point operations of one minibatch update (multiply-adds as two):
+/// the forward passes of both target networks and both online networks,
+/// and the backward passes of the online ones.
+double modern_flops_per_update(const ModernTask& t, int batch, int wires) {
+  const double in = t.state_size, h = t.hidden, h2 = t.hidden2, out = wires * (t.action_size + 1);
+  const double last = t.hidden2 > 0 ? h2 : h;
+  const double forward = in * h + h * h2 + last * out;
+  const double backward = in * h + 2.0 * h * h2 + 2.0 * last * out;
+  return 2.0 * batch * (2.0 * forward + 2.0 * (forward + backward));
+}
+
+/// The core's fp32 peak: 12 independent chains of fused multiply-adds on
+/// vectors of 16 floats (AVX-512 with -march=native), GFLOP/s of CPU time.
+double fp32_peak_gflops(double seconds = 0.2) {
+  using V = float __attribute__((vector_size(64)));
+  constexpr int kChains = 12;
+  V acc[kChains], x, y;
+  for (int j = 0; j < 16; ++j) {
+    x[j] = 1.0f + 1e-7f * static_cast<float>(j);
+    y[j] = 0.9999999f;
+  }
+  for (int c = 0; c < kChains; ++c) acc[c] = x * static_cast<float>(c + 1);
+  long iterations = 0;
+  const double start = thread_cpu_seconds();
+  double elapsed = 0.0;
+  while (elapsed < seconds) {
+    for (int i = 0; i < 100000; ++i) {
+      for (int c = 0; c < kChains; ++c) acc[c] = acc[c] * y + x;  // one FMA per lane
+    }
+    iterations += 100000;
+    elapsed = thread_cpu_seconds() - start;
+  }
+  float sink = 0.0f;
+  for (int c = 0; c < kChains; ++c) sink += acc[c][0];
+  benchmark::DoNotOptimize(sink);
+  return 2.0 * 16 * kChains * static_cast<double>(iterations) / elapsed * 1e-9;
+}
+
+/// Updates per second of CPU time of the modern learner on `task`.
+double modern_update_rate(const ModernTask& task, int updates) {
+  auto l = make_modern(task);
+  const int batch = l->parameters().modern.batch;
+  l->think(batch * 20);  // warm caches
+  const double start = thread_cpu_seconds();
+  l->think(batch * updates);
+  return updates / (thread_cpu_seconds() - start);
 }
 
 /// One boat run of the §4.2 protocol (`targets` targets) in lockstep, as
@@ -277,6 +368,29 @@ BENCHMARK_CAPTURE(BM_Think, boat_fast_tanh, kBoat, true);
 BENCHMARK_CAPTURE(BM_Think, boat_std_tanh, kBoat, false);
 BENCHMARK_CAPTURE(BM_Think, hydra4x4_fast_tanh, kHydra, true);
 BENCHMARK_CAPTURE(BM_Think, hydra4x4_std_tanh, kHydra, false);
+void BM_ModernUpdate(benchmark::State& state, ModernTask task) {
+  auto l = make_modern(task);
+  const int batch = l->parameters().modern.batch;
+  for (auto _ : state) l->think(batch);  // one minibatch update
+  state.SetItemsProcessed(state.iterations() * batch);
+  // Rates per second of CPU time (Google Benchmark divides kIsRate counters by it).
+  state.counters["updates_per_second"] = benchmark::Counter(static_cast<double>(state.iterations()),
+                                                            benchmark::Counter::kIsRate);
+  state.counters["flops"] = benchmark::Counter(
+      modern_flops_per_update(task, batch, l->parameters().wires) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate, benchmark::Counter::kIs1000);
+}
+BENCHMARK_CAPTURE(BM_ModernUpdate, boat_10, kModernBoat);
+BENCHMARK_CAPTURE(BM_ModernUpdate, pendulum_64_64, kModern64);
+BENCHMARK_CAPTURE(BM_ModernUpdate, pendulum_256_256, kModern256);
+
+void BM_Fp32Peak(benchmark::State& state) {
+  double gflops = 0.0;
+  for (auto _ : state) gflops = fp32_peak_gflops(0.05);
+  state.counters["gflops"] = gflops;
+}
+BENCHMARK(BM_Fp32Peak)->Iterations(5);
+
 BENCHMARK_CAPTURE(BM_Act, boat, kBoat);
 BENCHMARK_CAPTURE(BM_Act, hydra4x4, kHydra);
 BENCHMARK_CAPTURE(BM_ThreadedAct, hydra4x4_act_and_learn, kHydra);
@@ -336,17 +450,20 @@ int main(int argc, char** argv) {
   out["runs"] = runs;
   out["clock_overhead_ns"] = clock_overhead_ns();
   for (const Task* task : {&kBoat, &kHydra}) {
-    std::vector<double> rates, p50, p99, p999, worst;
+    std::vector<double> rates, wall_rates, p50, p99, p999, worst;
     for (int r = 0; r < runs; ++r) {
-      rates.push_back(think_rate(*task, replays));
+      double wall = 0.0;
+      rates.push_back(think_rate(*task, replays, &wall));
+      wall_rates.push_back(wall);
       const Percentiles p = act_latency(*task, acts);
       p50.push_back(p.p50);
       p99.push_back(p.p99);
       p999.push_back(p.p999);
       worst.push_back(p.max);
     }
-    out["think_per_second"][task->name] = median(rates);
+    out["think_per_second"][task->name] = median(rates);  // per second of CPU time
     out["think_per_second_runs"][task->name] = rates;
+    out["think_per_wall_second"][task->name] = median(wall_rates);
     out["act_latency_ns"][task->name] = {{"p50", median(p50)}, {"p99", median(p99)},
                                          {"p999", median(p999)}, {"max", median(worst)}};
     out["network"][task->name] = {{"inputs", task->state_size}, {"hidden", task->hidden},
@@ -358,7 +475,8 @@ int main(int argc, char** argv) {
     std::vector<double> ratios, seconds, rates;
     std::uint64_t replays_done = 0;
     for (int r = 0; r < runs; ++r) {
-      const double rate = think_rate(kBoat, replays);
+      double rate = 0.0;  // wall-clock, as the run it is compared with
+      think_rate(kBoat, replays, &rate);
       const auto [wall, done] = lockstep_boat_run(lockstep_targets, static_cast<std::uint64_t>(r + 1));
       ratios.push_back(wall / (static_cast<double>(done) / rate));
       seconds.push_back(wall);
@@ -367,6 +485,32 @@ int main(int argc, char** argv) {
     }
     out["lockstep"] = {{"targets", lockstep_targets}, {"replays", replays_done}, {"seconds", median(seconds)},
                        {"think_per_second", median(rates)}, {"ratio", median(ratios)}, {"ratio_runs", ratios}};
+  }
+  {
+    // The modern learner's batched kernel against the core's fp32 peak,
+    // both in CPU time, in this invocation.
+    std::vector<double> peaks;
+    for (int r = 0; r < runs; ++r) peaks.push_back(fp32_peak_gflops());
+    const double peak = median(peaks);
+    out["fp32_peak_gflops"] = peak;
+    for (const ModernTask* task : {&kModernBoat, &kModern64, &kModern256}) {
+      const LearnerParameters p = modern_parameters();
+      std::vector<double> rates;
+      const int updates = std::max(50, static_cast<int>(2e9 / modern_flops_per_update(*task, p.modern.batch, p.wires)));
+      for (int r = 0; r < runs; ++r) rates.push_back(modern_update_rate(*task, std::min(updates, 20000)));
+      const double rate = median(rates);
+      const double gflops = rate * modern_flops_per_update(*task, p.modern.batch, p.wires) * 1e-9;
+      out["modern_kernel"][task->name] = {{"updates_per_second", rate},
+                                          {"samples_per_second", rate * p.modern.batch},
+                                          {"gflops", gflops},
+                                          {"fraction_of_fp32_peak", gflops / peak},
+                                          {"batch", p.modern.batch},
+                                          {"inputs", task->state_size},
+                                          {"hidden", task->hidden},
+                                          {"hidden2", task->hidden2},
+                                          {"actions", task->action_size},
+                                          {"wires", p.wires}};
+    }
   }
   if (transport) out["transport"] = transport_figures(t);
   if (carriers) out["carriers"] = carrier_figures(t);

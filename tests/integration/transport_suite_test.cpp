@@ -182,6 +182,33 @@ TEST_P(Transports, OneClientWithThreeServersLearnsTheBoatAsInProcess) {
   }
 }
 
+// 1b. The same with the client's defaults, the modern learner (minibatch
+// updates in single precision, a twin network kept on each server): through
+// three budgeted servers the scores are the in-process ones bit for bit.
+TEST_P(Transports, TheModernLearnerLearnsThroughServersAsInProcess) {
+  Fleet fleet(GetParam(), 3, {.budgeted = true, .publish_ms = 20});
+  sim::BoatProtocol protocol;
+  protocol.targets = 12;
+  const auto run = [&](const sim::Agent& agent) {
+    LearnerParameters parameters = client_parameters();
+    parameters.seed = 1;
+    sim::LearnerController learner(7, 2, parameters, nullptr, agent, {}, {});
+    const double score = sim::run_boat_protocol(learner, protocol, 1).score;
+    EXPECT_GT(learner.client().stats().replays, 0u);
+    return score;
+  };
+  sim::Agent remote;
+  remote.servers = fleet.servers();
+  remote.session = 41;
+  remote.key = testing::test_key();
+  const double through_servers = run(remote);
+  const double in_process = run(sim::Agent{});
+  EXPECT_EQ(through_servers, in_process);
+  const nlohmann::json s = fleet.session(0, 41);
+  ASSERT_FALSE(s.is_null());
+  EXPECT_EQ(s["parameters"]["algorithm"], "modern");  // the parameter record, under its names
+}
+
 // 2. Kill the followed server: the client follows another within its server
 // timeout (800 ms by default) and learning continues; the experiences go on
 // to the survivors.

@@ -17,6 +17,7 @@
 
 #include "wirefit/common/random.hpp"
 #include "wirefit/common/replay_transform.hpp"
+#include "wirefit/sim/episodes.hpp"
 #include "wirefit/sim/protocol.hpp"
 
 namespace wirefit::sim {
@@ -78,20 +79,9 @@ class PendulumBaseline final : public Controller {
   void act(std::span<const double> state, std::span<double> action) override;
 };
 
-/// Training for `train_steps` steps in episodes of `episode_steps` from
-/// random starts, learning on; then `evaluation_episodes` fresh episodes
-/// acting greedily, learning off. RunResult::series = each training
-/// episode's return; score = the mean evaluation return (higher is better).
-struct PendulumProtocol {
-  long train_steps = 20000;
-  int episode_steps = 200;
-  int evaluation_episodes = 10;
-  bool realtime = false;
-  /// With `realtime`: steps per second of wall-clock time (0: the plant's 20);
-  /// the plant still advances 0.05 s per step.
-  double control_hz = 0.0;
-  Delays delays;
-};
+/// The episode protocol (episodes.hpp): 20,000 training steps in episodes of
+/// 200, then 10 greedy episodes; the score is their mean return.
+using PendulumProtocol = EpisodeProtocol;
 RunResult run_pendulum_protocol(Controller& controller, const PendulumProtocol& protocol, std::uint64_t seed,
                                 const Progress& progress = {}, const Trace& trace = {});
 

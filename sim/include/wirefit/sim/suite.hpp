@@ -14,6 +14,7 @@
 #include "wirefit/sim/boat_protocol.hpp"
 #include "wirefit/sim/cartpole.hpp"
 #include "wirefit/sim/pendulum.hpp"
+#include "wirefit/sim/reacher.hpp"
 #include "wirefit/sim/hydra.hpp"
 #include "wirefit/sim/nomad_protocol.hpp"
 #include "wirefit/sim/track1d.hpp"
@@ -27,6 +28,7 @@ struct SimOptions {
   BoatProtocol boat;
   CartPoleProtocol cartpole;
   PendulumProtocol pendulum;
+  ReacherProtocol reacher;
   TrackProtocol track;
   NomadProtocol nomad;     ///< nomad-wander, nomad-servo, nomad-forage
   double nomad_max_change = 0.1;  ///< nomad: the client's acceleration filter (§5.4), command units per action
