@@ -4,7 +4,8 @@
 #   (default: results/; figures go to docs/figures/)
 # Needs a release build (cmake --preset release && cmake --build --preset release).
 # About 25 minutes on 2 cores for the boat, cart-pole and 1-D tasks ("thesis"),
-# 12 minutes for the Nomad 200 ("nomad") and 2 minutes for the pendulum ("pendulum").
+# 12 minutes for the Nomad 200 ("nomad") and 20 minutes for the pendulum, the
+# reacher and the modern learner on the thesis's tasks ("pendulum").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sim=${WIREFIT_SIM:-build/release/sim/wirefit-sim}
@@ -326,23 +327,47 @@ if [ "$only" = all ] || [ "$only" = pendulum ]; then
 [ "$plots_only" = 1 ] || {
 run pendulum-thesis          pendulum --runs 5
 run pendulum-thesis-online   pendulum --runs 10 --scaling online
-run pendulum-client          pendulum --runs 20 --defaults client
-run pendulum-client-fresh    pendulum --runs 20 --seed 21 --defaults client
-run pendulum-client-held-out pendulum --runs 20 --seed 41 --defaults client
+run pendulum-client          pendulum --runs 20 --defaults client-thesis
+run pendulum-client-fresh    pendulum --runs 20 --seed 21 --defaults client-thesis
+run pendulum-client-held-out pendulum --runs 20 --seed 41 --defaults client-thesis
 run pendulum-thesis-held-out pendulum --runs 20 --seed 41 --scaling online
-run boat-client              boat --runs 10 --defaults client
-run cartpole-client          cartpole --runs 10 --defaults client
-run track1d-client           track1d --runs 10 --defaults client
+run boat-client              boat --runs 10 --defaults client-thesis
+run cartpole-client          cartpole --runs 10 --defaults client-thesis
+run track1d-client           track1d --runs 10 --defaults client-thesis
+# The modern learner, the client's defaults since issue 28 (docs/RESULTS.md,
+# "The modern learner"): held-out seeds 101-120, the ablation on seeds 1-20,
+# the reacher, and the thesis's tasks beside the thesis's learner.
+for steps in 10000 20000 40000; do
+  run modern-pendulum-$steps pendulum --runs 20 --seed 101 --train-steps $steps --defaults client
+done
+for steps in 10000 20000; do
+  run modern-pendulum-thesis-$steps pendulum --runs 20 --seed 101 --train-steps $steps --defaults client-thesis
+done
+run modern-ablation-none pendulum --runs 20 --defaults client
+for change in "tau:--tau 1" "one-layer:--hidden2 0" "k0.5:--k 0.5" "no-twin:--no-twin" "no-smoothing:--target-noise 0" \
+              "nstep3:--n-step 3" "wires3:--wires 3" "relevance3:--relevance 3" "diversity:--diversity 0.01" \
+              "absolute:--absolute-smoothing"; do
+  # shellcheck disable=SC2086
+  run "modern-ablation-${change%%:*}" pendulum --runs 20 --defaults client ${change#*:}
+done
+run modern-reacher          reacher --runs 10 --defaults client
+run modern-boat             boat --runs 20 --defaults client
+run modern-cartpole         cartpole --runs 10 --defaults client
+run modern-nomad-servo      nomad-servo --runs 10 --defaults client
+run modern-hydra            hydra --runs 10 --target static --defaults client
 }
 "$py" - "$out" <<'PY'
 import json, sys, statistics as st
 out = sys.argv[1]
-for name in ("pendulum-thesis", "pendulum-thesis-online", "pendulum-client", "pendulum-client-fresh",
-             "pendulum-client-held-out", "pendulum-thesis-held-out", "boat-client", "cartpole-client", "track1d-client"):
+import glob, os
+modern = sorted(os.path.basename(f)[:-5] for f in glob.glob(f"{out}/modern-*.json"))
+for name in ["pendulum-thesis", "pendulum-thesis-online", "pendulum-client", "pendulum-client-fresh",
+             "pendulum-client-held-out", "pendulum-thesis-held-out", "boat-client", "cartpole-client",
+             "track1d-client"] + modern:
     d = json.load(open(f"{out}/{name}.json"))
     scores = [r["score"] for r in d["run_details"]]
     line = f"{name:24s} median {st.median(scores):.3f} (random {d['random']:.3f}, hand-coded {d['baseline']:.3f})"
-    if name.startswith("pendulum"):
+    if "pendulum" in name or "reacher" in name:
         gap = lambda m: 100 * (m - d["random"]) / (d["baseline"] - d["random"])
         line += f", of the gap {gap(st.median(scores)):.0f}%, seeds 1-5 of it {gap(st.median(scores[:5])):.0f}%"
     print(line, "scores", " ".join(f"{s:.1f}" for s in scores))

@@ -206,6 +206,7 @@ void ThinkEngine::keep_finite() noexcept {
   // on, publishing or saving such weights would be worse than losing this
   // round's learning.
   std::copy(last_finite_.begin(), last_finite_.end(), w.begin());
+  learner_.weights_replaced();  // the modern learner's training networks follow
   monitor_.reset();
   ++nonfinite_restores_;
   reset_pending_ = true;  // publish the restored weights

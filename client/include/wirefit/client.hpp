@@ -64,8 +64,8 @@ struct ActionFilter {
 /// (modern_parameters(): wire fitting with TD3's target networks, clipped
 /// double Q, target smoothing and minibatch Adam, online signal scaling,
 /// gamma 0.99). On Gymnasium's Pendulum-v1 it reaches a median greedy
-/// return of -155 in 20,000 steps on held-out seeds, where the thesis's
-/// learner with the earlier client defaults reached -325.
+/// return of -154 in 20,000 steps on held-out seeds, where the thesis's
+/// learner with the earlier client defaults reaches -243.
 /// LearnerParameters{} stays the thesis's, for its tasks.
 inline LearnerParameters client_parameters() { return modern_parameters(); }
 
