@@ -44,32 +44,22 @@ BatchNetwork::Pass::Pass(const NetworkShape& shape, int columns)
       d_hidden(shape.hidden, columns),
       batch(columns) {}
 
-BatchNetwork::BatchNetwork(const NetworkShape& shape) : shape_(shape) {
-  b1_ = static_cast<std::size_t>(shape_.hidden) * shape_.inputs;
-  w2_ = b1_ + shape_.hidden;
-  if (shape_.hidden2 > 0) {
-    b2_ = w2_ + static_cast<std::size_t>(shape_.hidden2) * shape_.hidden;
-    w3_ = b2_ + shape_.hidden2;
-    b3_ = w3_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden2;
-  } else {
-    b2_ = w2_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden;
-  }
-}
+BatchNetwork::BatchNetwork(const NetworkShape& shape) : shape_(shape), at_(network_offsets(shape)) {}
 
 void BatchNetwork::forward(const float* p, Pass& pass) const noexcept {
   const int h = shape_.hidden, h2 = shape_.hidden2, out = shape_.outputs;
   pass.hidden.noalias() = ConstMatrixMap(p, h, shape_.inputs) * pass.input;
-  pass.hidden.colwise() += ConstVectorMap(p + b1_, h);
+  pass.hidden.colwise() += ConstVectorMap(p + at_.b1, h);
   activate(pass.hidden, shape_.relu);
   const Matrix* last = &pass.hidden;
-  std::size_t wo = w2_, bo = b2_;
+  std::size_t wo = at_.w2, bo = at_.b2;
   if (h2 > 0) {
-    pass.hidden2.noalias() = ConstMatrixMap(p + w2_, h2, h) * pass.hidden;
-    pass.hidden2.colwise() += ConstVectorMap(p + b2_, h2);
+    pass.hidden2.noalias() = ConstMatrixMap(p + at_.w2, h2, h) * pass.hidden;
+    pass.hidden2.colwise() += ConstVectorMap(p + at_.b2, h2);
     activate(pass.hidden2, shape_.relu);
     last = &pass.hidden2;
-    wo = w3_;
-    bo = b3_;
+    wo = at_.w3;
+    bo = at_.b3;
   }
   pass.outputs.noalias() = ConstMatrixMap(p + wo, out, shape_.last_hidden()) * *last;
   pass.outputs.colwise() += ConstVectorMap(p + bo, out);
@@ -100,22 +90,22 @@ void BatchNetwork::backward(const float* p, Pass& pass, float* g) const noexcept
     }
   }
   const Matrix& last = h2 > 0 ? pass.hidden2 : pass.hidden;
-  const std::size_t wo = h2 > 0 ? w3_ : w2_, bo = h2 > 0 ? b3_ : b2_;
+  const std::size_t wo = h2 > 0 ? at_.w3 : at_.w2, bo = h2 > 0 ? at_.b3 : at_.b2;
   const int hl = shape_.last_hidden();
   MatrixMap(g + wo, out, hl).noalias() = pass.d_outputs * last.transpose();
   VectorMap(g + bo, out) = pass.d_outputs.rowwise().sum();
   const Matrix* below = &pass.d_outputs;
   if (h2 > 0) {
-    pass.d_hidden2.noalias() = ConstMatrixMap(p + w3_, out, h2).transpose() * pass.d_outputs;
+    pass.d_hidden2.noalias() = ConstMatrixMap(p + at_.w3, out, h2).transpose() * pass.d_outputs;
     through_activation(pass.d_hidden2, pass.hidden2, shape_.relu);
-    MatrixMap(g + w2_, h2, h).noalias() = pass.d_hidden2 * pass.hidden.transpose();
-    VectorMap(g + b2_, h2) = pass.d_hidden2.rowwise().sum();
+    MatrixMap(g + at_.w2, h2, h).noalias() = pass.d_hidden2 * pass.hidden.transpose();
+    VectorMap(g + at_.b2, h2) = pass.d_hidden2.rowwise().sum();
     below = &pass.d_hidden2;
   }
-  pass.d_hidden.noalias() = ConstMatrixMap(p + w2_, below->rows(), h).transpose() * *below;
+  pass.d_hidden.noalias() = ConstMatrixMap(p + at_.w2, below->rows(), h).transpose() * *below;
   through_activation(pass.d_hidden, pass.hidden, shape_.relu);
   MatrixMap(g, h, shape_.inputs).noalias() = pass.d_hidden * pass.input.transpose();
-  VectorMap(g + b1_, h) = pass.d_hidden.rowwise().sum();
+  VectorMap(g + at_.b1, h) = pass.d_hidden.rowwise().sum();
 }
 
 BatchTrainer::BatchTrainer(const NetworkShape& shape, int action_size, const LearnerParameters& parameters)

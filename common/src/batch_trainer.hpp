@@ -51,7 +51,7 @@ class BatchNetwork {
 
  private:
   NetworkShape shape_;
-  std::size_t b1_ = 0, w2_ = 0, b2_ = 0, w3_ = 0, b3_ = 0;
+  NetworkOffsets at_;  // where each block starts
 };
 
 /// One experience of a batch, in the learner's units (scaled reward, its

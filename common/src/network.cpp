@@ -36,15 +36,12 @@ Network::Network(const NetworkShape& shape, bool fast_tanh)
       parameters_(shape.parameter_count(), 0.0),
       input_offset_(static_cast<std::size_t>(shape.inputs), 0.0),
       input_scale_(static_cast<std::size_t>(shape.inputs), 1.0) {
-  b1_ = static_cast<std::size_t>(shape_.hidden) * shape_.inputs;
-  w2_ = b1_ + shape_.hidden;
-  if (shape_.hidden2 > 0) {
-    b2_ = w2_ + static_cast<std::size_t>(shape_.hidden2) * shape_.hidden;
-    w3_ = b2_ + shape_.hidden2;
-    b3_ = w3_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden2;
-  } else {
-    b2_ = w2_ + static_cast<std::size_t>(shape_.outputs) * shape_.hidden;
-  }
+  const NetworkOffsets o = network_offsets(shape_);
+  b1_ = o.b1;
+  w2_ = o.w2;
+  b2_ = o.b2;
+  w3_ = o.w3;
+  b3_ = o.b3;
 }
 
 void Network::set_input_scaling(std::span<const double> offset, std::span<const double> scale) noexcept {

@@ -113,72 +113,77 @@ class CartPoleSpec final : public TaskSpec {
   }
 };
 
-class PendulumSpec final : public TaskSpec {
+/// A task of the episode protocol (episodes.hpp): its score is the mean
+/// greedy return after training, per episode of the protocol `protocol_of`
+/// picks from the options.
+class EpisodeSpec : public TaskSpec {
+ public:
+  std::string score_name() const override { return "greedy_return"; }
+  std::string score_detail(const SimOptions& o) const override {
+    const EpisodeProtocol& p = protocol_of(o);
+    return "mean return of " + std::to_string(p.evaluation_episodes) + " greedy episodes of " +
+           std::to_string(p.episode_steps) + " steps after " + std::to_string(p.train_steps) + " training steps (" +
+           description() + ")";
+  }
+  std::string series_name() const override { return "episode_return"; }
+  bool lower_is_better() const noexcept override { return false; }
+  int units(const SimOptions& o) const noexcept override {
+    const EpisodeProtocol& p = protocol_of(o);
+    return static_cast<int>(p.train_steps / p.episode_steps) + p.evaluation_episodes;
+  }
+  std::string unit_name() const override { return "episodes"; }
+
+ protected:
+  virtual const EpisodeProtocol& protocol_of(const SimOptions& o) const noexcept = 0;
+  virtual std::string description() const = 0;
+  /// The options' protocol with the run's real time and delays.
+  template <class Protocol>
+  static Protocol with_run_options(Protocol p, const SimOptions& o) {
+    p.realtime = o.realtime;
+    p.delays = o.delays;
+    return p;
+  }
+  std::string check_task(const SimOptions&) const override { return {}; }
+};
+
+class PendulumSpec final : public EpisodeSpec {
  public:
   std::string_view name() const noexcept override { return "pendulum"; }
   int state_size(int) const noexcept override { return PendulumTask::kStateSize; }
   int action_size() const noexcept override { return 1; }
-  std::string score_name() const override { return "greedy_return"; }
-  std::string score_detail(const SimOptions& o) const override {
-    return "mean return of " + std::to_string(o.pendulum.evaluation_episodes) +
-           " greedy episodes of 200 steps after " + std::to_string(o.pendulum.train_steps) +
-           " training steps (Gymnasium Pendulum-v1)";
-  }
-  std::string series_name() const override { return "episode_return"; }
   std::string trace_columns() const override { return "episode,theta,theta_dot,torque"; }
-  bool lower_is_better() const noexcept override { return false; }
-  int units(const SimOptions& o) const noexcept override {
-    return static_cast<int>(o.pendulum.train_steps / o.pendulum.episode_steps) + o.pendulum.evaluation_episodes;
-  }
-  std::string unit_name() const override { return "episodes"; }
   std::unique_ptr<Controller> baseline(const SimOptions&, int) const override {
     return std::make_unique<PendulumBaseline>();
   }
   RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
-    PendulumProtocol p = o.pendulum;
-    p.realtime = o.realtime;
-    p.delays = o.delays;
-    return run_pendulum_protocol(*controllers[0], p, seed, progress, trace);
+    return run_pendulum_protocol(*controllers[0], with_run_options(o.pendulum, o), seed, progress, trace);
   }
   RandomlyApplied::Function mirror(int) const noexcept override { return &pendulum_mirror; }
 
  protected:
-  std::string check_task(const SimOptions&) const override { return {}; }
+  const EpisodeProtocol& protocol_of(const SimOptions& o) const noexcept override { return o.pendulum; }
+  std::string description() const override { return "Gymnasium Pendulum-v1"; }
 };
 
-class ReacherSpec final : public TaskSpec {
+class ReacherSpec final : public EpisodeSpec {
  public:
   std::string_view name() const noexcept override { return "reacher"; }
   int state_size(int) const noexcept override { return ReacherTask::kStateSize; }
   int action_size() const noexcept override { return 2; }
-  std::string score_name() const override { return "greedy_return"; }
-  std::string score_detail(const SimOptions& o) const override {
-    return "mean return of " + std::to_string(o.reacher.evaluation_episodes) + " greedy episodes of " +
-           std::to_string(o.reacher.episode_steps) + " steps after " + std::to_string(o.reacher.train_steps) +
-           " training steps (two-link planar arm, random targets)";
-  }
-  std::string series_name() const override { return "episode_return"; }
   std::string trace_columns() const override { return "episode,q1,q2,target_x,target_y,distance"; }
-  bool lower_is_better() const noexcept override { return false; }
-  int units(const SimOptions& o) const noexcept override {
-    return static_cast<int>(o.reacher.train_steps / o.reacher.episode_steps) + o.reacher.evaluation_episodes;
-  }
-  std::string unit_name() const override { return "episodes"; }
   std::unique_ptr<Controller> baseline(const SimOptions&, int) const override {
     return std::make_unique<ReacherBaseline>();
   }
   RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
                 const Progress& progress, const Trace& trace) const override {
-    ReacherProtocol p = o.reacher;
-    p.realtime = o.realtime;
-    p.delays = o.delays;
-    return run_reacher_protocol(*controllers[0], p, seed, progress, trace);
+    return run_reacher_protocol(*controllers[0], with_run_options(o.reacher, o), seed, progress, trace);
   }
   RandomlyApplied::Function mirror(int) const noexcept override { return nullptr; }
 
  protected:
-  std::string check_task(const SimOptions&) const override { return {}; }
+  const EpisodeProtocol& protocol_of(const SimOptions& o) const noexcept override { return o.reacher; }
+  std::string description() const override { return "two-link planar arm, random targets"; }
 };
 
 class TrackSpec final : public TaskSpec {

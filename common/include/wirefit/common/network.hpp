@@ -48,6 +48,25 @@ struct NetworkShape {
   bool operator==(const NetworkShape&) const = default;
 };
 
+/// Where each block starts in the parameter vector of a network of this
+/// shape (W1 at 0): b1, W2, b2 and, with a second hidden layer, W3 and b3.
+struct NetworkOffsets {
+  std::size_t b1 = 0, w2 = 0, b2 = 0, w3 = 0, b3 = 0;
+};
+constexpr NetworkOffsets network_offsets(const NetworkShape& shape) noexcept {
+  NetworkOffsets o;
+  o.b1 = static_cast<std::size_t>(shape.hidden) * shape.inputs;
+  o.w2 = o.b1 + shape.hidden;
+  if (shape.hidden2 > 0) {
+    o.b2 = o.w2 + static_cast<std::size_t>(shape.hidden2) * shape.hidden;
+    o.w3 = o.b2 + shape.hidden2;
+    o.b3 = o.w3 + static_cast<std::size_t>(shape.outputs) * shape.hidden2;
+  } else {
+    o.b2 = o.w2 + static_cast<std::size_t>(shape.outputs) * shape.hidden;
+  }
+  return o;
+}
+
 /// The network shape a learner with these sizes uses (learner.cpp).
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters);
 
