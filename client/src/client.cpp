@@ -116,6 +116,8 @@ class LocalBackend final : public Client::Backend {
     s.replays = c.replays;
     s.divergence_resets = c.divergence_resets;
     s.nonfinite_restores = c.nonfinite_restores;
+    s.updates = c.updates;
+    s.updates_skipped = c.updates_skipped;
     s.rewards_saturated = c.rewards_saturated;
     s.snapshots_applied = c.swapped_in;
     // As a remote client reports them: the id (here, the count) of the weights published to the act

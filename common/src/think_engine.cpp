@@ -222,6 +222,8 @@ void ThinkEngine::publish_counts() noexcept {
   nonfinite_.store(nonfinite_restores_, std::memory_order_relaxed);
   saturated_.store(c.rewards_saturated, std::memory_order_relaxed);
   replay_bytes_.store(learner_.replay().bytes(), std::memory_order_relaxed);
+  updates_.store(c.updates, std::memory_order_relaxed);
+  updates_skipped_.store(c.updates_skipped, std::memory_order_relaxed);
 }
 
 ThinkCounters ThinkEngine::counters() const noexcept {
@@ -236,6 +238,8 @@ ThinkCounters ThinkEngine::counters() const noexcept {
   c.nonfinite_restores = nonfinite_.load(std::memory_order_relaxed);
   c.rewards_saturated = saturated_.load(std::memory_order_relaxed);
   c.replay_bytes = replay_bytes_.load(std::memory_order_relaxed);
+  c.updates = updates_.load(std::memory_order_relaxed);
+  c.updates_skipped = updates_skipped_.load(std::memory_order_relaxed);
   return c;
 }
 

@@ -112,6 +112,7 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"replay_overwritten", c.replay_overwritten}, {"replays", c.replays},
           {"divergence_resets", c.divergence_resets},
           {"nonfinite_restores", c.nonfinite_restores}, {"rewards_saturated", c.rewards_saturated},
+          {"updates", c.updates}, {"updates_skipped", c.updates_skipped},
           {"remote", c.remote},
           {"experiences_sent", c.experiences_sent}, {"experiences_resent", c.experiences_resent},
           {"durable_acknowledged", c.durable_acknowledged},

@@ -251,6 +251,8 @@ TEST(ClientServer, StatusAndMetricsShowEverySessionCounterAlike) {
       {"pbt_adopted", "wirefit_session_pbt_adopted_total"},
       {"alpha", "wirefit_session_alpha"},
       {"nonfinite_restores", "wirefit_session_nonfinite_restores_total"},
+      {"updates", "wirefit_session_updates_total"},
+      {"updates_skipped", "wirefit_session_updates_skipped_total"},
       {"rewards_saturated", "wirefit_session_rewards_saturated_total"},
       {"memory_reserved_bytes", "wirefit_session_memory_reserved_bytes"},
       {"replay_bytes", "wirefit_session_replay_bytes"},

@@ -207,6 +207,8 @@ TEST_P(Transports, TheModernLearnerLearnsThroughServersAsInProcess) {
   const nlohmann::json s = fleet.session(0, 41);
   ASSERT_FALSE(s.is_null());
   EXPECT_EQ(s["parameters"]["algorithm"], "modern");  // the parameter record, under its names
+  EXPECT_GT(s["updates"].get<std::uint64_t>(), 0u);
+  EXPECT_EQ(s["updates_skipped"], 0);
 }
 
 // 2. Kill the followed server: the client follows another within its server

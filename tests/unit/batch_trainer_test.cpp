@@ -263,6 +263,18 @@ TEST(ModernLearner, IsDeterministicAndRestoresBitForBit) {
                                         std::span<const double>(x, 3), 0.5})));
 }
 
+// A reward that is finite in double but not in float: the learner skips
+// those updates, counts them, and its weights stay finite.
+TEST(ModernLearner, CountsTheUpdatesItSkipsAndKeepsItsWeightsFinite) {
+  Learner l(3, 2, small_modern());
+  const std::vector<double> s = {0.1, 0.2, 0.3}, a = {0.5, -0.5};
+  for (int i = 0; i < 5; ++i) ASSERT_EQ(l.learn({s, a, s, 1e300}), Status::ok);
+  l.think(30);
+  EXPECT_EQ(l.counters().updates, 10u);
+  EXPECT_EQ(l.counters().updates_skipped, 20u);  // both networks of every update
+  for (const double w : l.network().parameters()) ASSERT_TRUE(std::isfinite(w));
+}
+
 // n-step returns follow stored experiences only while each continues the last.
 TEST(ModernLearner, NStepReturnsStopWhereAnEpisodeBreaks) {
   LearnerParameters p = small_modern();

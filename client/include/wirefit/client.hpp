@@ -186,6 +186,10 @@ struct ClientStats {
   /// local: training rounds that left a weight non-finite and were undone
   /// (ThinkCounters::nonfinite_restores; a server reports its own)
   std::uint64_t nonfinite_restores = 0;
+  /// local, Algorithm::modern: minibatch updates done, and those skipped
+  /// because a gradient was not finite (ThinkCounters; a server reports its own)
+  std::uint64_t updates = 0;
+  std::uint64_t updates_skipped = 0;
   /// In process: stored experiences whose reward Eq 3.6 saturates (|r| > 2); when more than 10%
   /// of at least 1,000 are, the rewards want scaling down (rewards_mostly_saturated; README,
   /// "Rewards and units"). A server reports its own per session.

@@ -54,6 +54,10 @@ struct ThinkCounters {
   /// ever acted on, published or saved.
   std::uint64_t nonfinite_restores = 0;
   std::uint64_t rewards_saturated = 0;   ///< LearnerCounters::rewards_saturated
+  /// Algorithm::modern: minibatch updates done, and those skipped because a
+  /// network's gradient was not finite (LearnerCounters::updates, updates_skipped).
+  std::uint64_t updates = 0;
+  std::uint64_t updates_skipped = 0;
   std::uint64_t replay_bytes = 0;        ///< memory the replay buffer holds now
 };
 
@@ -170,7 +174,7 @@ class ThinkEngine {
   std::size_t fresh_count_ = 0, fresh_next_ = 0;
   // Mirrors of the consumer's counts for other threads.
   std::atomic<std::uint64_t> stored_{0}, overwritten_{0}, replays_{0}, budget_seen_{0}, resets_{0},
-      nonfinite_{0}, replay_bytes_{0};
+      nonfinite_{0}, replay_bytes_{0}, updates_{0}, updates_skipped_{0};
   std::array<std::atomic<std::uint64_t>, status_count> refused_{};
 };
 
