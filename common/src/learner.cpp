@@ -113,11 +113,7 @@ Learner::Learner(int state_size, int action_size, const LearnerParameters& param
     const ModernParameters& m = parameters_.modern;
     trainer_ = std::make_unique<BatchTrainer>(network_.shape(), action_size, parameters_);
     twin_.assign(network_.parameters().size(), 0.0);
-    if (m.twin) {
-      Network twin(network_.shape(), parameters_.fast_tanh);
-      twin.randomize(weight_rng_, parameters_.init_scale);
-      std::copy(twin.parameters().begin(), twin.parameters().end(), twin_.begin());
-    }
+    if (m.twin) draw_twin();
     batch_.resize(static_cast<std::size_t>(m.batch));
     batch_copies_.resize(static_cast<std::size_t>(m.batch) * (2 * state_size + action_size));
     modern_load();
@@ -283,10 +279,27 @@ void Learner::modern_update() noexcept {
     transform_->apply(m, replay_rng_);
     batch_[b] = modern_sample(copy, copy + s, copy + s + a, m.reward, m.terminal);
   }
+  train_batch();
+}
+
+void Learner::train_batch() noexcept {
   trainer_->set_input_scaling(network_.input_offset(), network_.input_scale());
   trainer_->update(batch_, replay_rng_);
   ++counters_.updates;
   counters_.updates_skipped = trainer_->skipped();
+}
+
+void Learner::take_trained_weights() noexcept {
+  trainer_->store_first(network_.parameters());
+  if (parameters_.modern.twin) trainer_->store_second(twin_);
+}
+
+void Learner::draw_twin() noexcept {
+  // The twin's weights are the stream's next draw after the first network's,
+  // drawn in the first network's storage (no allocation) and swapped out.
+  std::copy(network_.parameters().begin(), network_.parameters().end(), twin_.begin());
+  network_.randomize(weight_rng_, parameters_.init_scale);
+  std::swap_ranges(twin_.begin(), twin_.end(), network_.parameters().begin());
 }
 
 void Learner::modern_load() noexcept {
@@ -311,10 +324,7 @@ int Learner::think(int n) noexcept {
     bool trained = false;
     for (; owed_ >= batch; owed_ -= batch, trained = true) modern_update();
     counters_.replays += static_cast<std::uint64_t>(n);
-    if (trained) {
-      trainer_->store_first(network_.parameters());
-      if (parameters_.modern.twin) trainer_->store_second(twin_);
-    }
+    if (trained) take_trained_weights();
     return n;
   }
   for (int i = 0; i < n; ++i) {
@@ -357,13 +367,9 @@ void Learner::train_experience(const ExperienceView& e) noexcept {
                                       e.reward, e.terminal)
                       : modern_sample(replay_rng_.below(replay_.size()));
     }
-    trainer_->set_input_scaling(network_.input_offset(), network_.input_scale());
-    trainer_->update(batch_, replay_rng_);
-    ++counters_.updates;
-    counters_.updates_skipped = trainer_->skipped();
+    train_batch();
     ++counters_.replays;
-    trainer_->store_first(network_.parameters());
-    if (parameters_.modern.twin) trainer_->store_second(twin_);
+    take_trained_weights();
     return;
   }
   train_one(e.state.data(), e.action.data(), e.terminal ? nullptr : e.next_state.data(), e.reward, e.terminal);
@@ -450,12 +456,7 @@ double Learner::error_at(const double* state, const double* action, const double
 void Learner::reset_weights() noexcept {
   network_.randomize(weight_rng_, parameters_.init_scale);
   if (trainer_) {
-    if (parameters_.modern.twin) {
-      // The twin from the same stream, after the first (its own draws).
-      std::copy(network_.parameters().begin(), network_.parameters().end(), twin_.begin());
-      network_.randomize(weight_rng_, parameters_.init_scale);
-      std::swap_ranges(twin_.begin(), twin_.end(), network_.parameters().begin());
-    }
+    if (parameters_.modern.twin) draw_twin();
     owed_ = 0;
     modern_load();
   }

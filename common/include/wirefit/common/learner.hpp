@@ -238,6 +238,9 @@ class Learner {
   BatchSample modern_sample(const double* state, const double* action, const double* next_state,
                             double reward, bool terminal) const noexcept;
   void modern_update() noexcept;
+  void train_batch() noexcept;           // batch_ through the trainer, counted
+  void take_trained_weights() noexcept;  // the trainer's networks into network_ and twin_
+  void draw_twin() noexcept;             // fresh twin weights, after network_'s draw
   void modern_load() noexcept;
   double learner_reward(double raw) const noexcept;
 
