@@ -5,6 +5,12 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# One build of everything: the libraries are compiled position-independent
+# once, and the programs and tests of this tree link the very objects the
+# installed shared library holds (client/CMakeLists.txt), so a robot's
+# program built on the install computes what the tree's programs compute,
+# bit for bit (tests/install/lockstep).
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -32,7 +38,10 @@ find_package(CycloneDDS 0.10 REQUIRED)  # the DDS transport's types and QoS (pro
 # Warnings and options shared by every target of the project (not exported).
 add_library(wirefit_options INTERFACE)
 target_compile_options(wirefit_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-                       -Wno-sign-conversion)
+                       -Wno-sign-conversion
+                       # wirefit's functions are not meant to be interposed: inline and fuse them
+                       # across a translation unit as a non-PIC build would.
+                       -fno-semantic-interposition)
 if(WIREFIT_NATIVE)
   target_compile_options(wirefit_options INTERFACE -march=native)
 endif()
@@ -108,6 +117,9 @@ endif()
 if(WIREFIT_SHARED_OBJECTS)
   install(TARGETS wirefit_client_shared EXPORT wirefitTargets
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  # Cyclone DDS for dds:// addresses, loaded by the client library the first
+  # time a robot asks for one (a robot on UDP or in process never loads it).
+  install(TARGETS wirefit_dds_plugin LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(EXPORT wirefitTargets NAMESPACE wirefit:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/wirefit)
   include(CMakePackageConfigHelpers)
   configure_package_config_file(cmake/wirefitConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/wirefitConfig.cmake

@@ -10,7 +10,7 @@ endif()
 pybind11_add_module(wirefit_python MODULE NO_EXTRAS core.cpp)
 set_target_properties(wirefit_python PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/wirefit)
-target_link_libraries(wirefit_python PRIVATE wirefit_proto_pic wirefit_common_pic)
+target_link_libraries(wirefit_python PRIVATE wirefit::proto wirefit::common)
 configure_file(wirefit/__init__.py ${CMAKE_BINARY_DIR}/python/wirefit/__init__.py COPYONLY)
 set(WIREFIT_PYTHON_DIR lib/python3/dist-packages CACHE STRING
     "where `cmake --install` puts the Python package, relative to the prefix (Debian's layout)")

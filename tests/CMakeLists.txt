@@ -51,7 +51,7 @@ gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60)
 # ThreadSanitizer: the Cyclone DDS library is not instrumented.
 if(NOT WIREFIT_TSAN)
   add_executable(wirefit-dds-tests dds/dds_test.cpp)
-  target_link_libraries(wirefit-dds-tests PRIVATE wirefit::dds wirefit::link GTest::gtest_main wirefit_options)
+  target_link_libraries(wirefit-dds-tests PRIVATE wirefit::dds wirefit_link_dds wirefit::link GTest::gtest_main wirefit_options)
   gtest_discover_tests(wirefit-dds-tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml"
                                   TIMEOUT 120)

@@ -1,7 +1,7 @@
 if(WIREFIT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(wirefit-bench bench_main.cpp transport_bench.cpp)
-  target_link_libraries(wirefit-bench PRIVATE wirefit::client wirefit::server wirefit::link wirefit::sim benchmark::benchmark Boost::headers spdlog::spdlog
+  target_link_libraries(wirefit-bench PRIVATE wirefit::client wirefit::server wirefit::link wirefit_link_dds wirefit::sim benchmark::benchmark Boost::headers spdlog::spdlog
                         nlohmann_json::nlohmann_json CLI11::CLI11 wirefit_options)
   install(TARGETS wirefit-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   # A short run proves the harness works; the figures come from full runs (docs/BENCHMARKS.md).

@@ -38,6 +38,51 @@ quiet cmake --build "$dir/example"
 "$dir/example/robot_loop" 4000 || { echo "FAIL: the example did not learn"; exit 1; }
 readelf -d "$dir/example/robot_loop" | grep -q 'NEEDED.*libwirefit-client\.so' || { echo "FAIL: the example does not link the shared client"; exit 1; }
 [ -x "$dir/prefix/bin/wirefit-server" ] || { echo "FAIL: wirefit-server not installed"; exit 1; }
+# A robot that learns in process or over UDP never loads Cyclone DDS (nor OpenSSL, which it needs):
+# the client library loads libwirefit-dds.so for a dds:// address only.
+if readelf -d "$dir/prefix/lib/libwirefit-client.so" | grep -E 'NEEDED.*(ddsc|ssl|crypto)'; then
+  echo "FAIL: the client library needs Cyclone DDS or OpenSSL"; exit 1
+fi
+LD_DEBUG=libs "$dir/example/robot_loop" 200 >/dev/null 2>"$dir/libs" || true
+if grep -E 'calling init: .*(ddsc|libssl|libcrypto)' "$dir/libs"; then
+  echo "FAIL: a robot learning in process loaded Cyclone DDS or OpenSSL"; exit 1
+fi
+[ -e "$dir/prefix/lib/libwirefit-dds.so.0.1" ] || { echo "FAIL: no libwirefit-dds.so installed"; exit 1; }
+
+# The installed library computes what the server computes: an integrator's pendulum (its own code,
+# tests/install/lockstep) with the client's defaults, 20,000 steps in lockstep in process and
+# through the installed wirefit-server --budgeted, over UDP and (fewer steps) over DDS: every
+# action the same, bit for bit.
+quiet cmake -S "$source/tests/install/lockstep" -B "$dir/lockstep" -G Ninja -DCMAKE_PREFIX_PATH="$dir/prefix"
+quiet cmake --build "$dir/lockstep"
+steps=20000
+"$dir/lockstep/lockstep" $steps 7 >"$dir/local.txt" 2>"$dir/local.err" || { cat "$dir/local.err"; echo "FAIL: lockstep in process"; exit 1; }
+"$dir/prefix/bin/wirefit-keygen" "$dir/lockstep.key" >/dev/null
+start_server() {  # start_server NAME ARGS...: the installed server, budgeted, until it listens
+  local name=$1; shift
+  "$dir/prefix/bin/wirefit-server" --budgeted --http '' --key "$dir/lockstep.key" "$@" \
+    >"$dir/$name.out" 2>"$dir/$name.err" &
+  echo $! >"$dir/$name.pid"
+  for _ in $(seq 400); do grep -q "^listening" "$dir/$name.out" && return 0; sleep 0.05; done
+  cat "$dir/$name.err"; echo "FAIL: $name server did not start"; exit 1
+}
+start_server udp --listen 127.0.0.1:0
+port=$(sed -n 's/^listening udp \([0-9]*\).*/\1/p' "$dir/udp.out")
+"$dir/lockstep/lockstep" $steps 7 "udp://127.0.0.1:$port" "$dir/lockstep.key" >"$dir/udp.txt" 2>"$dir/udp.err" \
+  || { cat "$dir/udp.err" "$dir/udp.err"; echo "FAIL: lockstep through the server"; exit 1; }
+kill -TERM "$(cat "$dir/udp.pid")"; wait "$(cat "$dir/udp.pid")" || true
+[ "$(grep -c '^0x\|^-0x' "$dir/local.txt")" -eq $steps ] || { echo "FAIL: lockstep printed too few actions"; exit 1; }
+cmp "$dir/local.txt" "$dir/udp.txt" || { diff "$dir/local.txt" "$dir/udp.txt" | head; echo "FAIL: in process and through the server differ"; exit 1; }
+export CYCLONEDDS_URI="file://$source/deploy/cyclonedds-loopback.xml"
+partition="lockstep$$"
+start_server dds --listen '' --dds "dds://0/$partition"
+"$dir/lockstep/lockstep" 1000 7 "dds://0/$partition" "$dir/lockstep.key" >"$dir/dds.txt" 2>"$dir/dds.err" \
+  || { cat "$dir/dds.err"; echo "FAIL: lockstep through the server over DDS"; exit 1; }
+kill -TERM "$(cat "$dir/dds.pid")"; wait "$(cat "$dir/dds.pid")" || true
+head -n "$(wc -l <"$dir/dds.txt")" "$dir/local.txt" | cmp - "$dir/dds.txt" \
+  || { echo "FAIL: in process and through the server over DDS differ"; exit 1; }
+unset CYCLONEDDS_URI
+echo "lockstep: $steps actions identical in process and through wirefit-server --budgeted (UDP; 1000 over DDS)"
 # The Python module, from the documented path under the prefix.
 if [ -d "$build/python" ]; then
   PYTHONPATH="$dir/prefix/lib/python3/dist-packages" /usr/bin/python3 -c \

@@ -147,7 +147,7 @@ class DdsLink final : public Link {
 
 }  // namespace
 
-std::unique_ptr<Link> make_dds_link(asio::io_context& io, const std::string& url) {
+std::unique_ptr<Link> open_dds_link(asio::io_context& io, const std::string& url) {
   return std::make_unique<DdsLink>(io, url);
 }
 

@@ -79,8 +79,14 @@ std::unique_ptr<Link> make_memory_link(boost::asio::io_context& io, const std::s
 /// Cyclone DDS, `dds://DOMAIN/PARTITION` (PROTOCOL.md §9); the participant
 /// takes its configuration from CYCLONEDDS_URI as usual. Throws
 /// std::invalid_argument for a bad address, std::runtime_error when DDS
-/// refuses.
+/// refuses (or, in the installed client library, when libwirefit-dds.so
+/// cannot be loaded).
 std::unique_ptr<Link> make_dds_link(boost::asio::io_context& io, const std::string& url);
+/// The DDS link itself (src/dds_link.cpp). make_dds_link calls it where
+/// Cyclone DDS is linked in (src/dds_direct.cpp: this tree's programs) and
+/// loads it where it is not (the installed client library,
+/// client/src/dds_loader.cpp).
+std::unique_ptr<Link> open_dds_link(boost::asio::io_context& io, const std::string& url);
 
 /// A random non-zero 32-bit id (a bus peer's).
 std::uint32_t random_peer_id();
