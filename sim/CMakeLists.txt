@@ -22,6 +22,8 @@ wirefit_add_library(sim
   src/pendulum.cpp
   src/episodes.cpp
   src/reacher.cpp
+  src/mountain_car.cpp
+  src/swingup.cpp
   src/nomad_world.cpp
   src/suite.cpp
   src/track1d.cpp

@@ -7,6 +7,7 @@ add_executable(wirefit-common-tests
   unit/experience_queue_test.cpp
   unit/exploration_test.cpp
   unit/fast_tanh_test.cpp
+  unit/following_scaling_test.cpp
   unit/learner_test.cpp
   unit/learning_test.cpp
   unit/network_test.cpp
@@ -31,6 +32,7 @@ add_subdirectory(bench)
 add_executable(wirefit-sim-tests sim/boat_test.cpp sim/cartpole_test.cpp sim/track1d_test.cpp
                sim/delayed_plant_test.cpp sim/control_loop_test.cpp sim/nomad_test.cpp
                sim/hydra_test.cpp sim/pendulum_test.cpp sim/reacher_test.cpp
+               sim/sparse_and_swingup_test.cpp
                sim/transforms_test.cpp)
 target_link_libraries(wirefit-sim-tests PRIVATE wirefit::sim GTest::gtest_main wirefit_options)
 gtest_discover_tests(wirefit-sim-tests DISCOVERY_TIMEOUT 60)

@@ -119,6 +119,8 @@ class LocalBackend final : public Client::Backend {
     s.updates = c.updates;
     s.updates_skipped = c.updates_skipped;
     s.rewards_saturated = c.rewards_saturated;
+    s.inputs_outside = c.inputs_outside;
+    s.scaling_widened = c.scaling_widened;
     s.snapshots_applied = c.swapped_in;
     // As a remote client reports them: the id (here, the count) of the weights published to the act
     // side, and how long ago that was (or since the client started).

@@ -154,6 +154,28 @@ void BatchTrainer::store_second(std::span<double> out) const noexcept {
   std::copy(online_[1].begin(), online_[1].end(), out.begin());
 }
 
+void BatchTrainer::rescale_input(int input, double factor) noexcept {
+  const float f = static_cast<float>(factor), inverse = static_cast<float>(1.0 / factor);
+  for (int j = 0; j < 2; ++j) {
+    scale_input_weights(std::span<float>(online_[j]), shape_, input, f);
+    scale_input_weights(std::span<float>(target_[j]), shape_, input, f);
+    scale_input_weights(std::span<float>(m_[j]), shape_, input, inverse);  // dL/dW' = dL/dW / factor
+    scale_input_weights(std::span<float>(v_[j]), shape_, input, inverse * inverse);
+  }
+}
+
+void BatchTrainer::rescale_values(double rho) noexcept {
+  const float r = static_cast<float>(rho);
+  for (int j = 0; j < 2; ++j) {
+    scale_value_outputs(std::span<float>(online_[j]), shape_, r);
+    scale_value_outputs(std::span<float>(target_[j]), shape_, r);
+    // The values' gradients in the new units are rho times the old (errors scale by rho);
+    // every moment is scaled alike, which keeps Adam's steps (m / sqrt(v)) as they were.
+    for (float& m : m_[j]) m *= r;
+    for (float& v : v_[j]) v *= r * r;
+  }
+}
+
 void BatchTrainer::set_input_scaling(std::span<const double> offset, std::span<const double> scale) noexcept {
   std::copy(offset.begin(), offset.end(), offset_.begin());
   std::copy(scale.begin(), scale.end(), scale_.begin());

@@ -79,6 +79,13 @@ class BatchTrainer {
   /// The input scaling (SignalScaling): component i enters as (x_i - offset_i) scale_i.
   void set_input_scaling(std::span<const double> offset, std::span<const double> scale) noexcept;
 
+  /// ScalingMode::following: input `input`'s scale divided by `factor`, the
+  /// rewards' scale multiplied by `rho`. Every network (online and target)
+  /// is rescaled to compute the same function (network.hpp), and Adam's
+  /// moments to what the gradients in the new units are.
+  void rescale_input(int input, double factor) noexcept;
+  void rescale_values(double rho) noexcept;
+
   /// One update on `parameters.modern.batch` samples. Allocates nothing.
   void update(std::span<const BatchSample> batch, Rng& rng) noexcept;
   /// y - Q_1(x, u) of one sample under the current weights (the targets'

@@ -7,7 +7,9 @@
 namespace wirefit {
 
 Explorer::Explorer(const ExplorationParameters& parameters, int action_size)
-    : parameters_(parameters), oscillators_(static_cast<std::size_t>(action_size)) {}
+    : parameters_(parameters),
+      oscillators_(static_cast<std::size_t>(action_size)),
+      drift_(static_cast<std::size_t>(action_size), 0.0) {}
 
 void Explorer::retune(Oscillator& oscillator, Rng& rng) const noexcept {
   // New period drawn log-uniformly so that slow and fast motions are equally likely.
@@ -45,6 +47,18 @@ bool Explorer::perturb(std::span<double> action, Rng& rng) noexcept {
         action[j] = std::clamp(action[j] + noise, -1.0, 1.0);
       }
       return true;
+    case ExplorationKind::correlated: {
+      // Exact discretisation of an Ornstein-Uhlenbeck process at one act per
+      // step: stationary N(0, sigma^2), correlation rho^k after k acts. The
+      // noise starts at 0 and is not reset between episodes.
+      const double rho = std::exp(-1.0 / parameters_.correlation_acts);
+      const double innovation = parameters_.sigma * std::sqrt(1.0 - rho * rho);
+      for (std::size_t j = 0; j < action.size(); ++j) {
+        drift_[j] = rho * drift_[j] + innovation * rng.normal();
+        action[j] = std::clamp(action[j] + drift_[j], -1.0, 1.0);
+      }
+      return true;
+    }
   }
   return false;
 }

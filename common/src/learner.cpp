@@ -122,9 +122,10 @@ Learner::Learner(int state_size, int action_size, const LearnerParameters& param
   if (scaling.mode == ScalingMode::fixed) {
     network_.set_input_scaling(scaling.state_offset, scaling.state_scale);  // written out by with_state_vectors
     reward_scale_ = scaling.reward_scale;
-  } else if (scaling.mode == ScalingMode::online) {
+  } else if (scaling.mode == ScalingMode::online || scaling.mode == ScalingMode::following) {
     scaling_fixed_ = false;
     state_extent_.assign(static_cast<std::size_t>(state_size), 0.0);
+    widened_scale_.assign(static_cast<std::size_t>(state_size), 1.0);
   }
 }
 
@@ -148,6 +149,44 @@ void Learner::watch_scaling(const ExperienceView& e) noexcept {
   network_.set_input_scaling(offsets, state_extent_);
   reward_scale_ = reward_extent_ > 0.0 ? reward_saturation_limit / reward_extent_ : 1.0;
   scaling_fixed_ = true;
+}
+
+void Learner::check_scaling(const ExperienceView& e) noexcept {
+  const std::span<const double> offset = network_.input_offset(), scale = network_.input_scale();
+  const bool following = parameters_.scaling.mode == ScalingMode::following;
+  bool outside = false, widen = false;
+  for (std::size_t i = 0; i < scale.size(); ++i) {
+    double extent = std::abs((e.state[i] - offset[i]) * scale[i]);
+    if (!e.terminal && !e.next_state.empty()) extent = std::max(extent, std::abs((e.next_state[i] - offset[i]) * scale[i]));
+    outside = outside || !(extent <= 2.0);
+    if (following) {
+      // Widen so that this component maps to +-1 again; the weights from it
+      // grow by as much, and the network computes the same function.
+      widened_scale_[i] = scale[i];
+      if (extent > 1.0 && std::isfinite(extent)) {
+        widened_scale_[i] = scale[i] / extent;
+        scale_input_weights(network_.parameters(), network_.shape(), static_cast<int>(i), extent);
+        if (parameters_.modern.twin && trainer_) scale_input_weights(std::span<double>(twin_), network_.shape(), static_cast<int>(i), extent);
+        if (trainer_) trainer_->rescale_input(static_cast<int>(i), extent);
+        widen = true;
+      }
+    }
+  }
+  if (outside) ++counters_.inputs_outside;
+  if (widen) network_.set_input_scaling(offset, widened_scale_);
+  // The rewards: the modern learner's values are linear in them (no Eq 3.6),
+  // so a wider reward scale is the same values multiplied by rho.
+  const double reward = std::abs(e.reward * reward_scale_);
+  if (following && trainer_ && !parameters_.reward_transform && reward > reward_saturation_limit &&
+      std::isfinite(reward)) {
+    const double rho = reward_saturation_limit / reward;
+    reward_scale_ *= rho;
+    scale_value_outputs(network_.parameters(), network_.shape(), rho);
+    if (parameters_.modern.twin) scale_value_outputs(std::span<double>(twin_), network_.shape(), rho);
+    trainer_->rescale_values(rho);
+    widen = true;
+  }
+  if (widen) ++counters_.scaling_widened;
 }
 
 Status Learner::act(std::span<const double> state, std::span<double> action,
@@ -181,8 +220,10 @@ Status Learner::learn(const ExperienceView& experience) noexcept {
   ++counters_.experiences_stored;
   if (!scaling_fixed_) {
     watch_scaling(experience);
-  } else if (parameters_.reward_transform &&
-             std::abs(experience.reward * reward_scale_) > reward_saturation_limit) {
+    return Status::ok;
+  }
+  if (parameters_.scaling.mode != ScalingMode::none) check_scaling(experience);
+  if (parameters_.reward_transform && std::abs(experience.reward * reward_scale_) > reward_saturation_limit) {
     ++counters_.rewards_saturated;
   }
   return Status::ok;
@@ -527,7 +568,7 @@ SnapshotError Learner::restore(const Snapshot& s) noexcept {
   reward_scale_ = s.reward_scale;
   if (s.scaling_fixed) {
     scaling_fixed_ = true;
-  } else if (parameters_.scaling.mode == ScalingMode::online) {
+  } else if (parameters_.scaling.mode == ScalingMode::online || parameters_.scaling.mode == ScalingMode::following) {
     // Still watching when the snapshot was taken: watch afresh.
     scaling_fixed_ = false;
     scaling_watched_ = 0;

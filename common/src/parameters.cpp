@@ -19,6 +19,7 @@ const char* mode_name(ScalingMode mode) noexcept {
     case ScalingMode::none: return "none";
     case ScalingMode::fixed: return "fixed";
     case ScalingMode::online: return "online";
+    case ScalingMode::following: return "following";
   }
   return "unknown";
 }
@@ -60,6 +61,9 @@ std::string LearnerParameters::validate() const {
   }
   if (!(exploration.sigma >= 0.0 && std::isfinite(exploration.sigma))) {
     return range_message("exploration sigma", exploration.sigma, "[0, inf)");
+  }
+  if (!(exploration.correlation_acts >= 1.0 && std::isfinite(exploration.correlation_acts))) {
+    return range_message("exploration correlation_acts", exploration.correlation_acts, "[1, inf)");
   }
   if (!(exploration.amplitude >= 0.0 && exploration.amplitude <= 2.0)) {
     return range_message("exploration amplitude", exploration.amplitude, "[0, 2]");
@@ -133,7 +137,10 @@ LearnerParameters modern_parameters() {
   p.smoothing = 0.1;
   p.init_scale = 1.0;
   p.wire_bound = 0.0;
-  p.scaling.mode = ScalingMode::online;
+  // Online scaling that keeps following the states and rewards the plant
+  // reaches (a swing-up's, an exploring robot's), so that the divergence
+  // threshold below stays in the units the rewards imply (docs/RESULTS.md).
+  p.scaling.mode = ScalingMode::following;
   p.exploration.kind = ExplorationKind::gaussian;
   p.exploration.sigma = 0.1;
   p.divergence.threshold = 1000.0;

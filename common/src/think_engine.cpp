@@ -221,6 +221,8 @@ void ThinkEngine::publish_counts() noexcept {
   resets_.store(c.divergence_resets, std::memory_order_relaxed);
   nonfinite_.store(nonfinite_restores_, std::memory_order_relaxed);
   saturated_.store(c.rewards_saturated, std::memory_order_relaxed);
+  outside_.store(c.inputs_outside, std::memory_order_relaxed);
+  widened_.store(c.scaling_widened, std::memory_order_relaxed);
   replay_bytes_.store(learner_.replay().bytes(), std::memory_order_relaxed);
   updates_.store(c.updates, std::memory_order_relaxed);
   updates_skipped_.store(c.updates_skipped, std::memory_order_relaxed);
@@ -237,6 +239,8 @@ ThinkCounters ThinkEngine::counters() const noexcept {
   c.divergence_resets = resets_.load(std::memory_order_relaxed);
   c.nonfinite_restores = nonfinite_.load(std::memory_order_relaxed);
   c.rewards_saturated = saturated_.load(std::memory_order_relaxed);
+  c.inputs_outside = outside_.load(std::memory_order_relaxed);
+  c.scaling_widened = widened_.load(std::memory_order_relaxed);
   c.replay_bytes = replay_bytes_.load(std::memory_order_relaxed);
   c.updates = updates_.load(std::memory_order_relaxed);
   c.updates_skipped = updates_skipped_.load(std::memory_order_relaxed);

@@ -112,6 +112,7 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"replay_overwritten", c.replay_overwritten}, {"replays", c.replays},
           {"divergence_resets", c.divergence_resets},
           {"nonfinite_restores", c.nonfinite_restores}, {"rewards_saturated", c.rewards_saturated},
+          {"inputs_outside", c.inputs_outside}, {"scaling_widened", c.scaling_widened},
           {"updates", c.updates}, {"updates_skipped", c.updates_skipped},
           {"remote", c.remote},
           {"experiences_sent", c.experiences_sent}, {"experiences_resent", c.experiences_resent},
@@ -225,14 +226,18 @@ int main(int argc, char** argv) {
   std::map<std::string, ExplorationKind> exploration_kinds{{"uniform", ExplorationKind::uniform},
                                                            {"gaussian", ExplorationKind::gaussian},
                                                            {"sinusoidal", ExplorationKind::sinusoidal},
+                                                           {"correlated", ExplorationKind::correlated},
                                                            {"none", ExplorationKind::none}};
   std::string exploration_kind;
   app.add_option("--exploration-kind", exploration_kind,
-                 "uniform (3.4), gaussian (noise on the greedy action, 6.4.1), sinusoidal (6.7.1) or none; "
+                 "uniform (3.4), gaussian (noise on the greedy action, 6.4.1), sinusoidal (6.7.1), correlated "
+                 "(Ornstein-Uhlenbeck noise on the greedy action, for sparse goals) or none; "
                  "default: gaussian for the Nomad tasks, uniform for the others")
       ->check(CLI::IsMember(exploration_kinds));
-  app.add_option("--exploration-sigma", p.exploration.sigma, "gaussian exploration: standard deviation")
+  app.add_option("--exploration-sigma", p.exploration.sigma, "gaussian and correlated exploration: standard deviation")
       ->capture_default_str();
+  app.add_option("--correlation-acts", p.exploration.correlation_acts,
+                 "correlated exploration: acts over which the noise forgets itself")->capture_default_str();
   app.add_option("--divergence-threshold", p.divergence.threshold,
                  "chosen-action value that counts as divergent (7.6.2)")->capture_default_str();
   app.add_option("--divergence-window", p.divergence.window,
@@ -240,7 +245,7 @@ int main(int argc, char** argv) {
   bool no_divergence = false;
   app.add_flag("--no-divergence-reset", no_divergence, "never reset diverged weights");
   std::map<std::string, ScalingMode> scaling_modes;
-  for (auto m : {ScalingMode::none, ScalingMode::fixed, ScalingMode::online}) scaling_modes.emplace(mode_name(m), m);
+  for (auto m : {ScalingMode::none, ScalingMode::fixed, ScalingMode::online, ScalingMode::following}) scaling_modes.emplace(mode_name(m), m);
   std::string scaling = mode_name(p.scaling.mode);
   app.add_option("--scaling", scaling,
                  "network input and reward scaling (README, Rewards and units): none (the thesis's raw signals), "
@@ -330,18 +335,18 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1L, 1000000000L))->capture_default_str();
   cart->add_option("--track-length", o.cartpole.track_length, "cartpole: track length, m")
       ->capture_default_str();
-  auto* pendulum = app.add_option_group("pendulum and reacher");
+  auto* pendulum = app.add_option_group("episodic tasks (pendulum, reacher, mountaincar, swingup)");
   long train_steps = 0;
   int evaluation_episodes = 0;
   double control_hz = 0.0;
   pendulum->add_option("--train-steps", train_steps,
-                       "pendulum, reacher: training steps (episodes of 200 and 100; default 20000 and 30000)")
+                       "episodic tasks: training steps (pendulum 20000 in episodes of 200, reacher 30000 of 100, mountaincar 49950 of at most 999, swingup 50000 of 500)")
       ->check(CLI::Range(200L, 100000000L));
   pendulum->add_option("--evaluation-episodes", evaluation_episodes,
-                       "pendulum, reacher: greedy episodes after training, their mean return the score (default 10)")
+                       "episodic tasks: greedy episodes after training, their mean return the score (default 10)")
       ->check(CLI::Range(1, 100000));
   pendulum->add_option("--control-hz", control_hz,
-                       "pendulum, reacher, with --realtime: steps per second of wall-clock time (default: the plant's 20)")
+                       "episodic tasks, with --realtime: steps per second of wall-clock time (default: the plant's own rate)")
       ->check(CLI::Range(0.0, 1000.0));
   auto* track = app.add_option_group("track1d");
   track->add_option("--steps", o.track.steps, "track1d: steps per run")
@@ -502,7 +507,8 @@ int main(int argc, char** argv) {
   if (session == 0) session = static_cast<std::uint32_t>(seed);
   where.server_wait_seconds = server_wait;
   where.follow_best = follow == "best";
-  for (EpisodeProtocol* e : {static_cast<EpisodeProtocol*>(&o.pendulum), static_cast<EpisodeProtocol*>(&o.reacher)}) {
+  for (EpisodeProtocol* e : {static_cast<EpisodeProtocol*>(&o.pendulum), static_cast<EpisodeProtocol*>(&o.reacher),
+                            static_cast<EpisodeProtocol*>(&o.mountaincar), static_cast<EpisodeProtocol*>(&o.swingup)}) {
     if (train_steps > 0) e->train_steps = train_steps;
     if (evaluation_episodes > 0) e->evaluation_episodes = evaluation_episodes;
     e->control_hz = control_hz;

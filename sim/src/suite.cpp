@@ -186,6 +186,46 @@ class ReacherSpec final : public EpisodeSpec {
   std::string description() const override { return "two-link planar arm, random targets"; }
 };
 
+class MountainCarSpec final : public EpisodeSpec {
+ public:
+  std::string_view name() const noexcept override { return "mountaincar"; }
+  int state_size(int) const noexcept override { return MountainCarTask::kStateSize; }
+  int action_size() const noexcept override { return 1; }
+  std::string trace_columns() const override { return "episode,x,v"; }
+  std::unique_ptr<Controller> baseline(const SimOptions&, int) const override {
+    return std::make_unique<MountainCarBaseline>();
+  }
+  RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
+                const Progress& progress, const Trace& trace) const override {
+    return run_mountain_car_protocol(*controllers[0], with_run_options(o.mountaincar, o), seed, progress, trace);
+  }
+  RandomlyApplied::Function mirror(int) const noexcept override { return nullptr; }
+
+ protected:
+  const EpisodeProtocol& protocol_of(const SimOptions& o) const noexcept override { return o.mountaincar; }
+  std::string description() const override { return "Gymnasium MountainCarContinuous-v0"; }
+};
+
+class SwingUpSpec final : public EpisodeSpec {
+ public:
+  std::string_view name() const noexcept override { return "swingup"; }
+  int state_size(int) const noexcept override { return SwingUpTask::kStateSize; }
+  int action_size() const noexcept override { return 1; }
+  std::string trace_columns() const override { return "episode,x,theta,theta_dot"; }
+  std::unique_ptr<Controller> baseline(const SimOptions&, int) const override {
+    return std::make_unique<SwingUpBaseline>();
+  }
+  RunResult run(std::span<Controller* const> controllers, const SimOptions& o, std::uint64_t seed,
+                const Progress& progress, const Trace& trace) const override {
+    return run_swingup_protocol(*controllers[0], with_run_options(o.swingup, o), seed, progress, trace);
+  }
+  RandomlyApplied::Function mirror(int) const noexcept override { return nullptr; }
+
+ protected:
+  const EpisodeProtocol& protocol_of(const SimOptions& o) const noexcept override { return o.swingup; }
+  std::string description() const override { return "cart-pole swing-up, walls at +-2.4 m"; }
+};
+
 class TrackSpec final : public TaskSpec {
  public:
   std::string_view name() const noexcept override { return "track1d"; }
@@ -440,12 +480,14 @@ const CartPoleSpec kCartPole;
 const TrackSpec kTrack;
 const PendulumSpec kPendulum;
 const ReacherSpec kReacher;
+const MountainCarSpec kMountainCar;
+const SwingUpSpec kSwingUp;
 const NomadWanderSpec kNomadWander;
 const NomadServoSpec kNomadServo;
 const NomadForageSpec kNomadForage;
 const HydraSpec kHydra;
-const std::array<const TaskSpec*, 9> kTasks{&kBoat,        &kCartPole,    &kTrack, &kNomadWander,
-                                            &kNomadServo, &kNomadForage, &kHydra, &kPendulum, &kReacher};
+const std::array<const TaskSpec*, 11> kTasks{&kBoat,        &kCartPole,    &kTrack, &kNomadWander,
+                                            &kNomadServo, &kNomadForage, &kHydra, &kPendulum, &kReacher, &kMountainCar, &kSwingUp};
 
 }  // namespace
 

@@ -502,7 +502,7 @@ TEST(Client, ItsDefaultsAreTheModernLearnersAndDifferFromTheThesisInTheDocumente
   LearnerParameters p = client_parameters();
   EXPECT_EQ(p, modern_parameters());
   EXPECT_EQ(p.algorithm, Algorithm::modern);
-  EXPECT_EQ(p.scaling.mode, ScalingMode::online);
+  EXPECT_EQ(p.scaling.mode, ScalingMode::following);
   EXPECT_EQ(p.gamma, 0.99);
   EXPECT_EQ(p.advantage_k, 1.0);
   EXPECT_EQ(p.hidden, 64);
@@ -540,7 +540,7 @@ TEST(Client, ItsDefaultsScaleOnlineAndOweTheWatchedExperiencesTheirThinks) {
   o.action_size = 1;
   o.parameters.thinks = 3;
   o.local.thinks_per_experience = o.parameters.thinks;
-  EXPECT_EQ(o.parameters.scaling.mode, ScalingMode::online);
+  EXPECT_EQ(o.parameters.scaling.mode, ScalingMode::following);
   Client c(o);
   for (int i = 0; i < 999; ++i) learn_scaled(c, i);
   ASSERT_TRUE(c.wait_for_weights(std::chrono::seconds(30)));

@@ -254,6 +254,8 @@ TEST(ClientServer, StatusAndMetricsShowEverySessionCounterAlike) {
       {"updates", "wirefit_session_updates_total"},
       {"updates_skipped", "wirefit_session_updates_skipped_total"},
       {"rewards_saturated", "wirefit_session_rewards_saturated_total"},
+      {"inputs_outside", "wirefit_session_inputs_outside_total"},
+      {"scaling_widened", "wirefit_session_scaling_widened_total"},
       {"memory_reserved_bytes", "wirefit_session_memory_reserved_bytes"},
       {"replay_bytes", "wirefit_session_replay_bytes"},
       {"recent_reward", "wirefit_session_recent_reward"},

@@ -194,6 +194,12 @@ struct ClientStats {
   /// of at least 1,000 are, the rewards want scaling down (rewards_mostly_saturated; README,
   /// "Rewards and units"). A server reports its own per session.
   std::uint64_t rewards_saturated = 0;
+  /// In process: stored experiences with a state component beyond +-2 under the scaling in use
+  /// (the scaling misses states the plant reaches: use ScalingMode::following, the client's
+  /// default, or a fixed scaling), and how often a following scaling widened. A server reports
+  /// its own per session.
+  std::uint64_t inputs_outside = 0;
+  std::uint64_t scaling_widened = 0;
 };
 
 /// Extra outcome of `Client::act`.

@@ -1,8 +1,9 @@
 #pragma once
 /// @file
 /// Exploration strategies applied to the greedy action in `act` (Fig 3.7 step e):
-/// uniform random actions (§3.4), Gaussian noise (§6.4.1), and smoothly varying
-/// sinusoids of random magnitude and frequency (§6.7.1, after Saito and Fukuda).
+/// uniform random actions (§3.4), Gaussian noise (§6.4.1), smoothly varying
+/// sinusoids of random magnitude and frequency (§6.7.1, after Saito and Fukuda),
+/// and temporally correlated (Ornstein-Uhlenbeck) Gaussian noise.
 
 #include <span>
 #include <vector>
@@ -39,6 +40,7 @@ class Explorer {
   ExplorationParameters parameters_;
   bool enabled_ = true;
   std::vector<Oscillator> oscillators_;
+  std::vector<double> drift_;  // correlated: each component's current noise
 };
 
 }  // namespace wirefit

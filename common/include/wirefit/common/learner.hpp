@@ -43,6 +43,12 @@ struct LearnerCounters {
   /// Experiences stored whose reward the transform saturates (|r| > reward_saturation_limit,
   /// with the transform on): the learner can hardly tell their rewards apart.
   std::uint64_t rewards_saturated = 0;
+  /// Experiences stored, once an online scaling is fixed, with a state
+  /// component beyond +-2 under the scaling in use when it arrived: a scaling
+  /// that misses the states the plant reaches (SignalScaling).
+  std::uint64_t inputs_outside = 0;
+  /// ScalingMode::following: times the scaling was widened.
+  std::uint64_t scaling_widened = 0;
   /// Algorithm::modern: minibatch updates done, and those skipped because a
   /// network's gradient was not finite (its weights then stay as they were).
   std::uint64_t updates = 0;
@@ -232,6 +238,9 @@ class Learner {
                  double reward, bool terminal) noexcept;
   double max_value(const double* outputs) const noexcept;
   void watch_scaling(const ExperienceView& experience) noexcept;
+  /// After the scaling is fixed: count an experience beyond it and, with
+  /// ScalingMode::following, widen the scaling to take it.
+  void check_scaling(const ExperienceView& experience) noexcept;
   // Algorithm::modern: a batch sample of stored experience `index` (its n-step return), one
   // update, and the acting network taken from the trainer.
   BatchSample modern_sample(std::size_t index) const noexcept;
@@ -270,6 +279,7 @@ class Learner {
   std::uint64_t scaling_watched_ = 0;
   std::vector<double> state_extent_;
   double reward_extent_ = 0.0;
+  std::vector<double> widened_scale_;  // ScalingMode::following: the scale being widened (no allocation)
 };
 
 }  // namespace wirefit

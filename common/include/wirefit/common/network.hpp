@@ -67,6 +67,28 @@ constexpr NetworkOffsets network_offsets(const NetworkShape& shape) noexcept {
   return o;
 }
 
+/// Multiply the first layer's weights from input `input` by `factor`: with
+/// that input's scale divided by `factor` the network computes the same
+/// function of the raw input (ScalingMode::following).
+template <class T>
+void scale_input_weights(std::span<T> parameters, const NetworkShape& shape, int input, T factor) noexcept {
+  T* column = parameters.data() + static_cast<std::size_t>(input) * shape.hidden;  // W1 is column-major
+  for (int h = 0; h < shape.hidden; ++h) column[h] *= factor;
+}
+/// Multiply every linear output's weights and bias (the modern layout's wire
+/// values, NetworkShape::linear_stride) by `factor`: the values in rewards
+/// scaled by `factor` (ScalingMode::following).
+template <class T>
+void scale_value_outputs(std::span<T> parameters, const NetworkShape& shape, T factor) noexcept {
+  if (shape.linear_stride == 0) return;
+  const NetworkOffsets o = network_offsets(shape);
+  const std::size_t w = shape.hidden2 > 0 ? o.w3 : o.w2, b = shape.hidden2 > 0 ? o.b3 : o.b2;
+  for (int r = shape.linear_stride - 1; r < shape.outputs; r += shape.linear_stride) {
+    for (int h = 0; h < shape.last_hidden(); ++h) parameters[w + static_cast<std::size_t>(h) * shape.outputs + r] *= factor;
+    parameters[b + r] *= factor;
+  }
+}
+
 /// The network shape a learner with these sizes uses (learner.cpp).
 NetworkShape learner_shape(int state_size, int action_size, const LearnerParameters& parameters);
 

@@ -26,6 +26,11 @@ enum class ScalingMode : std::uint8_t {
   none = 0,    ///< the raw state and reward (the thesis's procedure)
   fixed = 1,   ///< the user's SignalScaling::state_offset, state_scale and reward_scale
   online = 2,  ///< estimated from the first SignalScaling::experiences stored experiences
+  /// online, and widened afterwards: a stored state component (or, for the
+  /// modern learner without Eq 3.6, a reward) beyond what the scaling maps
+  /// to +-1 (+-2) widens that scale to take it, and the weights are rescaled
+  /// so that the function learned is unchanged (Learner::widen_scaling).
+  following = 3,
 };
 
 /// Which learner trains the wires (README, "Two learners"; docs/DESIGN.md).
@@ -48,7 +53,7 @@ const char* mode_name(ScalingMode mode) noexcept;
 const char* mode_name(Algorithm algorithm) noexcept;
 /// Values of each mode enum (its record byte is below this).
 constexpr std::uint8_t mode_count(DerivativeMode) noexcept { return 3; }
-constexpr std::uint8_t mode_count(ScalingMode) noexcept { return 3; }
+constexpr std::uint8_t mode_count(ScalingMode) noexcept { return 4; }
 constexpr std::uint8_t mode_count(Algorithm) noexcept { return 2; }
 
 /// What the network sees: component i of a state enters the network as
@@ -63,9 +68,15 @@ constexpr std::uint8_t mode_count(Algorithm) noexcept { return 2; }
 /// states seen fit in [-1, 1], and reward_scale 2 / max |r| (1 for rewards
 /// always 0), so the rewards seen fit in [-2, 2], where Eq 3.6 does not yet
 /// saturate (docs/RESULTS.md measures both targets). Until then the learner stores but does not
-/// replay; the replays owed are done when the scaling is fixed. The scaling
-/// never changes after that, and snapshots carry it (proto/SNAPSHOT.md), so
-/// acting, analysis and every server see the same network inputs.
+/// replay; the replays owed are done when the scaling is fixed. With `online`
+/// the scaling never changes after that; `following` widens it whenever a
+/// stored experience goes beyond it (states beyond +-1, rewards beyond +-2),
+/// rescaling the input layer's weights (and the wire values', for a reward)
+/// so that the network computes the same function of the raw signals.
+/// Snapshots carry the scaling in use (proto/SNAPSHOT.md), so acting,
+/// analysis and every server see the same network inputs. Either way the
+/// learner counts the stored experiences with a scaled state component
+/// beyond +-2 (LearnerCounters::inputs_outside).
 struct SignalScaling {
   ScalingMode mode = ScalingMode::none;
   /// online: experiences watched before the scaling is fixed (at least 1)
@@ -82,13 +93,21 @@ enum class ExplorationKind : std::uint8_t {
   uniform = 1,     ///< with probability p, a uniformly random action instead of the greedy one (§3.4)
   gaussian = 2,    ///< greedy action plus N(0, sigma^2) noise per component (§6.4.1)
   sinusoidal = 3,  ///< greedy action plus smoothly varying sinusoids of random amplitude and frequency (§6.7.1)
+  /// greedy action plus temporally correlated Gaussian noise (an
+  /// Ornstein-Uhlenbeck process sampled once per act): n <- rho n +
+  /// sigma sqrt(1 - rho^2) N(0, 1), rho = exp(-1 / correlation_acts), so
+  /// each component's noise has standard deviation sigma and forgets itself
+  /// over about `correlation_acts` acts. Pushes held that long find what
+  /// independent noise of the same size cannot (a sparse goal behind a hill).
+  correlated = 4,
 };
 
 /// Exploration settings. Amplitudes are in the learner's action units ([-1, 1]).
 struct ExplorationParameters {
   ExplorationKind kind = ExplorationKind::uniform;
   double probability = 0.1;        ///< uniform: chance of a random action per act (§3.4: 10%)
-  double sigma = 0.1;              ///< gaussian: standard deviation
+  double sigma = 0.1;              ///< gaussian and correlated: standard deviation
+  double correlation_acts = 50.0;  ///< correlated: acts over which the noise forgets itself
   double amplitude = 0.3;          ///< sinusoidal: largest amplitude
   double min_period = 10.0;        ///< sinusoidal: shortest period, in acts
   double max_period = 100.0;       ///< sinusoidal: longest period, in acts
@@ -236,7 +255,8 @@ constexpr void for_each_recorded_parameter(F&& f, P&... p) {
 /// learners"; docs/RESULTS.md measures each): two hidden layers of 64 ReLU
 /// units, 9 wires, minibatches of 64 with one update per experience
 /// (`thinks` 64), gamma 0.99 and k 1 (Q-learning), the raw reward (no
-/// Eq 3.6) after online scaling, relative smoothing c 0.1, Gaussian
+/// Eq 3.6) after a following online scaling (ScalingMode::following, which
+/// keeps every scaled reward within +-2), relative smoothing c 0.1, Gaussian
 /// exploration of sigma 0.1, and a divergence threshold of 1000: five times
 /// the largest value that scaled rewards (|r| <= 2) allow at gamma 0.99.
 LearnerParameters modern_parameters();

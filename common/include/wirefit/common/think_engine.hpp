@@ -54,6 +54,8 @@ struct ThinkCounters {
   /// ever acted on, published or saved.
   std::uint64_t nonfinite_restores = 0;
   std::uint64_t rewards_saturated = 0;   ///< LearnerCounters::rewards_saturated
+  std::uint64_t inputs_outside = 0;      ///< LearnerCounters::inputs_outside
+  std::uint64_t scaling_widened = 0;     ///< LearnerCounters::scaling_widened
   /// Algorithm::modern: minibatch updates done, and those skipped because a
   /// network's gradient was not finite (LearnerCounters::updates, updates_skipped).
   std::uint64_t updates = 0;
@@ -167,6 +169,7 @@ class ThinkEngine {
   std::vector<double> last_finite_;  ///< the weights after the last round that left them finite
   std::uint64_t nonfinite_restores_ = 0;
   std::atomic<std::uint64_t> saturated_{0};
+  std::atomic<std::uint64_t> outside_{0}, widened_{0};
   std::uint64_t budget_ = 0;
   std::uint64_t since_publish_ = 0;
   bool reset_pending_ = false;

@@ -15,6 +15,8 @@
 #include "wirefit/sim/cartpole.hpp"
 #include "wirefit/sim/pendulum.hpp"
 #include "wirefit/sim/reacher.hpp"
+#include "wirefit/sim/mountain_car.hpp"
+#include "wirefit/sim/swingup.hpp"
 #include "wirefit/sim/hydra.hpp"
 #include "wirefit/sim/nomad_protocol.hpp"
 #include "wirefit/sim/track1d.hpp"
@@ -29,6 +31,8 @@ struct SimOptions {
   CartPoleProtocol cartpole;
   PendulumProtocol pendulum;
   ReacherProtocol reacher;
+  MountainCarProtocol mountaincar;
+  SwingUpProtocol swingup;
   TrackProtocol track;
   NomadProtocol nomad;     ///< nomad-wander, nomad-servo, nomad-forage
   double nomad_max_change = 0.1;  ///< nomad: the client's acceleration filter (§5.4), command units per action
