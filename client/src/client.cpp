@@ -121,6 +121,8 @@ class LocalBackend final : public Client::Backend {
     s.rewards_saturated = c.rewards_saturated;
     s.inputs_outside = c.inputs_outside;
     s.scaling_widened = c.scaling_widened;
+    s.divergence_value = c.divergence_value;
+    s.divergence_limit = c.divergence_limit;
     s.snapshots_applied = c.swapped_in;
     // As a remote client reports them: the id (here, the count) of the weights published to the act
     // side, and how long ago that was (or since the client started).
@@ -461,6 +463,8 @@ bool Client::wait_for_server(std::chrono::milliseconds timeout) {
 }
 
 Snapshot Client::snapshot() const { return backend_->snapshot(); }
+
+SnapshotError Client::save_weights(const std::string& path) const { return save_snapshot(path, snapshot()); }
 
 ClientStats Client::stats() const noexcept {
   ClientStats s;

@@ -19,6 +19,14 @@ void Explorer::retune(Oscillator& oscillator, Rng& rng) const noexcept {
   oscillator.target_amplitude = rng.uniform(0.0, parameters_.amplitude);
 }
 
+double Explorer::next_sigma() noexcept {
+  const ExplorationParameters& p = parameters_;
+  if (p.decay_acts <= 0.0) return p.sigma;
+  const double sigma = p.sigma_final + (p.sigma - p.sigma_final) * std::exp(-explored_ / p.decay_acts);
+  explored_ += 1.0;
+  return sigma;
+}
+
 bool Explorer::perturb(std::span<double> action, Rng& rng) noexcept {
   if (!enabled_) return false;
   switch (parameters_.kind) {
@@ -29,10 +37,12 @@ bool Explorer::perturb(std::span<double> action, Rng& rng) noexcept {
       if (rng.uniform() >= parameters_.probability) return false;
       for (double& a : action) a = rng.uniform(-1.0, 1.0);
       return true;
-    case ExplorationKind::gaussian:
+    case ExplorationKind::gaussian: {
       // §6.4.1: Gaussian noise added to the action suggested by the learner.
-      for (double& a : action) a = std::clamp(a + parameters_.sigma * rng.normal(), -1.0, 1.0);
+      const double sigma = next_sigma();
+      for (double& a : action) a = std::clamp(a + sigma * rng.normal(), -1.0, 1.0);
       return true;
+    }
     case ExplorationKind::sinusoidal:
       // §6.7.1: "adding varying magnitude and frequency sinusoidal functions, so that a
       // consistent series of smoothly varying actions is generated". The phase is
@@ -52,7 +62,7 @@ bool Explorer::perturb(std::span<double> action, Rng& rng) noexcept {
       // step: stationary N(0, sigma^2), correlation rho^k after k acts. The
       // noise starts at 0 and is not reset between episodes.
       const double rho = std::exp(-1.0 / parameters_.correlation_acts);
-      const double innovation = parameters_.sigma * std::sqrt(1.0 - rho * rho);
+      const double innovation = next_sigma() * std::sqrt(1.0 - rho * rho);
       for (std::size_t j = 0; j < action.size(); ++j) {
         drift_[j] = rho * drift_[j] + innovation * rng.normal();
         action[j] = std::clamp(action[j] + drift_[j], -1.0, 1.0);

@@ -196,7 +196,7 @@ Status Learner::act(std::span<const double> state, std::span<double> action,
   if (s != Status::ok) return s;
   ++counters_.acts;
   if (local.explored) ++counters_.explored_acts;
-  if (local.diverged) reset_weights();
+  if (local.diverged) reset_weights(actor_.divergence().trigger_value(), actor_.divergence().trigger_limit());
   if (result != nullptr) *result = local;
   return Status::ok;
 }
@@ -218,14 +218,17 @@ Status Learner::learn(const ExperienceView& experience) noexcept {
   }
   replay_.add(experience);
   ++counters_.experiences_stored;
+  reward_low_ = std::min(reward_low_, experience.reward);
+  reward_high_ = std::max(reward_high_, experience.reward);
   if (!scaling_fixed_) {
     watch_scaling(experience);
-    return Status::ok;
+  } else {
+    if (parameters_.scaling.mode != ScalingMode::none) check_scaling(experience);
+    if (parameters_.reward_transform && std::abs(experience.reward * reward_scale_) > reward_saturation_limit) {
+      ++counters_.rewards_saturated;
+    }
   }
-  if (parameters_.scaling.mode != ScalingMode::none) check_scaling(experience);
-  if (parameters_.reward_transform && std::abs(experience.reward * reward_scale_) > reward_saturation_limit) {
-    ++counters_.rewards_saturated;
-  }
+  if (parameters_.divergence.mode == DivergenceMode::relative) actor_.divergence().set_limit(divergence_limit());
   return Status::ok;
 }
 
@@ -494,7 +497,24 @@ double Learner::error_at(const double* state, const double* action, const double
   return target - wire_fit(fitter(), workspace_.outputs.data(), action).q;
 }
 
-void Learner::reset_weights() noexcept {
+double Learner::divergence_limit() const noexcept {
+  const DivergenceParameters& d = parameters_.divergence;
+  if (d.mode != DivergenceMode::relative) return d.threshold;
+  if (!(reward_high_ >= reward_low_)) return std::numeric_limits<double>::infinity();
+  // The rewards as the learner sees them (monotone in the raw reward), and
+  // the values they allow: r / (1 - gamma) at most, whatever the policy.
+  const auto learned = [&](double raw) {
+    const double scaled = raw * reward_scale_;
+    return parameters_.reward_transform ? transform_reward(scaled, parameters_.gamma) : scaled;
+  };
+  const double horizon = 1.0 / (1.0 - parameters_.gamma);
+  const double high = learned(reward_high_) * horizon, low = learned(reward_low_) * horizon;
+  return high + d.threshold * (high - low);
+}
+
+void Learner::reset_weights(double value, double limit) noexcept {
+  counters_.divergence_value = value;
+  counters_.divergence_limit = limit;
   network_.randomize(weight_rng_, parameters_.init_scale);
   if (trainer_) {
     if (parameters_.modern.twin) draw_twin();

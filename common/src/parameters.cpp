@@ -14,6 +14,15 @@ std::string range_message(const char* name, double value, const char* range) {
 
 const char* mode_name(DerivativeMode mode) noexcept { return derivative_mode_name(mode); }
 
+const char* mode_name(DivergenceMode mode) noexcept {
+  switch (mode) {
+    case DivergenceMode::off: return "off";
+    case DivergenceMode::absolute: return "absolute";
+    case DivergenceMode::relative: return "relative";
+  }
+  return "unknown";
+}
+
 const char* mode_name(ScalingMode mode) noexcept {
   switch (mode) {
     case ScalingMode::none: return "none";
@@ -61,6 +70,12 @@ std::string LearnerParameters::validate() const {
   }
   if (!(exploration.sigma >= 0.0 && std::isfinite(exploration.sigma))) {
     return range_message("exploration sigma", exploration.sigma, "[0, inf)");
+  }
+  if (!(exploration.decay_acts >= 0.0 && std::isfinite(exploration.decay_acts))) {
+    return range_message("exploration decay_acts", exploration.decay_acts, "[0, inf)");
+  }
+  if (!(exploration.sigma_final >= 0.0 && std::isfinite(exploration.sigma_final))) {
+    return range_message("exploration sigma_final", exploration.sigma_final, "[0, inf)");
   }
   if (!(exploration.correlation_acts >= 1.0 && std::isfinite(exploration.correlation_acts))) {
     return range_message("exploration correlation_acts", exploration.correlation_acts, "[1, inf)");
@@ -143,7 +158,12 @@ LearnerParameters modern_parameters() {
   p.scaling.mode = ScalingMode::following;
   p.exploration.kind = ExplorationKind::gaussian;
   p.exploration.sigma = 0.1;
-  p.divergence.threshold = 1000.0;
+  // Relative to the values the rewards allow (DivergenceMode::relative):
+  // a chosen value more than twice the values' range above the best any
+  // policy could reach. With rewards scaled into +-2 at gamma 0.99 that is
+  // 1,000 at most, the absolute threshold this learner started with.
+  p.divergence.mode = DivergenceMode::relative;
+  p.divergence.threshold = 2.0;
   return p;
 }
 

@@ -73,7 +73,8 @@ ThinkEngine::Round ThinkEngine::step(int allowance) noexcept {
     // experiences. Watched here rather than at act time so that it happens
     // at the same point of the learning whichever thread acts.
     ActResult acted;
-    if (learner_.greedy(scratch_.state, greedy_, &acted) == Status::ok && monitor_.observe(acted.value)) {
+    if (learner_.greedy(scratch_.state, greedy_, &acted) == Status::ok &&
+        monitor_.observe(acted.value, learner_.divergence_limit())) {
       reset_weights();
     }
     const Status s = learner_.learn(scratch_.view());  // Fig 3.7 step i
@@ -182,7 +183,7 @@ void ThinkEngine::settle_budget() noexcept {
 }
 
 void ThinkEngine::reset_weights() noexcept {
-  learner_.reset_weights();
+  learner_.reset_weights(monitor_.trigger_value(), monitor_.trigger_limit());
   monitor_.reset();
   remember_weights();
   forget_fresh_scores();
@@ -222,6 +223,8 @@ void ThinkEngine::publish_counts() noexcept {
   nonfinite_.store(nonfinite_restores_, std::memory_order_relaxed);
   saturated_.store(c.rewards_saturated, std::memory_order_relaxed);
   outside_.store(c.inputs_outside, std::memory_order_relaxed);
+  divergence_value_.store(c.divergence_value, std::memory_order_relaxed);
+  divergence_limit_.store(c.divergence_limit, std::memory_order_relaxed);
   widened_.store(c.scaling_widened, std::memory_order_relaxed);
   replay_bytes_.store(learner_.replay().bytes(), std::memory_order_relaxed);
   updates_.store(c.updates, std::memory_order_relaxed);
@@ -240,6 +243,8 @@ ThinkCounters ThinkEngine::counters() const noexcept {
   c.nonfinite_restores = nonfinite_.load(std::memory_order_relaxed);
   c.rewards_saturated = saturated_.load(std::memory_order_relaxed);
   c.inputs_outside = outside_.load(std::memory_order_relaxed);
+  c.divergence_value = divergence_value_.load(std::memory_order_relaxed);
+  c.divergence_limit = divergence_limit_.load(std::memory_order_relaxed);
   c.scaling_widened = widened_.load(std::memory_order_relaxed);
   c.replay_bytes = replay_bytes_.load(std::memory_order_relaxed);
   c.updates = updates_.load(std::memory_order_relaxed);

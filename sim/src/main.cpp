@@ -102,6 +102,9 @@ nlohmann::json metrics_json(const RunResult& r) {
   return m;
 }
 
+// A real that may not be known yet (NaN): null in JSON, as in the server's /status.
+nlohmann::json json_number(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
+
 nlohmann::json counters_json(const ClientStats& c) {
   nlohmann::json rejected = nlohmann::json::object();
   for (std::size_t i = 0; i < c.rejected.size(); ++i) {
@@ -113,6 +116,7 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"divergence_resets", c.divergence_resets},
           {"nonfinite_restores", c.nonfinite_restores}, {"rewards_saturated", c.rewards_saturated},
           {"inputs_outside", c.inputs_outside}, {"scaling_widened", c.scaling_widened},
+          {"divergence_value", json_number(c.divergence_value)}, {"divergence_limit", json_number(c.divergence_limit)},
           {"updates", c.updates}, {"updates_skipped", c.updates_skipped},
           {"remote", c.remote},
           {"experiences_sent", c.experiences_sent}, {"experiences_resent", c.experiences_resent},
@@ -238,12 +242,25 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--correlation-acts", p.exploration.correlation_acts,
                  "correlated exploration: acts over which the noise forgets itself")->capture_default_str();
+  app.add_option("--exploration-decay", p.exploration.decay_acts,
+                 "gaussian and correlated exploration: acts over which sigma decays to --exploration-sigma-final "
+                 "(0: no decay)")->capture_default_str();
+  app.add_option("--exploration-sigma-final", p.exploration.sigma_final,
+                 "gaussian and correlated exploration: the standard deviation sigma decays to")->capture_default_str();
   app.add_option("--divergence-threshold", p.divergence.threshold,
-                 "chosen-action value that counts as divergent (7.6.2)")->capture_default_str();
+                 "absolute: the chosen-action value that counts as divergent (7.6.2); relative: that fraction of the values' range above the best they allow")->capture_default_str();
   app.add_option("--divergence-window", p.divergence.window,
                  "consecutive divergent acts that reset the weights")->capture_default_str();
   bool no_divergence = false;
   app.add_flag("--no-divergence-reset", no_divergence, "never reset diverged weights");
+  std::map<std::string, DivergenceMode> divergence_modes{{"absolute", DivergenceMode::absolute},
+                                                         {"relative", DivergenceMode::relative}};
+  std::string divergence_mode;
+  app.add_option("--divergence-mode", divergence_mode,
+                 "absolute (7.6.2: a chosen value above the threshold) or relative (above the best value the "
+                 "stored rewards allow by threshold times the values' range, in the learner's units); "
+                 "default: the --defaults' (thesis: absolute 0.5, client: relative 2)")
+      ->check(CLI::IsMember(divergence_modes));
   std::map<std::string, ScalingMode> scaling_modes;
   for (auto m : {ScalingMode::none, ScalingMode::fixed, ScalingMode::online, ScalingMode::following}) scaling_modes.emplace(mode_name(m), m);
   std::string scaling = mode_name(p.scaling.mode);
@@ -522,7 +539,8 @@ int main(int argc, char** argv) {
   const bool defaults_explore = defaults == "client" && p.algorithm == Algorithm::modern;
   if (!exploration_kind.empty()) p.exploration.kind = exploration_kinds.at(exploration_kind);
   else if (!defaults_explore) p.exploration.kind = spec->learner_setup(o, 0).exploration;
-  if (no_divergence) p.divergence.enabled = false;
+  if (!divergence_mode.empty()) p.divergence.mode = divergence_modes.at(divergence_mode);
+  if (no_divergence) p.divergence.mode = DivergenceMode::off;
   if (raw_reward) p.reward_transform = false;
   p.scaling.mode = scaling_modes.at(scaling);
   where.lockstep = !o.realtime;

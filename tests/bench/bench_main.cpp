@@ -292,7 +292,7 @@ BENCHMARK(BM_BoatLockstep)->Unit(benchmark::kMillisecond);
 void BM_EngineStore(benchmark::State& state, Task task, bool score_fresh) {
   LearnerParameters p;
   p.hidden = task.hidden;
-  p.divergence.enabled = false;
+  p.divergence.mode = DivergenceMode::off;
   ThinkOptions o;
   o.thinks_per_experience = 0;
   o.score_fresh = score_fresh;

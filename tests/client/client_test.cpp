@@ -283,6 +283,43 @@ TEST(Client, StartsFromASavedSnapshot) {
   std::filesystem::remove(path);
 }
 
+// A robot saves the weights it learned with Client::save_weights and starts
+// from them again with initial_snapshot: the same greedy actions, the same
+// scaling; an unwritable path is an error and writes nothing.
+TEST(Client, SavesTheWeightsItLearnedAndStartsFromThemAgain) {
+  ClientOptions o;
+  o.state_size = 2;
+  o.action_size = 1;
+  o.parameters.scaling.experiences = 50;
+  o.local.thinks_per_experience = o.parameters.thinks;
+  Client learner(o);
+  std::vector<double> x{0.3, -0.2}, u(1);
+  for (int t = 0; t < 300; ++t) {
+    ASSERT_EQ(learner.act(x, u), Status::ok);
+    const std::vector<double> next{0.9 * x[0] + 0.1 * u[0], 3.0 * std::sin(0.1 * t)};
+    if (learner.learn({x, u, next, -std::abs(next[0])}) == Status::ok) learner.wait_for_weights();
+    x = next;
+  }
+  const auto path = (std::filesystem::temp_directory_path() / "wirefit-client-saved.wfs").string();
+  ASSERT_EQ(learner.save_weights(path), SnapshotError::ok);
+  EXPECT_EQ(learner.save_weights("/nonexistent/dir/w.wfs"), SnapshotError::io_error);
+  const Snapshot saved = learner.snapshot();
+  EXPECT_TRUE(saved.scaling_fixed);
+  ClientOptions again = o;
+  again.initial_snapshot = path;
+  Client restarted(again);
+  EXPECT_EQ(restarted.snapshot().weights, saved.weights);
+  EXPECT_EQ(restarted.snapshot().state_scale, saved.state_scale);
+  EXPECT_EQ(restarted.snapshot().reward_scale, saved.reward_scale);
+  for (const std::vector<double>& probe : {std::vector<double>{0.1, 0.5}, std::vector<double>{-0.7, 2.0}}) {
+    std::vector<double> a(1), b(1);
+    ASSERT_EQ(learner.greedy(probe, a), Status::ok);
+    ASSERT_EQ(restarted.greedy(probe, b), Status::ok);
+    EXPECT_EQ(a, b);
+  }
+  std::filesystem::remove(path);
+}
+
 }  // namespace
 }  // namespace wirefit
 

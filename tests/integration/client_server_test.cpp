@@ -256,6 +256,8 @@ TEST(ClientServer, StatusAndMetricsShowEverySessionCounterAlike) {
       {"rewards_saturated", "wirefit_session_rewards_saturated_total"},
       {"inputs_outside", "wirefit_session_inputs_outside_total"},
       {"scaling_widened", "wirefit_session_scaling_widened_total"},
+      {"divergence_value", "wirefit_session_divergence_value"},
+      {"divergence_limit", "wirefit_session_divergence_limit"},
       {"memory_reserved_bytes", "wirefit_session_memory_reserved_bytes"},
       {"replay_bytes", "wirefit_session_replay_bytes"},
       {"recent_reward", "wirefit_session_recent_reward"},
@@ -531,7 +533,7 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
 ClientOptions boat_sized(const std::string& url, std::uint32_t session) {
   ClientOptions o = testing::keyed_client(url, session, 7, 2);
   o.parameters.replay_capacity = 5000;
-  o.parameters.divergence.enabled = false;
+  o.parameters.divergence.mode = DivergenceMode::off;
   o.server_timeout = std::chrono::milliseconds(500);
   return o;
 }

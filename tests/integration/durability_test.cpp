@@ -64,7 +64,7 @@ void kill_nine_rounds(int per_second, std::uint32_t session, std::uint64_t seed)
   o.session = session;
   o.client_id = kClient;
   o.parameters.replay_capacity = 400000;  // the log keeps them all (it rotates at the replay capacity)
-  o.parameters.divergence.enabled = false;
+  o.parameters.divergence.mode = DivergenceMode::off;
   o.resend_capacity = 1 << 17;
   o.queue_capacity = 1 << 15;
   o.server_timeout = 300ms;
@@ -165,13 +165,13 @@ nlohmann::json session_status(std::uint16_t http, std::uint32_t session) {
 ClientOptions small_client(const std::string& url, std::uint32_t session) {
   ClientOptions o = testing::keyed_client(url, session, 3, 1);
   o.client_id = kClient;
-  o.parameters.divergence.enabled = false;
+  o.parameters.divergence.mode = DivergenceMode::off;
   return o;
 }
 
-void learn_some(Client& client, int n) {
+void learn_some(Client& client, int n, int first = 0) {
   std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
-  for (int i = 0; i < n; ++i) {
+  for (int i = first; i < first + n; ++i) {
     s[0] = i * 1e-3;
     client.learn({s, a, s, -0.1});
     if (i % 50 == 0) std::this_thread::sleep_for(2ms);
@@ -182,14 +182,29 @@ void learn_some(Client& client, int n) {
 TEST(Durability, ADamagedOrMissingSnapshotFallsBackToThePreviousOne) {
   const std::string data = testing::temp_dir("snapshots");
   const std::string dir = data + "/session-31";
+  int learned = 0;
   {
     ServerProcess server({"--data-dir", data, "--think-threads", "1", "--persist-ms", "30"});
     Client client(small_client(server.url(), 31));
     ASSERT_TRUE(client.wait_for_server(5s));
-    learn_some(client, 300);
-    ASSERT_TRUE(testing::eventually(10s, [&] {
-      return std::filesystem::exists(dir + "/snapshot.bin.1") && client.stats().durable_acknowledged == 300;
-    }));
+    // Until two snapshots of learned weights are on disk (persisted_snapshot_id past a first
+    // non-zero id), so that snapshot.bin.1 holds learned weights too: however slowly the machine
+    // runs, in batches of 50 experiences, each made durable before the next.
+    std::uint64_t first_persisted = 0;
+    bool two_persisted = false;
+    for (int batch = 0; batch < 40 && !two_persisted; ++batch) {
+      learn_some(client, 50, learned);
+      learned += 50;
+      ASSERT_TRUE(testing::eventually(10s, [&] { return client.stats().durable_acknowledged == static_cast<std::uint64_t>(learned); }));
+      two_persisted = testing::eventually(2s, [&] {
+        const auto s = session_status(server.http(), 31);
+        const std::uint64_t id = s.is_null() ? 0 : s["persisted_snapshot_id"].get<std::uint64_t>();
+        if (first_persisted == 0) first_persisted = id;
+        return first_persisted > 0 && id > first_persisted;
+      });
+    }
+    ASSERT_TRUE(two_persisted);
+    ASSERT_TRUE(std::filesystem::exists(dir + "/snapshot.bin.1"));
     server.child().signal(SIGTERM);
     ASSERT_EQ(server.child().wait(), 0);
   }
@@ -210,7 +225,7 @@ TEST(Durability, ADamagedOrMissingSnapshotFallsBackToThePreviousOne) {
     ASSERT_FALSE(s.is_null()) << damage << ": " << testing::http_get(server.http(), "/status");
     EXPECT_EQ(s["restored_snapshot_file"], "snapshot.bin.1") << damage;
     EXPECT_GT(s["restored_snapshot_id"].get<std::uint64_t>(), 0u) << damage;
-    EXPECT_EQ(s["restored_experiences"], 300) << damage;  // the log does not depend on the snapshot
+    EXPECT_EQ(s["restored_experiences"], learned) << damage;  // the log does not depend on the snapshot
     if (damage != "missing") {
       EXPECT_EQ(s["set_aside"].size(), 1u) << damage;  // kept, not deleted
     }

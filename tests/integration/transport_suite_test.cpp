@@ -146,7 +146,7 @@ ClientOptions boat_sized(const Fleet& fleet, std::uint32_t session) {
   ClientOptions o = testing::keyed_client("", session, 7, 2);
   o.servers = fleet.servers();
   o.parameters.replay_capacity = 5000;
-  o.parameters.divergence.enabled = false;
+  o.parameters.divergence.mode = DivergenceMode::off;
   return o;
 }
 

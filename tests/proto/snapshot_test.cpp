@@ -79,7 +79,7 @@ TEST(Snapshot, EveryRecordedParameterRoundTrips) {
   p.reward_transform = false;
   p.derivatives = DerivativeMode::finite_difference_all;
   p.fast_tanh = false;
-  p.divergence.enabled = false;
+  p.divergence.mode = DivergenceMode::off;
   p.divergence.threshold = 0.7;
   p.divergence.window = 11;
   p.wire_bound = 0.8;
@@ -446,7 +446,11 @@ TEST(Snapshot, EachDamageClassHasItsOwnError) {
   thesis_twin[299] = 1;
   reseal(thesis_twin);
   EXPECT_EQ(decode_snapshot(thesis_twin, out), SnapshotError::malformed);
-  for (std::size_t at : {96, 98, 99, 120, 121, 160, 197}) {  // flags above 1
+  auto divergence = good;
+  divergence[99] = 3;  // no such divergence mode (0 off, 1 absolute, 2 relative)
+  reseal(divergence);
+  EXPECT_EQ(decode_snapshot(divergence, out), SnapshotError::malformed);
+  for (std::size_t at : {96, 98, 120, 121, 160, 197}) {  // flags above 1
     auto flag = good;
     flag[at] = 2;
     reseal(flag);

@@ -378,14 +378,84 @@ TEST(Learner, DivergenceResetsWeightsAndKeepsExperiences) {
 
 // The monitor ignores isolated high values (they "can be expected occasionally").
 TEST(Divergence, OnlySustainedRunsCount) {
-  DivergenceMonitor m({true, 0.5, 3});
+  DivergenceMonitor m({DivergenceMode::absolute, 0.5, 3});
   EXPECT_FALSE(m.observe(0.9));
   EXPECT_FALSE(m.observe(0.9));
   EXPECT_FALSE(m.observe(0.1));  // run broken
   EXPECT_FALSE(m.observe(0.9));
   EXPECT_FALSE(m.observe(0.9));
-  EXPECT_TRUE(m.observe(0.9));
+  EXPECT_TRUE(std::isnan(m.trigger_value()));
+  EXPECT_TRUE(m.observe(0.95));
   EXPECT_EQ(m.run(), 0);
+  EXPECT_EQ(m.trigger_value(), 0.95);  // what completed the run, and what it was above
+  EXPECT_EQ(m.trigger_limit(), 0.5);
+  DivergenceMonitor off({DivergenceMode::off, 0.5, 1});
+  EXPECT_FALSE(off.observe(1e9));
+}
+
+// DivergenceMode::relative, by hand: with the thesis's transform at gamma 0.8
+// and rewards in [-1, 0.5] the values allow at most tanh(0.5) (r / (1 -
+// gamma) with r = 0.2 tanh(0.5)) over a range of tanh(0.5) + tanh(1); a
+// threshold of 0.5 puts the limit half that range above the best.
+TEST(Divergence, TheRelativeLimitIsInTheLearnersUnits) {
+  LearnerParameters p;
+  p.divergence.mode = DivergenceMode::relative;
+  p.divergence.threshold = 0.5;
+  p.thinks = 0;
+  Learner l(1, 1, p);
+  EXPECT_EQ(l.divergence_limit(), std::numeric_limits<double>::infinity());  // no reward yet
+  const std::vector<double> s{0.1}, a{0.0};
+  ASSERT_EQ(l.learn({s, a, s, -1.0}), Status::ok);
+  ASSERT_EQ(l.learn({s, a, s, 0.5}), Status::ok);
+  const double high = std::tanh(0.5), low = std::tanh(-1.0);
+  EXPECT_NEAR(l.divergence_limit(), high + 0.5 * (high - low), 1e-12);
+  // The modern learner's raw rewards, scaled by a fixed 2: values up to 2 * 0.5 / (1 - 0.99).
+  LearnerParameters m = modern_parameters();
+  m.scaling.mode = ScalingMode::fixed;
+  m.scaling.reward_scale = 2.0;
+  m.thinks = 0;
+  Learner modern(1, 1, m);
+  ASSERT_EQ(modern.learn({s, a, s, -1.0}), Status::ok);
+  ASSERT_EQ(modern.learn({s, a, s, 0.5}), Status::ok);
+  EXPECT_NEAR(modern.divergence_limit(), 100.0 + 2.0 * (100.0 + 200.0), 1e-9);
+  // Absolute: the threshold, whatever the rewards.
+  LearnerParameters t;
+  Learner thesis(1, 1, t);
+  ASSERT_EQ(thesis.learn({s, a, s, 5.0}), Status::ok);
+  EXPECT_EQ(thesis.divergence_limit(), 0.5);
+}
+
+// On a plant of positive rewards a relative watch leaves values near the
+// best the rewards allow alone, where the thesis's absolute 0.5 resets them;
+// both reset a network whose values run far beyond that. The reset reports
+// the value that triggered it and the limit.
+TEST(Divergence, PositiveRewardsAreNoAlarmUnderTheRelativeWatch) {
+  for (DivergenceMode mode : {DivergenceMode::absolute, DivergenceMode::relative}) {
+    LearnerParameters p;
+    p.divergence = {mode, 0.5, 3};
+    p.thinks = 0;
+    p.exploration.kind = ExplorationKind::none;
+    Learner l(1, 1, p);
+    const std::vector<double> s{0.1}, a{0.0};
+    ASSERT_EQ(l.learn({s, a, s, 2.0}), Status::ok);   // values up to tanh(2) = 0.96
+    ASSERT_EQ(l.learn({s, a, s, -0.5}), Status::ok);
+    // Every wire's value 0.9: legitimate here (below tanh(2)), above the absolute 0.5.
+    Network& n = l.network();
+    const NetworkShape& shape = n.shape();
+    const NetworkOffsets o = network_offsets(shape);
+    std::fill(n.parameters().begin(), n.parameters().end(), 0.0);
+    const int stride = 2;  // one action, one value per wire
+    for (int w = 0; w < p.wires; ++w) n.parameters()[o.b2 + w * stride + 1] = std::atanh(0.9);
+    std::vector<double> u(1);
+    for (int i = 0; i < 3; ++i) ASSERT_EQ(l.act(s, u), Status::ok);
+    EXPECT_EQ(l.counters().divergence_resets, mode == DivergenceMode::absolute ? 1u : 0u) << mode_name(mode);
+    if (mode == DivergenceMode::absolute) {
+      EXPECT_NEAR(l.counters().divergence_value, 0.9, 1e-9);
+      EXPECT_EQ(l.counters().divergence_limit, 0.5);
+    } else {
+      EXPECT_TRUE(std::isnan(l.counters().divergence_value));
+    }
+  }
 }
 
 // The learn architecture (Fig 5.1) learns and returns the next action in one call.

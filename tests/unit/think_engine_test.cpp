@@ -196,7 +196,7 @@ TEST(ThinkEngine, RestoreKeepsTheReplaysStillOwed) {
 TEST(ThinkEngine, TheFreshErrorScoresEachExperienceBeforeItIsTrainedOn) {
   LearnerParameters p = small();
   p.reward_transform = false;
-  p.divergence.enabled = false;
+  p.divergence.mode = DivergenceMode::off;
   ThinkOptions o;
   o.thinks_per_experience = 30;
   o.score_fresh = true;

@@ -27,6 +27,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <span>
@@ -44,6 +45,11 @@
 #include "wirefit/proto/decode_error.hpp"
 
 namespace wirefit {
+
+/// What a robot's code names is in `wirefit::`: the key type and the key
+/// reader live with the protocol (wirefit/proto/auth.hpp) and are named here too.
+using proto::Key;
+using proto::read_key_file;
 
 class ReplayTransform;  // wirefit/common/replay_transform.hpp, for set_replay_transform
 
@@ -200,6 +206,10 @@ struct ClientStats {
   /// its own per session.
   std::uint64_t inputs_outside = 0;
   std::uint64_t scaling_widened = 0;
+  /// In process: the last divergence reset's chosen-action value and the limit it was above
+  /// (DivergenceParameters; NaN before any reset). A server reports its own per session.
+  double divergence_value = std::numeric_limits<double>::quiet_NaN();
+  double divergence_limit = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Extra outcome of `Client::act`.
@@ -270,6 +280,11 @@ class Client {
 
   /// The weights acted on (remote: the last applied snapshot; local: the learner's).
   Snapshot snapshot() const;
+  /// Write snapshot() to `path` (proto/SNAPSHOT.md; atomically: a temporary
+  /// file, fsync, rename), to start from later (ClientOptions::initial_snapshot)
+  /// or to analyse (wirefit-inspect, the Python module). Not for the
+  /// real-time loop: it allocates and writes a file.
+  SnapshotError save_weights(const std::string& path) const;
   ClientStats stats() const noexcept;
   /// The learner's action before the safety filter, from the last successful act.
   std::span<const double> last_proposed() const noexcept { return proposed_; }

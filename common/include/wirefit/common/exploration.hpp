@@ -41,6 +41,9 @@ class Explorer {
   bool enabled_ = true;
   std::vector<Oscillator> oscillators_;
   std::vector<double> drift_;  // correlated: each component's current noise
+  double explored_ = 0.0;      // exploring acts so far (ExplorationParameters::decay_acts)
+  /// The standard deviation now (gaussian, correlated), and one act more.
+  double next_sigma() noexcept;
 };
 
 }  // namespace wirefit

@@ -12,6 +12,7 @@
 /// | act-learn-think-C/S| `wirefit::Client` and `wirefit-server` over `ExperienceSink`  |
 
 #include <array>
+#include <limits>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -49,6 +50,10 @@ struct LearnerCounters {
   std::uint64_t inputs_outside = 0;
   /// ScalingMode::following: times the scaling was widened.
   std::uint64_t scaling_widened = 0;
+  /// The last divergence reset's chosen value and the limit it was above
+  /// (Learner::divergence_limit); NaN before any.
+  double divergence_value = std::numeric_limits<double>::quiet_NaN();
+  double divergence_limit = std::numeric_limits<double>::quiet_NaN();
   /// Algorithm::modern: minibatch updates done, and those skipped because a
   /// network's gradient was not finite (its weights then stay as they were).
   std::uint64_t updates = 0;
@@ -184,8 +189,16 @@ class Learner {
   double n_step_return(std::size_t index, double* discount) const noexcept;
 
   // ---- Divergence and weights -------------------------------------------
-  /// Fresh small random weights; the buffer is kept (§7.6.2). Counted.
-  void reset_weights() noexcept;
+  /// Fresh small random weights; the buffer is kept (§7.6.2). Counted, with
+  /// the value that completed the divergent run and the limit it was above
+  /// (LearnerCounters::divergence_value, divergence_limit).
+  void reset_weights(double value = std::numeric_limits<double>::quiet_NaN(),
+                     double limit = std::numeric_limits<double>::quiet_NaN()) noexcept;
+  /// The chosen-action value above which an act counts as divergent
+  /// (DivergenceParameters): the threshold, or, relative, the largest value
+  /// the stored rewards allow plus `threshold` times the values' range, in
+  /// the units the learner uses; +infinity before any reward is stored.
+  double divergence_limit() const noexcept;
   /// The network's weights were replaced from outside (ThinkEngine's
   /// non-finite guard): the modern learner's training networks follow them
   /// (its twin keeps its own weights when they are finite). Nothing for the thesis's learner.
@@ -279,7 +292,9 @@ class Learner {
   std::uint64_t scaling_watched_ = 0;
   std::vector<double> state_extent_;
   double reward_extent_ = 0.0;
-  std::vector<double> widened_scale_;  // ScalingMode::following: the scale being widened (no allocation)
+  std::vector<double> widened_scale_;
+  double reward_low_ = std::numeric_limits<double>::infinity();    // the raw rewards stored (relative divergence)
+  double reward_high_ = -std::numeric_limits<double>::infinity();  // ScalingMode::following: the scale being widened (no allocation)
 };
 
 }  // namespace wirefit

@@ -47,14 +47,34 @@ enum class Algorithm : std::uint8_t {
   modern = 1,
 };
 
+/// What counts as a divergent value (DivergenceParameters).
+enum class DivergenceMode : std::uint8_t {
+  off = 0,
+  /// §7.6.2: a chosen-action value above `threshold` (0.5 in the thesis,
+  /// set for its reward transform on its plants, whose rewards are mostly
+  /// negative).
+  absolute = 1,
+  /// In the units the learner uses: a chosen-action value above the
+  /// largest value the stored rewards allow, r_max / (1 - gamma), by more
+  /// than `threshold` times the values' range (r_max - r_min) / (1 - gamma),
+  /// with r the rewards as the learner sees them (scaled, and transformed
+  /// by Eq 3.6 when it is on). On a plant of negative rewards under Eq 3.6
+  /// (r_max about 0, a range of about 1) a threshold of 0.5 is the thesis's
+  /// rule; on a plant of positive rewards legitimate values near r_max /
+  /// (1 - gamma) no longer count.
+  relative = 2,
+};
+
 /// Stable names as command lines and JSON spell them.
 const char* mode_name(DerivativeMode mode) noexcept;
 const char* mode_name(ScalingMode mode) noexcept;
 const char* mode_name(Algorithm algorithm) noexcept;
+const char* mode_name(DivergenceMode mode) noexcept;
 /// Values of each mode enum (its record byte is below this).
 constexpr std::uint8_t mode_count(DerivativeMode) noexcept { return 3; }
 constexpr std::uint8_t mode_count(ScalingMode) noexcept { return 4; }
 constexpr std::uint8_t mode_count(Algorithm) noexcept { return 2; }
+constexpr std::uint8_t mode_count(DivergenceMode) noexcept { return 3; }
 
 /// What the network sees: component i of a state enters the network as
 /// (x_i - offset_i) * scale_i, and a reward enters Eq 3.6 as
@@ -108,6 +128,10 @@ struct ExplorationParameters {
   double probability = 0.1;        ///< uniform: chance of a random action per act (§3.4: 10%)
   double sigma = 0.1;              ///< gaussian and correlated: standard deviation
   double correlation_acts = 50.0;  ///< correlated: acts over which the noise forgets itself
+  /// gaussian and correlated: 0 keeps sigma; otherwise the standard deviation
+  /// after t exploring acts is sigma_final + (sigma - sigma_final) exp(-t / decay_acts).
+  double decay_acts = 0.0;
+  double sigma_final = 0.1;
   double amplitude = 0.3;          ///< sinusoidal: largest amplitude
   double min_period = 10.0;        ///< sinusoidal: shortest period, in acts
   double max_period = 100.0;       ///< sinusoidal: longest period, in acts
@@ -119,9 +143,10 @@ struct ExplorationParameters {
 /// threshold mean the network diverged; the weights are reset, the
 /// experiences kept.
 struct DivergenceParameters {
-  bool enabled = true;
-  double threshold = 0.5;   ///< chosen-action value above which an act counts as suspicious
+  DivergenceMode mode = DivergenceMode::absolute;
+  double threshold = 0.5;   ///< absolute: the value; relative: the fraction of the values' range (DivergenceMode)
   int window = 30;          ///< consecutive suspicious acts that declare divergence
+  bool enabled() const noexcept { return mode != DivergenceMode::off; }
   bool operator==(const DivergenceParameters&) const = default;
 };
 
@@ -227,7 +252,7 @@ constexpr void for_each_recorded_parameter(F&& f, P&... p) {
   f("reward_transform", p.reward_transform...);
   f("derivatives", p.derivatives...);
   f("fast_tanh", p.fast_tanh...);
-  f("divergence_reset", p.divergence.enabled...);
+  f("divergence_reset", p.divergence.mode...);  // the byte of the earlier flag: 0 off, 1 absolute
   f("divergence_threshold", p.divergence.threshold...);
   f("divergence_window", p.divergence.window...);
   f("wire_bound", p.wire_bound...);

@@ -56,6 +56,9 @@ struct ThinkCounters {
   std::uint64_t rewards_saturated = 0;   ///< LearnerCounters::rewards_saturated
   std::uint64_t inputs_outside = 0;      ///< LearnerCounters::inputs_outside
   std::uint64_t scaling_widened = 0;     ///< LearnerCounters::scaling_widened
+  /// The last divergence reset's chosen value and the limit it was above (NaN before any).
+  double divergence_value = std::numeric_limits<double>::quiet_NaN();
+  double divergence_limit = std::numeric_limits<double>::quiet_NaN();
   /// Algorithm::modern: minibatch updates done, and those skipped because a
   /// network's gradient was not finite (LearnerCounters::updates, updates_skipped).
   std::uint64_t updates = 0;
@@ -170,6 +173,8 @@ class ThinkEngine {
   std::uint64_t nonfinite_restores_ = 0;
   std::atomic<std::uint64_t> saturated_{0};
   std::atomic<std::uint64_t> outside_{0}, widened_{0};
+  std::atomic<double> divergence_value_{std::numeric_limits<double>::quiet_NaN()};
+  std::atomic<double> divergence_limit_{std::numeric_limits<double>::quiet_NaN()};
   std::uint64_t budget_ = 0;
   std::uint64_t since_publish_ = 0;
   bool reset_pending_ = false;

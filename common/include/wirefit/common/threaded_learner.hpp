@@ -47,7 +47,7 @@ constexpr std::uint64_t split_actor_seed(const LearnerParameters& parameters) no
 /// split: the think side (a ThinkEngine, in process or on a server) watches
 /// divergence (§7.6.2), so the actor does not.
 inline LearnerParameters act_side_parameters(LearnerParameters parameters) noexcept {
-  parameters.divergence.enabled = false;
+  parameters.divergence.mode = DivergenceMode::off;
   return parameters;
 }
 
