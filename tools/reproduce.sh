@@ -4,8 +4,9 @@
 #   (default: results/; figures go to docs/figures/)
 # Needs a release build (cmake --preset release && cmake --build --preset release).
 # About 25 minutes on 2 cores for the boat, cart-pole and 1-D tasks ("thesis"),
-# 12 minutes for the Nomad 200 ("nomad") and 20 minutes for the pendulum, the
-# reacher and the modern learner on the thesis's tasks ("pendulum").
+# 12 minutes for the Nomad 200 ("nomad") and 35 minutes for the pendulum, the
+# reacher, the modern learner on the thesis's tasks and on a user's own
+# plants ("pendulum").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sim=${WIREFIT_SIM:-build/release/sim/wirefit-sim}
@@ -355,19 +356,36 @@ run modern-boat             boat --runs 20 --defaults client
 run modern-cartpole         cartpole --runs 10 --defaults client
 run modern-nomad-servo      nomad-servo --runs 10 --defaults client
 run modern-hydra            hydra --runs 10 --target static --defaults client
+# A user's own plant (docs/RESULTS.md, "A user's own plant"): the swing-up, the
+# mountain car with and without correlated exploration, the reacher held out,
+# the divergence watch on the swing-up and the boat.
+run modern-swingup          swingup --runs 10 --defaults client
+run modern-swingup-held-out swingup --runs 10 --seed 11 --defaults client
+run modern-mountaincar      mountaincar --runs 10 --defaults client
+for seed in 1 11; do
+  run "modern-mountaincar-correlated-$seed" mountaincar --runs 10 --seed $seed --defaults client \
+    --exploration-kind correlated --exploration-sigma 0.5 --correlation-acts 50
+done
+run modern-reacher-held-out  reacher --runs 10 --seed 11 --defaults client
+run modern-reacher-256       reacher --runs 10 --defaults client --hidden 256 --hidden2 256
+run divergence-swingup-absolute swingup --runs 10 --defaults client-thesis
+run divergence-swingup-relative swingup --runs 10 --defaults client-thesis --divergence-mode relative
+run divergence-boat-absolute boat --runs 20 --seed 101 --wire-bound 0
+run divergence-boat-relative boat --runs 20 --seed 101 --wire-bound 0 --divergence-mode relative
 }
 "$py" - "$out" <<'PY'
 import json, sys, statistics as st
 out = sys.argv[1]
 import glob, os
 modern = sorted(os.path.basename(f)[:-5] for f in glob.glob(f"{out}/modern-*.json"))
+modern += sorted(os.path.basename(f)[:-5] for f in glob.glob(f"{out}/divergence-*.json"))
 for name in ["pendulum-thesis", "pendulum-thesis-online", "pendulum-client", "pendulum-client-fresh",
              "pendulum-client-held-out", "pendulum-thesis-held-out", "boat-client", "cartpole-client",
              "track1d-client"] + modern:
     d = json.load(open(f"{out}/{name}.json"))
     scores = [r["score"] for r in d["run_details"]]
     line = f"{name:24s} median {st.median(scores):.3f} (random {d['random']:.3f}, hand-coded {d['baseline']:.3f})"
-    if "pendulum" in name or "reacher" in name:
+    if any(t in name for t in ("pendulum", "reacher", "swingup", "mountaincar")):
         gap = lambda m: 100 * (m - d["random"]) / (d["baseline"] - d["random"])
         line += f", of the gap {gap(st.median(scores)):.0f}%, seeds 1-5 of it {gap(st.median(scores[:5])):.0f}%"
     print(line, "scores", " ".join(f"{s:.1f}" for s in scores))

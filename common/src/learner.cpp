@@ -503,12 +503,15 @@ double Learner::divergence_limit() const noexcept {
   if (!(reward_high_ >= reward_low_)) return std::numeric_limits<double>::infinity();
   // The rewards as the learner sees them (monotone in the raw reward), and
   // the values they allow: r / (1 - gamma) at most, whatever the policy.
+  // The interval holds 0, the value every network starts near: before the
+  // rewards are known to be negative or positive it is no divergence.
   const auto learned = [&](double raw) {
     const double scaled = raw * reward_scale_;
     return parameters_.reward_transform ? transform_reward(scaled, parameters_.gamma) : scaled;
   };
   const double horizon = 1.0 / (1.0 - parameters_.gamma);
-  const double high = learned(reward_high_) * horizon, low = learned(reward_low_) * horizon;
+  const double high = std::max(0.0, learned(reward_high_) * horizon);
+  const double low = std::min(0.0, learned(reward_low_) * horizon);
   return high + d.threshold * (high - low);
 }
 

@@ -423,6 +423,11 @@ TEST(Divergence, TheRelativeLimitIsInTheLearnersUnits) {
   Learner thesis(1, 1, t);
   ASSERT_EQ(thesis.learn({s, a, s, 5.0}), Status::ok);
   EXPECT_EQ(thesis.divergence_limit(), 0.5);
+  // Rewards all of one sign: 0 stays within the interval (a fresh network's values are no alarm).
+  Learner negative(1, 1, p);
+  ASSERT_EQ(negative.learn({s, a, s, -1.0}), Status::ok);
+  ASSERT_EQ(negative.learn({s, a, s, -0.5}), Status::ok);
+  EXPECT_NEAR(negative.divergence_limit(), 0.5 * (0.0 - std::tanh(-1.0)), 1e-12);
 }
 
 // On a plant of positive rewards a relative watch leaves values near the

@@ -58,8 +58,9 @@ enum class DivergenceMode : std::uint8_t {
   /// largest value the stored rewards allow, r_max / (1 - gamma), by more
   /// than `threshold` times the values' range (r_max - r_min) / (1 - gamma),
   /// with r the rewards as the learner sees them (scaled, and transformed
-  /// by Eq 3.6 when it is on). On a plant of negative rewards under Eq 3.6
-  /// (r_max about 0, a range of about 1) a threshold of 0.5 is the thesis's
+  /// by Eq 3.6 when it is on) and 0 always within [r_min, r_max] (a fresh
+  /// network's values). On a plant of negative rewards under Eq 3.6
+  /// (r_max 0, a range of about 1) a threshold of 0.5 is the thesis's
   /// rule; on a plant of positive rewards legitimate values near r_max /
   /// (1 - gamma) no longer count.
   relative = 2,
