@@ -328,9 +328,10 @@ TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) 
   Client second(again);
   ASSERT_TRUE(second.wait_for_server(std::chrono::seconds(30)));
   for (int i = 0; i < 50; ++i) ASSERT_EQ(second.learn({s, a, s, -0.1}), Status::ok);
+  // Received and stored (the think engine stores what the listener received, a moment later).
   ASSERT_TRUE(testing::eventually(30s, [&] {
     const auto st = session_of(status_of(*server), 51);
-    return !st.is_null() && st["experiences"] == 150;
+    return !st.is_null() && st["experiences"] == 150 && st["stored"] == 150;
   }));
   const auto status = status_of(*server);
   EXPECT_EQ(status["datagrams_rejected"]["wrong_shape"], 0);
