@@ -340,6 +340,11 @@ TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
   std::vector<std::unique_ptr<Client>> clients;
   for (std::uint32_t session : {21u, 22u}) {
     ClientOptions o = remote_options(server, session, 3, 1);
+    // The thesis's learner: a think is one cheap replay, so that 400,000 come quickly even under
+    // a sanitizer (the sharing is the scheduler's, whatever the learner).
+    o.parameters = LearnerParameters{};
+    o.parameters.thinks = 5;
+    o.parameters.replay_capacity = 1000;
     clients.push_back(std::make_unique<Client>(o));
     ASSERT_TRUE(clients.back()->wait_for_server(std::chrono::seconds(5)));
     const std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
@@ -359,7 +364,8 @@ TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
   ASSERT_TRUE(testing::eventually(std::chrono::seconds(30), [&] { return thinks()[2] == 400; }));
   const auto start = thinks();
   std::array<double, 3> end{};
-  ASSERT_TRUE(testing::eventually(std::chrono::seconds(60), [&] {
+  // A bound on the wait, not a speed requirement: it ends as soon as the thinks are done.
+  ASSERT_TRUE(testing::eventually(std::chrono::seconds(600), [&] {
     end = thinks();
     return end[0] - start[0] + end[1] - start[1] >= 400000;
   }));
