@@ -10,6 +10,10 @@ wirefit_add_library(server
   src/http.cpp
   src/server.cpp
   src/listener.cpp
+  src/listener_hello.cpp
+  src/listener_status.cpp
+  src/client_table.cpp
+  src/cookies.cpp
   src/population.cpp
 )
 target_link_libraries(wirefit_server

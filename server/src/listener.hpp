@@ -1,10 +1,16 @@
 #pragma once
 // The server's transport (PROTOCOL.md): one I/O thread that owns the links
 // (a UDP socket, a DDS partition, an in-process bus: wirefit/link/link.hpp),
-// decodes and checks every datagram, keeps each session's clients (link,
-// address, sequence, acknowledgements), feeds the core and delivers its
-// snapshots and heartbeats. One thread for every link, so a session's
-// experiences come from one thread whatever carries them.
+// decodes and checks every datagram, keeps each session's clients
+// (client_table.hpp), feeds the core and delivers its snapshots and
+// heartbeats. One thread for every link, so a session's experiences come
+// from one thread whatever carries them.
+//
+// Its parts, one concern each: listener.cpp (the links, the dispatch of a
+// datagram by type, experiences and heartbeats in, snapshots and heartbeats
+// out), listener_hello.cpp (admission at a HELLO, §4 and §8),
+// client_table.cpp (the clients of each session), cookies.cpp (§8's
+// cookies), listener_status.cpp (its /metrics and /status rows).
 
 #include <array>
 #include <atomic>
@@ -12,12 +18,23 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <ostream>
+#include <span>
 #include <string>
+#include <thread>
 #include <vector>
+#include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
 
+#include "client_table.hpp"
+#include "cookies.hpp"
 #include "core.hpp"
+#include "wirefit/link/link.hpp"
+#include "wirefit/proto/auth.hpp"
 #include "wirefit/proto/datagram.hpp"
+#include "wirefit/proto/snapshot.hpp"
 #include "wirefit/server/server.hpp"
 
 namespace wirefit::server {
@@ -31,14 +48,15 @@ class Listener final : public Delivery {
 
   void start();
   void stop();  // idempotent
-  std::uint16_t port() const noexcept;  ///< the UDP port; 0 without UDP
-  std::uint32_t sender_id() const noexcept;
+  std::uint16_t port() const noexcept { return port_; }  ///< the UDP port; 0 without UDP
+  std::uint32_t sender_id() const noexcept { return id_; }
   /// What it listens on: udp://HOST:PORT, dds://DOMAIN/PARTITION, mem://NAME.
   std::vector<std::string> links() const;
   /// Take nothing from this sender id from now on (this server's own clients: population-based
   /// training). Any thread.
   void ignore_sender(std::uint32_t sender);
 
+  // Delivery (called on the I/O thread, or posted to it).
   void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
                bool complete) override;
   void publish_soon(std::uint32_t session) override;
@@ -49,12 +67,57 @@ class Listener final : public Delivery {
   /// Transport-wide fields of /status.
   nlohmann::json status() const;
   /// Add this transport's per-session fields (clients, datagrams, losses) to the core's session objects.
-  void decorate(nlohmann::json& sessions) const;
-
-  class Impl;
+  void decorate(nlohmann::json& sessions) const { clients_.decorate(sessions); }
 
  private:
-  std::unique_ptr<Impl> impl_;
+  // A HELLO for a session being made, answered when it is (session_opened).
+  struct WaitingHello {
+    std::uint32_t sender;
+    std::uint64_t sequence;
+    link::Address from;
+    proto::Hello hello;
+  };
+
+  // listener.cpp: a datagram from `from`, checked and dispatched by its type.
+  void handle(std::span<const std::uint8_t> bytes, const link::Address& from);
+  void on_batch(const proto::DatagramView& d, const link::Address& from);
+  void on_heartbeat(const proto::DatagramView& d, const link::Address& from);
+  // listener_hello.cpp: admission (PROTOCOL.md §4, §8).
+  void on_hello(const proto::DatagramView& d, const link::Address& from);
+  void admit_client(std::uint32_t session, std::uint32_t sender, std::uint64_t sequence, const link::Address& from,
+                    const proto::Hello& hello);
+
+  void reject(proto::DecodeError e) { rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed); }
+  bool ignored(std::uint32_t sender) const;
+  void send_to(std::uint32_t session, proto::MessageType type, std::span<const std::uint8_t> payload,
+               const link::Address& to, const std::optional<proto::Key>& pair_key = std::nullopt);
+  void send_chunks(std::uint32_t session, const std::vector<proto::SnapshotChunk>& chunks, ClientEntry& c);
+  void send_heartbeat(std::uint32_t session, ClientEntry& c);
+  void on_publish_timer(const boost::system::error_code& ec);
+  void on_heartbeat_timer(const boost::system::error_code& ec);
+
+  ServerOptions options_;
+  Core& core_;
+  std::uint32_t id_ = 0;
+  std::uint16_t port_ = 0;
+  boost::asio::io_context io_;
+  std::vector<std::unique_ptr<link::Link>> carriers_;  // UDP, DDS, bus: as many as configured
+  boost::asio::steady_timer publish_timer_, heartbeat_timer_;
+  std::thread thread_;
+  ClientTable clients_;
+  Cookies cookies_;
+  mutable std::mutex ignored_mutex_;
+  std::vector<std::uint32_t> ignored_;  // sender ids of this server's own clients
+  std::vector<std::uint8_t> payload_, datagram_;
+  std::optional<proto::SigningKey> signing_;
+  proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this instance's, for pairwise keys
+  proto::SourceRateLimiter limiter_;
+  // HELLOs for sessions being made (at most max_clients_per_session each).
+  std::map<std::uint32_t, std::vector<WaitingHello>> waiting_;
+  std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
+  std::atomic<std::uint64_t> received_{0}, experiences_{0}, sent_{0}, send_errors_{0}, unexpected_{0},
+      sessions_refused_{0}, cookies_sent_{0};
+  std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
 };
 
 }  // namespace wirefit::server

@@ -7,6 +7,7 @@
 /// the same whatever carries the bytes. Not installed.
 
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -87,6 +88,9 @@ std::unique_ptr<Link> make_dds_link(boost::asio::io_context& io, const std::stri
 /// loads it where it is not (the installed client library,
 /// client/src/dds_loader.cpp).
 std::unique_ptr<Link> open_dds_link(boost::asio::io_context& io, const std::string& url);
+
+/// The steady clock, in nanoseconds, that the transports stamp what they hear with.
+inline std::int64_t steady_ns() noexcept { return std::chrono::steady_clock::now().time_since_epoch().count(); }
 
 /// A random non-zero 32-bit id (a bus peer's).
 std::uint32_t random_peer_id();
