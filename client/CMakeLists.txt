@@ -1,7 +1,9 @@
 # The client's objects, compiled once: the static wirefit::client that this
 # tree's programs and tests link (with Cyclone DDS linked in), and the
 # installed shared library take the same objects.
-add_library(wirefit_client_objects OBJECT src/client.cpp src/transport.cpp src/datagram_transport.cpp)
+add_library(wirefit_client_objects OBJECT src/client.cpp src/local_backend.cpp src/remote_backend.cpp
+            src/transport.cpp src/datagram_transport.cpp
+            src/datagram_receive.cpp src/client_handshake.cpp src/resend_ring.cpp src/server_set.cpp)
 target_include_directories(wirefit_client_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(wirefit_client_objects PUBLIC wirefit::common wirefit::proto
                       PRIVATE wirefit::link Boost::headers wirefit_options)

@@ -52,14 +52,18 @@ int main(int argc, char** argv) {
   app.add_option("--think-priority", o.think_priority,
                  "normal (a dedicated think server, lockstep simulations) or idle (think only on cycles "
                  "nothing else on the machine wants)")
-      ->transform(CLI::CheckedTransformer(priorities, CLI::ignore_case))->default_str("normal");
+      ->transform(CLI::CheckedTransformer(priorities, CLI::ignore_case).description(""))
+      ->type_name("normal|idle")
+      ->default_str("normal");
   const std::map<std::string, wirefit::server::ServerOptions::Quality> qualities{
       {"fresh", wirefit::server::ServerOptions::Quality::fresh},
       {"replay", wirefit::server::ServerOptions::Quality::replay}};
   app.add_option("--quality", o.quality,
                  "the quality figure reported (PROTOCOL.md §4): fresh (each experience's error scored before "
                  "training on it) or replay (the published weights' error over the newest stored experiences)")
-      ->transform(CLI::CheckedTransformer(qualities, CLI::ignore_case))->default_str("fresh");
+      ->transform(CLI::CheckedTransformer(qualities, CLI::ignore_case).description(""))
+      ->type_name("fresh|replay")
+      ->default_str("fresh");
   int publish_ms = static_cast<int>(o.publish_interval.count());
   int persist_ms = static_cast<int>(o.persist_interval.count());
   int client_timeout_ms = static_cast<int>(o.client_timeout.count());

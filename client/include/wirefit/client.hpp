@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// The act client: what a robot embeds in its control loop (act-learn-think,
-/// §5.3, Fig 5.6; ARCHITECTURE §5-§7).
+/// §5.3, Fig 5.6; the datagrams are proto/PROTOCOL.md).
 ///
 ///     wirefit::ClientOptions options;
 ///     options.state_size = 6;
@@ -65,7 +65,7 @@ struct ActionFilter {
 };
 
 /// The learner parameters a client starts from, for a plant the project has
-/// never seen, sampled at 10-50 Hz in its own units (README, "The client's
+/// never seen, sampled at 10-50 Hz in its own units (docs/EMBEDDING.md, "The client's
 /// defaults"; docs/RESULTS.md measures them): the modern learner's defaults
 /// (modern_parameters(): wire fitting with TD3's target networks, clipped
 /// double Q, target smoothing and minibatch Adam, Q3C's action-conditioned
@@ -201,8 +201,8 @@ struct ClientStats {
   std::uint64_t updates = 0;
   std::uint64_t updates_skipped = 0;
   /// In process: stored experiences whose reward Eq 3.6 saturates (|r| > 2); when more than 10%
-  /// of at least 1,000 are, the rewards want scaling down (rewards_mostly_saturated; README,
-  /// "Rewards and units"). A server reports its own per session.
+  /// of at least 1,000 are, the rewards want scaling down (rewards_mostly_saturated;
+  /// docs/EMBEDDING.md, "Rewards and units"). A server reports its own per session.
   std::uint64_t rewards_saturated = 0;
   /// In process: stored experiences with a state component beyond +-2 under the scaling in use
   /// (the scaling misses states the plant reaches: use ScalingMode::following, the client's

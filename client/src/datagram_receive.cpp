@@ -1,0 +1,156 @@
+// A server's datagram at the client (PROTOCOL.md §4, §8, §9): checked (session, source, tag,
+// instance, replay) and dispatched by type: a HELLO says whether the server agrees with this
+// client's learner, a HEARTBEAT acknowledges, SNAPSHOT_CHUNKs of the followed server make weights.
+
+#include "datagram_transport.hpp"
+#include "wirefit/proto/snapshot.hpp"
+
+namespace wirefit {
+
+using link::steady_ns;
+
+void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::Address& from) {
+  received_.fetch_add(1, std::memory_order_relaxed);
+  proto::DatagramView d;
+  if (const auto e = proto::decode_datagram(bytes, d); e != proto::DecodeError::ok) return reject(e);
+  int index = servers_.find(from);
+  if (d.header.session != options_.session) {
+    ignored_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  if (index < 0) {
+    // Only a server's first answer, a COOKIE under the session's key, makes a server known (§9):
+    // the other clients of the partition send HELLOs too, and never COOKIEs.
+    if (!link_->discovers() || d.header.type != proto::MessageType::cookie) {
+      ignored_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    if (const auto e = proto::authenticate(d, key()); e != proto::DecodeError::ok) return reject(e);
+    if ((index = servers_.discovered(from, followed_, ring_.oldest_held(), steady_ns())) < 0) {
+      ignored_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    count_servers();
+  }
+  ServerEntry& server = servers_[index];
+  const bool from_current = server.sender != 0 && d.header.sender == server.sender;
+  // PROTOCOL.md §8: nothing is used before its tag is checked, nor twice. A pinned client takes
+  // chunks and heartbeats only under the key it shares with the instance it verified.
+  const proto::Key* tag_key = key();
+  const bool paired_type = d.header.type != proto::MessageType::hello && d.header.type != proto::MessageType::cookie;
+  if (pinned() && paired_type) {
+    if (!from_current || !server.pair_key) return reject(proto::DecodeError::unauthenticated);
+    tag_key = &*server.pair_key;
+  }
+  if (const auto e = proto::authenticate(d, tag_key); e != proto::DecodeError::ok) return reject(e);
+  if (server.retired(d.header.sender)) return reject(proto::DecodeError::replayed);  // an old instance's
+  if (d.header.type == proto::MessageType::cookie) return take_cookie(server, d, from_current);
+  std::optional<proto::Key> verified_pair_key;  // set once a pinned client verified this HELLO
+  if (pinned() && d.header.type == proto::MessageType::hello) {
+    proto::Hello hello;
+    if (!verify_hello(server, d, from_current, hello, verified_pair_key)) return;
+  }
+  if (server.sender != d.header.sender) new_instance(index, d.header.sender, verified_pair_key.has_value());
+  if (verified_pair_key) server.pair_key = verified_pair_key;
+  if (!server.window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
+  bool heard = false;
+  switch (d.header.type) {
+    case proto::MessageType::hello: heard = on_hello(index, d); break;
+    case proto::MessageType::heartbeat: heard = on_heartbeat(index, d); break;
+    case proto::MessageType::snapshot_chunk: heard = on_chunk(index, d); break;
+    case proto::MessageType::experience_batch:
+      ignored_.fetch_add(1, std::memory_order_relaxed);  // servers do not send experiences
+      return;
+    case proto::MessageType::cookie: return;  // taken above
+  }
+  if (!heard) return;
+  server.heard_ns = steady_ns();
+  if (followed_ < 0 && server.compatible) follow(index);
+  if (index == followed_) followed_heard_ns_.store(server.heard_ns, std::memory_order_relaxed);
+}
+
+// A server's answer to this client's HELLO (PROTOCOL.md §4): whether it trains the same learner
+// (it may have capped the replay capacity). False when the datagram does not count as heard.
+bool DatagramTransport::on_hello(int index, const proto::DatagramView& d) {
+  ServerEntry& server = servers_[index];
+  proto::Hello hello;
+  if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) {
+    reject(e);
+    return false;
+  }
+  server.compatible = proto::same_learner(hello, host_->hello());
+  if (!server.compatible) {
+    reject(proto::DecodeError::wrong_shape);
+    if (followed_ == index) {
+      followed_ = -1;
+      followed_index_.store(-1, std::memory_order_relaxed);
+    }
+    return false;
+  }
+  return true;
+}
+
+// PROTOCOL.md §4, §6: what the followed server trained on, and what this server made durable.
+bool DatagramTransport::on_heartbeat(int index, const proto::DatagramView& d) {
+  ServerEntry& server = servers_[index];
+  proto::Heartbeat hb;
+  if (const auto e = proto::decode_heartbeat(d.payload, hb); e != proto::DecodeError::ok) {
+    reject(e);
+    return false;
+  }
+  if (index == followed_) host_->acknowledged(hb.experiences, hb.snapshot_id);
+  server.quality = hb.quality;
+  if (index == followed_) followed_quality_.store(hb.quality, std::memory_order_relaxed);
+  if (hb.durable != server.durable) server.progress_ns = steady_ns();
+  server.durable = std::min(hb.durable, ring_.numbered());
+  update_durable();
+  return true;
+}
+
+// PROTOCOL.md §5: the followed server's chunks, reassembled; a whole snapshot (its signature
+// checked when the client pins the server's key) is offered to the client.
+bool DatagramTransport::on_chunk(int index, const proto::DatagramView& d) {
+  const ServerEntry& server = servers_[index];
+  proto::SnapshotChunk chunk;
+  if (const auto e = proto::decode_snapshot_chunk(d.payload, chunk); e != proto::DecodeError::ok) {
+    reject(e);
+    return false;
+  }
+  if (!server.compatible) {
+    ignored_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  if (followed_ < 0) follow(index);
+  if (index != followed_) {
+    ignored_.fetch_add(1, std::memory_order_relaxed);
+    return true;
+  }
+  chunks_.fetch_add(1, std::memory_order_relaxed);
+  switch (assembler_.add(chunk)) {
+    case proto::SnapshotAssembler::Result::complete: {
+      completed_.fetch_add(1, std::memory_order_relaxed);
+      std::span<const std::uint8_t> whole = assembler_.bytes();
+      if (options_.server_public_key) {
+        // PROTOCOL.md §8: the snapshot, then the server's signature over it.
+        const auto snapshot = whole.first(whole.size() - proto::kSignatureSize);
+        if (!proto::snapshot_signature_valid(options_.session, assembler_.current_id(), snapshot,
+                                             whole.last(proto::kSignatureSize), *options_.server_public_key)) {
+          bad_signature_.fetch_add(1, std::memory_order_relaxed);
+          assembler_.refuse();  // a forged id must not make the server's next snapshots stale
+          break;
+        }
+        whole = snapshot;
+      }
+      if (host_->offer_snapshot(whole) != SnapshotError::ok) assembler_.refuse();
+      break;
+    }
+    case proto::SnapshotAssembler::Result::wrong_size:
+      wrong_size_.fetch_add(1, std::memory_order_relaxed);
+      break;
+    default: break;
+  }
+  abandoned_.store(assembler_.counters().abandoned, std::memory_order_relaxed);
+  return true;
+}
+
+}  // namespace wirefit

@@ -1,0 +1,102 @@
+// A Client in process (§5.3, act-learn-think-MT): a ThreadedLearner acts on the robot's thread
+// and thinks on its own.
+
+#include <stdexcept>
+
+#include "backend.hpp"
+#include "wirefit/proto/snapshot.hpp"
+#include "wirefit/common/threaded_learner.hpp"
+
+namespace wirefit {
+
+
+/// Read and check a starting snapshot; throws std::runtime_error naming the problem.
+Snapshot load_initial(const ClientOptions& o) {
+  Snapshot s;
+  if (const SnapshotError e = load_snapshot(o.initial_snapshot, s); e != SnapshotError::ok) {
+    throw std::runtime_error("cannot use snapshot '" + o.initial_snapshot +
+                             "': " + std::string(to_string(e)));
+  }
+  return s;
+}
+
+namespace {
+
+class LocalBackend final : public Client::Backend {
+ public:
+  explicit LocalBackend(const ClientOptions& o)
+      : learner_(o.state_size, o.action_size, o.parameters, o.local) {
+    if (const std::string problem = learner_.actor().set_limits(o.state_limits); !problem.empty()) {
+      throw std::invalid_argument(problem);
+    }
+    if (!o.initial_snapshot.empty()) {
+      if (const SnapshotError e = learner_.restore(load_initial(o)); e != SnapshotError::ok) {
+        throw std::runtime_error("cannot use snapshot '" + o.initial_snapshot +
+                                 "': " + std::string(to_string(e)));
+      }
+    }
+    learner_.start();
+  }
+  ~LocalBackend() override { learner_.stop(); }
+
+  Status act(std::span<const double> state, std::span<double> action,
+             ActResult* result) noexcept override {
+    return learner_.act(state, action, result);
+  }
+  Status greedy(std::span<const double> state, std::span<double> action,
+                ActResult* result) noexcept override {
+    return learner_.greedy(state, action, result);
+  }
+  Status learn(const ExperienceView& e) noexcept override { return learner_.learn(e); }
+  Status learn_all(std::span<const ExperienceView> experiences) noexcept override {
+    return learner_.learn_all(experiences);  // queued together: the same run gives the same numbers
+  }
+  Status check(const ExperienceView& e) const noexcept override {
+    return check_experience(e, learner_.state_size(), learner_.action_size(), learner_.actor().limits());
+  }
+  bool wait_for_weights(std::chrono::milliseconds) override { return learner_.wait_until_thought(); }
+  Snapshot snapshot() const override { return learner_.snapshot(); }
+  void fill(ClientStats& s) const noexcept override {
+    const ThreadedCounters c = learner_.counters();
+    s.acts = c.acts;
+    s.learned = c.learned;
+    s.rejected = c.rejected;
+    s.queue_dropped = c.queue_dropped;
+    s.stored = c.stored;
+    s.replay_overwritten = c.replay_overwritten;
+    s.replays = c.replays;
+    s.divergence_resets = c.divergence_resets;
+    s.nonfinite_restores = c.nonfinite_restores;
+    s.updates = c.updates;
+    s.updates_skipped = c.updates_skipped;
+    s.rewards_saturated = c.rewards_saturated;
+    s.inputs_outside = c.inputs_outside;
+    s.scaling_widened = c.scaling_widened;
+    s.divergence_value = c.divergence_value;
+    s.divergence_limit = c.divergence_limit;
+    s.snapshots_applied = c.swapped_in;
+    // As a remote client reports them: the id (here, the count) of the weights published to the act
+    // side, and how long ago that was (or since the client started).
+    s.snapshot_id = c.published;
+    const auto now = std::chrono::steady_clock::now();
+    const auto from = c.published_at_ns > 0
+                          ? std::chrono::steady_clock::time_point(std::chrono::nanoseconds(c.published_at_ns))
+                          : start_;
+    s.weights_age_seconds = std::chrono::duration<double>(now - from).count();
+  }
+  bool set_replay_transform(const ReplayTransform* transform) override {
+    learner_.set_replay_transform(transform);
+    return true;
+  }
+  bool remote() const noexcept override { return false; }
+
+ private:
+  mutable ThreadedLearner learner_;
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace
+
+std::unique_ptr<Client::Backend> make_local_backend(const ClientOptions& o) { return std::make_unique<LocalBackend>(o); }
+
+}  // namespace wirefit
