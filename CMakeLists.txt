@@ -137,7 +137,7 @@ install(FILES deploy/wirefit-server.service DESTINATION lib/systemd/system)
 install(DIRECTORY deploy/monitoring/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/monitoring)
 
 # The Debian package: cpack -G DEB --config build/release/CPackConfig.cmake
-# (README, "Debian package"). Everything above, laid out for Debian
+# (docs/EMBEDDING.md, the Debian package). Everything above, laid out for Debian
 # (cmake/deb-layout.cmake): /usr/bin, /usr/include, /usr/lib/cmake/wirefit,
 # /etc/wirefit (a conffile), /usr/lib/systemd/system.
 set(CPACK_GENERATOR DEB)

@@ -1,4 +1,4 @@
-# The Python module `wirefit` (README, "Python"): python/wirefit/__init__.py
+# The Python module `wirefit` (docs/SIMULATOR.md, "Python"): python/wirefit/__init__.py
 # and its native part `_core` (pybind11), built into build/…/python/wirefit
 # and installed to WIREFIT_PYTHON_DIR under the prefix.
 set(PYBIND11_FINDPYTHON ON)
@@ -20,6 +20,6 @@ install(FILES wirefit/__init__.py DESTINATION ${WIREFIT_PYTHON_DIR}/wirefit)
 if(WIREFIT_BUILD_TESTS)
   add_test(NAME python.module
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
-  set_tests_properties(python.module PROPERTIES TIMEOUT 300 ENVIRONMENT
+  set_tests_properties(python.module PROPERTIES TIMEOUT 300 LABELS programs ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;WIREFIT_SIM=$<TARGET_FILE:wirefit-sim>;WIREFIT_INSPECT=$<TARGET_FILE:wirefit-inspect>")
 endif()

@@ -32,8 +32,9 @@ wirefit_add_library(sim
 target_include_directories(wirefit_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(wirefit_sim PUBLIC wirefit::common wirefit::client PRIVATE wirefit::dds)
 
-add_executable(wirefit-sim src/main.cpp)
-target_link_libraries(wirefit-sim PRIVATE wirefit::sim wirefit_command_line nlohmann_json::nlohmann_json
+add_executable(wirefit-sim src/main.cpp src/options_run.cpp src/options_learner.cpp src/options_tasks.cpp
+               src/runner.cpp src/summary.cpp)
+target_link_libraries(wirefit-sim PRIVATE wirefit::sim wirefit_command_line wirefit_parameter_json nlohmann_json::nlohmann_json
                       wirefit_options)
 install(TARGETS wirefit-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY maps/ DESTINATION ${CMAKE_INSTALL_DATADIR}/wirefit/maps FILES_MATCHING PATTERN "*.map")

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "wirefit/parameter_json.hpp"
+#include "wirefit/common/parameter_json.hpp"
 #include "wirefit/command_line.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/proto/snapshot.hpp"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Run the test suite while two busy processes load both cores: the tests must
-# not depend on timing (README, "Tests").
+# not depend on timing (docs/DEVELOPING.md, "Tests").
 #   tools/loaded-ctest.sh [PRESET] [ctest arguments...]   (default preset: release)
 # The busy processes run at normal priority, so anything of ours at idle
 # priority gets almost no processor while they run. They stop with ctest,

@@ -65,8 +65,6 @@ Status ThreadedLearner::learn_all(std::span<const ExperienceView> experiences) n
   return Status::ok;
 }
 
-void ThreadedLearner::submit(const ExperienceView& experience) noexcept { engine_.submit(experience); }
-
 void ThreadedLearner::publish_locked() noexcept {
   mailbox_.publish(engine_.learner().network());
   engine_.published();

@@ -19,7 +19,7 @@
 
 #include "wirefit/common/snapshot.hpp"
 #include "wirefit/proto/datagram.hpp"
-#include "wirefit/server/server.hpp"
+#include "wirefit/server/options.hpp"
 
 #include "delivery.hpp"
 #include "metrics_table.hpp"

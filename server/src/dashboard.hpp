@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The operator's page served at GET / (README, "The think server").
+/// The operator's page served at GET / (docs/SERVER.md).
 
 namespace wirefit::server {
 

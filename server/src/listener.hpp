@@ -35,7 +35,7 @@
 #include "wirefit/proto/auth.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/snapshot.hpp"
-#include "wirefit/server/server.hpp"
+#include "wirefit/server/options.hpp"
 
 namespace wirefit::server {
 

@@ -20,7 +20,7 @@
 
 #include "core.hpp"
 #include "wirefit/client.hpp"
-#include "wirefit/server/server.hpp"
+#include "wirefit/server/options.hpp"
 
 namespace wirefit::server {
 

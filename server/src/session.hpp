@@ -25,7 +25,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "wirefit/parameter_json.hpp"
+#include "wirefit/common/parameter_json.hpp"
 #include "wirefit/common/think_engine.hpp"
 #include "wirefit/common/sanity.hpp"
 #include "wirefit/server/disk.hpp"
@@ -33,7 +33,7 @@
 #include "wirefit/proto/snapshot.hpp"
 
 #include "wirefit/proto/datagram.hpp"
-#include "wirefit/server/server.hpp"
+#include "wirefit/server/options.hpp"
 
 namespace wirefit::server {
 

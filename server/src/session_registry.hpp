@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "wirefit/proto/datagram.hpp"
-#include "wirefit/server/server.hpp"
+#include "wirefit/server/options.hpp"
 
 #include "delivery.hpp"
 

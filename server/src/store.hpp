@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "wirefit/proto/datagram.hpp"
-#include "wirefit/server/server.hpp"
+#include "wirefit/server/options.hpp"
 
 #include "delivery.hpp"
 

@@ -114,7 +114,7 @@ bool ThinkScheduler::think_once(Session& s) {
   if (!s.saturation_warned && rewards_mostly_saturated(after.rewards_saturated, after.stored)) {
     s.saturation_warned = true;  // once per session
     spdlog::warn("session {}: {} of {} rewards beyond +-{} saturate the reward transform (Eq 3.6): scale them "
-                 "down (README, \"Rewards and units\")",
+                 "down (docs/EMBEDDING.md, \"Rewards and units\")",
                  s.id, after.rewards_saturated, after.stored, reward_saturation_limit);
   }
   if (options_.budgeted && round.publish_due && s.engine.idle() && !s.publish_due.exchange(true)) {

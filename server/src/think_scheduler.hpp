@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "wirefit/common/snapshot.hpp"
-#include "wirefit/server/server.hpp"
+#include "wirefit/server/options.hpp"
 
 #include "delivery.hpp"
 

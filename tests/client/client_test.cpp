@@ -537,7 +537,7 @@ std::vector<double> restored_greedy(const Snapshot& s, const std::vector<double>
 }
 
 // A client starts from client_parameters(): the modern learner's defaults
-// (README, "The client's defaults"), which differ from the thesis's set in
+// (docs/EMBEDDING.md, "The client's defaults"), which differ from the thesis's set in
 // the documented fields only.
 TEST(Client, ItsDefaultsAreTheModernLearnersAndDifferFromTheThesisInTheDocumentedFieldsOnly) {
   const ClientOptions o;

@@ -2,7 +2,7 @@
 # The operator's page at GET /, in a real browser: headless Chromium loads it
 # from a running server that a simulated robot feeds in real time; the page's
 # script has read /status and shows the session, a value on it changes
-# between two loads, and a screenshot is taken (OUT, for the README).
+# between two loads, and a screenshot is taken (OUT, for docs/SERVER.md).
 #   dashboard_test.sh SERVER SIM OUT.png        exits 77 (skipped) without chromium
 set -euo pipefail
 server=$1

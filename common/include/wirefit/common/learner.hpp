@@ -9,7 +9,7 @@
 /// | act-learn          | `act`, then `learn_and_think` if the data is valid (Fig 5.2)  |
 /// | act-learn-think    | `act`, `learn`, `think(n)`; `AdaptiveThinks` sizes n (Fig 5.4)|
 /// | act-learn-think-MT | `ThreadedLearner` (Fig 5.5)                                   |
-/// | act-learn-think-C/S| `wirefit::Client` and `wirefit-server` over `ExperienceSink`  |
+/// | act-learn-think-C/S| `wirefit::Client` (act) and `wirefit-server` (think), Fig 5.6 |
 
 #include <array>
 #include <limits>
@@ -72,7 +72,7 @@ double transform_reward(double raw, double gamma) noexcept;
 
 /// Beyond |raw| = 2 Eq 3.6 saturates: tanh(2) = 0.964, so every larger reward
 /// maps into the last 3.6% of the range. A task whose rewards are mostly
-/// larger needs them scaled down (README, "Rewards and units").
+/// larger needs them scaled down (docs/EMBEDDING.md, "Rewards and units").
 inline constexpr double reward_saturation_limit = 2.0;
 /// The fraction of stored experiences with saturated rewards above which
 /// wirefit warns (after at least reward_saturation_sample of them).

@@ -21,7 +21,7 @@ enum class DerivativeMode : std::uint8_t {
 /// "approximate", "finite-difference-top" or "finite-difference".
 const char* derivative_mode_name(DerivativeMode mode) noexcept;
 
-/// Where the network's input and reward scaling comes from (README, "Rewards and units").
+/// Where the network's input and reward scaling comes from (docs/EMBEDDING.md, "Rewards and units").
 enum class ScalingMode : std::uint8_t {
   none = 0,    ///< the raw state and reward (the thesis's procedure)
   fixed = 1,   ///< the user's SignalScaling::state_offset, state_scale and reward_scale
@@ -33,7 +33,7 @@ enum class ScalingMode : std::uint8_t {
   following = 3,
 };
 
-/// Which learner trains the wires (README, "Two learners"; docs/DESIGN.md).
+/// Which learner trains the wires (docs/EMBEDDING.md, "Two learners"; docs/DESIGN.md).
 enum class Algorithm : std::uint8_t {
   /// The thesis's (§3.2-§4.4): one hidden tanh layer, tanh wires, incremental
   /// backpropagation of each replay in double precision, Eq 3.2-3.5 and 4.1.
@@ -301,7 +301,7 @@ constexpr void for_each_recorded_parameter(F&& f, P&... p) {
   f("critic_target", p.modern.critic_target...);
 }
 
-/// The modern learner's defaults (Algorithm::modern; README, "Two
+/// The modern learner's defaults (Algorithm::modern; docs/EMBEDDING.md, "Two
 /// learners"; docs/RESULTS.md measures each): two hidden layers of 64 ReLU
 /// units, 9 wires, minibatches of 64 with one update per experience
 /// (`thinks` 64), gamma 0.99 and k 1 (Q-learning), the raw reward (no

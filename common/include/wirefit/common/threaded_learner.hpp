@@ -27,15 +27,6 @@
 
 namespace wirefit {
 
-/// Where the act side sends experiences: the local think thread, or a network
-/// transport. `submit` must be real-time safe.
-class ExperienceSink {
- public:
-  virtual ~ExperienceSink() = default;
-  /// Hand over a checked experience; never blocks.
-  virtual void submit(const ExperienceView& experience) noexcept = 0;
-};
-
 /// The seed of the act side's exploration when acting and learning are
 /// split (ThreadedLearner, and a remote wirefit::Client, which must explore
 /// exactly as the in-process learner does).
@@ -55,14 +46,14 @@ struct ThreadedCounters : ThinkCounters {
   std::int64_t published_at_ns = 0;
 };
 
-/// The local think thread is itself an ExperienceSink: `learn` checks, then
-/// submits; a client/server transport is another sink behind the same checks.
-class ThreadedLearner final : public ExperienceSink {
+/// act-learn-think-MT (Fig 5.5): `act` on the caller's thread, `learn`
+/// checks and queues, a think thread of its own replays and publishes.
+class ThreadedLearner final {
  public:
   /// Throws std::invalid_argument on bad sizes or parameters.
   ThreadedLearner(int state_size, int action_size, const LearnerParameters& parameters = {},
                   const ThreadedOptions& options = {});
-  ~ThreadedLearner() override;
+  ~ThreadedLearner();
   ThreadedLearner(const ThreadedLearner&) = delete;
   ThreadedLearner& operator=(const ThreadedLearner&) = delete;
 
@@ -87,8 +78,6 @@ class ThreadedLearner final : public ExperienceSink {
   /// think thread takes them in one go, so what it learns does not depend on
   /// timing. Real-time safe.
   Status learn_all(std::span<const ExperienceView> experiences) noexcept;
-  /// Queue an already checked experience for the think thread. Real-time safe.
-  void submit(const ExperienceView& experience) noexcept override;
 
   /// Lockstep (budgeted): do every replay the budget allows on the calling
   /// thread (or wait while the think thread finishes a round), and publish

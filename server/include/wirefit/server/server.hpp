@@ -8,104 +8,16 @@
 /// Threads: one I/O thread owns the UDP socket, the sessions' client lists
 /// and the experience logs; think threads share the sessions
 /// fairly, one batch of replays per session per pass; an HTTP thread serves
-/// /metrics and /status.
+/// /metrics and /status. Its options are wirefit/server/options.hpp.
 
-#include <chrono>
 #include <cstdint>
-#include <map>
 #include <memory>
-#include <optional>
 #include <string>
+#include <string_view>
 
-#include "wirefit/common/think_engine.hpp"
-#include "wirefit/proto/auth.hpp"
+#include "wirefit/server/options.hpp"
 
 namespace wirefit::server {
-
-struct ServerOptions {
-  std::string listen = "127.0.0.1:7700";   ///< UDP HOST:PORT (udp:// accepted); port 0 picks one; empty: no UDP
-  std::string dds;                         ///< Cyclone DDS DOMAIN/PARTITION (dds:// accepted; PROTOCOL.md §9); empty: none
-  std::string bus;                         ///< an in-process bus (mem://NAME of a client in this process; tests); empty: none
-  std::string http = "127.0.0.1:7780";     ///< HTTP HOST:PORT for /metrics and /status; empty: none
-  std::string data_dir;                    ///< persistence; empty keeps everything in memory
-  int think_threads = 0;                   ///< 0: one less than the cores, at least one
-  int think_batch = 20;                    ///< replays per session per pass (the fair share)
-  /// Think exactly `thinks` replays per stored experience (the thesis's
-  /// fixed thinks per action; for simulations), publishing as soon as that
-  /// budget is met, instead of as fast as the cores allow.
-  bool budgeted = false;
-  /// Without `budgeted`: replays per stored experience at most (a real-time
-  /// thinking budget). ThinkOptions::parameters_thinks (-2, the default) is
-  /// the session's `thinks`, so real time thinks at most what lockstep does;
-  /// ThinkOptions::unlimited (-1) thinks as fast as the cores allow.
-  int think_cap = ThinkOptions::parameters_thinks;
-  /// Without `budgeted`: replays per second per session at most (0: no such cap).
-  double think_rate = 0.0;
-  /// Scheduling of the think threads: `normal` (the default) for a
-  /// dedicated think server or a lockstep simulation; `idle` (SCHED_IDLE)
-  /// to think only on cycles nothing else on the machine wants.
-  ThinkPriority think_priority = ThinkPriority::normal;
-  std::chrono::milliseconds publish_interval{50};   ///< snapshots to every client of a session
-  std::chrono::milliseconds heartbeat_interval{250};
-  std::chrono::milliseconds persist_interval{200};  ///< snapshot file
-  /// Group commit: how often the experiences logged since the last commit are written, fsynced and
-  /// then acknowledged as durable (PROTOCOL.md §6). Bounds the acknowledgement delay.
-  std::chrono::microseconds commit_interval{5000};
-  std::chrono::milliseconds client_timeout{10000};  ///< silent clients stop receiving snapshots
-  std::size_t max_sessions = 64;
-  std::size_t max_clients_per_session = 256;
-  std::uint32_t max_replay_capacity = 1000000;  ///< a session's replay buffer is capped here
-  std::size_t queue_capacity = 65536;           ///< experiences waiting per session (drop-oldest)
-  /// The queue's bound in bytes: wide experiences get fewer places.
-  std::size_t queue_bytes = std::size_t{32} << 20;
-  /// Memory a session may reserve at most: its replay buffer at full
-  /// capacity, its queue, its log's write buffer and its network. A HELLO
-  /// asking for more creates nothing (counted, `sessions_refused_memory`).
-  std::size_t session_memory = std::size_t{1} << 30;
-  /// Memory all sessions may reserve together; 0: half the machine's memory.
-  std::size_t memory = 0;
-  std::size_t chunk_bytes = 1400;               ///< snapshot bytes per SNAPSHOT_CHUNK
-  std::size_t max_datagram = 65507;             ///< larger datagrams are refused as oversize
-  /// Sender id; 0 picks a random one. It must change at every start: that is how clients notice a restart.
-  std::uint32_t server_id = 0;
-  /// Added to every session's learner seed (a population's servers train from different seeds;
-  /// PROTOCOL.md §9). The session's HELLO is unchanged.
-  std::uint64_t seed_offset = 0;
-  /// The quality figure a server reports for a session's weights (PROTOCOL.md §4), lower is better:
-  /// `fresh`, the RMS advantage-learning error of the newest 256 experiences, each scored before any
-  /// training on it (out of sample); `replay`, the same error of the weights last published over the
-  /// newest 256 stored experiences, which they were trained on (in sample). docs/RESULTS.md compares them.
-  enum class Quality : std::uint8_t { fresh, replay };
-  Quality quality = Quality::fresh;
-  /// Population-based training (off when empty): the other servers of the population, as a client
-  /// names them (udp://H:P[,...] or dds://D/P), and how often a lagging session takes the best one's
-  /// weights (PROTOCOL.md §9).
-  std::string pbt_peers;
-  std::chrono::milliseconds pbt_interval{5000};
-  /// PROTOCOL.md §8: the pre-shared key of every session not in `session_keys`.
-  /// Without it only the sessions in `session_keys` are served.
-  std::optional<proto::Key> key;
-  std::map<std::uint32_t, proto::Key> session_keys;  ///< a session's own key
-  /// PROTOCOL.md §8: the seed of the server's Ed25519 key (the signing key file). With it every
-  /// snapshot sent carries the server's signature, for clients that pin its public key.
-  std::optional<proto::Key> signing_seed;
-  /// Datagrams a second one source (address and port) may send on average, in bursts of as
-  /// many; beyond it they are dropped before anything else (`rate_limited`). 0: no limit.
-  double rate_limit = 200000;
-  /// No keys: untagged datagrams from anyone (a trusted lab network only;
-  /// logged loudly and shown in /status). Without it a key is required.
-  bool insecure = false;
-  /// The key datagrams of this session are tagged with; nullptr when the
-  /// server is insecure or serves no such session.
-  const proto::Key* key_for(std::uint32_t session) const noexcept {
-    if (insecure) return nullptr;
-    if (const auto it = session_keys.find(session); it != session_keys.end()) return &it->second;
-    return key ? &*key : nullptr;
-  }
-
-  /// Empty when usable; otherwise what is wrong.
-  std::string validate() const;
-};
 
 class Server {
  public:
