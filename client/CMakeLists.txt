@@ -8,7 +8,7 @@ target_include_directories(wirefit_client_objects PUBLIC ${CMAKE_CURRENT_SOURCE_
 target_link_libraries(wirefit_client_objects PUBLIC wirefit::common wirefit::proto
                       PRIVATE wirefit::link Boost::headers wirefit_options)
 wirefit_add_library(client $<TARGET_OBJECTS:wirefit_client_objects>)
-target_link_libraries(wirefit_client PUBLIC wirefit::common wirefit::proto PRIVATE wirefit_link_dds wirefit::link)
+target_link_libraries(wirefit_client PUBLIC wirefit::common wirefit::proto PRIVATE wirefit_link_open wirefit_link_dds wirefit::link)
 
 # What a robot project links once wirefit is installed (wirefit::client of
 # find_package(wirefit)): one shared object holding the client, the protocol
@@ -22,7 +22,7 @@ target_link_libraries(wirefit_client PUBLIC wirefit::common wirefit::proto PRIVA
 # shared object.
 if(WIREFIT_SHARED_OBJECTS)
   add_library(wirefit_client_shared SHARED src/dds_loader.cpp
-              $<TARGET_OBJECTS:wirefit_client_objects> $<TARGET_OBJECTS:wirefit_link>
+              $<TARGET_OBJECTS:wirefit_client_objects> $<TARGET_OBJECTS:wirefit_link> $<TARGET_OBJECTS:wirefit_link_open>
               $<TARGET_OBJECTS:wirefit_proto> $<TARGET_OBJECTS:wirefit_common>)
   target_include_directories(wirefit_client_shared PRIVATE ${PROJECT_SOURCE_DIR}/proto/link/include)
   set_target_properties(wirefit_client_shared PROPERTIES EXPORT_NAME client OUTPUT_NAME wirefit-client

@@ -18,7 +18,7 @@ wirefit_add_library(server
 )
 target_link_libraries(wirefit_server
   PUBLIC wirefit::common wirefit::proto
-  PRIVATE wirefit::client wirefit::link wirefit_link_dds wirefit::dds Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json $<BUILD_INTERFACE:wirefit_parameter_json>)
+  PRIVATE wirefit::client wirefit_link_open wirefit::link wirefit_link_dds wirefit::dds Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json $<BUILD_INTERFACE:wirefit_parameter_json>)
 target_include_directories(wirefit_server PRIVATE src)
 
 add_executable(wirefit-server src/main.cpp)

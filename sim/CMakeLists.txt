@@ -30,7 +30,7 @@ wirefit_add_library(sim
   ${CMAKE_CURRENT_BINARY_DIR}/nomad_maps.cpp
 )
 target_include_directories(wirefit_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(wirefit_sim PUBLIC wirefit::common wirefit::client PRIVATE wirefit::dds)
+target_link_libraries(wirefit_sim PUBLIC wirefit::common wirefit::client PRIVATE wirefit::link)
 
 add_executable(wirefit-sim src/main.cpp src/options_run.cpp src/options_learner.cpp src/options_tasks.cpp
                src/runner.cpp src/summary.cpp)

@@ -45,8 +45,9 @@ add_test(NAME cli.sim_and_inspect
 set_tests_properties(cli.sim_and_inspect PROPERTIES TIMEOUT 300 LABELS programs)
 
 # The wire format and snapshot reassembly.
-add_executable(wirefit-proto-tests proto/datagram_test.cpp proto/auth_test.cpp proto/snapshot_test.cpp)
-target_link_libraries(wirefit-proto-tests PRIVATE wirefit::proto PkgConfig::SODIUM GTest::gtest_main wirefit_options)
+add_executable(wirefit-proto-tests proto/datagram_test.cpp proto/auth_test.cpp proto/snapshot_test.cpp
+               proto/url_test.cpp)
+target_link_libraries(wirefit-proto-tests PRIVATE wirefit::proto wirefit::link PkgConfig::SODIUM GTest::gtest_main wirefit_options)
 gtest_discover_tests(wirefit-proto-tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 # The DDS types, QoS and addresses on loopback (PROTOCOL.md §9). Not under

@@ -4,6 +4,8 @@
 #include <boost/asio.hpp>
 #include <stdexcept>
 
+#include "wirefit/link/url.hpp"
+
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/snapshot.hpp"
 #include "wirefit/proto/snapshot.hpp"
@@ -25,7 +27,7 @@ std::size_t experiences_per_datagram(const ClientOptions& o) {
 
 }  // namespace
 
-DatagramTransport::DatagramTransport(const ClientOptions& o, std::uint32_t id, TransportScheme scheme)
+DatagramTransport::DatagramTransport(const ClientOptions& o, std::uint32_t id, const std::vector<link::Url>& servers)
     : options_(o),
       id_(id),
       per_datagram_(experiences_per_datagram(o)),
@@ -36,28 +38,18 @@ DatagramTransport::DatagramTransport(const ClientOptions& o, std::uint32_t id, T
       burst_timer_(io_),
       servers_(std::chrono::duration_cast<std::chrono::nanoseconds>(o.server_timeout)),
       assembler_(exact_assembler()) {
-  switch (scheme) {
-    case TransportScheme::udp:
-      for (const std::string& url : o.servers) {
-        link::Address address;
-        if (const std::string problem = link::udp_address(url, address); !problem.empty()) {
-          if (problem.rfind("cannot resolve", 0) == 0) throw std::runtime_error(problem);
-          throw std::invalid_argument(problem);
-        }
-        servers_.add(address);
+  // Over UDP the servers are the ones named, their names resolved now; over DDS and a bus they
+  // are found (§9). server_urls made sure of one scheme, and of one partition or bus.
+  if (servers.front().scheme == link::Scheme::udp) {
+    for (const link::Url& url : servers) {
+      link::Address address;
+      if (const std::string problem = link::udp_address(url.text(), address); !problem.empty()) {
+        throw std::runtime_error(problem);
       }
-      link_ = link::make_udp_link(io_, "0.0.0.0", 0, 1 << 21);
-      break;
-    case TransportScheme::dds:
-    case TransportScheme::mem:
-      if (o.servers.size() != 1) {
-        throw std::invalid_argument("a client joins one " + std::string(scheme == TransportScheme::dds ? "dds" : "mem") +
-                                    ":// partition, and finds its servers there");
-      }
-      link_ = scheme == TransportScheme::dds ? link::make_dds_link(io_, o.servers.front())
-                                             : link::make_memory_link(io_, o.servers.front().substr(6));
-      break;
+      servers_.add(address);
+    }
   }
+  link_ = link::open_link(io_, servers.front(), false, 1 << 21);
 }
 
 DatagramTransport::~DatagramTransport() {
@@ -256,8 +248,8 @@ proto::SnapshotAssembler DatagramTransport::exact_assembler() const {
 }
 
 std::unique_ptr<Transport> make_datagram_transport(const ClientOptions& options, std::uint32_t client_id,
-                                                   TransportScheme scheme) {
-  return std::make_unique<DatagramTransport>(options, client_id, scheme);
+                                                   const std::vector<link::Url>& servers) {
+  return std::make_unique<DatagramTransport>(options, client_id, servers);
 }
 
 }  // namespace wirefit

@@ -40,7 +40,7 @@ namespace wirefit {
 
 class DatagramTransport final : public Transport {
  public:
-  DatagramTransport(const ClientOptions& o, std::uint32_t id, TransportScheme scheme);
+  DatagramTransport(const ClientOptions& o, std::uint32_t id, const std::vector<link::Url>& servers);
   ~DatagramTransport() override;
 
   void start(TransportHost& host) override;

@@ -1,35 +1,34 @@
 #include "transport.hpp"
 
 #include <stdexcept>
-#include <string_view>
 
 namespace wirefit {
 
-std::string transport_scheme(std::span<const std::string> servers, TransportScheme& out) {
-  std::string_view chosen;
-  for (const std::string& url : servers) {
-    const std::size_t end = url.find("://");
-    if (end == std::string::npos) return "server '" + url + "' is not SCHEME://ADDRESS (udp://HOST:PORT)";
-    const std::string_view scheme = std::string_view(url).substr(0, end);
-    if (scheme != "udp" && scheme != "dds" && scheme != "mem") {
-      return "server '" + url + "': unknown scheme '" + std::string(scheme) + "' (udp://, dds:// or mem://)";
+std::string server_urls(std::span<const std::string> servers, std::vector<link::Url>& out) {
+  std::vector<link::Url> urls;
+  for (const std::string& text : servers) {
+    link::Url url;
+    if (std::string problem = link::parse_url(text, url); !problem.empty()) return "server " + problem;
+    if (!urls.empty() && url.scheme != urls.front().scheme) {
+      return "servers '" + servers.front() + "' and '" + text + "' use two transports; a client uses one";
     }
-    if (!chosen.empty() && scheme != chosen) {
-      return "servers '" + servers.front() + "' and '" + url + "' use two transports; a client uses one";
-    }
-    chosen = scheme;
+    urls.push_back(std::move(url));
   }
-  if (chosen.empty()) return "no server given";
-  out = chosen == "udp" ? TransportScheme::udp : chosen == "dds" ? TransportScheme::dds : TransportScheme::mem;
+  if (urls.empty()) return "no server given";
+  if (urls.front().scheme != link::Scheme::udp && urls.size() != 1) {
+    return std::string("a client joins one ") + link::scheme_name(urls.front().scheme) +
+           ":// partition, and finds its servers there";
+  }
+  out = std::move(urls);
   return {};
 }
 
 std::unique_ptr<Transport> make_transport(const ClientOptions& options, std::uint32_t client_id) {
-  TransportScheme scheme{};
-  if (const std::string problem = transport_scheme(options.servers, scheme); !problem.empty()) {
+  std::vector<link::Url> servers;
+  if (const std::string problem = server_urls(options.servers, servers); !problem.empty()) {
     throw std::invalid_argument(problem);
   }
-  return make_datagram_transport(options, client_id, scheme);
+  return make_datagram_transport(options, client_id, servers);
 }
 
 }  // namespace wirefit

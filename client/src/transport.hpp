@@ -12,10 +12,12 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "wirefit/client.hpp"
 #include "wirefit/common/experience_queue.hpp"
 #include "wirefit/common/snapshot.hpp"
+#include "wirefit/link/url.hpp"
 #include "wirefit/proto/datagram.hpp"
 
 namespace wirefit {
@@ -51,24 +53,20 @@ class Transport {
   virtual void fill(ClientStats& stats) const noexcept = 0;
 };
 
-/// A scheme `make_transport` knows, by the text before "://": UDP to the
-/// servers named, Cyclone DDS (`dds://DOMAIN/PARTITION`) or the in-process
-/// bus of tests (`mem://NAME`), where the servers are found.
-enum class TransportScheme : std::uint8_t { udp, dds, mem };
-
-/// The protocol's transport over the link of `scheme` (PROTOCOL.md).
-/// Throws std::invalid_argument for an address the scheme does not take,
-/// std::runtime_error if it cannot be resolved or joined.
+/// The protocol's transport to `servers` (PROTOCOL.md), over their scheme's
+/// link. Throws std::invalid_argument for servers it cannot take,
+/// std::runtime_error if one cannot be resolved or joined.
 std::unique_ptr<Transport> make_datagram_transport(const ClientOptions& options, std::uint32_t client_id,
-                                                   TransportScheme scheme);
+                                                   const std::vector<link::Url>& servers);
 
-/// The one scheme of every entry of `servers`, or why there is none: an
-/// entry without "://", a scheme not known, or two schemes in one list (a
-/// client follows one server's weights, over one transport).
-std::string transport_scheme(std::span<const std::string> servers, TransportScheme& out);
+/// The servers' addresses (wirefit/link/url.hpp), or why they are not a
+/// client's: one that does not parse, two schemes in one list (a client
+/// follows one server's weights, over one transport), or more than one
+/// DDS partition or bus (where the servers are found, §9).
+std::string server_urls(std::span<const std::string> servers, std::vector<link::Url>& out);
 
 /// The transport for `options.servers` (not empty), chosen by their scheme.
-/// Throws std::invalid_argument when `transport_scheme` says why not.
+/// Throws std::invalid_argument when `server_urls` says why not.
 std::unique_ptr<Transport> make_transport(const ClientOptions& options, std::uint32_t client_id);
 
 }  // namespace wirefit

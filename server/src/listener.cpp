@@ -5,11 +5,31 @@
 #include <random>
 #include <boost/asio.hpp>
 
-#include "wirefit/proto/endpoint.hpp"
 
 namespace wirefit::server {
 
 namespace asio = boost::asio;
+
+std::string listen_urls(const ServerOptions& o, std::vector<link::Url>& out) {
+  std::vector<link::Url> urls;
+  if (!o.listen.empty()) {
+    if (std::string p = link::parse_url_list(o.listen, urls, link::Scheme::udp); !p.empty()) return "--listen: " + p;
+  }
+  if (!o.dds.empty()) {
+    link::Url url;
+    if (std::string p = link::parse_url(o.dds, url, link::Scheme::dds); !p.empty()) return "--dds: " + p;
+    if (url.scheme != link::Scheme::dds) return "--dds: '" + o.dds + "' is not DOMAIN/PARTITION or dds://DOMAIN/PARTITION";
+    urls.push_back(std::move(url));
+  }
+  if (!o.bus.empty()) {
+    link::Url url;
+    url.scheme = link::Scheme::mem;
+    url.bus = o.bus;
+    urls.push_back(std::move(url));
+  }
+  out = std::move(urls);
+  return {};
+}
 
 Listener::Listener(const ServerOptions& o, Core& core)
     : options_(o),
@@ -20,21 +40,17 @@ Listener::Listener(const ServerOptions& o, Core& core)
       limiter_(o.rate_limit, o.rate_limit) {
   while (id_ == 0) id_ = o.server_id != 0 ? o.server_id : std::random_device{}();
   if (o.signing_seed) signing_ = proto::signing_key_from_seed(*o.signing_seed);
-  // Checked by ServerOptions::validate.
-  if (!o.listen.empty()) {
-    proto::Endpoint e;
-    proto::parse_udp_address(o.listen, e);
+  std::vector<link::Url> urls;
+  if (const std::string problem = listen_urls(o, urls); !problem.empty()) throw std::invalid_argument(problem);
+  for (const link::Url& url : urls) {
     try {
-      carriers_.push_back(link::make_udp_link(io_, e.host, e.port, 1 << 23));
+      carriers_.push_back(link::open_link(io_, url, true, 1 << 23));
     } catch (const std::runtime_error& error) {
+      if (url.scheme != link::Scheme::udp) throw;
       throw std::runtime_error(std::string("--listen: ") + error.what());
     }
-    port_ = carriers_.back()->port();
+    if (url.scheme == link::Scheme::udp && port_ == 0) port_ = carriers_.back()->port();
   }
-  if (!o.dds.empty()) {
-    carriers_.push_back(link::make_dds_link(io_, o.dds.rfind("dds://", 0) == 0 ? o.dds : "dds://" + o.dds));
-  }
-  if (!o.bus.empty()) carriers_.push_back(link::make_memory_link(io_, o.bus));
 }
 
 Listener::~Listener() {

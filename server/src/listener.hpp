@@ -32,12 +32,17 @@
 #include "cookies.hpp"
 #include "core.hpp"
 #include "wirefit/link/link.hpp"
+#include "wirefit/link/url.hpp"
 #include "wirefit/proto/auth.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/snapshot.hpp"
 #include "wirefit/server/options.hpp"
 
 namespace wirefit::server {
+
+/// Every address `o` listens on: `listen`'s list, then `dds` and `bus` (wirefit/link/url.hpp).
+/// Empty when they parse, otherwise why not, naming the option.
+std::string listen_urls(const ServerOptions& o, std::vector<link::Url>& out);
 
 class Listener final : public Delivery {
  public:

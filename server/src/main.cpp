@@ -24,7 +24,9 @@ int main(int argc, char** argv) {
   wirefit::server::ServerOptions o;
   CLI::App app{"wirefit-server: the think server of the wire-fitted neural network learner"};
   app.set_config("--config", "", "read options from this file (key = value)");
-  app.add_option("--listen", o.listen, "UDP address to receive experiences on (loopback unless told); '' for none")
+  app.add_option("--listen", o.listen,
+                 "where to receive experiences (loopback unless told): HOST:PORT or udp://HOST:PORT, "
+                 "dds://DOMAIN/PARTITION, or several of them separated by commas; '' for none")
       ->capture_default_str();
   app.add_option("--http", o.http, "HTTP address of /metrics and /status; '' for none")->capture_default_str();
   app.add_option("--dds", o.dds,
@@ -162,8 +164,8 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   if (o.insecure) {
-    spdlog::warn("INSECURE: no keys; anyone who can reach udp://{} can train these sessions and send weights "
-                 "to their robots (a trusted lab network only)", o.listen);
+    spdlog::warn("INSECURE: no keys; anyone who can reach {} can train these sessions and send weights "
+                 "to their robots (a trusted lab network only)", o.listen.empty() ? o.dds : o.listen);
   }
   try {
     wirefit::server::Server server(o);

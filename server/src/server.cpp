@@ -13,7 +13,6 @@
 #include "http.hpp"
 #include "listener.hpp"
 #include "population.hpp"
-#include "wirefit/dds/qos.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/endpoint.hpp"
 
@@ -22,28 +21,15 @@ namespace wirefit::server {
 using Clock = std::chrono::steady_clock;
 
 std::string ServerOptions::validate() const {
-  proto::Endpoint e;
-  if (!listen.empty()) {
-    if (std::string p = proto::parse_udp_address(listen, e); !p.empty()) return "--listen: " + p;
-  }
-  if (!dds.empty()) {
-    dds::Address a;
-    if (std::string p = dds::parse_address(dds, a, false); !p.empty()) return "--dds: " + p;
-  }
-  if (listen.empty() && dds.empty() && bus.empty()) return "nothing to listen on: give --listen or --dds";
+  std::vector<link::Url> links;
+  if (std::string p = listen_urls(*this, links); !p.empty()) return p;
+  if (links.empty()) return "nothing to listen on: give --listen or --dds";
   if (!pbt_peers.empty()) {
-    std::stringstream list(pbt_peers);
-    for (std::string url; std::getline(list, url, ',');) {
-      proto::Endpoint peer;
-      dds::Address a;
-      const bool udp = proto::parse_udp_url(url, peer).empty();
-      const bool bus_peer = url.rfind("mem://", 0) == 0 && url.size() > 6;
-      if (!udp && !bus_peer && !dds::parse_address(url, a).empty()) {
-        return "--pbt-peers: '" + url + "' is not udp://HOST:PORT or dds://DOMAIN/PARTITION";
-      }
-    }
+    std::vector<link::Url> peers;
+    if (std::string p = link::parse_url_list(pbt_peers, peers); !p.empty()) return "--pbt-peers: " + p;
     if (pbt_interval.count() < 100) return "--pbt-interval-ms must be at least 100";
   }
+  proto::Endpoint e;
   if (!http.empty()) {
     if (std::string p = proto::parse_host_port(http, e); !p.empty()) return "--http: " + p;
   }

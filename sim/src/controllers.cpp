@@ -1,10 +1,8 @@
-#include "wirefit/dds/qos.hpp"
 #include "wirefit/sim/controllers.hpp"
 
-#include <sstream>
 #include <stdexcept>
 
-#include "wirefit/proto/endpoint.hpp"
+#include "wirefit/link/url.hpp"
 
 namespace wirefit::sim {
 namespace {
@@ -20,21 +18,16 @@ constexpr std::chrono::seconds kLockstepWait{10};
 std::string parse_agent(const std::string& text, Agent& out) {
   out.servers.clear();
   if (text == "local") return {};
-  if (text.rfind("dds://", 0) == 0) {  // PROTOCOL.md §9: one partition, where the servers are found
-    dds::Address a;
-    if (std::string problem = dds::parse_address(text, a); !problem.empty()) return "--agent: " + problem;
-    out.servers.push_back(text);
-    return {};
+  std::vector<link::Url> urls;
+  if (std::string problem = link::parse_url_list(text, urls); !problem.empty()) {
+    return "--agent: " + problem + " (use local, udp://HOST:PORT[,udp://HOST:PORT...] or dds://DOMAIN/PARTITION)";
   }
-  std::stringstream list(text);
-  for (std::string url; std::getline(list, url, ',');) {
-    proto::Endpoint e;
-    if (std::string problem = proto::parse_udp_url(url, e); !problem.empty()) {
-      return "--agent: " + problem + " (use local, udp://HOST:PORT[,udp://HOST:PORT...] or dds://DOMAIN/PARTITION)";
-    }
-    out.servers.push_back(url);
+  for (const link::Url& url : urls) {
+    if (url.scheme == link::Scheme::mem) return "--agent: '" + url.text() + "' is a bus inside one process";
+    // PROTOCOL.md §9: one partition, where the servers are found.
+    if (url.scheme == link::Scheme::dds && urls.size() > 1) return "--agent: one dds://DOMAIN/PARTITION, or udp:// servers";
+    out.servers.push_back(url.text());
   }
-  if (out.servers.empty()) return "--agent: no server given";
   return {};
 }
 

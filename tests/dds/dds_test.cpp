@@ -80,27 +80,6 @@ std::vector<std::uint8_t> bytes_of(const dds_sequence_octet& seq) {
   return {seq._buffer, seq._buffer + seq._length};
 }
 
-TEST(DdsAddress, DomainAndPartitionAreParsedAndTheRestRefused) {
-  Address a;
-  EXPECT_EQ(parse_address("dds://0/lab", a), "");
-  EXPECT_EQ(a, (Address{0, "lab"}));
-  EXPECT_EQ(parse_address("dds://232/robots.floor-2_a", a), "");
-  EXPECT_EQ(a, (Address{232, "robots.floor-2_a"}));
-  const Address before = a;
-  for (const char* bad : {"udp://0/lab", "dds://0", "dds://0/", "dds:///lab", "dds://233/lab", "dds://x/lab",
-                          "dds://-1/lab", "dds://0/a*b", "dds://0/a/b"}) {
-    EXPECT_NE(parse_address(bad, a), "") << bad;
-    EXPECT_EQ(a, before) << bad << " changed the address";
-  }
-  EXPECT_NE(parse_address("0/lab", a), "") << "the scheme is required unless told";
-  EXPECT_EQ(parse_address("7/lab", a, false), "");
-  EXPECT_EQ(a, (Address{7, "lab"}));
-  EXPECT_EQ(parse_address("dds://8/lab", a, false), "");
-  EXPECT_EQ(a, (Address{8, "lab"}));
-  EXPECT_NE(parse_address("dds://0/" + std::string(65, 'p'), a), "");
-  EXPECT_EQ(parse_address("dds://0/" + std::string(64, 'p'), a), "");
-}
-
 // The loopback configuration allows the participants a multi-process test
 // needs: 16 processes hold one each at once (Cyclone DDS's default of
 // automatic participant indices allows about 10 on loopback: the same file

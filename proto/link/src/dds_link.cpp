@@ -12,6 +12,7 @@
 #include "wirefit.h"
 #include "wirefit/dds/qos.hpp"
 #include "wirefit/link/link.hpp"
+#include "wirefit/link/url.hpp"
 
 namespace wirefit::link {
 namespace {
@@ -25,7 +26,8 @@ constexpr std::uint32_t kTake = 32;
 class DdsLink final : public Link {
  public:
   DdsLink(asio::io_context& io, const std::string& url) : io_(io), url_(url) {
-    if (std::string problem = dds::parse_address(url, address_); !problem.empty()) {
+    if (std::string problem = parse_url(url, address_); !problem.empty() || address_.scheme != Scheme::dds) {
+      if (problem.empty()) problem = "'" + url + "' is not dds://DOMAIN/PARTITION";
       throw std::invalid_argument(problem);
     }
   }
@@ -135,7 +137,7 @@ class DdsLink final : public Link {
 
   asio::io_context& io_;
   std::string url_;
-  dds::Address address_;
+  Url address_;  // dds://DOMAIN/PARTITION
   std::uint32_t id_ = random_peer_id();
   std::uint8_t index_ = 0;
   Receive receive_;

@@ -16,7 +16,9 @@
 namespace wirefit::server {
 
 struct ServerOptions {
-  std::string listen = "127.0.0.1:7700";   ///< UDP HOST:PORT (udp:// accepted); port 0 picks one; empty: no UDP
+  /// Where it listens: an address or a comma-separated list of them (wirefit/link/url.hpp):
+  /// HOST:PORT or udp://HOST:PORT (port 0 picks one), dds://DOMAIN/PARTITION, mem://NAME; empty: none.
+  std::string listen = "127.0.0.1:7700";
   std::string dds;                         ///< Cyclone DDS DOMAIN/PARTITION (dds:// accepted; PROTOCOL.md §9); empty: none
   std::string bus;                         ///< an in-process bus (mem://NAME of a client in this process; tests); empty: none
   std::string http = "127.0.0.1:7780";     ///< HTTP HOST:PORT for /metrics and /status; empty: none

@@ -17,22 +17,6 @@ namespace wirefit::dds {
 /// The one topic: datagrams of the protocol, to a peer or to every peer.
 inline constexpr const char* kDatagramTopic = "wirefit_datagrams";
 
-/// The largest domain id whose RTPS ports fit in 16 bits with the default
-/// port mapping (DDSI-RTPS 9.6.1.1: 7400 + 250 d + ... < 65536).
-inline constexpr std::uint32_t kMaxDomain = 232;
-
-/// `dds://DOMAIN/PARTITION`.
-struct Address {
-  std::uint32_t domain = 0;
-  std::string partition;
-  bool operator==(const Address&) const = default;
-};
-
-/// Parse `dds://DOMAIN/PARTITION` (DOMAIN 0..232; PARTITION 1..64 of
-/// [A-Za-z0-9_.-], no wildcard); empty when it is one, otherwise why not.
-/// `dds://` may be left out (`wirefit-server --dds 0/lab`) when `scheme` is false.
-std::string parse_address(std::string_view text, Address& out, bool scheme = true);
-
 struct QosDelete {
   void operator()(dds_qos_t* q) const noexcept { dds_delete_qos(q); }
 };
