@@ -21,7 +21,7 @@ target_link_libraries(wirefit_server
   PRIVATE wirefit::client wirefit_link_open wirefit::link wirefit_link_dds wirefit::dds Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json $<BUILD_INTERFACE:wirefit_parameter_json>)
 target_include_directories(wirefit_server PRIVATE src)
 
-add_executable(wirefit-server src/main.cpp)
+add_executable(wirefit-server src/main.cpp src/server_cli.cpp)
 target_link_libraries(wirefit-server PRIVATE wirefit::server wirefit_command_line spdlog::spdlog
                       $<BUILD_INTERFACE:wirefit_options>)
 

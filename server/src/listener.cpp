@@ -124,6 +124,10 @@ void Listener::publish_soon(std::uint32_t session) {
   asio::post(io_, [this, session] { core_.publish(session, *this); });
 }
 
+void Listener::publish_all_soon() {
+  asio::post(io_, [this] { core_.publish_all(*this); });
+}
+
 // More of `session` is durable: tell each live client whose mark moved (PROTOCOL.md §6).
 void Listener::durable_soon(std::uint32_t session) {
   asio::post(io_, [this, session] {

@@ -67,6 +67,8 @@ class Listener final : public Delivery {
   void publish_soon(std::uint32_t session) override;
   void durable_soon(std::uint32_t session) override;
   void session_opened(std::uint32_t session, bool created) override;
+  /// Publish every session, as the publish timer does, on the I/O thread. Any thread.
+  void publish_all_soon();
 
   void write_metrics(std::ostream& out) const;
   /// Transport-wide fields of /status.

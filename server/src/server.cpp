@@ -108,6 +108,7 @@ class Server::Impl {
   }
 
   std::uint16_t udp_port() const { return listener_.port(); }
+  void publish_now() { listener_.publish_all_soon(); }
   std::uint16_t http_port() const { return http_ ? http_->port() : 0; }
 
   std::string metrics() const {
@@ -204,6 +205,7 @@ Server::Server(const ServerOptions& options) : impl_(std::make_unique<Impl>(opti
 Server::~Server() = default;
 void Server::start() { impl_->start(); }
 void Server::stop() { impl_->stop(); }
+void Server::publish_now() { impl_->publish_now(); }
 std::uint16_t Server::udp_port() const noexcept { return impl_->udp_port(); }
 std::uint16_t Server::http_port() const noexcept { return impl_->http_port(); }
 std::string Server::metrics() const { return impl_->metrics(); }

@@ -97,6 +97,12 @@ class Fleet {
   }
 
   std::size_t size() const { return processes_.size(); }
+  /// Server i publishes every session now (Server::publish_now; a process: SIGUSR1), so that a test
+  /// need not wait out a publish interval.
+  void publish_now(std::size_t i) {
+    if (local_[i]) local_[i]->publish_now();
+    else if (processes_[i]) processes_[i]->child().signal(SIGUSR1);
+  }
   bool alive(std::size_t i) const { return local_[i] != nullptr || processes_[i] != nullptr; }
 
   nlohmann::json status(std::size_t i) const {
@@ -270,13 +276,17 @@ TEST_P(Transports, KillingTheFollowedServerFailsOverAndLearningContinues) {
 // get is the one sent at admission (a publish between fails the test), and
 // it is the one the first client acts on.
 TEST_P(Transports, AClientThatJoinsLateGetsTheLatestSnapshotWhenAdmitted) {
-  Fleet fleet(GetParam(), 1, {.budgeted = false, .publish_ms = 10000, .think_rate = 0.001});
+  // No publish interval runs out during the test (an hour) and thinking never meets a budget: the
+  // server publishes only when told to, and the late client can get the snapshot only at admission.
+  Fleet fleet(GetParam(), 1, {.budgeted = false, .publish_ms = 3'600'000, .think_rate = 0.001});
   ClientOptions o = boat_sized(fleet, 52);
   Client first(o);
   {
-    // The server publishes when thinking meets the budget of a batch, and every publish interval.
     testing::ActLoop loop(first, 5ms);
-    ASSERT_TRUE(testing::eventually(60s, [&] { return first.stats().snapshots_applied >= 1; }));
+    ASSERT_TRUE(testing::eventually(60s, [&] {
+      fleet.publish_now(0);  // published once the session has replayed something
+      return first.stats().snapshots_applied >= 1;
+    }));
   }
   const nlohmann::json before = fleet.session(0, 52);
   const auto joined_at = Clock::now();

@@ -32,6 +32,9 @@ class Server {
   void start();
   /// Graceful stop: stop thinking, flush every log, write every snapshot. Idempotent.
   void stop();
+  /// Publish every session whose weights changed since its last publish, now, as the publish
+  /// interval does (wirefit-server: SIGUSR1). Any thread; returns at once.
+  void publish_now();
 
   std::uint16_t udp_port() const noexcept;
   std::uint16_t http_port() const noexcept;  ///< 0 without HTTP
