@@ -75,9 +75,14 @@ target_link_libraries(wirefit-integration-tests PRIVATE wirefit::client wirefit:
 target_compile_definitions(wirefit-integration-tests PRIVATE
   WIREFIT_SERVER_BIN="$<TARGET_FILE:wirefit-server>" WIREFIT_SIM_BIN="$<TARGET_FILE:wirefit-sim>")
 add_dependencies(wirefit-integration-tests wirefit-server wirefit-sim)
-gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60
+gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Fleet*"
                      PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE
                                 ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml")
+# The fleet interleaves eight robots' experiences in one session in the order they arrive, so its
+# learner differs from run to run: labelled stochastic, its failure rate measured (docs/RESULTS.md,
+# "A fleet").
+gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 TEST_FILTER "*Fleet*"
+                     PROPERTIES LABELS "integration;stochastic" TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The behavioural client/server suite over every transport: the in-process bus
 # (the only one under ThreadSanitizer), UDP and Cyclone DDS with server processes.

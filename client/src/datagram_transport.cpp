@@ -68,16 +68,12 @@ void DatagramTransport::start(TransportHost& host) {
       [this] { joined(); });
   on_hello_timer({});
   on_flush_timer({});
-  thread_ = std::thread([this] { io_.run(); });
+  thread_.start();
 }
 
+// What is queued goes out before the thread stops.
 void DatagramTransport::stop() {
-  if (!thread_.joinable()) return;
-  asio::post(io_, [this] {
-    send_batches();
-    io_.stop();
-  });
-  thread_.join();
+  thread_.stop([this] { send_batches(); });
 }
 
 void DatagramTransport::flush() {

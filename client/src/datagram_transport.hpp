@@ -102,7 +102,7 @@ class DatagramTransport final : public Transport {
   boost::asio::steady_timer burst_timer_;  // announcements after a peer joined (joined())
   int burst_left_ = 0;
   std::chrono::milliseconds burst_delay_{5};
-  std::thread thread_;
+  link::IoThread thread_{io_};
   ServerSet servers_;
   int followed_ = -1;
   proto::SnapshotAssembler assembler_;

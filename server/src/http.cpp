@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "wirefit/link/link.hpp"
+
 namespace wirefit::server {
 
 namespace asio = boost::asio;
@@ -95,18 +97,15 @@ class HttpServer::Impl {
 
   void start() {
     accept();
-    thread_ = std::thread([this] { io_.run(); });
+    thread_.start();
   }
 
   void stop() {
-    if (!thread_.joinable()) return;
-    asio::post(io_, [this] {
+    thread_.stop([this] {
       beast::error_code ignored;
       acceptor_.close(ignored);
       backoff_.cancel();
-      io_.stop();
     });
-    thread_.join();
   }
 
   std::uint16_t port() const noexcept { return port_; }
@@ -139,7 +138,7 @@ class HttpServer::Impl {
   tcp::acceptor acceptor_;
   asio::steady_timer backoff_;
   int live_ = 0;  // connections open (I/O thread)
-  std::thread thread_;
+  link::IoThread thread_{io_};
   std::uint16_t port_ = 0;
 };
 

@@ -70,14 +70,10 @@ void Listener::start() {
   }
   on_publish_timer({});
   on_heartbeat_timer({});
-  thread_ = std::thread([this] { io_.run(); });
+  thread_.start();
 }
 
-void Listener::stop() {
-  if (!thread_.joinable()) return;
-  asio::post(io_, [this] { io_.stop(); });
-  thread_.join();
-}
+void Listener::stop() { thread_.stop(); }
 
 void Listener::ignore_sender(std::uint32_t sender) {
   std::lock_guard lock(ignored_mutex_);

@@ -110,7 +110,7 @@ class Listener final : public Delivery {
   boost::asio::io_context io_;
   std::vector<std::unique_ptr<link::Link>> carriers_;  // UDP, DDS, bus: as many as configured
   boost::asio::steady_timer publish_timer_, heartbeat_timer_;
-  std::thread thread_;
+  link::IoThread thread_{io_};
   ClientTable clients_;
   Cookies cookies_;
   mutable std::mutex ignored_mutex_;

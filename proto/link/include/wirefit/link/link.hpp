@@ -13,8 +13,10 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <thread>
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it
 #include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
 
 namespace wirefit::link {
 
@@ -88,6 +90,30 @@ std::unique_ptr<Link> make_dds_link(boost::asio::io_context& io, const std::stri
 /// loads it where it is not (the installed client library,
 /// client/src/dds_loader.cpp).
 std::unique_ptr<Link> open_dds_link(boost::asio::io_context& io, const std::string& url);
+
+/// The thread an io_context runs on (a transport's I/O thread). `start` runs the context on it;
+/// `stop` runs `last` there, stops the context and joins (idempotent; the destructor stops too).
+class IoThread {
+ public:
+  explicit IoThread(boost::asio::io_context& io) : io_(io) {}
+  ~IoThread() { stop(); }
+  IoThread(const IoThread&) = delete;
+  IoThread& operator=(const IoThread&) = delete;
+
+  void start() { thread_ = std::thread([this] { io_.run(); }); }
+  void stop(std::function<void()> last = {}) {
+    if (!thread_.joinable()) return;
+    boost::asio::post(io_, [this, last = std::move(last)] {
+      if (last) last();
+      io_.stop();
+    });
+    thread_.join();
+  }
+
+ private:
+  boost::asio::io_context& io_;
+  std::thread thread_;
+};
 
 /// The steady clock, in nanoseconds, that the transports stamp what they hear with.
 inline std::int64_t steady_ns() noexcept { return std::chrono::steady_clock::now().time_since_epoch().count(); }
