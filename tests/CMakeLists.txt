@@ -82,7 +82,7 @@ gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 TEST_FILTER 
 # learner differs from run to run: labelled stochastic, its failure rate measured (docs/RESULTS.md,
 # "A fleet").
 gtest_discover_tests(wirefit-integration-tests DISCOVERY_TIMEOUT 60 TEST_FILTER "*Fleet*"
-                     PROPERTIES LABELS "integration;stochastic" TIMEOUT 300 RUN_SERIAL TRUE)
+                     PROPERTIES LABELS stochastic TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The behavioural client/server suite over every transport: the in-process bus
 # (the only one under ThreadSanitizer), UDP and Cyclone DDS with server processes.
