@@ -13,7 +13,7 @@ using namespace client_server;
 // creates nothing; 200 small sessions fill the memory budget and the rest
 // are refused and counted; the replay buffers grow with what they store, so
 // the server's resident memory stays under its budget.
-TEST(ClientServer, HellosBeyondTheMemoryBudgetCreateNothing) {
+TEST(ClientServerRobustness, HellosBeyondTheMemoryBudgetCreateNothing) {
   ServerProcess server({"--think-threads", "1", "--session-memory-mb", "64", "--memory-mb", "256"});
   namespace asio = boost::asio;
   asio::io_context io;
@@ -51,14 +51,16 @@ TEST(ClientServer, HellosBeyondTheMemoryBudgetCreateNothing) {
   const std::size_t rss = resident_bytes(server.child().pid());
   std::printf("sessions %zu, reserved %zu MiB, resident %zu MiB (%zu MiB before)\n", status["sessions"].size(),
               reserved >> 20, rss >> 20, rss_before >> 20);
-  EXPECT_LT(rss, budget);
+#if !defined(__SANITIZE_THREAD__)
+  EXPECT_LT(rss, budget);  // ThreadSanitizer's shadow memory (several times the heap) is not the server's
+#endif
 }
 
 // HELLO before anything: experiences and heartbeats from a sender that has
 // sent no HELLO for the session from its address are refused and counted
 // (not_admitted), store nothing and get no reply; once it has sent its HELLO
 // the same experiences are taken.
-TEST(ClientServer, NothingIsTakenFromASenderBeforeItsHello) {
+TEST(ClientServerRobustness, NothingIsTakenFromASenderBeforeItsHello) {
   ServerProcess server({"--think-threads", "1"});
   ClientOptions o = small_client(server.url(), 41);
   Client robot(o);  // creates the session
@@ -99,7 +101,7 @@ TEST(ClientServer, NothingIsTakenFromASenderBeforeItsHello) {
   EXPECT_EQ(status_of(server)["datagrams_rejected"]["not_admitted"], 8);
 }
 
-TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
+TEST(ClientServerRobustness, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
   ServerProcess server({"--think-threads", "1", "--max-datagram", "2048"});
   namespace asio = boost::asio;
   asio::io_context io;
@@ -182,7 +184,7 @@ TEST(ClientServer, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {
 }
 
 
-TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
+TEST(ClientServerRobustness, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
   FakeServer fake;
   const ClientOptions o = fake.client_options();
   Client client(o);
@@ -252,7 +254,7 @@ TEST(ClientServer, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
 // client and session tables are bounded, nothing unkeyed is kept) and the
 // client's by less than 8 MiB (it assembles only its own size, in a buffer
 // allocated once); the robot of the flooded session is still served.
-TEST(ClientServer, FloodsKeepTheServersAndTheClientsMemoryBounded) {
+TEST(ClientServerRobustness, FloodsKeepTheServersAndTheClientsMemoryBounded) {
   ServerProcess server({"--think-threads", "1", "--max-sessions", "8", "--max-clients", "64"});
   Client robot(small_client(server.url(), 90));
   ASSERT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
@@ -347,7 +349,7 @@ TEST(ClientServer, FloodsKeepTheServersAndTheClientsMemoryBounded) {
 // Per-source token buckets (--rate-limit): a source beyond its rate is
 // dropped before its datagrams are even decoded, and counted; another
 // source (a robot) is served meanwhile.
-TEST(ClientServer, ASourceBeyondItsRateIsDroppedFirst) {
+TEST(ClientServerRobustness, ASourceBeyondItsRateIsDroppedFirst) {
   ServerProcess server({"--think-threads", "1", "--rate-limit", "50"});
   namespace asio = boost::asio;
   asio::io_context io;

@@ -14,7 +14,7 @@ using namespace client_server;
 // session table and the amplification before authentication is 0. A keyed
 // datagram sent again (from its own address or another) is a replay, taken
 // once and answered once.
-TEST(ClientServer, WithoutTheKeyNothingIsCreatedOrAnswered) {
+TEST(ClientServerSecurity, WithoutTheKeyNothingIsCreatedOrAnswered) {
   ServerProcess server({"--think-threads", "1", "--max-sessions", "4"});
   namespace asio = boost::asio;
   asio::io_context io;
@@ -93,7 +93,7 @@ TEST(ClientServer, WithoutTheKeyNothingIsCreatedOrAnswered) {
 // Keys per session (--session-key, no --key): a robot holding one
 // session's key cannot create, squat or feed another session, nor any
 // session the server does not list; the keyed robot of each session is served.
-TEST(ClientServer, ASessionKeyOpensThatSessionOnly) {
+TEST(ClientServerSecurity, ASessionKeyOpensThatSessionOnly) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("wirefit-keys-" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -132,7 +132,7 @@ TEST(ClientServer, ASessionKeyOpensThatSessionOnly) {
 // PROTOCOL.md §8, at the client: snapshots with no tag, another key's tag,
 // or sent again are never applied and are counted; so are datagrams of a
 // server instance the client has seen replaced (an old sender id replayed).
-TEST(ClientServer, ASpoofedOrReplayedSnapshotIsNeverApplied) {
+TEST(ClientServerSecurity, ASpoofedOrReplayedSnapshotIsNeverApplied) {
   FakeServer fake;
   const ClientOptions o = fake.client_options();
   Client client(o);
@@ -211,7 +211,7 @@ std::string signing_seed_file(const std::string& tag, const proto::Key& seed) {
 // the session key (a compromised robot, the fake server here) cannot drive
 // it. A client pinned to another key applies nothing; one that pins no key
 // does not assemble signed snapshots (their size is not its network's).
-TEST(ClientServer, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
+TEST(ClientServerSecurity, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
   namespace fs = std::filesystem;
   const proto::Key seed = proto::random_key();
   const std::string seed_file = signing_seed_file("sign", seed);
@@ -243,7 +243,7 @@ TEST(ClientServer, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
 // restart on the same port without a data directory (its snapshot ids start
 // again), and the pinned client verifies the new instance, follows it and
 // applies its snapshots; nothing was refused on the way.
-TEST(ClientServer, APinnedClientFollowsItsServersRestartThroughTheHandshake) {
+TEST(ClientServerSecurity, APinnedClientFollowsItsServersRestartThroughTheHandshake) {
   namespace fs = std::filesystem;
   const proto::Key seed = proto::random_key();
   const std::string seed_file = signing_seed_file("sign-r", seed);
@@ -279,7 +279,7 @@ TEST(ClientServer, APinnedClientFollowsItsServersRestartThroughTheHandshake) {
 // over the client's challenge is followed, and what it sends is tagged
 // with the key the two derived. The fake plays the real server too, with
 // the signing key, so the test shows both sides of every line.
-TEST(ClientServer, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrItsRestart) {
+TEST(ClientServerSecurity, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrItsRestart) {
   const proto::Key seed = proto::random_key();
   const proto::SigningKey server_key = proto::signing_key_from_seed(seed), other = proto::signing_key_from_seed(proto::random_key());
   FakeServer fake;
@@ -389,7 +389,7 @@ TEST(ClientServer, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrItsRestart
 
 // --insecure (a trusted lab network): untagged both ways, said in /status;
 // a keyed client takes nothing from such a server.
-TEST(ClientServer, AnInsecureServerServesOnlyInsecureClients) {
+TEST(ClientServerSecurity, AnInsecureServerServesOnlyInsecureClients) {
   ServerProcess server({"--think-threads", "1", "--insecure"});
   EXPECT_EQ(status_of(server)["authentication"], "off");
   ClientOptions plain = small_client(server.url(), 70);
