@@ -43,7 +43,7 @@ DatagramTransport::DatagramTransport(const ClientOptions& o, std::uint32_t id, c
   if (servers.front().scheme == link::Scheme::udp) {
     for (const link::Url& url : servers) {
       link::Address address;
-      if (const std::string problem = link::udp_address(url.text(), address); !problem.empty()) {
+      if (const std::string problem = link::udp_address(url.host, url.port, address); !problem.empty()) {
         throw std::runtime_error(problem);
       }
       servers_.add(address);

@@ -29,16 +29,4 @@ std::string parse_host_port(std::string_view text, Endpoint& out) {
   return {};
 }
 
-std::string parse_udp_url(std::string_view text, Endpoint& out) {
-  constexpr std::string_view scheme = "udp://";
-  if (text.substr(0, scheme.size()) != scheme) {
-    return refusal(text, "is not udp://HOST:PORT");
-  }
-  return parse_host_port(text.substr(scheme.size()), out);
-}
-
-std::string parse_udp_address(std::string_view text, Endpoint& out) {
-  return text.substr(0, 6) == "udp://" ? parse_udp_url(text, out) : parse_host_port(text, out);
-}
-
 }  // namespace wirefit::proto

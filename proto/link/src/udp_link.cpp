@@ -7,7 +7,6 @@
 #include <boost/asio.hpp>
 
 #include "wirefit/link/link.hpp"
-#include "wirefit/proto/endpoint.hpp"
 
 namespace wirefit::link {
 namespace {
@@ -121,14 +120,12 @@ std::unique_ptr<Link> make_udp_link(asio::io_context& io, const std::string& hos
   return std::make_unique<UdpLink>(io, host, port, receive_buffer);
 }
 
-std::string udp_address(const std::string& url, Address& out) {
-  proto::Endpoint e;
-  if (std::string problem = proto::parse_udp_url(url, e); !problem.empty()) return problem;
+std::string udp_address(const std::string& host, std::uint16_t port, Address& out) {
   asio::io_context io;
   udp::resolver resolver(io);
   boost::system::error_code ec;
-  const auto results = resolver.resolve(udp::v4(), e.host, std::to_string(e.port), ec);
-  if (ec || results.empty()) return "cannot resolve '" + url + "': " + ec.message();
+  const auto results = resolver.resolve(udp::v4(), host, std::to_string(port), ec);
+  if (ec || results.empty()) return "cannot resolve '" + host + ":" + std::to_string(port) + "': " + ec.message();
   out = to_address(results.begin()->endpoint(), 0);
   return {};
 }

@@ -1,7 +1,7 @@
 #pragma once
 /// @file
-/// Addresses as users write them: `udp://HOST:PORT` for the UDP transport,
-/// `HOST:PORT` for listening sockets and the HTTP port.
+/// `HOST:PORT`, as users write the HTTP port and the part of a `udp://`
+/// address after the scheme (wirefit/link/url.hpp).
 
 #include <cstdint>
 #include <string>
@@ -18,11 +18,5 @@ struct Endpoint {
 /// 127.0.0.1; port 0..65535, 0 = any free port). Returns an empty string on
 /// success, else what is wrong.
 std::string parse_host_port(std::string_view text, Endpoint& out);
-
-/// Parse `udp://HOST:PORT`. Returns an empty string on success, else what is wrong.
-std::string parse_udp_url(std::string_view text, Endpoint& out);
-
-/// Parse a UDP listening address: `udp://HOST:PORT` or `HOST:PORT`.
-std::string parse_udp_address(std::string_view text, Endpoint& out);
 
 }  // namespace wirefit::proto

@@ -71,9 +71,9 @@ class Link {
 /// it cannot be bound.
 std::unique_ptr<Link> make_udp_link(boost::asio::io_context& io, const std::string& host, std::uint16_t port,
                                     int receive_buffer);
-/// The address of `udp://HOST:PORT` (a name is resolved, IPv4); empty when
-/// it is one, otherwise why not.
-std::string udp_address(const std::string& url, Address& out);
+/// The address of HOST:PORT over UDP (a name is resolved, IPv4; the text is
+/// link::parse_url's); empty when it is one, otherwise why not.
+std::string udp_address(const std::string& host, std::uint16_t port, Address& out);
 
 /// An in-process bus named `bus`: every link of that name in this process
 /// hears the others (tests, without sockets).
