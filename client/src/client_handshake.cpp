@@ -8,8 +8,6 @@
 
 namespace wirefit {
 
-using link::steady_ns;
-
 // HELLO to one server, echoing the cookie it gave this client (PROTOCOL.md §8; zeros: none yet).
 void DatagramTransport::send_hello(const ServerEntry& server) {
   std::copy(server.cookie.begin(), server.cookie.end(), hello_payload_.begin() + proto::kHelloCookieOffset);

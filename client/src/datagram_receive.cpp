@@ -7,8 +7,6 @@
 
 namespace wirefit {
 
-using link::steady_ns;
-
 void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::Address& from) {
   received_.fetch_add(1, std::memory_order_relaxed);
   proto::DatagramView d;

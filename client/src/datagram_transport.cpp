@@ -13,8 +13,6 @@
 namespace wirefit {
 
 namespace asio = boost::asio;
-using link::steady_ns;
-
 namespace {
 
 // Experiences per EXPERIENCE_BATCH datagram: as many as fit in the client's largest datagram.

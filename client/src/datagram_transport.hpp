@@ -31,6 +31,7 @@
 #include "resend_ring.hpp"
 #include "server_set.hpp"
 #include "transport.hpp"
+#include "wirefit/common/clock.hpp"
 #include "wirefit/link/link.hpp"
 #include "wirefit/proto/auth.hpp"
 #include "wirefit/proto/datagram.hpp"

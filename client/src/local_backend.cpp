@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "backend.hpp"
+#include "wirefit/common/clock.hpp"
 #include "wirefit/proto/snapshot.hpp"
 #include "wirefit/common/threaded_learner.hpp"
 
@@ -78,11 +79,7 @@ class LocalBackend final : public Client::Backend {
     // As a remote client reports them: the id (here, the count) of the weights published to the act
     // side, and how long ago that was (or since the client started).
     s.snapshot_id = c.published;
-    const auto now = std::chrono::steady_clock::now();
-    const auto from = c.published_at_ns > 0
-                          ? std::chrono::steady_clock::time_point(std::chrono::nanoseconds(c.published_at_ns))
-                          : start_;
-    s.weights_age_seconds = std::chrono::duration<double>(now - from).count();
+    s.weights_age_seconds = seconds_since(c.published_at_ns > 0 ? c.published_at_ns : start_ns_);
   }
   bool set_replay_transform(const ReplayTransform* transform) override {
     learner_.set_replay_transform(transform);
@@ -92,7 +89,7 @@ class LocalBackend final : public Client::Backend {
 
  private:
   mutable ThreadedLearner learner_;
-  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  const std::int64_t start_ns_ = steady_ns();
 };
 
 }  // namespace

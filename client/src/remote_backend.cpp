@@ -19,6 +19,7 @@
 #include "wirefit/proto/snapshot.hpp"
 
 #include "backend.hpp"
+#include "wirefit/common/clock.hpp"
 
 namespace wirefit {
 namespace {
@@ -38,7 +39,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
         actor_(o.state_size, o.action_size, o.parameters,
                split_actor_seed(o.parameters)),
         queue_(o.state_size, o.action_size, std::max<std::size_t>(1, o.queue_capacity)),
-        start_(std::chrono::steady_clock::now()) {
+        start_ns_(steady_ns()) {
     if (const std::string problem = actor_.set_limits(o.state_limits); !problem.empty()) {
       throw std::invalid_argument(problem);
     }
@@ -132,10 +133,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
     s.replays = applied_replays_.load(std::memory_order_relaxed);
     s.divergence_resets = applied_resets_.load(std::memory_order_relaxed);
     const std::int64_t since = taken_at_ns_.load(std::memory_order_relaxed);
-    const auto now = std::chrono::steady_clock::now();
-    const auto from = since > 0 ? std::chrono::steady_clock::time_point(std::chrono::nanoseconds(since))
-                                : start_;
-    s.weights_age_seconds = std::chrono::duration<double>(now - from).count();
+    s.weights_age_seconds = seconds_since(since > 0 ? since : start_ns_);
     transport_->fill(s);
   }
 
@@ -167,7 +165,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
       return e;
     }
     mailbox_.publish();  // wait-free handoff to act of the weights assigned above
-    published_at_ns_.store(std::chrono::steady_clock::now().time_since_epoch().count(),
+    published_at_ns_.store(steady_ns(),
                            std::memory_order_release);
     {
       std::lock_guard lock(mutex_);
@@ -208,7 +206,7 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
   ExperienceQueue queue_;
   proto::Hello hello_;
   std::unique_ptr<Transport> transport_;
-  std::chrono::steady_clock::time_point start_;
+  std::int64_t start_ns_;
   std::uint64_t acked_experiences_ = 0, acked_snapshot_ = 0;  // guarded by mutex_
   std::atomic<std::int64_t> published_at_ns_{0};
   std::atomic<std::int64_t> taken_at_ns_{0};

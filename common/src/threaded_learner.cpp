@@ -1,5 +1,7 @@
 #include "wirefit/common/threaded_learner.hpp"
 
+#include "wirefit/common/clock.hpp"
+
 #include <chrono>
 
 namespace wirefit {
@@ -68,7 +70,7 @@ Status ThreadedLearner::learn_all(std::span<const ExperienceView> experiences) n
 void ThreadedLearner::publish_locked() noexcept {
   mailbox_.publish(engine_.learner().network());
   engine_.published();
-  published_at_ns_.store(std::chrono::steady_clock::now().time_since_epoch().count(), std::memory_order_relaxed);
+  published_at_ns_.store(steady_ns(), std::memory_order_relaxed);
 }
 
 void ThreadedLearner::think_loop() {

@@ -49,9 +49,10 @@ ClientEntry* ClientTable::find(SessionLink& link, std::uint32_t sender, const li
   return nullptr;
 }
 
-ClientEntry* ClientTable::admitted(std::uint32_t session, std::uint32_t sender, const link::Address& from) {
+ClientTable::Admitted ClientTable::admitted(std::uint32_t session, std::uint32_t sender, const link::Address& from) {
   SessionLink* link = find_link(session);
-  return link == nullptr ? nullptr : find(*link, sender, from);
+  ClientEntry* client = link == nullptr ? nullptr : find(*link, sender, from);
+  return client == nullptr ? Admitted{} : Admitted{link, client};
 }
 
 ClientEntry* ClientTable::admit(SessionLink& link, std::uint32_t sender, const link::Address& from) {
@@ -60,7 +61,7 @@ ClientEntry* ClientTable::admit(SessionLink& link, std::uint32_t sender, const l
     // Replace the client heard from least recently if it has gone quiet.
     auto oldest = std::min_element(link.clients.begin(), link.clients.end(),
                                    [](const auto& a, const auto& b) { return a.heard_ns < b.heard_ns; });
-    if (link::steady_ns() - oldest->heard_ns < timeout_ns_) return nullptr;
+    if (steady_ns() - oldest->heard_ns < timeout_ns_) return nullptr;
     *oldest = ClientEntry{};
     oldest->endpoint = from;
     oldest->sender = sender;
@@ -74,7 +75,7 @@ ClientEntry* ClientTable::admit(SessionLink& link, std::uint32_t sender, const l
 }
 
 void ClientTable::heard(SessionLink& link, ClientEntry& c, std::uint64_t sequence) {
-  c.heard_ns = link::steady_ns();
+  c.heard_ns = steady_ns();
   if (c.datagrams > 0 && sequence > c.next_sequence) {
     link.lost.fetch_add(sequence - c.next_sequence, std::memory_order_relaxed);
   } else if (c.datagrams > 0 && sequence < c.next_sequence) {

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "wirefit/common/clock.hpp"
 #include "wirefit/link/link.hpp"
 #include "wirefit/proto/auth.hpp"
 #include "wirefit/proto/datagram.hpp"
@@ -72,8 +73,13 @@ class ClientTable {
   SessionLink* find_link(std::uint32_t session);
   /// The entry of this sender at this address, if it has one.
   static ClientEntry* find(SessionLink& link, std::uint32_t sender, const link::Address& from);
-  /// A client admitted by its HELLO (same sender id, same address); nullptr otherwise.
-  ClientEntry* admitted(std::uint32_t session, std::uint32_t sender, const link::Address& from);
+  /// A client admitted by its HELLO (same sender id, same address), and its session's view; both
+  /// null when there is none (nothing is made).
+  struct Admitted {
+    SessionLink* link = nullptr;
+    ClientEntry* client = nullptr;
+  };
+  Admitted admitted(std::uint32_t session, std::uint32_t sender, const link::Address& from);
   /// Admission at a HELLO: the client's entry, made if need be; past `max_clients_per_session`,
   /// the entry of the client heard from least recently if it has gone quiet, else nullptr.
   ClientEntry* admit(SessionLink& link, std::uint32_t sender, const link::Address& from);

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 
+#include "wirefit/common/clock.hpp"
 #include "wirefit/link/link.hpp"
 #include "wirefit/proto/auth.hpp"
 #include "wirefit/proto/datagram.hpp"
@@ -24,14 +25,14 @@ class Cookies {
   /// Whether `cookie` is the one under the current or the previous secret.
   bool valid(const proto::Cookie& cookie, const link::Address& from, std::uint32_t session,
              std::uint32_t sender) const;
-  /// A new secret when the current one is two minutes old (`now_ns`: link::steady_ns).
+  /// A new secret when the current one is two minutes old (`now_ns`: steady_ns).
   void rotate(std::int64_t now_ns);
 
  private:
   proto::Cookie of(const proto::Key& secret, const link::Address& from, std::uint32_t session,
                    std::uint32_t sender) const;
   std::array<proto::Key, 2> secrets_{proto::random_key(), proto::random_key()};  // current, previous
-  std::int64_t rotated_ns_ = link::steady_ns();
+  std::int64_t rotated_ns_ = steady_ns();
 };
 
 }  // namespace wirefit::server

@@ -104,7 +104,7 @@ void Listener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std::sp
   }
   link.latest_id = snapshot_id;
   const auto chunks = proto::split_snapshot(link.latest, snapshot_id, options_.chunk_bytes);
-  const std::int64_t now = link::steady_ns();
+  const std::int64_t now = steady_ns();
   for (ClientEntry& c : link.clients) {
     if (!clients_.live(c, now)) continue;
     send_chunks(session, chunks, c);
@@ -127,7 +127,7 @@ void Listener::publish_all_soon() {
 // More of `session` is durable: tell each live client whose mark moved (PROTOCOL.md §6).
 void Listener::durable_soon(std::uint32_t session) {
   asio::post(io_, [this, session] {
-    const std::int64_t now = link::steady_ns();
+    const std::int64_t now = steady_ns();
     for (ClientEntry& c : clients_.link_of(session).clients) {
       if (clients_.live(c, now) && core_.durable(session, c.sender) != c.durable_sent) send_heartbeat(session, c);
     }
@@ -136,7 +136,7 @@ void Listener::durable_soon(std::uint32_t session) {
 
 void Listener::handle(std::span<const std::uint8_t> bytes, const link::Address& from) {
   received_.fetch_add(1, std::memory_order_relaxed);
-  if (!limiter_.allow(source_bytes(from), link::steady_ns())) return reject(proto::DecodeError::rate_limited);
+  if (!limiter_.allow(source_bytes(from), steady_ns())) return reject(proto::DecodeError::rate_limited);
   proto::DatagramView d;
   if (const auto e = proto::decode_datagram(bytes, d, options_.max_datagram); e != proto::DecodeError::ok) {
     return reject(e);
@@ -164,7 +164,7 @@ void Listener::on_batch(const proto::DatagramView& d, const link::Address& from)
   proto::ExperienceBatchView batch;
   if (const auto e = batch.decode(d.payload); e != proto::DecodeError::ok) return reject(e);
   // HELLO before anything: a sender the session has not admitted creates no state.
-  ClientEntry* c = clients_.admitted(session, d.header.sender, from);
+  const auto [link, c] = clients_.admitted(session, d.header.sender, from);
   if (c == nullptr) {
     return reject(core_.known(session) ? proto::DecodeError::not_admitted : proto::DecodeError::unknown_session);
   }
@@ -173,10 +173,9 @@ void Listener::on_batch(const proto::DatagramView& d, const link::Address& from)
   if (const auto e = core_.ingest(session, d.header.sender, batch, accepted); e != proto::DecodeError::ok) {
     return reject(e);
   }
-  SessionLink& link = clients_.link_of(session);
-  ClientTable::heard(link, *c, d.header.sequence);
+  ClientTable::heard(*link, *c, d.header.sequence);
   c->numbered = std::max(c->numbered, batch.first() + batch.count());
-  link.datagrams.fetch_add(1, std::memory_order_relaxed);
+  link->datagrams.fetch_add(1, std::memory_order_relaxed);
   experiences_.fetch_add(batch.count(), std::memory_order_relaxed);
 }
 
@@ -186,10 +185,10 @@ void Listener::on_heartbeat(const proto::DatagramView& d, const link::Address& f
   proto::Heartbeat hb;
   if (const auto e = proto::decode_heartbeat(d.payload, hb); e != proto::DecodeError::ok) return reject(e);
   if (!core_.known(session)) return reject(proto::DecodeError::unknown_session);
-  ClientEntry* c = clients_.admitted(session, d.header.sender, from);
+  const auto [link, c] = clients_.admitted(session, d.header.sender, from);
   if (c == nullptr) return reject(proto::DecodeError::not_admitted);
   if (!c->window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
-  ClientTable::heard(clients_.link_of(session), *c, d.header.sequence);
+  ClientTable::heard(*link, *c, d.header.sequence);
   core_.forget_below(session, d.header.sender, hb.durable);  // a client's lowest number it still holds
   if (hb.snapshot_id != c->applied) {
     c->applied = hb.snapshot_id;
@@ -220,7 +219,7 @@ void Listener::send_chunks(std::uint32_t session, const std::vector<proto::Snaps
 // experiences the snapshot `snapshot_id` was trained on.
 void Listener::send_heartbeat(std::uint32_t session, ClientEntry& c) {
   c.durable_sent = core_.durable(session, c.sender);
-  const proto::Heartbeat hb{static_cast<std::uint64_t>(link::steady_ns()), c.acked, c.acked_snapshot,
+  const proto::Heartbeat hb{static_cast<std::uint64_t>(steady_ns()), c.acked, c.acked_snapshot,
                             c.durable_sent, core_.quality(session)};
   proto::encode_heartbeat(hb, payload_);
   send_to(session, proto::MessageType::heartbeat, payload_, c.endpoint, c.pair_key);
@@ -235,7 +234,7 @@ void Listener::on_publish_timer(const boost::system::error_code& ec) {
 
 void Listener::on_heartbeat_timer(const boost::system::error_code& ec) {
   if (ec) return;
-  const std::int64_t now = link::steady_ns();
+  const std::int64_t now = steady_ns();
   cookies_.rotate(now);
   for (const std::uint32_t session : core_.sessions()) {
     SessionLink& link = clients_.link_of(session);

@@ -7,7 +7,6 @@
 /// the same whatever carries the bytes. Not installed.
 
 #include <array>
-#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -114,9 +113,6 @@ class IoThread {
   boost::asio::io_context& io_;
   std::thread thread_;
 };
-
-/// The steady clock, in nanoseconds, that the transports stamp what they hear with.
-inline std::int64_t steady_ns() noexcept { return std::chrono::steady_clock::now().time_since_epoch().count(); }
 
 /// A random non-zero 32-bit id (a bus peer's).
 std::uint32_t random_peer_id();
