@@ -5,11 +5,10 @@
 
 #include "backend.hpp"
 #include "wirefit/common/clock.hpp"
-#include "wirefit/proto/snapshot.hpp"
 #include "wirefit/common/threaded_learner.hpp"
+#include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit {
-
 
 /// Read and check a starting snapshot; throws std::runtime_error naming the problem.
 Snapshot load_initial(const ClientOptions& o) {

@@ -5,21 +5,18 @@
 #include <array>
 #include <condition_variable>
 #include <mutex>
-#include <random>
 #include <stdexcept>
-#include <thread>
 
+#include "backend.hpp"
 #include "transport.hpp"
 #include "wirefit/common/actor.hpp"
+#include "wirefit/common/clock.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/replay_transform.hpp"
 #include "wirefit/common/threaded_learner.hpp"
 #include "wirefit/common/weight_mailbox.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/proto/snapshot.hpp"
-
-#include "backend.hpp"
-#include "wirefit/common/clock.hpp"
 
 namespace wirefit {
 namespace {
@@ -219,7 +216,6 @@ class RemoteBackend final : public Client::Backend, public TransportHost {
   std::atomic<std::uint64_t> learned_{0};
   std::array<std::atomic<std::uint64_t>, status_count> rejected_{};
 };
-
 
 }  // namespace
 

@@ -5,7 +5,6 @@
 #include <random>
 #include <boost/asio.hpp>
 
-
 namespace wirefit::server {
 
 namespace asio = boost::asio;

@@ -23,7 +23,6 @@ std::string defaults_named(int argc, char** argv) {
   return name;
 }
 
-
 LearnerParameters defaults_for(const std::string& name) {
   return name == "client" ? client_parameters() : name == "client-thesis" ? thesis_client_parameters() : LearnerParameters{};
 }

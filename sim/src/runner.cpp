@@ -19,8 +19,6 @@ namespace wirefit::sim {
 
 namespace {
 
-constexpr int kUsageError = 2;
-
 /// A progress bar on stderr when it is a terminal; silent otherwise.
 class ProgressBar {
  public:

@@ -26,7 +26,6 @@ std::string kind_name(const std::map<std::string, ExplorationKind>& kinds, Explo
   return "unknown";
 }
 
-
 nlohmann::json metrics_json(const RunResult& r) {
   nlohmann::json m = nlohmann::json::object();
   for (const auto& [name, value] : r.metrics) m[name] = value;
@@ -57,7 +56,6 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"servers_known", c.servers_known}, {"servers_heard", c.servers_heard}, {"best_switches", c.best_switches},
           {"server_switches", c.server_switches}, {"followed_server_id", c.followed_server_id}};
 }
-
 
 }  // namespace
 

@@ -432,7 +432,6 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
   }
 }
 
-
 // 3. SIGKILL the server mid-run: the loop keeps its period and keeps acting;
 // a restart on the same data directory restores the experiences and the
 // snapshot, and learning continues.
@@ -520,7 +519,6 @@ TEST(ClientServer, ExperiencesFanOutAndTheClientFailsOverToAnotherServer) {
   loop.stop();
   EXPECT_EQ(loop.errors(), 0u);
 }
-
 
 }  // namespace
 }  // namespace wirefit

@@ -183,7 +183,6 @@ TEST(ClientServerRobustness, DamagedDatagramsAreCountedByReasonAndServingGoesOn)
   EXPECT_EQ(loop.errors(), 0u);
 }
 
-
 TEST(ClientServerRobustness, ChunkChaosNeverAppliesAPartialOrMixedSnapshot) {
   FakeServer fake;
   const ClientOptions o = fake.client_options();
