@@ -69,7 +69,7 @@ gtest_discover_tests(wirefit-client-tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS
 
 # Multi-process client/server tests: real wirefit-server and wirefit-sim processes on loopback.
 add_executable(wirefit-integration-tests integration/client_server_test.cpp integration/robustness_test.cpp
-               integration/security_test.cpp integration/durability_test.cpp)
+               integration/security_test.cpp integration/key_holder_test.cpp integration/durability_test.cpp)
 target_link_libraries(wirefit-integration-tests PRIVATE wirefit::client wirefit::server GTest::gtest_main
                       nlohmann_json::nlohmann_json Boost::headers wirefit_options)
 target_compile_definitions(wirefit-integration-tests PRIVATE

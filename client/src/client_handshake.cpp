@@ -23,6 +23,8 @@ void DatagramTransport::send_hello(const ServerEntry& server) {
 void DatagramTransport::announce() {
   if (!link_->discovers()) return;
   std::fill_n(hello_payload_.begin() + proto::kHelloCookieOffset, proto::Cookie{}.size(), std::uint8_t{0});
+  std::copy(announce_challenge_.begin(), announce_challenge_.end(),
+            hello_payload_.begin() + proto::kHelloChallengeOffset);
   proto::encode_message(proto::MessageType::hello, options_.session, id_, sequence_++, hello_payload_, datagram_,
                         key());
   send_to(link_->broadcast());
@@ -58,7 +60,7 @@ void DatagramTransport::on_hello_timer(const boost::system::error_code& ec) {
                               i == followed_ ? host_->applied_id() : 0, ring_.oldest_held()};
     proto::encode_heartbeat(hb, payload_);
     proto::encode_message(proto::MessageType::heartbeat, options_.session, id_, sequence_++, payload_, datagram_,
-                          key());
+                          key_for(servers_[i]));
     send_to(servers_[i].address);
   }
   if (options_.follow_best) follow_best();
@@ -66,25 +68,27 @@ void DatagramTransport::on_hello_timer(const boost::system::error_code& ec) {
   hello_timer_.async_wait([this](const boost::system::error_code& e) { on_hello_timer(e); });
 }
 
-// A COOKIE (PROTOCOL.md §8) changes no server state but the cookie: it may come from a new
-// instance that has not proved itself yet. A new one is answered at once.
-void DatagramTransport::take_cookie(ServerEntry& server, const proto::DatagramView& d, bool from_current) {
-  proto::Cookie cookie;
-  if (const auto e = proto::decode_cookie(d.payload, cookie); e != proto::DecodeError::ok) return reject(e);
-  if (from_current && !server.window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
+// A COOKIE that answers one of this client's HELLOs (PROTOCOL.md §8) changes nothing but the
+// cookie: it is under the session's key, which every robot of the session holds, so it moves no
+// replay window and proves no instance. A new cookie is echoed at once, at most once a quarter of
+// the HELLO interval (else at the next HELLO round), so that COOKIEs cannot make this client flood.
+void DatagramTransport::take_cookie(ServerEntry& server, const proto::CookieAnswer& answer) {
   cookies_.fetch_add(1, std::memory_order_relaxed);
-  if (cookie != server.cookie) {  // a new one (first contact, a restart, a rotation)
-    server.cookie = cookie;
-    send_hello(server);
-  }
+  if (answer.cookie == server.cookie) return;
+  server.cookie = answer.cookie;  // a new one (first contact, a restart, a rotation)
+  const std::int64_t now = steady_ns();
+  const std::int64_t spacing = std::chrono::duration_cast<std::chrono::nanoseconds>(options_.hello_interval).count() / 4;
+  if (server.cookie_hello_ns != 0 && now - server.cookie_hello_ns < spacing) return;
+  server.cookie_hello_ns = now;
+  send_hello(server);
 }
 
 // PROTOCOL.md §8, the restart handshake: a server HELLO counts only if the pinned key signed it
 // for this client and this session, over the challenge of this client's latest HELLO (or, from
 // the instance already verified, the one before) and with a usable exchange key, whose pairwise
-// key is `pair_key`. Counted otherwise.
+// keys are `pair`. Counted otherwise.
 bool DatagramTransport::verify_hello(const ServerEntry& server, const proto::DatagramView& d, bool from_current,
-                                     proto::Hello& hello, std::optional<proto::Key>& pair_key) {
+                                     proto::Hello& hello, std::optional<proto::PairKeys>& pair) {
   if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) {
     reject(e);
     return false;
@@ -94,7 +98,7 @@ bool DatagramTransport::verify_hello(const ServerEntry& server, const proto::Dat
   if (!challenge_ok || hello.exchange_key == proto::Key{} ||
       !proto::hello_signature_valid(options_.session, d.header.sender, id_, d.payload.first(proto::kHelloSignedSize),
                                     hello.signature, *options_.server_public_key) ||
-      !(pair_key = proto::client_pair_key(exchange_, hello.exchange_key))) {
+      !(pair = proto::client_pair_keys(exchange_, hello.exchange_key))) {
     hellos_bad_signature_.fetch_add(1, std::memory_order_relaxed);
     return false;
   }

@@ -17,18 +17,23 @@ void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::
     return;
   }
   if (index < 0) {
-    // Only a server's first answer, a COOKIE under the session's key, makes a server known (§9):
-    // the other clients of the partition send HELLOs too, and never COOKIEs.
+    // Only a server's first answer, a COOKIE under the session's key that echoes this client's
+    // announcement, makes a server known (§9): the other clients of the partition send HELLOs
+    // too, and never COOKIEs.
     if (!link_->discovers() || d.header.type != proto::MessageType::cookie) {
       ignored_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
     if (const auto e = proto::authenticate(d, key()); e != proto::DecodeError::ok) return reject(e);
+    proto::CookieAnswer answer;
+    if (const auto e = proto::decode_cookie(d.payload, answer); e != proto::DecodeError::ok) return reject(e);
+    if (answer.challenge != announce_challenge_) return reject(proto::DecodeError::replayed);
     if ((index = servers_.discovered(from, followed_, ring_.oldest_held(), steady_ns())) < 0) {
       ignored_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
     count_servers();
+    return take_cookie(servers_[index], answer);
   }
   ServerEntry& server = servers_[index];
   const bool from_current = server.sender != 0 && d.header.sender == server.sender;
@@ -37,19 +42,29 @@ void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::
   const proto::Key* tag_key = key();
   const bool paired_type = d.header.type != proto::MessageType::hello && d.header.type != proto::MessageType::cookie;
   if (pinned() && paired_type) {
-    if (!from_current || !server.pair_key) return reject(proto::DecodeError::unauthenticated);
-    tag_key = &*server.pair_key;
+    if (!from_current || !server.pair) return reject(proto::DecodeError::unauthenticated);
+    tag_key = &server.pair->receive;
   }
   if (const auto e = proto::authenticate(d, tag_key); e != proto::DecodeError::ok) return reject(e);
   if (server.retired(d.header.sender)) return reject(proto::DecodeError::replayed);  // an old instance's
-  if (d.header.type == proto::MessageType::cookie) return take_cookie(server, d, from_current);
-  std::optional<proto::Key> verified_pair_key;  // set once a pinned client verified this HELLO
+  if (d.header.type == proto::MessageType::cookie) {
+    // An answer to none of this client's HELLOs (forged by a key holder, or an old one replayed)
+    // is refused as a replay.
+    proto::CookieAnswer answer;
+    if (const auto e = proto::decode_cookie(d.payload, answer); e != proto::DecodeError::ok) return reject(e);
+    if (!server.answers_ours(answer.challenge) &&
+        !(link_->discovers() && answer.challenge == announce_challenge_)) {
+      return reject(proto::DecodeError::replayed);
+    }
+    return take_cookie(server, answer);
+  }
+  std::optional<proto::PairKeys> verified_pair;  // set once a pinned client verified this HELLO
   if (pinned() && d.header.type == proto::MessageType::hello) {
     proto::Hello hello;
-    if (!verify_hello(server, d, from_current, hello, verified_pair_key)) return;
+    if (!verify_hello(server, d, from_current, hello, verified_pair)) return;
   }
-  if (server.sender != d.header.sender) new_instance(index, d.header.sender, verified_pair_key.has_value());
-  if (verified_pair_key) server.pair_key = verified_pair_key;
+  if (server.sender != d.header.sender) new_instance(index, d.header.sender, verified_pair.has_value());
+  if (verified_pair) server.pair = verified_pair;
   if (!server.window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
   bool heard = false;
   switch (d.header.type) {

@@ -168,10 +168,18 @@ void DatagramTransport::send_batches() {
     writer_.begin(payload_, static_cast<std::uint16_t>(options_.state_size),
                   static_cast<std::uint16_t>(options_.action_size), from);
     ring_.add_to(writer_, from, to);
-    proto::encode_message(proto::MessageType::experience_batch, options_.session, id_, sequence_++, payload_,
-                          datagram_, key());
+    // One sequence number; tagged once per key (PROTOCOL.md §8: a paired server's is its own).
+    const std::uint64_t sequence = sequence_++;
+    const proto::Key* tagged = nullptr;
+    bool encoded = false;
     for (ServerEntry& server : servers_.all()) {
       if (server.cursor != from) continue;
+      if (!encoded || key_for(server) != tagged) {
+        tagged = key_for(server);
+        proto::encode_message(proto::MessageType::experience_batch, options_.session, id_, sequence, payload_,
+                              datagram_, tagged);
+        encoded = true;
+      }
       send_to(server.address);
       server.cursor = to;
     }

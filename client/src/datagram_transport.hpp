@@ -76,9 +76,14 @@ class DatagramTransport final : public Transport {
   void joined();
   void on_burst_timer(const boost::system::error_code& ec);
   void on_hello_timer(const boost::system::error_code& ec);
-  void take_cookie(ServerEntry& server, const proto::DatagramView& d, bool from_current);
+  void take_cookie(ServerEntry& server, const proto::CookieAnswer& answer);
   bool verify_hello(const ServerEntry& server, const proto::DatagramView& d, bool from_current, proto::Hello& hello,
-                    std::optional<proto::Key>& pair_key);
+                    std::optional<proto::PairKeys>& pair);
+  /// What this client's datagrams to `server` are tagged with: the session's key, or the key it
+  /// shares with the verified instance (PROTOCOL.md §8).
+  const proto::Key* key_for(const ServerEntry& server) const noexcept {
+    return server.pair ? &server.pair->transmit : key();
+  }
   // A datagram from a server whose sender id changed: a restart, handled (§6, §8).
   void new_instance(int index, std::uint32_t sender, bool verified);
 
@@ -110,6 +115,8 @@ class DatagramTransport final : public Transport {
   proto::ExperienceBatchWriter writer_;
   std::vector<std::uint8_t> payload_, hello_payload_, datagram_;
   proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this client's, for pairwise keys (pinned)
+  // §9: the challenge of this client's announcements over a bus, which a new server's COOKIE echoes.
+  const proto::Challenge announce_challenge_ = proto::random_challenge();
   std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
   std::atomic<std::uint64_t> abandoned_before_{0};
   std::atomic<std::uint64_t> resent_{0}, durable_all_{0}, overwritten_{0}, skipped_{0}, rewinds_{0};

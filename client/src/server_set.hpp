@@ -32,11 +32,18 @@ struct ServerEntry {
   std::int64_t progress_ns = 0;  // when `durable` last moved (or the cursor was last rewound)
   proto::ReplayWindow window;  // the sequence numbers seen from this sender (PROTOCOL.md §8)
   proto::Cookie cookie{};      // what it asked this client to echo in its HELLO
-  // PROTOCOL.md §8, the restart handshake (pinned clients): the challenge this client's HELLOs
-  // carry (a new one each time an instance is verified) and the one before it; the key the
-  // verified instance tags its datagrams to this client with.
-  std::array<std::uint8_t, 16> challenge = proto::random_challenge(), previous_challenge{};
-  std::optional<proto::Key> pair_key;
+  std::int64_t cookie_hello_ns = 0;  // when a new cookie last made this client send a HELLO at once
+  // PROTOCOL.md §8: the challenge this client's HELLOs carry (a new one each time an instance is
+  // verified) and the one before it (zeros: none); its COOKIEs echo one of them. The restart
+  // handshake (pinned clients): the keys shared with the verified instance; its chunks and
+  // heartbeats are checked under `pair->receive`, this client's batches and heartbeats to it are
+  // tagged with `pair->transmit`.
+  proto::Challenge challenge = proto::random_challenge(), previous_challenge{};
+  std::optional<proto::PairKeys> pair;
+  /// Whether a COOKIE's echoed challenge is one of this client's HELLOs to this server.
+  bool answers_ours(const proto::Challenge& echoed) const noexcept {
+    return echoed == challenge || (previous_challenge != proto::Challenge{} && echoed == previous_challenge);
+  }
   // The sender ids of its earlier instances: their datagrams, replayed, are refused.
   std::array<std::uint32_t, 8> retired_ids{};
   std::size_t retired_next = 0;

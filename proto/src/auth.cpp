@@ -217,22 +217,22 @@ ExchangeKey random_exchange_key() {
   return k;
 }
 
-std::optional<Key> server_pair_key(const ExchangeKey& server, const Key& client_public) noexcept {
-  Key rx{}, tx{};
-  if (crypto_kx_server_session_keys(rx.data(), tx.data(), server.public_key.data(), server.secret.data(),
-                                    client_public.data()) != 0) {
+std::optional<PairKeys> server_pair_keys(const ExchangeKey& server, const Key& client_public) noexcept {
+  PairKeys keys;
+  if (crypto_kx_server_session_keys(keys.receive.data(), keys.transmit.data(), server.public_key.data(),
+                                    server.secret.data(), client_public.data()) != 0) {
     return std::nullopt;
   }
-  return tx;
+  return keys;
 }
 
-std::optional<Key> client_pair_key(const ExchangeKey& client, const Key& server_public) noexcept {
-  Key rx{}, tx{};
-  if (crypto_kx_client_session_keys(rx.data(), tx.data(), client.public_key.data(), client.secret.data(),
-                                    server_public.data()) != 0) {
+std::optional<PairKeys> client_pair_keys(const ExchangeKey& client, const Key& server_public) noexcept {
+  PairKeys keys;
+  if (crypto_kx_client_session_keys(keys.receive.data(), keys.transmit.data(), client.public_key.data(),
+                                    client.secret.data(), server_public.data()) != 0) {
     return std::nullopt;
   }
-  return rx;
+  return keys;
 }
 
 Signature sign_hello(std::uint32_t session, std::uint32_t server, std::uint32_t client,

@@ -26,6 +26,7 @@ std::string_view to_string(DecodeError e) noexcept {
     case DecodeError::bad_tag: return "bad_tag";
     case DecodeError::replayed: return "replayed";
     case DecodeError::rate_limited: return "rate_limited";
+    case DecodeError::sender_in_use: return "sender_in_use";
   }
   return "unknown";
 }
@@ -110,9 +111,17 @@ void encode_hello(const Hello& hello, std::vector<std::uint8_t>& out) {
   write_state_scaling(w, hello.parameters);   // a fixed scaling's state block, after the signed bytes
 }
 
-DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) noexcept {
-  if (payload.size() != kCookieSize) return DecodeError::malformed;
-  std::copy(payload.begin(), payload.end(), out.begin());
+void encode_cookie(const CookieAnswer& answer, std::vector<std::uint8_t>& out) {
+  out.clear();
+  ByteWriter w(out);
+  w.bytes(answer.cookie);
+  w.bytes(answer.challenge);
+}
+
+DecodeError decode_cookie(std::span<const std::uint8_t> payload, CookieAnswer& out) noexcept {
+  if (payload.size() != kCookiePayloadSize) return DecodeError::malformed;
+  std::copy_n(payload.begin(), kCookieSize, out.cookie.begin());
+  std::copy_n(payload.begin() + kCookieSize, out.challenge.size(), out.challenge.begin());
   return DecodeError::ok;
 }
 

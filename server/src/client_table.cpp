@@ -74,6 +74,13 @@ ClientEntry* ClientTable::admit(SessionLink& link, std::uint32_t sender, const l
   return &link.clients.back();
 }
 
+bool ClientTable::taken_elsewhere(const SessionLink& link, std::uint32_t sender, const link::Address& from) const {
+  const std::int64_t now = steady_ns();
+  return std::any_of(link.clients.begin(), link.clients.end(), [&](const ClientEntry& c) {
+    return c.sender == sender && !(c.endpoint == from) && live(c, now);
+  });
+}
+
 void ClientTable::heard(SessionLink& link, ClientEntry& c, std::uint64_t sequence) {
   c.heard_ns = steady_ns();
   if (c.datagrams > 0 && sequence > c.next_sequence) {

@@ -34,11 +34,17 @@ struct ClientEntry {
   std::uint64_t acked = 0;            // of those, how many acked_snapshot was trained on (client numbering)
   std::uint64_t acked_snapshot = 0;
   std::uint64_t durable_sent = 0;     // the durable mark last told to this client
-  proto::ReplayWindow window;         // its sequence numbers seen (PROTOCOL.md §8)
-  // PROTOCOL.md §8, the restart handshake: with a pinning client of a signing server, the key its
-  // chunks and heartbeats are tagged with, known only to this instance and that client.
-  std::optional<proto::Key> pair_key;
-  proto::Key pair_of{};  // the client's exchange key `pair_key` was derived from
+  proto::ReplayWindow window;         // its sequence numbers seen under the session key (PROTOCOL.md §8)
+  // PROTOCOL.md §8, the restart handshake: with a pinning client of a signing server, the keys
+  // known only to this instance and that client: what is sent to it (chunks, heartbeats) is tagged
+  // with `pair->transmit`, its batches and heartbeats with `pair->receive`. Once one of those came
+  // (`confirmed`), nothing of it under the session key is taken but HELLOs, and only such
+  // datagrams move `pair_window`: no other holder of the session key can make the server refuse
+  // this client's numbers.
+  std::optional<proto::PairKeys> pair;
+  proto::Key pair_of{};  // the client's exchange key `pair` was derived from
+  bool confirmed = false;
+  proto::ReplayWindow pair_window;
   std::uint64_t applied = 0;   // the snapshot id its HEARTBEAT says it acts on
   int stalled_rounds = 0;      // heartbeat rounds since `applied` last changed while it is not our newest
 };
@@ -83,6 +89,9 @@ class ClientTable {
   /// Admission at a HELLO: the client's entry, made if need be; past `max_clients_per_session`,
   /// the entry of the client heard from least recently if it has gone quiet, else nullptr.
   ClientEntry* admit(SessionLink& link, std::uint32_t sender, const link::Address& from);
+  /// Whether a live client other than the one at `from` has this sender id (PROTOCOL.md §8: an id
+  /// is one client's until it goes quiet, so that no other peer can feed or move its numbering).
+  bool taken_elsewhere(const SessionLink& link, std::uint32_t sender, const link::Address& from) const;
   /// A valid datagram from a client: liveness, and sequence gaps (over all of its datagrams)
   /// estimate the datagrams lost on the way.
   static void heard(SessionLink& link, ClientEntry& c, std::uint64_t sequence);

@@ -144,12 +144,28 @@ void Listener::handle(std::span<const std::uint8_t> bytes, const link::Address& 
   // server has no key for a session it does not serve: nothing of it is authentic.
   const proto::Key* key = options_.key_for(d.header.session);
   if (!options_.insecure && key == nullptr) return reject(proto::DecodeError::bad_tag);
-  if (const auto e = proto::authenticate(d, key); e != proto::DecodeError::ok) return reject(e);
+  // A client paired with this instance tags its batches and heartbeats with the key the two
+  // share; the header's session, sender and source say which client's key to check.
+  const bool client_data = d.header.type == proto::MessageType::experience_batch ||
+                           d.header.type == proto::MessageType::heartbeat;
+  ClientTable::Admitted admitted;
+  bool paired = false;
+  if (client_data) {
+    admitted = clients_.admitted(d.header.session, d.header.sender, from);
+    if (admitted.client != nullptr && admitted.client->pair) {
+      const proto::DecodeError e = proto::authenticate(d, &admitted.client->pair->receive);
+      paired = e == proto::DecodeError::ok;
+      if (!paired && admitted.client->confirmed) return reject(e);
+    }
+  }
+  if (!paired) {
+    if (const auto e = proto::authenticate(d, key); e != proto::DecodeError::ok) return reject(e);
+  }
   if (ignored(d.header.sender)) return;  // this server's own client (Population)
   switch (d.header.type) {
     case proto::MessageType::hello: return on_hello(d, from);
-    case proto::MessageType::experience_batch: return on_batch(d, from);
-    case proto::MessageType::heartbeat: return on_heartbeat(d, from);
+    case proto::MessageType::experience_batch: return on_batch(d, admitted, paired);
+    case proto::MessageType::heartbeat: return on_heartbeat(d, admitted, paired);
     case proto::MessageType::snapshot_chunk:
     case proto::MessageType::cookie:
       unexpected_.fetch_add(1, std::memory_order_relaxed);  // servers take neither snapshots nor cookies
@@ -157,17 +173,28 @@ void Listener::handle(std::span<const std::uint8_t> bytes, const link::Address& 
   }
 }
 
+// PROTOCOL.md §8: each sequence number once, in the window of the key it came under; the first
+// datagram under the pair's key confirms the pair.
+bool Listener::fresh(ClientEntry& c, std::uint64_t sequence, bool paired) {
+  if (!(paired ? c.pair_window : c.window).accept(sequence)) {
+    reject(proto::DecodeError::replayed);
+    return false;
+  }
+  if (paired) c.confirmed = true;
+  return true;
+}
+
 // PROTOCOL.md §4 (EXPERIENCE_BATCH): experiences of an admitted client, each datagram once.
-void Listener::on_batch(const proto::DatagramView& d, const link::Address& from) {
+void Listener::on_batch(const proto::DatagramView& d, ClientTable::Admitted admitted, bool paired) {
   const std::uint32_t session = d.header.session;
   proto::ExperienceBatchView batch;
   if (const auto e = batch.decode(d.payload); e != proto::DecodeError::ok) return reject(e);
   // HELLO before anything: a sender the session has not admitted creates no state.
-  const auto [link, c] = clients_.admitted(session, d.header.sender, from);
+  const auto [link, c] = admitted;
   if (c == nullptr) {
     return reject(core_.known(session) ? proto::DecodeError::not_admitted : proto::DecodeError::unknown_session);
   }
-  if (!c->window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
+  if (!fresh(*c, d.header.sequence, paired)) return;
   std::uint64_t accepted = 0;
   if (const auto e = core_.ingest(session, d.header.sender, batch, accepted); e != proto::DecodeError::ok) {
     return reject(e);
@@ -179,16 +206,18 @@ void Listener::on_batch(const proto::DatagramView& d, const link::Address& from)
 }
 
 // PROTOCOL.md §4: a client's HEARTBEAT says what it still holds and which snapshot it acts on.
-void Listener::on_heartbeat(const proto::DatagramView& d, const link::Address& from) {
+void Listener::on_heartbeat(const proto::DatagramView& d, ClientTable::Admitted admitted, bool paired) {
   const std::uint32_t session = d.header.session;
   proto::Heartbeat hb;
   if (const auto e = proto::decode_heartbeat(d.payload, hb); e != proto::DecodeError::ok) return reject(e);
   if (!core_.known(session)) return reject(proto::DecodeError::unknown_session);
-  const auto [link, c] = clients_.admitted(session, d.header.sender, from);
+  const auto [link, c] = admitted;
   if (c == nullptr) return reject(proto::DecodeError::not_admitted);
-  if (!c->window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
+  if (!fresh(*c, d.header.sequence, paired)) return;
   ClientTable::heard(*link, *c, d.header.sequence);
-  core_.forget_below(session, d.header.sender, hb.durable);  // a client's lowest number it still holds
+  // A client's lowest number it still holds, which is no more than it numbered: a HEARTBEAT
+  // cannot make the server give up numbers the client never had.
+  core_.forget_below(session, d.header.sender, std::min(hb.durable, hb.experiences));
   if (hb.snapshot_id != c->applied) {
     c->applied = hb.snapshot_id;
     c->stalled_rounds = 0;
@@ -197,9 +226,9 @@ void Listener::on_heartbeat(const proto::DatagramView& d, const link::Address& f
 
 // Tagged with the session's key, or with a client's pairwise key when it has one (PROTOCOL.md §8).
 void Listener::send_to(std::uint32_t session, proto::MessageType type, std::span<const std::uint8_t> payload,
-                       const link::Address& to, const std::optional<proto::Key>& pair_key) {
+                       const link::Address& to, const std::optional<proto::PairKeys>& pair) {
   proto::encode_message(type, session, id_, sequence_++, payload, datagram_,
-                        pair_key ? &*pair_key : options_.key_for(session));
+                        pair ? &pair->transmit : options_.key_for(session));
   if (!carriers_[to.link]->send(datagram_, to)) {
     send_errors_.fetch_add(1, std::memory_order_relaxed);
   } else {
@@ -210,7 +239,7 @@ void Listener::send_to(std::uint32_t session, proto::MessageType type, std::span
 void Listener::send_chunks(std::uint32_t session, const std::vector<proto::SnapshotChunk>& chunks, ClientEntry& c) {
   for (const auto& chunk : chunks) {
     proto::encode_snapshot_chunk(chunk, payload_);
-    send_to(session, proto::MessageType::snapshot_chunk, payload_, c.endpoint, c.pair_key);
+    send_to(session, proto::MessageType::snapshot_chunk, payload_, c.endpoint, c.pair);
   }
 }
 
@@ -221,7 +250,7 @@ void Listener::send_heartbeat(std::uint32_t session, ClientEntry& c) {
   const proto::Heartbeat hb{static_cast<std::uint64_t>(steady_ns()), c.acked, c.acked_snapshot,
                             c.durable_sent, core_.quality(session)};
   proto::encode_heartbeat(hb, payload_);
-  send_to(session, proto::MessageType::heartbeat, payload_, c.endpoint, c.pair_key);
+  send_to(session, proto::MessageType::heartbeat, payload_, c.endpoint, c.pair);
 }
 
 void Listener::on_publish_timer(const boost::system::error_code& ec) {

@@ -87,8 +87,10 @@ class Listener final : public Delivery {
 
   // listener.cpp: a datagram from `from`, checked and dispatched by its type.
   void handle(std::span<const std::uint8_t> bytes, const link::Address& from);
-  void on_batch(const proto::DatagramView& d, const link::Address& from);
-  void on_heartbeat(const proto::DatagramView& d, const link::Address& from);
+  // `paired`: its tag checked under the client's pair key (PROTOCOL.md §8), not the session's.
+  void on_batch(const proto::DatagramView& d, ClientTable::Admitted admitted, bool paired);
+  void on_heartbeat(const proto::DatagramView& d, ClientTable::Admitted admitted, bool paired);
+  bool fresh(ClientEntry& c, std::uint64_t sequence, bool paired);
   // listener_hello.cpp: admission (PROTOCOL.md §4, §8).
   void on_hello(const proto::DatagramView& d, const link::Address& from);
   void admit_client(std::uint32_t session, std::uint32_t sender, std::uint64_t sequence, const link::Address& from,
@@ -97,7 +99,7 @@ class Listener final : public Delivery {
   void reject(proto::DecodeError e) { rejected_[static_cast<std::size_t>(e)].fetch_add(1, std::memory_order_relaxed); }
   bool ignored(std::uint32_t sender) const;
   void send_to(std::uint32_t session, proto::MessageType type, std::span<const std::uint8_t> payload,
-               const link::Address& to, const std::optional<proto::Key>& pair_key = std::nullopt);
+               const link::Address& to, const std::optional<proto::PairKeys>& pair = std::nullopt);
   void send_chunks(std::uint32_t session, const std::vector<proto::SnapshotChunk>& chunks, ClientEntry& c);
   void send_heartbeat(std::uint32_t session, ClientEntry& c);
   void on_publish_timer(const boost::system::error_code& ec);

@@ -24,10 +24,11 @@ void Listener::on_hello(const proto::DatagramView& d, const link::Address& from)
   }
   // PROTOCOL.md §8: nothing is created or sent beyond a 16-byte cookie until the sender
   // shows it receives at its address.
+  // The COOKIE echoes the HELLO's challenge: a client takes only answers to its own HELLOs.
   if (!cookies_.valid(hello.cookie, from, session, d.header.sender)) {
-    const proto::Cookie cookie = cookies_.issue(from, session, d.header.sender);
+    proto::encode_cookie({cookies_.issue(from, session, d.header.sender), hello.challenge}, payload_);
     cookies_sent_.fetch_add(1, std::memory_order_relaxed);
-    return send_to(session, proto::MessageType::cookie, cookie, from);
+    return send_to(session, proto::MessageType::cookie, payload_, from);
   }
   switch (core_.open(session, hello)) {
     case Core::Open::known:
@@ -77,22 +78,27 @@ void Listener::admit_client(std::uint32_t session, std::uint32_t sender, std::ui
   // A client repeats its HELLO every few hundred milliseconds with the same exchange key: the key
   // derived at its first is kept.
   SessionLink& link = clients_.link_of(session);
-  std::optional<proto::Key> pair_key;
+  // PROTOCOL.md §8: a sender id is one client's while it is live.
+  if (clients_.taken_elsewhere(link, sender, from)) return reject(proto::DecodeError::sender_in_use);
+  std::optional<proto::PairKeys> pair;
   const bool pairs = signing_ && !options_.insecure && hello.exchange_key != proto::Key{};
   const ClientEntry* known = ClientTable::find(link, sender, from);
-  if (pairs) {
-    if (known != nullptr && known->pair_key && known->pair_of == hello.exchange_key) {
-      pair_key = known->pair_key;
-    } else if (!(pair_key = proto::server_pair_key(exchange_, hello.exchange_key))) {
-      return reject(proto::DecodeError::malformed);
-    }
+  const bool same_pair = pairs && known != nullptr && known->pair && known->pair_of == hello.exchange_key;
+  if (same_pair) {
+    pair = known->pair;
+  } else if (pairs && !(pair = proto::server_pair_keys(exchange_, hello.exchange_key))) {
+    return reject(proto::DecodeError::malformed);
   }
   const bool first = known == nullptr;
   ClientEntry* c = clients_.admit(link, sender, from);
   if (c == nullptr) return reject(proto::DecodeError::unknown_session);
   c->window.accept(sequence);
-  c->pair_key = pair_key;
-  c->pair_of = hello.exchange_key;
+  if (!same_pair) {
+    c->pair = pair;
+    c->pair_of = hello.exchange_key;
+    c->confirmed = false;
+    c->pair_window = {};
+  }
   ClientTable::heard(link, *c, sequence);
   proto::Hello answer;
   core_.answer(session, answer);

@@ -182,7 +182,7 @@ struct Session {
       if (n <= next) return 0;
       std::uint64_t gaps = 0, at = next;
       while (!ahead.empty() && ahead.begin()->first < n) {
-        gaps += ahead.begin()->first - at;
+        gaps += ahead.begin()->first > at ? ahead.begin()->first - at : 0;
         at = std::max(at, ahead.begin()->second);
         next = std::max(next, ahead.begin()->second);
         ahead.erase(ahead.begin());

@@ -237,8 +237,9 @@ class Publisher {
     if (proto::decode_hello(d.payload, theirs) != proto::DecodeError::ok || theirs.role != 0) return;
     client_ = from;
     if (theirs.cookie == proto::Cookie{}) {
-      const proto::Cookie cookie{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
-      send(proto::MessageType::cookie, std::vector<std::uint8_t>(cookie.begin(), cookie.end()));
+      std::vector<std::uint8_t> cookie;
+      proto::encode_cookie({{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16}, theirs.challenge}, cookie);
+      send(proto::MessageType::cookie, cookie);
       return;
     }
     proto::Hello h;

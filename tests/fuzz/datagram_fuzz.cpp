@@ -73,8 +73,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* raw, std::size_t size)
       break;
     }
     case MessageType::cookie: {
-      Cookie c;
-      static_cast<void>(decode_cookie(d.payload, c));
+      CookieAnswer c;
+      if (decode_cookie(d.payload, c) == DecodeError::ok && d.payload.size() != kCookiePayloadSize) std::abort();
       break;
     }
   }

@@ -79,6 +79,7 @@ inline std::vector<std::uint8_t> hello_with_cookie(boost::asio::ip::udp::socket&
   socket.send_to(boost::asio::buffer(datagram), to);
   std::array<std::uint8_t, 65536> buffer{};
   socket.non_blocking(true);
+  proto::CookieAnswer cookie;
   const bool answered = testing::eventually(10s, [&] {
     boost::system::error_code ec;
     boost::asio::ip::udp::endpoint from;
@@ -86,14 +87,24 @@ inline std::vector<std::uint8_t> hello_with_cookie(boost::asio::ip::udp::socket&
     proto::DatagramView d;
     return !ec && proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok &&
            d.header.type == proto::MessageType::cookie && d.header.session == session &&
-           proto::decode_cookie(d.payload, hello.cookie) == proto::DecodeError::ok;
+           proto::decode_cookie(d.payload, cookie) == proto::DecodeError::ok && cookie.challenge == hello.challenge;
   });
   socket.non_blocking(false);
   if (!answered) return {};
+  hello.cookie = cookie.cookie;
   proto::encode_hello(hello, payload);
   proto::encode_message(proto::MessageType::hello, session, sender, sequence++, payload, datagram, key);
   socket.send_to(boost::asio::buffer(datagram), to);
   return datagram;
+}
+
+// A server's signing seed in a fresh owner-only file (wirefit-keygen --signing's format), named
+// after `tag` and this process; "" when it cannot be written.
+inline std::string signing_seed_file(const std::string& tag, const proto::Key& seed) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("wirefit-" + tag + "-" + std::to_string(::getpid()))).string();
+  std::filesystem::remove(path);
+  return proto::write_key_file(path, seed).empty() ? path : std::string();
 }
 
 // A client of 3 states and 1 action for session `session` of the server at `url`.
@@ -163,6 +174,20 @@ class FakeServer {
       client_id_ = d.header.sender;
       return not_this == nullptr || hello_.challenge != *not_this;
     });
+  }
+  /// Reads every datagram waiting; how many were the client's HELLOs.
+  std::size_t drain_hellos() {
+    std::size_t hellos = 0;
+    while (true) {
+      boost::system::error_code ec;
+      const std::size_t n = socket_.receive_from(boost::asio::buffer(buffer_), client_at_, 0, ec);
+      if (ec) return hellos;
+      proto::DatagramView d;
+      if (proto::decode_datagram(std::span(buffer_.data(), n), d) == proto::DecodeError::ok &&
+          d.header.type == proto::MessageType::hello) {
+        ++hellos;
+      }
+    }
   }
   /// The client's last HELLO and its sender id.
   const proto::Hello& hello() const { return hello_; }

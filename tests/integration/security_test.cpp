@@ -84,7 +84,7 @@ TEST(ClientServerSecurity, WithoutTheKeyNothingIsCreatedOrAnswered) {
   std::array<std::uint8_t, 65536> reply{};
   asio::ip::udp::endpoint from;
   const std::size_t n = elsewhere.receive_from(asio::buffer(reply), from);
-  EXPECT_EQ(n, proto::kOverhead + proto::kTagSize + proto::kCookieSize);
+  EXPECT_EQ(n, proto::kOverhead + proto::kTagSize + proto::kCookiePayloadSize);
   EXPECT_LE(n, fresh.size());  // amplification at most 1
   EXPECT_TRUE(session_of(status_of(server), 62).is_null());
   EXPECT_GE(status_of(server)["cookies_sent"].get<std::uint64_t>(), 2u);
@@ -195,15 +195,6 @@ TEST(ClientServerSecurity, ASpoofedOrReplayedSnapshotIsNeverApplied) {
   EXPECT_EQ(s.server_restarts, 1u);
   EXPECT_EQ(client.snapshot().weights, restarted_weights);
   EXPECT_EQ(client.snapshot().snapshot_id, 1u);
-}
-
-// A server's signing seed in a fresh owner-only file (wirefit-keygen --signing's format), named
-// after `tag` and this process; "" when it cannot be written.
-std::string signing_seed_file(const std::string& tag, const proto::Key& seed) {
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("wirefit-" + tag + "-" + std::to_string(::getpid()))).string();
-  std::filesystem::remove(path);
-  return proto::write_key_file(path, seed).empty() ? path : std::string();
 }
 
 // PROTOCOL.md §8: a server with a signing key signs every snapshot; a
@@ -340,12 +331,12 @@ TEST(ClientServerSecurity, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrIt
   EXPECT_FALSE(robot.stats().server_alive);
 
   // The server: its signed answer is followed, its chunks under the pairwise key are applied.
-  const std::optional<proto::Key> pair = proto::server_pair_key(exchange, fake.hello().exchange_key);
+  const std::optional<proto::PairKeys> pair = proto::server_pair_keys(exchange, fake.hello().exchange_key);
   ASSERT_TRUE(pair.has_value());
   const std::array<std::uint8_t, 16> answered = fake.hello().challenge;
   fake.send(proto::MessageType::hello, answer(42, &server_key));
   const std::vector<std::uint8_t> first_answer = fake.last();
-  const auto first_chunks = send_chunks(5, 42, &*pair);
+  const auto first_chunks = send_chunks(5, 42, &pair->transmit);
   ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_applied == 1; }));
   EXPECT_EQ(robot.snapshot().snapshot_id, 5u);
   EXPECT_EQ(robot.stats().hellos_bad_signature, 2u);
@@ -357,7 +348,7 @@ TEST(ClientServerSecurity, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrIt
   ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::bad_tag) == forged; }))
       << rejected(proto::DecodeError::bad_tag) << " of " << forged;
   EXPECT_EQ(robot.stats().chunks_received, chunks_before);
-  send_chunks(6, 42, &*pair);
+  send_chunks(6, 42, &pair->transmit);
   ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_applied == 2; }));
   EXPECT_EQ(robot.snapshot().snapshot_id, 6u);
 
@@ -372,7 +363,7 @@ TEST(ClientServerSecurity, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrIt
   // The real restart, signed over the new challenge, is followed at once.
   fake.send(proto::MessageType::hello, answer(43, &server_key), 43);
   ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().server_restarts == 1; }));
-  send_chunks(1, 43, &*pair);
+  send_chunks(1, 43, &pair->transmit);
   ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().snapshots_applied == 3; }));
   EXPECT_EQ(robot.snapshot().snapshot_id, 1u);  // a restarted server's ids start again
   // The first instance's datagrams, replayed, are refused: the server's earlier signed snapshot

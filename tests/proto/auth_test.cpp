@@ -240,24 +240,28 @@ TEST(Auth, KeyFilesAreHexOwnerOnlyAndNeverOverwritten) {
   std::filesystem::remove_all(dir);
 }
 
-// The restart handshake (PROTOCOL.md §8): both ends derive one pairwise key
-// (crypto_kx by hand: the server's transmit key is the client's receive
-// key), another client or server derives another, and a public key of low
-// order (here all zeros) gives none.
-TEST(Auth, BothEndsOfAHandshakeDeriveOnePairwiseKey) {
+// The restart handshake (PROTOCOL.md §8): both ends derive one pair of keys
+// (crypto_kx by hand: the server's transmit key is the client's receive key
+// and the other way round; the two directions differ), another client or
+// server derives another, and a public key of low order (here all zeros)
+// gives none.
+TEST(Auth, BothEndsOfAHandshakeDeriveOnePairOfKeys) {
   const ExchangeKey server = random_exchange_key(), client = random_exchange_key(), other = random_exchange_key();
-  const auto at_server = server_pair_key(server, client.public_key);
-  const auto at_client = client_pair_key(client, server.public_key);
+  const auto at_server = server_pair_keys(server, client.public_key);
+  const auto at_client = client_pair_keys(client, server.public_key);
   ASSERT_TRUE(at_server && at_client);
-  EXPECT_EQ(*at_server, *at_client);
+  EXPECT_EQ(at_server->transmit, at_client->receive);
+  EXPECT_EQ(at_server->receive, at_client->transmit);
+  EXPECT_NE(at_server->transmit, at_server->receive);
   Key rx{}, tx{};
   ASSERT_EQ(crypto_kx_server_session_keys(rx.data(), tx.data(), server.public_key.data(), server.secret.data(),
                                           client.public_key.data()), 0);
-  EXPECT_EQ(tx, *at_server);
-  EXPECT_NE(*server_pair_key(server, other.public_key), *at_server);
-  EXPECT_NE(*client_pair_key(client, other.public_key), *at_client);
-  EXPECT_FALSE(server_pair_key(server, Key{}).has_value());
-  EXPECT_FALSE(client_pair_key(client, Key{}).has_value());
+  EXPECT_EQ(tx, at_server->transmit);
+  EXPECT_EQ(rx, at_server->receive);
+  EXPECT_NE(server_pair_keys(server, other.public_key)->transmit, at_server->transmit);
+  EXPECT_NE(client_pair_keys(client, other.public_key)->receive, at_client->receive);
+  EXPECT_FALSE(server_pair_keys(server, Key{}).has_value());
+  EXPECT_FALSE(client_pair_keys(client, Key{}).has_value());
 }
 
 // A HELLO signature covers the session, both sender ids and every byte of

@@ -37,7 +37,7 @@ TEST(Datagram, HeaderLayoutByHand) {
   const auto d = sample_datagram();
   ASSERT_EQ(d.size(), kOverhead + 37);
   const std::vector<std::uint8_t> head(d.begin(), d.begin() + 28);
-  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 9, 0, 2, 0,
+  const std::vector<std::uint8_t> want{'W', 'F', 'D', 'G', 10, 0, 2, 0,
                                        0x04, 0x03, 0x02, 0x01, 0xd0, 0xc0, 0xb0, 0xa0,
                                        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,
                                        37, 0, 0, 0};
@@ -91,8 +91,9 @@ void reseal(std::vector<std::uint8_t>& d) {
 TEST(Datagram, FieldBoundariesAndReasons) {
   DatagramView v;
   // 1 (no durable acknowledgements), 2 (no tags), 3 (no restart handshake), 4 (no scaling), 5 (no quality),
-  // 6 (no learner algorithm in HELLO), 7 (no conditioned values), 8 (no stored values), a future one
-  for (const int version : {1, 2, 3, 4, 5, 6, 7, 8, 10}) {
+  // 6 (no learner algorithm in HELLO), 7 (no conditioned values), 8 (no stored values), 9 (COOKIEs
+  // that echo no challenge, no client-to-server pair key), a future one
+  for (const int version : {1, 2, 3, 4, 5, 6, 7, 8, 9, 11}) {
     auto d = sample_datagram();
     d[4] = static_cast<std::uint8_t>(version);
     reseal(d);
@@ -370,6 +371,30 @@ std::vector<std::uint8_t> encoded_snapshot(std::uint64_t seed) {
   p.seed = seed;
   Learner l(7, 2, p);
   return encode_snapshot(l.snapshot());
+}
+
+// COOKIE (PROTOCOL.md §4, version 10): the cookie at bytes 0..15, the echoed
+// challenge at 16..31, nothing else; version 9's 16-byte COOKIE and any other
+// size are malformed.
+TEST(Messages, CookieCarriesTheChallengeItAnswers) {
+  CookieAnswer a;
+  for (std::size_t i = 0; i < a.cookie.size(); ++i) a.cookie[i] = static_cast<std::uint8_t>(i);
+  for (std::size_t i = 0; i < a.challenge.size(); ++i) a.challenge[i] = static_cast<std::uint8_t>(0xa0 + i);
+  std::vector<std::uint8_t> p;
+  encode_cookie(a, p);
+  ASSERT_EQ(p.size(), 32u);
+  EXPECT_EQ(p[0], 0);
+  EXPECT_EQ(p[15], 15);
+  EXPECT_EQ(p[16], 0xa0);
+  EXPECT_EQ(p[31], 0xaf);
+  CookieAnswer back;
+  ASSERT_EQ(decode_cookie(p, back), DecodeError::ok);
+  EXPECT_EQ(back.cookie, a.cookie);
+  EXPECT_EQ(back.challenge, a.challenge);
+  EXPECT_EQ(decode_cookie(std::span(p).first(16), back), DecodeError::malformed) << "version 9's COOKIE";
+  p.push_back(0);
+  EXPECT_EQ(decode_cookie(p, back), DecodeError::malformed);
+  EXPECT_EQ(decode_cookie({}, back), DecodeError::malformed);
 }
 
 TEST(Assembler, SplitSizesFollowTheRule) {

@@ -76,13 +76,18 @@ struct ExchangeKey {
 };
 /// A fresh key pair from the operating system's random source.
 ExchangeKey random_exchange_key();
-/// The key a server tags its datagrams to one client with, derived from the
-/// server's exchange key pair and the client's public key (crypto_kx's
-/// server transmit key); nullopt when the client's key is unusable (for
-/// example of low order).
-std::optional<Key> server_pair_key(const ExchangeKey& server, const Key& client_public) noexcept;
-/// The same key at the client: crypto_kx's client receive key.
-std::optional<Key> client_pair_key(const ExchangeKey& client, const Key& server_public) noexcept;
+/// The two keys one end of a handshake derives (crypto_kx): it tags what it sends to the other
+/// end with `transmit`, and checks what it receives from it with `receive`. The server's transmit
+/// key is the client's receive key and the other way round.
+struct PairKeys {
+  Key transmit{};
+  Key receive{};
+};
+/// The server's pair for one client, from the server's exchange key pair and the client's public
+/// key; nullopt when the client's key is unusable (for example of low order).
+std::optional<PairKeys> server_pair_keys(const ExchangeKey& server, const Key& client_public) noexcept;
+/// The client's pair for one server instance.
+std::optional<PairKeys> client_pair_keys(const ExchangeKey& client, const Key& server_public) noexcept;
 /// Ed25519 (RFC 8032) over "wirefit hello", the session (u32 LE), the
 /// server's sender id, the client's sender id (u32 LE each) and the server's
 /// HELLO payload up to its signature (which holds the client's challenge and

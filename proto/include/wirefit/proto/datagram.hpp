@@ -23,7 +23,7 @@
 namespace wirefit::proto {
 
 inline constexpr std::uint32_t kMagic = 0x47444657;  ///< "WFDG" in byte order
-inline constexpr std::uint16_t kVersion = 9;
+inline constexpr std::uint16_t kVersion = 10;
 inline constexpr std::size_t kHeaderSize = 28;
 inline constexpr std::size_t kTrailerSize = 4;       ///< the CRC-32
 inline constexpr std::size_t kOverhead = kHeaderSize + kTrailerSize;
@@ -200,8 +200,17 @@ std::vector<SnapshotChunk> split_snapshot(std::span<const std::uint8_t> snapshot
 // ---- COOKIE ------------------------------------------------------------
 inline constexpr std::size_t kCookieSize = 16;
 using Cookie = std::array<std::uint8_t, kCookieSize>;
-/// The payload is the cookie alone; anything else is malformed.
-DecodeError decode_cookie(std::span<const std::uint8_t> payload, Cookie& out) noexcept;
+using Challenge = std::array<std::uint8_t, 16>;
+/// A server's COOKIE (PROTOCOL.md §4, §8): the cookie to echo, and the challenge of the HELLO it
+/// answers, so that a client takes only answers to its own HELLOs.
+struct CookieAnswer {
+  Cookie cookie{};
+  Challenge challenge{};
+};
+inline constexpr std::size_t kCookiePayloadSize = kCookieSize + 16;
+void encode_cookie(const CookieAnswer& answer, std::vector<std::uint8_t>& out);
+/// Exactly kCookiePayloadSize bytes; anything else is malformed.
+DecodeError decode_cookie(std::span<const std::uint8_t> payload, CookieAnswer& out) noexcept;
 
 // ---- HEARTBEAT ---------------------------------------------------------
 struct Heartbeat {

@@ -28,8 +28,9 @@ enum class DecodeError : std::uint8_t {
   bad_tag = 14,             ///< (receiver side) the tag is not the datagram's under the session's key (or no key)
   replayed = 15,            ///< (receiver side) the sender's sequence number was seen already or is too old
   rate_limited = 16,        ///< (receiver side) its source sent beyond its rate (checked first)
+  sender_in_use = 17,       ///< (server side) a HELLO for a sender id a live client at another address has
 };
-inline constexpr int decode_error_count = 17;
+inline constexpr int decode_error_count = 18;
 std::string_view to_string(DecodeError e) noexcept;
 
 }  // namespace wirefit::proto
