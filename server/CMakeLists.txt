@@ -2,6 +2,7 @@ wirefit_add_library(server
   src/core.cpp
   src/metrics_table.cpp
   src/session_registry.cpp
+  src/usable_memory.cpp
   src/store.cpp
   src/think_scheduler.cpp
   src/dashboard.cpp

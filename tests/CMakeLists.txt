@@ -62,7 +62,7 @@ endif()
 
 # The act client on its own, and the server's experience log.
 add_executable(wirefit-client-tests client/client_test.cpp server/experience_log_test.cpp server/http_test.cpp
-               server/session_creation_test.cpp)
+               server/session_creation_test.cpp server/usable_memory_test.cpp)
 target_link_libraries(wirefit-client-tests PRIVATE wirefit::client wirefit::server GTest::gtest_main
                       nlohmann_json::nlohmann_json wirefit_options)
 gtest_discover_tests(wirefit-client-tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)

@@ -63,7 +63,7 @@ void ServerCommandLine::declare(CLI::App& app) {
   app.add_option("--session-memory-mb", session_mb,
                  "memory one session may reserve (replay buffer at capacity, queue, log buffer, network), MiB")
       ->capture_default_str()->check(CLI::Range(1.0, 1048576.0));
-  app.add_option("--memory-mb", memory_mb, "memory all sessions may reserve together, MiB (0: half the machine's)")
+  app.add_option("--memory-mb", memory_mb, "memory all sessions may reserve together, MiB (0: half of the machine's or its cgroup limit, the lower)")
       ->capture_default_str()->check(CLI::Range(0.0, 1048576.0 * 64));
   app.add_option("--chunk-bytes", o.chunk_bytes, "snapshot bytes per datagram")->capture_default_str();
   app.add_option("--seed-offset", o.seed_offset,

@@ -19,7 +19,6 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -57,14 +56,6 @@ inline std::size_t record_bytes(const proto::Hello& h) noexcept {
 // Repeated refusals are logged at the 1st, 2nd, 4th, 8th, ... so that a flood of bad HELLOs
 // cannot flood the log; `n` counts from 1.
 inline bool worth_logging(std::uint64_t n) noexcept { return (n & (n - 1)) == 0; }
-
-// Half the machine's memory, the default budget of all sessions together.
-inline std::size_t half_the_memory() noexcept {
-  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
-  if (pages <= 0 || page <= 0) return std::size_t{4} << 30;
-  return static_cast<std::size_t>(pages) / 2 * static_cast<std::size_t>(page);
-}
-
 
 /// A population's servers may train one session from different seeds
 /// (ServerOptions::seed_offset): the weights' initialisation and the replay

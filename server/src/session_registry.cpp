@@ -4,11 +4,12 @@
 
 #include "session.hpp"
 #include "store.hpp"
+#include "wirefit/server/usable_memory.hpp"
 
 namespace wirefit::server {
 
 SessionRegistry::SessionRegistry(const ServerOptions& o, Store& store)
-    : options_(o), store_(store), memory_budget_(o.memory > 0 ? o.memory : half_the_memory()) {
+    : options_(o), store_(store), memory_budget_(o.memory > 0 ? o.memory : usable_memory() / 2) {
   slots_.resize(o.max_sessions);
 }
 

@@ -57,7 +57,8 @@ struct ServerOptions {
   /// capacity, its queue, its log's write buffer and its network. A HELLO
   /// asking for more creates nothing (counted, `sessions_refused_memory`).
   std::size_t session_memory = std::size_t{1} << 30;
-  /// Memory all sessions may reserve together; 0: half the machine's memory.
+  /// Memory all sessions may reserve together; 0: half the memory this process may use (the
+  /// machine's, or its control group's limit when lower: a container's, a unit's MemoryMax).
   std::size_t memory = 0;
   std::size_t chunk_bytes = 1400;               ///< snapshot bytes per SNAPSHOT_CHUNK
   std::size_t max_datagram = 65507;             ///< larger datagrams are refused as oversize
