@@ -98,16 +98,25 @@ std::string read_key_file(const std::string& path, Key& key, bool secret) {
   if (!error.empty()) return error;
   const std::size_t size = static_cast<std::size_t>(n);
   const bool newline = size == 2 * kKeySize + 1 && text[2 * kKeySize] == '\n';
-  if (size != 2 * kKeySize && !newline) return path + ": not a key (64 hexadecimal digits; wirefit-keygen makes one)";
-  Key read{};
-  for (std::size_t i = 0; i < kKeySize; ++i) {
-    const int hi = hex_value(text[2 * i]), lo = hex_value(text[2 * i + 1]);
-    if (hi < 0 || lo < 0) return path + ": not a key (64 hexadecimal digits; wirefit-keygen makes one)";
-    read[i] = static_cast<std::uint8_t>(hi * 16 + lo);
-  }
-  key = read;
+  const std::optional<Key> read =
+      size == 2 * kKeySize || newline ? parse_key(std::string_view(text, 2 * kKeySize)) : std::nullopt;
+  if (!read) return path + ": not a key (64 hexadecimal digits; wirefit-keygen makes one)";
+  key = *read;
   return {};
 }
+
+std::optional<Key> parse_key(std::string_view hex) noexcept {
+  if (hex.size() != 2 * kKeySize) return std::nullopt;
+  Key key{};
+  for (std::size_t i = 0; i < kKeySize; ++i) {
+    const int hi = hex_value(hex[2 * i]), lo = hex_value(hex[2 * i + 1]);
+    if (hi < 0 || lo < 0) return std::nullopt;
+    key[i] = static_cast<std::uint8_t>(hi * 16 + lo);
+  }
+  return key;
+}
+
+bool keys_equal(const Key& a, const Key& b) noexcept { return sodium_memcmp(a.data(), b.data(), a.size()) == 0; }
 
 std::string write_key_file(const std::string& path, const Key& key, bool secret) {
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, secret ? 0600 : 0644);

@@ -4,7 +4,9 @@
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <atomic>
 #include <chrono>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -20,17 +22,31 @@ using tcp = asio::ip::tcp;
 
 namespace {
 
-constexpr auto kDeadline = std::chrono::seconds(5);
+// A request must arrive whole within a second of the connection; its answer within five.
+constexpr auto kRequestDeadline = std::chrono::seconds(1);
+constexpr auto kAnswerDeadline = std::chrono::seconds(5);
+
+// Whether a request may see the server's peers: from loopback, or with the operator's token.
+bool trusted(const http::request<http::string_body>& request, bool loopback, const std::optional<proto::Key>& token) {
+  if (loopback) return true;
+  if (!token) return false;
+  const auto field = request[http::field::authorization];
+  const std::string_view authorization(field.data(), field.size());
+  constexpr std::string_view bearer = "Bearer ";
+  if (authorization.substr(0, bearer.size()) != bearer) return false;
+  const std::optional<proto::Key> given = proto::parse_key(authorization.substr(bearer.size()));
+  return given && proto::keys_equal(*given, *token);
+}
 
 // The answer to one parsed request: GET goes to the handler, anything else is 405.
 void fill_response(const http::request<http::string_body>& request, const HttpServer::Handler& handler,
-                   http::response<http::string_body>& response) {
+                   bool is_trusted, http::response<http::string_body>& response) {
   response.version(request.version());
   response.keep_alive(false);
   std::string type, body;
   int status = 405;
   if (request.method() == http::verb::get) {
-    status = handler(std::string(request.target()), type, body);
+    status = handler(HttpRequest{std::string(request.target()), is_trusted}, type, body);
   } else {
     type = "text/plain";
     body = "only GET\n";
@@ -41,19 +57,40 @@ void fill_response(const http::request<http::string_body>& request, const HttpSe
   response.body() = std::move(body);
   response.prepare_payload();
 }
-/// Connections served at once; more are closed on arrival (each costs a descriptor).
-constexpr int kMaxConnections = 64;
+
+// Where a connection comes from, for the per-source cap: an IPv4 address, or an IPv6 address's /64
+// (one host can hold a whole /64).
+std::string source_of(const asio::ip::address& a) {
+  if (a.is_v4()) {
+    const auto b = a.to_v4().to_bytes();
+    return std::string(b.begin(), b.end());
+  }
+  const auto b = a.to_v6().to_bytes();
+  if (a.to_v6().is_v4_mapped()) return std::string(b.begin() + 12, b.end());
+  return std::string(b.begin(), b.begin() + 8);
+}
+
+struct Live {
+  int total = 0;
+  std::map<std::string, int> by_source;  // at most kMaxConnections entries
+};
 
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Connection(tcp::socket socket, const HttpServer::Handler& handler, int& live)
-      : stream_(std::move(socket)), handler_(handler), live_(live) {
-    ++live_;
+  Connection(tcp::socket socket, const HttpServer::Handler& handler, const std::optional<proto::Key>& token,
+             Live& live, std::string source, bool loopback)
+      : stream_(std::move(socket)), handler_(handler), token_(token), live_(live), source_(std::move(source)),
+        loopback_(loopback) {
+    ++live_.total;
+    ++live_.by_source[source_];
   }
-  ~Connection() { --live_; }  // on the I/O thread, as the constructor
+  ~Connection() {  // on the I/O thread, as the constructor
+    --live_.total;
+    if (--live_.by_source[source_] == 0) live_.by_source.erase(source_);
+  }
 
   void run() {
-    stream_.expires_after(kDeadline);
+    stream_.expires_after(kRequestDeadline);
     http::async_read(stream_, buffer_, request_,
                      [self = shared_from_this()](beast::error_code ec, std::size_t) { self->respond(ec); });
   }
@@ -61,7 +98,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
  private:
   void respond(beast::error_code ec) {
     if (ec) return;
-    fill_response(request_, handler_, response_);
+    fill_response(request_, handler_, trusted(request_, loopback_, token_), response_);
+    stream_.expires_after(kAnswerDeadline);
     http::async_write(stream_, response_, [self = shared_from_this()](beast::error_code, std::size_t) {
       beast::error_code ignored;
       self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
@@ -70,7 +108,10 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
   beast::tcp_stream stream_;
   const HttpServer::Handler& handler_;
-  int& live_;
+  const std::optional<proto::Key>& token_;
+  Live& live_;
+  std::string source_;
+  bool loopback_;
   beast::flat_buffer buffer_;
   http::request<http::string_body> request_;
   http::response<http::string_body> response_;
@@ -80,8 +121,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
 class HttpServer::Impl {
  public:
-  Impl(const std::string& host, std::uint16_t port, Handler handler)
-      : handler_(std::move(handler)), acceptor_(io_), backoff_(io_) {
+  Impl(const std::string& host, std::uint16_t port, Handler handler, std::optional<proto::Key> token)
+      : handler_(std::move(handler)), token_(token), acceptor_(io_), backoff_(io_) {
     beast::error_code ec;
     const auto address = asio::ip::make_address(host, ec);
     if (ec) throw std::runtime_error("--http: '" + host + "' is not an IP address");
@@ -109,6 +150,7 @@ class HttpServer::Impl {
   }
 
   std::uint16_t port() const noexcept { return port_; }
+  std::uint64_t refused() const noexcept { return refused_.load(std::memory_order_relaxed); }
 
  private:
   void accept() {
@@ -123,26 +165,38 @@ class HttpServer::Impl {
         });
         return;
       }
-      if (live_ >= kMaxConnections) {
+      beast::error_code peer_error;
+      const tcp::endpoint peer = socket.remote_endpoint(peer_error);
+      std::string source = peer_error ? std::string() : source_of(peer.address());
+      const auto from_source = live_.by_source.find(source);
+      if (peer_error || live_.total >= kMaxConnections ||
+          (from_source != live_.by_source.end() && from_source->second >= kMaxPerSource)) {
         beast::error_code ignored;
-        socket.close(ignored);  // at the cap: the client may retry
+        socket.close(ignored);  // at a cap: the client may retry
+        refused_.fetch_add(1, std::memory_order_relaxed);
       } else {
-        std::make_shared<Connection>(std::move(socket), handler_, live_)->run();
+        const bool loopback = peer.address().is_loopback() ||
+                              (peer.address().is_v6() && peer.address().to_v6().is_v4_mapped() &&
+                               peer.address().to_v6().to_v4().is_loopback());
+        std::make_shared<Connection>(std::move(socket), handler_, token_, live_, std::move(source), loopback)->run();
       }
       accept();
     });
   }
 
   Handler handler_;
+  std::optional<proto::Key> token_;
   asio::io_context io_;
   tcp::acceptor acceptor_;
   asio::steady_timer backoff_;
-  int live_ = 0;  // connections open (I/O thread)
+  Live live_;  // connections open (I/O thread)
   link::IoThread thread_{io_};
   std::uint16_t port_ = 0;
+  std::atomic<std::uint64_t> refused_{0};  // connections closed at a cap
 };
 
-std::string answer_request(std::string_view bytes, const HttpServer::Handler& handler) {
+std::string answer_request(std::string_view bytes, const HttpServer::Handler& handler, bool loopback,
+                           const std::optional<proto::Key>& token) {
   http::request_parser<http::string_body> parser;  // the limits http::async_read applies to a connection
   beast::error_code ec;
   std::size_t used = 0;
@@ -159,17 +213,18 @@ std::string answer_request(std::string_view bytes, const HttpServer::Handler& ha
     if (ec || !parser.is_done()) return {};
   }
   http::response<http::string_body> response;
-  fill_response(parser.get(), handler, response);
+  fill_response(parser.get(), handler, trusted(parser.get(), loopback, token), response);
   std::ostringstream out;
   out << response;
   return out.str();
 }
 
-HttpServer::HttpServer(const std::string& host, std::uint16_t port, Handler handler)
-    : impl_(std::make_unique<Impl>(host, port, std::move(handler))) {}
+HttpServer::HttpServer(const std::string& host, std::uint16_t port, Handler handler, std::optional<proto::Key> token)
+    : impl_(std::make_unique<Impl>(host, port, std::move(handler), token)) {}
 HttpServer::~HttpServer() { stop(); }
 void HttpServer::start() { impl_->start(); }
 void HttpServer::stop() { impl_->stop(); }
 std::uint16_t HttpServer::port() const noexcept { return impl_->port(); }
+std::uint64_t HttpServer::refused() const noexcept { return impl_->refused(); }
 
 }  // namespace wirefit::server

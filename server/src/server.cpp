@@ -77,9 +77,10 @@ class Server::Impl {
     if (!o.http.empty()) {
       proto::Endpoint h;
       proto::parse_host_port(o.http, h);
-      http_ = std::make_unique<HttpServer>(h.host, h.port,
-                                           [this](const std::string& target, std::string& type,
-                                                  std::string& body) { return route(target, type, body); });
+      http_ = std::make_unique<HttpServer>(
+          h.host, h.port,
+          [this](const HttpRequest& request, std::string& type, std::string& body) { return route(request, type, body); },
+          options_.http_token);
     }
   }
   ~Impl() { stop(); }
@@ -110,6 +111,7 @@ class Server::Impl {
   std::uint16_t udp_port() const { return listener_.port(); }
   void publish_now() { listener_.publish_all_soon(); }
   std::uint16_t http_port() const { return http_ ? http_->port() : 0; }
+  const std::optional<proto::Key>& http_token() const { return options_.http_token; }
 
   std::string metrics() const {
     std::ostringstream m;
@@ -118,9 +120,14 @@ class Server::Impl {
     return m.str();
   }
 
-  std::string status() const {
+  // `peers`: with the clients each session heard (their sender ids and addresses), which only a
+  // trusted request sees (HttpRequest::trusted).
+  std::string status(bool peers = true) const {
     nlohmann::json sessions = core_.status();
     listener_.decorate(sessions);
+    if (!peers) {
+      for (auto& session : sessions) session.erase("clients_heard");
+    }
     std::uint64_t thinks = 0;
     for (const auto& s : sessions) thinks += s["thinks"].get<std::uint64_t>();
     nlohmann::json j = listener_.status();
@@ -147,6 +154,8 @@ class Server::Impl {
     j["memory_reserved_bytes"] = core_.memory_reserved();
     j["sessions_refused_memory"] = core_.refused_for_memory();
     j["sessions_pending"] = core_.pending_sessions();
+    j["http_connections_refused"] = http_ ? http_->refused() : 0;
+    j["peer_detail"] = peers;
     j["sessions"] = sessions;
     j["pbt"] = population_ ? nlohmann::json{{"peers", options_.pbt_peers},
                                             {"interval_ms", options_.pbt_interval.count()},
@@ -155,7 +164,8 @@ class Server::Impl {
     return j.dump();
   }
 
-  int route(const std::string& target, std::string& type, std::string& body) {
+  int route(const HttpRequest& request, std::string& type, std::string& body) {
+    const std::string& target = request.target;
     if (target == "/" || target == "/index.html") {
       type = "text/html; charset=utf-8";
       body = dashboard_html();
@@ -168,7 +178,7 @@ class Server::Impl {
     }
     if (target == "/status") {
       type = "application/json";
-      body = status();
+      body = status(request.trusted);
       return 200;
     }
     if (target == "/healthz") {
@@ -209,10 +219,11 @@ void Server::publish_now() { impl_->publish_now(); }
 std::uint16_t Server::udp_port() const noexcept { return impl_->udp_port(); }
 std::uint16_t Server::http_port() const noexcept { return impl_->http_port(); }
 std::string Server::metrics() const { return impl_->metrics(); }
-std::string Server::http_answer(std::string_view request) const {
-  return answer_request(request, [this](const std::string& target, std::string& type, std::string& body) {
-    return impl_->route(target, type, body);
-  });
+std::string Server::http_answer(std::string_view request, bool loopback) const {
+  return answer_request(
+      request,
+      [this](const HttpRequest& r, std::string& type, std::string& body) { return impl_->route(r, type, body); },
+      loopback, impl_->http_token());
 }
 
 std::string Server::status() const { return impl_->status(); }

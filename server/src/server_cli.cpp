@@ -83,6 +83,9 @@ void ServerCommandLine::declare(CLI::App& app) {
                  "ID:FILE, repeatable: session ID's own key; without --key only these sessions are served");
   app.add_option("--signing-key", signing_file,
                  "sign every snapshot with this Ed25519 key (wirefit-keygen --signing); robots pin FILE.pub");
+  app.add_option("--http-token", http_token_file,
+                 "a key file (wirefit-keygen): /status from elsewhere than loopback lists the clients heard only "
+                 "with 'Authorization: Bearer <its 64 hex digits>'");
   app.add_flag("--insecure", o.insecure, "no keys: take untagged datagrams from anyone (a trusted lab network only)");
   app.add_option("--log-level", level, "trace, debug, info, warn, error, off")->capture_default_str();
 }
@@ -94,6 +97,7 @@ bool ServerCommandLine::finish() {
   };
   if (!key_file.empty() && !read_key("--key", key_file, o.key)) return false;
   if (!signing_file.empty() && !read_key("--signing-key", signing_file, o.signing_seed)) return false;
+  if (!http_token_file.empty() && !read_key("--http-token", http_token_file, o.http_token)) return false;
   for (const std::string& entry : session_key_files) {
     const auto colon = entry.find(':');
     std::uint32_t id = 0;

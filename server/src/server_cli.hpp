@@ -36,6 +36,7 @@ struct ServerCommandLine {
   std::string key_file;
   std::vector<std::string> session_key_files;
   std::string signing_file;
+  std::string http_token_file;
 };
 
 }  // namespace wirefit::server

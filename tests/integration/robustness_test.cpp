@@ -376,5 +376,47 @@ TEST(ClientServerRobustness, ASourceBeyondItsRateIsDroppedFirst) {
   EXPECT_TRUE(robot.wait_for_server(std::chrono::seconds(30)));
 }
 
+// HTTP against slow clients: 500 connections from one address (127.0.0.2) that send half a
+// request and wait. The server keeps 8 of them and closes the others on arrival; a connection
+// that has not sent a whole request within its second is closed; /status from another address
+// (127.0.0.1) is answered every time meanwhile.
+TEST(ClientServerRobustness, SlowHttpClientsFromOneAddressCannotHoldStatus) {
+  ServerProcess server({"--think-threads", "1"});
+  namespace asio = boost::asio;
+  asio::io_context io;
+  const asio::ip::tcp::endpoint to(asio::ip::make_address("127.0.0.1"), server.http());
+  const std::string half = "GET /status HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+  std::vector<std::unique_ptr<asio::ip::tcp::socket>> slow;
+  for (int i = 0; i < 500; ++i) {
+    auto s = std::make_unique<asio::ip::tcp::socket>(io);
+    boost::system::error_code ec;
+    s->open(asio::ip::tcp::v4(), ec);
+    if (!ec) s->bind({asio::ip::make_address("127.0.0.2"), 0}, ec);
+    if (!ec) s->connect(to, ec);
+    if (!ec) asio::write(*s, asio::buffer(half), ec);
+    ASSERT_FALSE(ec && i == 0) << "cannot connect from 127.0.0.2: " << ec.message();
+    slow.push_back(std::move(s));
+  }
+  for (int i = 0; i < 3; ++i) {
+    const std::string body = testing::http_get(server.http(), "/status");
+    ASSERT_FALSE(body.empty()) << "status " << i << " of 3 went unanswered";
+    EXPECT_EQ(nlohmann::json::parse(body)["authentication"], "keyed");
+  }
+  EXPECT_GE(status_of(server)["http_connections_refused"].get<std::uint64_t>(), 492u);
+  // Every slow connection ends: closed on arrival, or at its deadline without an answer.
+  std::size_t answered = 0;
+  for (auto& s : slow) {
+    s->non_blocking(true);
+    ASSERT_TRUE(testing::eventually(30s, [&] {
+      char byte = 0;
+      boost::system::error_code ec;
+      const std::size_t n = s->read_some(asio::buffer(&byte, 1), ec);
+      if (n > 0) ++answered;
+      return ec && ec != asio::error::would_block;
+    }));
+  }
+  EXPECT_EQ(answered, 0u) << "half a request got an answer";
+}
+
 }  // namespace
 }  // namespace wirefit

@@ -15,6 +15,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace wirefit::proto {
@@ -48,6 +49,10 @@ std::uint64_t random_sequence_start();
 /// readable or writable by group or others. Empty when read; otherwise what
 /// is wrong (the key is then unchanged).
 std::string read_key_file(const std::string& path, Key& key, bool secret = true);
+/// A key written as exactly 64 hexadecimal digits; nullopt otherwise.
+std::optional<Key> parse_key(std::string_view hex) noexcept;
+/// Whether two keys are equal, compared in constant time.
+bool keys_equal(const Key& a, const Key& b) noexcept;
 /// Create a key file (mode 0600, or 0644 for a public key) holding `key`;
 /// refuses to overwrite. Empty when written.
 std::string write_key_file(const std::string& path, const Key& key, bool secret = true);

@@ -22,6 +22,9 @@ struct ServerOptions {
   std::string dds;                         ///< Cyclone DDS DOMAIN/PARTITION (dds:// accepted; PROTOCOL.md §9); empty: none
   std::string bus;                         ///< an in-process bus (mem://NAME of a client in this process; tests); empty: none
   std::string http = "127.0.0.1:7780";     ///< HTTP HOST:PORT for /metrics and /status; empty: none
+  /// A request from elsewhere than loopback sees /status's detail about peers (the clients heard:
+  /// sender ids, addresses) only with `Authorization: Bearer <these 64 hex digits>`.
+  std::optional<proto::Key> http_token;
   std::string data_dir;                    ///< persistence; empty keeps everything in memory
   int think_threads = 0;                   ///< 0: one less than the cores, at least one
   int think_batch = 20;                    ///< replays per session per pass (the fair share)

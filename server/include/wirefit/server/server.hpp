@@ -42,9 +42,10 @@ class Server {
   std::string metrics() const;
   /// The /status body: a JSON object.
   std::string status() const;
-  /// The bytes of an HTTP request answered as the HTTP endpoint answers them
-  /// (empty when they are not one whole valid request); works without --http.
-  std::string http_answer(std::string_view request) const;
+  /// The bytes of an HTTP request answered as the HTTP endpoint answers them, for a connection
+  /// from loopback or (`loopback` false) from elsewhere (empty when they are not one whole valid
+  /// request); works without --http.
+  std::string http_answer(std::string_view request, bool loopback = true) const;
 
   class Impl;
 
