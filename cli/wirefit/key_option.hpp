@@ -14,11 +14,13 @@
 namespace wirefit {
 
 /// True and `out` set when read; false (and the reason printed) otherwise.
-/// `secret`: a secret key, which must be readable by its owner only.
+/// `secret`: a secret key file (proto::read_key_file), else a public key file
+/// (proto::read_public_key_file).
 inline bool read_key_option(const char* program, const char* option, const std::string& path,
                             std::optional<proto::Key>& out, bool secret = true) {
   proto::Key key{};
-  if (const std::string problem = proto::read_key_file(path, key, secret); !problem.empty()) {
+  const std::string problem = secret ? proto::read_key_file(path, key) : proto::read_public_key_file(path, key);
+  if (!problem.empty()) {
     std::fprintf(stderr, "%s: %s %s\n", program, option, problem.c_str());
     return false;
   }

@@ -78,12 +78,16 @@ Key random_key() {
   return key;
 }
 
-std::string read_key_file(const std::string& path, Key& key, bool secret) {
+namespace {
+
+// The text of a key file (at most `limit` bytes are read): a regular file, not readable or written
+// by group or others when it is a secret, not written by them when it is public. Empty when read.
+std::string read_key_text(const std::string& path, bool secret, std::size_t limit, std::string& text) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
   if (fd < 0) return path + ": " + std::strerror(errno);
   struct stat st {};
   std::string error;
-  char text[2 * kKeySize + 2];
+  text.assign(limit, '\0');
   ssize_t n = 0;
   if (::fstat(fd, &st) != 0) {
     error = path + ": " + std::strerror(errno);
@@ -91,19 +95,41 @@ std::string read_key_file(const std::string& path, Key& key, bool secret) {
     error = path + ": not a regular file";
   } else if (secret && (st.st_mode & 077) != 0) {
     error = path + ": readable by group or others (chmod 600 it)";
-  } else if ((n = ::read(fd, text, sizeof text)) < 0) {
+  } else if (!secret && (st.st_mode & 022) != 0) {
+    error = path + ": writable by group or others, so anyone could put another key in it (chmod 644 it)";
+  } else if ((n = ::read(fd, text.data(), text.size())) < 0) {
     error = path + ": " + std::strerror(errno);
   }
   ::close(fd);
-  if (!error.empty()) return error;
-  const std::size_t size = static_cast<std::size_t>(n);
-  const bool newline = size == 2 * kKeySize + 1 && text[2 * kKeySize] == '\n';
-  const std::optional<Key> read =
-      size == 2 * kKeySize || newline ? parse_key(std::string_view(text, 2 * kKeySize)) : std::nullopt;
-  if (!read) return path + ": not a key (64 hexadecimal digits; wirefit-keygen makes one)";
-  key = *read;
-  return {};
+  text.resize(n < 0 ? 0 : static_cast<std::size_t>(n));
+  return error;
 }
+
+// `text` less one final newline, if it has one.
+std::string_view without_newline(std::string_view text) {
+  return !text.empty() && text.back() == '\n' ? text.substr(0, text.size() - 1) : text;
+}
+
+std::string write_key_text(const std::string& path, std::string_view text, mode_t mode) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, mode);
+  if (fd < 0) return path + ": " + std::strerror(errno);
+  std::string error;
+  if (::write(fd, text.data(), text.size()) != static_cast<ssize_t>(text.size()) || ::fsync(fd) != 0) {
+    error = path + ": " + std::strerror(errno);
+  }
+  ::close(fd);
+  if (!error.empty()) ::unlink(path.c_str());
+  return error;
+}
+
+std::string hex_of(const Key& key) {
+  static constexpr char digits[] = "0123456789abcdef";
+  std::string hex;
+  for (const std::uint8_t b : key) hex += {digits[b >> 4], digits[b & 15]};
+  return hex;
+}
+
+}  // namespace
 
 std::optional<Key> parse_key(std::string_view hex) noexcept {
   if (hex.size() != 2 * kKeySize) return std::nullopt;
@@ -118,23 +144,45 @@ std::optional<Key> parse_key(std::string_view hex) noexcept {
 
 bool keys_equal(const Key& a, const Key& b) noexcept { return sodium_memcmp(a.data(), b.data(), a.size()) == 0; }
 
-std::string write_key_file(const std::string& path, const Key& key, bool secret) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, secret ? 0600 : 0644);
-  if (fd < 0) return path + ": " + std::strerror(errno);
-  static constexpr char digits[] = "0123456789abcdef";
-  char text[2 * kKeySize + 1];
-  for (std::size_t i = 0; i < kKeySize; ++i) {
-    text[2 * i] = digits[key[i] >> 4];
-    text[2 * i + 1] = digits[key[i] & 15];
+std::string read_key_file(const std::string& path, Key& key) {
+  std::string text;
+  if (std::string error = read_key_text(path, true, 2 * kKeySize + 2, text); !error.empty()) return error;
+  const std::optional<Key> read = parse_key(without_newline(text));
+  if (!read) {
+    if (without_newline(text).substr(0, kPublicKeyPrefix.size()) == kPublicKeyPrefix) {
+      return path + ": a public key (wirefit-keygen --signing's FILE.pub), not a secret key";
+    }
+    return path + ": not a key (64 hexadecimal digits; wirefit-keygen makes one)";
   }
-  text[2 * kKeySize] = '\n';
-  std::string error;
-  if (::write(fd, text, sizeof text) != static_cast<ssize_t>(sizeof text) || ::fsync(fd) != 0) {
-    error = path + ": " + std::strerror(errno);
+  key = *read;
+  return {};
+}
+
+std::string read_public_key_file(const std::string& path, Key& key) {
+  std::string text;
+  if (std::string error = read_key_text(path, false, kPublicKeyPrefix.size() + 2 * kKeySize + 2, text);
+      !error.empty()) {
+    return error;
   }
-  ::close(fd);
-  if (!error.empty()) ::unlink(path.c_str());
-  return error;
+  const std::string_view line = without_newline(text);
+  const std::optional<Key> read = line.substr(0, kPublicKeyPrefix.size()) == kPublicKeyPrefix
+                                      ? parse_key(line.substr(kPublicKeyPrefix.size()))
+                                      : std::nullopt;
+  if (!read) {
+    // A bare key is a secret (a session key, or the signing seed itself): a robot must not hold it.
+    if (parse_key(line)) return path + ": a secret key file, not a public key: give the FILE.pub wirefit-keygen --signing made";
+    return path + ": not a public key ('" + std::string(kPublicKeyPrefix) + "' and 64 hexadecimal digits)";
+  }
+  key = *read;
+  return {};
+}
+
+std::string write_key_file(const std::string& path, const Key& key) {
+  return write_key_text(path, hex_of(key) + "\n", 0600);
+}
+
+std::string write_public_key_file(const std::string& path, const Key& key) {
+  return write_key_text(path, std::string(kPublicKeyPrefix) + hex_of(key) + "\n", 0644);
 }
 
 SigningKey signing_key_from_seed(const Key& seed) {

@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   }
   if (signing) {
     const wirefit::proto::SigningKey pair = wirefit::proto::signing_key_from_seed(key);
-    if (const std::string problem = wirefit::proto::write_key_file(path + ".pub", pair.public_key, false);
+    if (const std::string problem = wirefit::proto::write_public_key_file(path + ".pub", pair.public_key);
         !problem.empty()) {
       std::fprintf(stderr, "wirefit-keygen: %s\n", problem.c_str());
       return 1;

@@ -229,14 +229,42 @@ TEST(Auth, KeyFilesAreHexOwnerOnlyAndNeverOverwritten) {
   }
   EXPECT_NE(read_key_file((dir / "missing.key").string(), untouched), "");
   EXPECT_NE(read_key_file(dir.string(), untouched), "");  // a directory
-  // A public key may be readable by anyone, and is written so.
+  // A public key may be readable by anyone, and is written so, after its prefix; it must not be
+  // writable by others (anyone could swap the key a robot pins), and a secret key file given as a
+  // public key (the signing seed itself, a session key) is refused, as is a public key as a secret.
   const std::string pub = (dir / "server.pub").string();
-  ASSERT_EQ(write_key_file(pub, key, false), "");
+  ASSERT_EQ(write_public_key_file(pub, key), "");
   ASSERT_EQ(::stat(pub.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0644u);
-  EXPECT_EQ(read_key_file(pub, untouched, false), "");
-  EXPECT_EQ(untouched, key);
+  EXPECT_EQ(std::filesystem::file_size(pub), kPublicKeyPrefix.size() + 65);
+  {
+    std::ifstream in(pub);
+    std::string word;
+    in >> word;
+    EXPECT_EQ(word + " ", kPublicKeyPrefix);
+  }
+  Key pinned = key_of(3);
+  EXPECT_EQ(read_public_key_file(pub, pinned), "");
+  EXPECT_EQ(pinned, key);
+  const Key before = untouched;
   EXPECT_NE(read_key_file(pub, untouched), "");  // not as a secret
+  EXPECT_EQ(untouched, before);
+  EXPECT_NE(write_public_key_file(pub, key_of(7)), "");  // exists: not overwritten
+  std::filesystem::permissions(pub, std::filesystem::perms::others_write, std::filesystem::perm_options::add);
+  EXPECT_NE(read_public_key_file(pub, pinned).find("writable by group or others"), std::string::npos);
+  std::filesystem::permissions(pub, std::filesystem::perms::others_write, std::filesystem::perm_options::remove);
+  std::filesystem::permissions(pub, std::filesystem::perms::group_write, std::filesystem::perm_options::add);
+  EXPECT_NE(read_public_key_file(pub, pinned).find("writable by group or others"), std::string::npos);
+  pinned = key_of(3);
+  EXPECT_NE(read_public_key_file(write("seed.key", hex64 + "\n"), pinned).find("a secret key file"), std::string::npos);
+  const std::string prefix(kPublicKeyPrefix);
+  for (const std::string& bad : {prefix + hex64.substr(1), prefix + hex64 + "a", hex64.substr(0, 20), prefix,
+                                 "wirefit-signing-public-kez " + hex64, prefix + " " + hex64}) {
+    EXPECT_NE(read_public_key_file(write("bad.pub", bad), pinned), "") << bad;
+  }
+  EXPECT_EQ(pinned, key_of(3));
+  EXPECT_EQ(read_public_key_file(write("ok.pub", prefix + std::string(64, 'A')), pinned), "") << "no final newline";
+  EXPECT_EQ(pinned[0], 0xaa);
   std::filesystem::remove_all(dir);
 }
 

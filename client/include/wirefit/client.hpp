@@ -110,7 +110,7 @@ struct ClientOptions {
   /// Every datagram is tagged with it, and only datagrams tagged with it are taken.
   std::optional<proto::Key> key;
   /// With servers: the public key of the server's signing key (wirefit-keygen --signing; FILE.pub,
-  /// proto::read_key_file(path, key, false)). With it only snapshots that server signed are applied.
+  /// proto::read_public_key_file). With it only snapshots that server signed are applied.
   std::optional<proto::Key> server_public_key;
   /// With servers and no key: send and take untagged datagrams (a trusted
   /// lab network only). A remote client needs one of `key` and `insecure`.

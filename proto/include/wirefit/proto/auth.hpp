@@ -44,18 +44,24 @@ Key random_key();
 /// used again (a restart, a chosen id) never repeats a nonce under its key.
 std::uint64_t random_sequence_start();
 
-/// Read a key file: 64 hexadecimal digits, an optional final newline, and
-/// nothing else; for a secret (`secret`, the default) a regular file not
-/// readable or writable by group or others. Empty when read; otherwise what
-/// is wrong (the key is then unchanged).
-std::string read_key_file(const std::string& path, Key& key, bool secret = true);
+/// Read a secret key file (a session key, a signing seed, a token): 64 hexadecimal digits, an
+/// optional final newline, and nothing else, in a regular file not readable or writable by
+/// group or others. Empty when read; otherwise what is wrong (the key is then unchanged).
+std::string read_key_file(const std::string& path, Key& key);
+/// A public key file begins with this, then its 64 hexadecimal digits (and an optional newline):
+/// a secret key file given where a public key belongs is refused, not trusted.
+inline constexpr std::string_view kPublicKeyPrefix = "wirefit-signing-public-key ";
+/// Read a public key file (wirefit-keygen --signing's FILE.pub): kPublicKeyPrefix and the key, in a
+/// regular file not writable by group or others. Empty when read; otherwise what is wrong.
+std::string read_public_key_file(const std::string& path, Key& key);
 /// A key written as exactly 64 hexadecimal digits; nullopt otherwise.
 std::optional<Key> parse_key(std::string_view hex) noexcept;
 /// Whether two keys are equal, compared in constant time.
 bool keys_equal(const Key& a, const Key& b) noexcept;
-/// Create a key file (mode 0600, or 0644 for a public key) holding `key`;
-/// refuses to overwrite. Empty when written.
-std::string write_key_file(const std::string& path, const Key& key, bool secret = true);
+/// Create a secret key file (mode 0600) holding `key`; refuses to overwrite. Empty when written.
+std::string write_key_file(const std::string& path, const Key& key);
+/// Create a public key file (mode 0644); refuses to overwrite. Empty when written.
+std::string write_public_key_file(const std::string& path, const Key& key);
 
 // ---- Snapshot signatures (PROTOCOL.md §8) -------------------------------
 /// A server's Ed25519 key pair, made from its 32-byte seed (the signing key file).
