@@ -13,12 +13,12 @@ out=${2:-results/fleet}
 sim=build/release/sim/wirefit-sim
 mkdir -p "$out"
 server_out=$(mktemp)
-key=$(mktemp -u)
-build/release/server/wirefit-keygen "$key"
+keys=$(mktemp -u)
+build/release/server/wirefit-keygen --deployment "$keys" >/dev/null
 build/release/server/wirefit-server --listen 127.0.0.1:0 --http "" --budgeted --think-threads 1 \
-  --key "$key" --log-level warn >"$server_out" &
+  --key "$keys/session.key" --signing-key "$keys/signing.key" --log-level warn >"$server_out" &
 server_pid=$!
-trap 'kill -TERM "$server_pid" 2>/dev/null || true; rm -f "$server_out" "$key"' EXIT
+trap 'kill -TERM "$server_pid" 2>/dev/null || true; rm -rf "$server_out" "$keys"' EXIT
 for _ in $(seq 100); do grep -q "^listening" "$server_out" && break; sleep 0.05; done
 port=$(awk '/^listening/ {print $3}' "$server_out")
 [ -n "$port" ] || { echo "fleet: the server did not start" >&2; exit 1; }
@@ -28,7 +28,7 @@ for rep in $(seq 1 "$reps"); do
   first_seed=$((100 + 10 * rep))
   pids=()
   for i in $(seq 0 7); do
-    timeout 600 "$sim" boat --targets 20 --seed $((first_seed + i)) --agent "udp://127.0.0.1:$port" --key "$key" \
+    timeout 600 "$sim" boat --targets 20 --seed $((first_seed + i)) --agent "udp://127.0.0.1:$port" --key "$keys/session.key" --server-key "$keys/signing.key.pub" \
       --session "$session" --json | tail -1 >"$out/rep-$rep-member-$i.json" &
     pids+=("$!")
     [ "$i" = 0 ] && sleep 0.5  # the first robot creates the session (its seed seeds the learner)

@@ -1,7 +1,7 @@
 // A robot's control loop embedding wirefit::Client: a 1-D plant (Appendix A,
 // dp/dt = 0.2u) that must hold a target, learned while it runs.
 //
-//   robot_loop [STEPS] [udp://HOST:PORT KEY_FILE]   without a server it learns in process
+//   robot_loop [STEPS] [udp://HOST:PORT KEY_FILE SERVER_PUBLIC_KEY_FILE]   without a server it learns in process
 #include <wirefit/client.hpp>
 
 #include <algorithm>
@@ -24,14 +24,18 @@ int main(int argc, char** argv) {
   options.local.thinks_per_experience = options.parameters.thinks;
   if (argc > 2) {
     options.servers = {argv[2]};
-    // The session's pre-shared key (the server's --key; wirefit-keygen makes one).
-    wirefit::proto::Key key{};
-    const std::string problem = argc > 3 ? wirefit::proto::read_key_file(argv[3], key) : "no key file given";
+    // The session's pre-shared key (the server's --key), and the public key of the server's signing
+    // key (its --signing-key), which this robot pins so that no other holder of the session key
+    // can drive it: `wirefit-keygen --deployment DIR` makes all three.
+    wirefit::proto::Key key{}, server_key{};
+    std::string problem = argc > 4 ? wirefit::proto::read_key_file(argv[3], key) : "give KEY_FILE SERVER_PUBLIC_KEY_FILE";
+    if (problem.empty()) problem = wirefit::proto::read_public_key_file(argv[4], server_key);
     if (!problem.empty()) {
       std::fprintf(stderr, "robot_loop: %s\n", problem.c_str());
       return 2;
     }
     options.key = key;
+    options.server_public_key = server_key;
   }
   wirefit::Client client(options);
 

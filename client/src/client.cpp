@@ -45,6 +45,18 @@ Client::Client(const ClientOptions& options)
                                                  : "a remote client needs the session's key (ClientOptions::key) "
                                                    "or insecure on a trusted network");
   }
+  // PROTOCOL.md §8: every robot of a session holds its key, so a keyed robot that pins nothing
+  // can be driven by any of them; that is a choice, never a default.
+  if (!options.servers.empty() && options.key && options.server_public_key.has_value() == options.unpinned) {
+    throw std::invalid_argument(
+        options.unpinned ? "server_public_key and unpinned exclude each other"
+                         : "a keyed remote client pins its server's public key (ClientOptions::server_public_key, "
+                           "the FILE.pub of wirefit-keygen --signing) or says unpinned: otherwise any holder of the "
+                           "session key could drive this robot");
+  }
+  if (!options.servers.empty() && options.insecure && (options.server_public_key || options.unpinned)) {
+    throw std::invalid_argument("pinning (server_public_key, unpinned) needs the session's key, not insecure");
+  }
   if (options.max_datagram < proto::kOverhead + proto::kTagSize + proto::kBatchHeaderSize +
                                  proto::experience_record_size(options.state_size, options.action_size) ||
       options.max_datagram > proto::kMaxDatagram) {

@@ -79,6 +79,7 @@ void DatagramTransport::flush() {
 }
 
 void DatagramTransport::fill(ClientStats& s) const noexcept {
+  s.pinned = pinned();
   s.experiences_sent = experiences_sent_.load(std::memory_order_relaxed);
   s.experiences_resent = resent_.load(std::memory_order_relaxed);
   s.durable_acknowledged = durable_all_.load(std::memory_order_relaxed);

@@ -126,6 +126,7 @@ class Listener final : public Delivery {
   std::uint64_t sequence_ = proto::random_sequence_start();  // PROTOCOL.md §8: never a nonce twice
   std::atomic<std::uint64_t> received_{0}, experiences_{0}, sent_{0}, send_errors_{0}, unexpected_{0},
       sessions_refused_{0}, cookies_sent_{0};
+  std::uint64_t unpinned_admitted_ = 0;  // keyed clients admitted that pin no server key (I/O thread)
   std::array<std::atomic<std::uint64_t>, proto::decode_error_count> rejected_{};
 };
 

@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <boost/asio/post.hpp>
+#include <spdlog/spdlog.h>
 
 #include "listener.hpp"
+#include "session.hpp"  // worth_logging
 
 namespace wirefit::server {
 
@@ -92,6 +94,12 @@ void Listener::admit_client(std::uint32_t session, std::uint32_t sender, std::ui
   const bool first = known == nullptr;
   ClientEntry* c = clients_.admit(link, sender, from);
   if (c == nullptr) return reject(proto::DecodeError::unknown_session);
+  if (first && !options_.insecure && hello.exchange_key == proto::Key{} && worth_logging(++unpinned_admitted_)) {
+    // PROTOCOL.md §8: a keyed robot that pins no server key takes weights from any key holder.
+    spdlog::warn("session {}: client {:08x} pins no server key: any holder of the session key can drive it "
+                 "(unpinned clients admitted: {})",
+                 session, sender, unpinned_admitted_);
+  }
   c->window.accept(sequence);
   if (!same_pair) {
     c->pair = pair;

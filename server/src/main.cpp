@@ -45,6 +45,9 @@ int main(int argc, char** argv) {
   if (o.insecure) {
     spdlog::warn("INSECURE: no keys; anyone who can reach {} can train these sessions and send weights "
                  "to their robots (a trusted lab network only)", o.listen.empty() ? o.dds : o.listen);
+  } else if (!o.signing_seed) {
+    spdlog::warn("UNSIGNED: no --signing-key; robots cannot pin this server, and any holder of a session's key "
+                 "can pose as it to that session's robots (wirefit-keygen --deployment makes one)");
   }
   try {
     wirefit::server::Server server(o);

@@ -69,6 +69,14 @@ void Population::round() {
       o.session = session;
       if (const proto::Key* key = options_.key_for(session)) {
         o.key = *key;
+        // The weights it takes go into this server's session: with a signing key, only those the
+        // population's servers signed (they share the key, PROTOCOL.md §8); without, from any
+        // holder of the session key, which the server warned about at start.
+        if (options_.signing_seed) {
+          o.server_public_key = proto::signing_key_from_seed(*options_.signing_seed).public_key;
+        } else {
+          o.unpinned = true;
+        }
       } else {
         o.insecure = true;
       }

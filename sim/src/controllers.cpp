@@ -51,6 +51,7 @@ LearnerController::LearnerController(int state_size, int action_size,
   options.key = agent.key;
   options.insecure = !agent.key.has_value();
   options.server_public_key = agent.server_public_key;
+  options.unpinned = agent.unpinned;
   options.follow_best = agent.follow_best;
   options.local.thinks_per_experience = parameters.thinks;  // also the real-time cap
   options.local.publish_every = parameters.thinks;

@@ -48,6 +48,7 @@ struct Invocation {
   bool insecure = false;
   std::string follow = "first";
   std::string server_key_file;
+  bool unpinned = false;
   std::string think_priority = "idle";
 
   // The learner (options_learner.cpp).

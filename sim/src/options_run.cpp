@@ -63,7 +63,11 @@ void Invocation::declare_run(CLI::App& app) {
       ->check(CLI::IsMember({"first", "best"}))
       ->capture_default_str();
   app.add_option("--server-key", server_key_file,
-                 "with servers: apply only snapshots signed by this server public key (wirefit-keygen --signing: FILE.pub)");
+                 "with servers and --key: the servers' public key (wirefit-keygen --signing's FILE.pub); only weights "
+                 "they signed are applied (PROTOCOL.md §8)");
+  app.add_flag("--unpinned", unpinned,
+               "with servers and --key, no --server-key: take weights from any holder of the session key (a trusted "
+               "lab only: any robot of the session could drive this one)");
   app.add_flag("--realtime", o.realtime,
                "step at the task's control period and never wait for thinking, which runs beside the loop "
                "within its budget of `thinks` replays per experience (a robot's real time)");
@@ -95,10 +99,20 @@ bool Invocation::finish_run() {
   if (!where.servers.empty()) {
     if (key_file.empty() == !insecure) return usage("with servers give the session's key (--key FILE) or --insecure");
     if (!key_file.empty() && !read_key_option("wirefit-sim", "--key", key_file, where.key)) return false;
+    if (!key_file.empty() && server_key_file.empty() == !unpinned) {
+      return usage(unpinned ? "--server-key and --unpinned exclude each other"
+                            : "with a key, pin the servers' public key (--server-key FILE.pub, wirefit-keygen "
+                              "--signing) or say --unpinned");
+    }
+    if (insecure && unpinned) return usage("--unpinned needs --key");
     if (!server_key_file.empty() &&
         !read_key_option("wirefit-sim", "--server-key", server_key_file, where.server_public_key, false)) {
       return false;
     }
+    if (unpinned) {
+      std::fprintf(stderr, "wirefit-sim: warning: --unpinned: any holder of the session key can drive this run\n");
+    }
+    where.unpinned = unpinned;
   }
   if (session == 0) session = static_cast<std::uint32_t>(seed);
   where.server_wait_seconds = server_wait;

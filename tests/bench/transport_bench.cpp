@@ -71,7 +71,10 @@ ClientOptions client_options(const std::string& url, std::uint32_t session, int 
   o.parameters.scaling.mode = ScalingMode::online;
   o.parameters.replay_capacity = 100000;
   o.servers = {url};
-  if (g_keyed) o.key = wirefit::testing::test_key();
+  if (g_keyed) {
+    o.key = wirefit::testing::test_key();
+    o.unpinned = true;  // the fake server does not sign
+  }
   o.insecure = !g_keyed;
   o.session = session;
   return o;

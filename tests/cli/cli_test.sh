@@ -188,13 +188,34 @@ if [ -n "$keygen" ]; then
   expect_code 0 "$keygen" --signing "$dir/server.sign"   # a signing key and its public key
   [ "$(stat -c %a "$dir/server.sign")" = 600 ] || fail "the signing key is not mode 600"
   [ "$(stat -c %a "$dir/server.sign.pub")" = 644 ] || fail "the public key is not mode 644"
-  grep -Eqx '[0-9a-f]{64}' "$dir/server.sign.pub" || fail "the public key is not 64 hexadecimal digits"
+  grep -Eqx 'wirefit-signing-public-key [0-9a-f]{64}' "$dir/server.sign.pub" || fail "the public key file is not its prefix and 64 hexadecimal digits"
   rm "$dir/server.sign"
   expect_code 1 "$keygen" --signing "$dir/server.sign"   # FILE.pub exists: nothing overwritten
   [ ! -e "$dir/server.sign" ] || fail "wirefit-keygen --signing wrote a key beside an existing FILE.pub"
   expect_code 0 "$keygen" --signing "$dir/signing.key"
+  # A deployment in one step: the session key, the signing key and its public key, owner-only but the last.
+  expect_code 0 "$keygen" --deployment "$dir/deploy"
+  [ "$(stat -c %a "$dir/deploy/session.key")" = 600 ] || fail "the deployment's session key is not mode 600"
+  [ "$(stat -c %a "$dir/deploy/signing.key")" = 600 ] || fail "the deployment's signing key is not mode 600"
+  [ "$(stat -c %a "$dir/deploy/signing.key.pub")" = 644 ] || fail "the deployment's public key is not mode 644"
+  grep -q "every robot pins it" "$dir/out" || fail "wirefit-keygen --deployment does not say what goes where: $(cat "$dir/out")"
+  expect_code 1 "$keygen" --deployment "$dir/deploy"   # exists: nothing overwritten
+  expect_code 2 "$keygen" --deployment --signing "$dir/deploy2"
   key="$dir/session.key"
-  expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1 --key "$key"  # no server answers: a clear error
+  expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1 --key "$key" --server-key "$dir/signing.key.pub"  # no server answers: a clear error
+  # A keyed robot pins its server's key, or says --unpinned (loudly).
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1 --key "$key"
+  grep -q "pin the servers' public key" "$dir/err" || fail "an unpinned robot not refused with the reason: $(cat "$dir/err")"
+  expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1 --key "$key" --unpinned
+  grep -q "warning: --unpinned" "$dir/err" || fail "--unpinned is not loud: $(cat "$dir/err")"
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --key "$key" --unpinned --server-key "$dir/signing.key.pub"
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --insecure --unpinned
+  # The signing seed itself is a secret, not the server's public key; a public key others may rewrite is refused.
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --key "$key" --server-key "$dir/signing.key"
+  grep -q "a secret key file, not a public key" "$dir/err" || fail "a seed given as --server-key not explained: $(cat "$dir/err")"
+  cp "$dir/signing.key.pub" "$dir/open.pub"; chmod 666 "$dir/open.pub"
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --key "$key" --server-key "$dir/open.pub"
+  grep -q "writable by group or others" "$dir/err" || fail "a writable public key not explained: $(cat "$dir/err")"
   expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1               # neither a key nor --insecure
   grep -q "key" "$dir/err" || fail "a missing key not explained: $(cat "$dir/err")"
   expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --key "$key" --insecure

@@ -49,6 +49,7 @@ ClientOptions remote_options(const server::Server& server, std::uint32_t session
   ClientOptions o = options(state, action);
   o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
   o.key = wirefit::testing::test_key();
+  o.unpinned = true;  // this server does not sign
   o.session = session;
   return o;
 }
@@ -88,6 +89,7 @@ TEST(Client, TheServersSchemeChoosesTheTransportAndTheRestIsRefused) {
     ClientOptions o = options();
     o.servers = std::move(servers);
     o.key = wirefit::testing::test_key();
+    o.unpinned = true;  // this server does not sign
     try {
       Client c(o);
     } catch (const std::invalid_argument& e) {
@@ -118,6 +120,7 @@ TEST(Client, BadOptionsAreRefusedAtConstruction) {
   o = options();
   o.servers = {"tcp://127.0.0.1:1"};
   o.key = wirefit::testing::test_key();
+  o.unpinned = true;  // this server does not sign
   EXPECT_THROW(Client{o}, std::invalid_argument);
   o = options();
   o.initial_snapshot = "/nonexistent/weights.wfs";
@@ -133,13 +136,47 @@ TEST(Client, BadOptionsAreRefusedAtConstruction) {
   o.servers = {"udp://127.0.0.1:9"};
   EXPECT_THROW(Client{o}, std::invalid_argument);
   o.key = wirefit::testing::test_key();
+  o.unpinned = true;  // this server does not sign
   o.insecure = true;
   EXPECT_THROW(Client{o}, std::invalid_argument);
   o.key.reset();
+  o.unpinned = false;
   EXPECT_NO_THROW(Client{o});
   o = options();
   o.insecure = false;  // in process no key is needed
   EXPECT_NO_THROW(Client{o});
+}
+
+// PROTOCOL.md §8: every robot of a session holds its key, so a keyed remote robot pins its
+// server's public key or says, explicitly, that it does not; the two exclude each other, and
+// neither means anything without the key.
+TEST(Client, AKeyedRobotPinsItsServerOrSaysItDoesNot) {
+  const auto refusal = [](const ClientOptions& o) {
+    try {
+      Client c(o);
+      return std::string(c.stats().pinned ? "accepted, pinned" : "accepted, unpinned");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+  };
+  ClientOptions o = options();
+  o.servers = {"udp://127.0.0.1:9"};
+  o.key = wirefit::testing::test_key();
+  EXPECT_NE(refusal(o).find("pins its server's public key"), std::string::npos) << refusal(o);
+  o.server_public_key = proto::signing_key_from_seed(proto::random_key()).public_key;
+  EXPECT_EQ(refusal(o), "accepted, pinned");
+  o.unpinned = true;
+  EXPECT_NE(refusal(o).find("exclude each other"), std::string::npos);
+  o.server_public_key.reset();
+  EXPECT_EQ(refusal(o), "accepted, unpinned");
+  o.key.reset();
+  o.insecure = true;
+  EXPECT_NE(refusal(o).find("needs the session's key"), std::string::npos);
+  o.unpinned = false;
+  o.server_public_key = proto::signing_key_from_seed(proto::random_key()).public_key;
+  EXPECT_NE(refusal(o).find("needs the session's key"), std::string::npos);
+  o = options();  // in process nothing is pinned, and nothing needs to be
+  EXPECT_EQ(refusal(o), "accepted, unpinned");
 }
 
 TEST(Client, SafetyFilterLimitsAndRateLimitsWhatIsExecuted) {
@@ -195,6 +232,7 @@ TEST(Client, InProcessAndRemoteActIdenticallyOnTheSameWeights) {
   Client local(o);
   o.servers = {"udp://127.0.0.1:9"};  // nobody there: acts on the initial weights
   o.key = wirefit::testing::test_key();
+  o.unpinned = true;  // this server does not sign
   Client remote(o);
   EXPECT_TRUE(remote.remote());
   EXPECT_FALSE(local.remote());
@@ -225,6 +263,7 @@ TEST(Client, GreedyIsThePolicyWithoutExploration) {
     ClientOptions c = o;
     if (remote) c.servers = {"udp://127.0.0.1:9"};
     c.key = wirefit::testing::test_key();
+    c.unpinned = true;  // this server does not sign
     Client client(c);
     std::vector<double> a(2), explored(2);
     ClientActResult r;
@@ -271,6 +310,7 @@ TEST(Client, StartsFromASavedSnapshot) {
     o.parameters.exploration.kind = ExplorationKind::none;
     if (remote) o.servers = {"udp://127.0.0.1:9"};
     o.key = wirefit::testing::test_key();
+    o.unpinned = true;  // this server does not sign
     Client c(o);
     EXPECT_EQ(c.snapshot().weights, saved.weights) << remote;
     ASSERT_EQ(c.act(state, action), Status::ok);
@@ -444,6 +484,7 @@ TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted)
     ClientOptions o = options(3, 1);
     o.servers = {live, "udp://127.0.0.1:9"};
     o.key = wirefit::testing::test_key();
+    o.unpinned = true;  // this server does not sign
     o.session = 5;
     o.resend_capacity = 64;
     Client client(o);
@@ -463,6 +504,7 @@ TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted)
     ClientOptions o = options(3, 1);
     o.servers = {live};
     o.key = wirefit::testing::test_key();
+    o.unpinned = true;  // this server does not sign
     o.session = 6;
     Client client(o);
     ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));

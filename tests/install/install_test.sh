@@ -57,10 +57,10 @@ quiet cmake -S "$source/tests/install/lockstep" -B "$dir/lockstep" -G Ninja -DCM
 quiet cmake --build "$dir/lockstep"
 steps=20000
 "$dir/lockstep/lockstep" $steps 7 >"$dir/local.txt" 2>"$dir/local.err" || { cat "$dir/local.err"; echo "FAIL: lockstep in process"; exit 1; }
-"$dir/prefix/bin/wirefit-keygen" "$dir/lockstep.key" >/dev/null
+"$dir/prefix/bin/wirefit-keygen" --deployment "$dir/keys" >/dev/null
 start_server() {  # start_server NAME ARGS...: the installed server, budgeted, until it listens
   local name=$1; shift
-  "$dir/prefix/bin/wirefit-server" --budgeted --http '' --key "$dir/lockstep.key" "$@" \
+  "$dir/prefix/bin/wirefit-server" --budgeted --http '' --key "$dir/keys/session.key" --signing-key "$dir/keys/signing.key" "$@" \
     >"$dir/$name.out" 2>"$dir/$name.err" &
   echo $! >"$dir/$name.pid"
   for _ in $(seq 400); do grep -q "^listening" "$dir/$name.out" && return 0; sleep 0.05; done
@@ -68,7 +68,7 @@ start_server() {  # start_server NAME ARGS...: the installed server, budgeted, u
 }
 start_server udp --listen 127.0.0.1:0
 port=$(sed -n 's/^listening udp \([0-9]*\).*/\1/p' "$dir/udp.out")
-"$dir/lockstep/lockstep" $steps 7 "udp://127.0.0.1:$port" "$dir/lockstep.key" >"$dir/udp.txt" 2>"$dir/udp.err" \
+"$dir/lockstep/lockstep" $steps 7 "udp://127.0.0.1:$port" "$dir/keys/session.key" "$dir/keys/signing.key.pub" >"$dir/udp.txt" 2>"$dir/udp.err" \
   || { cat "$dir/udp.err" "$dir/udp.err"; echo "FAIL: lockstep through the server"; exit 1; }
 kill -TERM "$(cat "$dir/udp.pid")"; wait "$(cat "$dir/udp.pid")" || true
 [ "$(grep -c '^0x\|^-0x' "$dir/local.txt")" -eq $steps ] || { echo "FAIL: lockstep printed too few actions"; exit 1; }
@@ -76,7 +76,7 @@ cmp "$dir/local.txt" "$dir/udp.txt" || { diff "$dir/local.txt" "$dir/udp.txt" | 
 export CYCLONEDDS_URI="file://$source/deploy/cyclonedds-loopback.xml"
 partition="lockstep$$"
 start_server dds --listen '' --dds "dds://0/$partition"
-"$dir/lockstep/lockstep" 1000 7 "dds://0/$partition" "$dir/lockstep.key" >"$dir/dds.txt" 2>"$dir/dds.err" \
+"$dir/lockstep/lockstep" 1000 7 "dds://0/$partition" "$dir/keys/session.key" "$dir/keys/signing.key.pub" >"$dir/dds.txt" 2>"$dir/dds.err" \
   || { cat "$dir/dds.err"; echo "FAIL: lockstep through the server over DDS"; exit 1; }
 kill -TERM "$(cat "$dir/dds.pid")"; wait "$(cat "$dir/dds.pid")" || true
 head -n "$(wc -l <"$dir/dds.txt")" "$dir/local.txt" | cmp - "$dir/dds.txt" \

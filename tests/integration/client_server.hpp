@@ -44,6 +44,8 @@ inline nlohmann::json run_sim(const std::vector<std::string>& args, std::chrono:
   if (std::find(args.begin(), args.end(), "--agent") != args.end() &&
       std::find(args.begin(), args.end(), "--insecure") == args.end()) {
     argv.insert(argv.end(), {"--key", testing::test_key_file()});
+    // These servers do not sign, unless the run pins one.
+    if (std::find(args.begin(), args.end(), "--server-key") == args.end()) argv.push_back("--unpinned");
   }
   argv.push_back("--json");
   Child sim(argv);

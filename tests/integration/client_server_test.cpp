@@ -32,6 +32,33 @@ TEST(ClientServer, BoatLearnsThroughTheServerAsInProcess) {
   }
 }
 
+// The safe default end to end (PROTOCOL.md §8): a signing server, a robot that pins its public key
+// (wirefit-sim --server-key, a FILE.pub as wirefit-keygen writes it). Every snapshot it applies was
+// signed for it over the pairwise keys, and the run is the in-process computation, bit for bit.
+TEST(ClientServer, APinnedRobotLearnsThroughASigningServerAsInProcess) {
+  const proto::Key seed = proto::random_key();
+  const std::string seed_file = signing_seed_file("pinned-sim", seed);
+  ASSERT_FALSE(seed_file.empty());
+  const std::string pub = seed_file + ".pub";
+  std::filesystem::remove(pub);
+  ASSERT_EQ(proto::write_public_key_file(pub, proto::signing_key_from_seed(seed).public_key), "");
+  ServerProcess server({"--budgeted", "--think-threads", "1", "--signing-key", seed_file});
+  std::filesystem::remove(seed_file);
+  const std::vector<std::string> protocol{"boat", "--runs", "1", "--targets", "10", "--seed", "5"};
+  auto remote_args = protocol;
+  remote_args.insert(remote_args.end(), {"--agent", server.url(), "--session", "42", "--server-key", pub});
+  const auto local = run_sim(protocol);
+  const auto remote = run_sim(remote_args);
+  std::filesystem::remove(pub);
+  EXPECT_EQ(remote["scores"], local["scores"]);
+  const auto& learner = remote["run_details"][0]["learner"];
+  EXPECT_TRUE(learner["pinned"].get<bool>());
+  EXPECT_GT(learner["snapshots_applied"].get<int>(), 100);
+  EXPECT_EQ(learner["snapshots_bad_signature"], 0);
+  EXPECT_EQ(learner["hellos_bad_signature"], 0);
+  EXPECT_EQ(status_of(server)["snapshots_signed"], true);
+}
+
 // `wirefit-sim TASK --agent udp://…` works for every task, and a budgeted
 // server makes it the same computation as in process.
 // The same over Cyclone DDS with no address configured (PROTOCOL.md §9):
@@ -236,6 +263,7 @@ TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) 
   ClientOptions again = o;
   again.servers = {server->url()};
   again.key = wirefit::testing::test_key();
+  again.unpinned = true;  // this server does not sign
   Client second(again);
   ASSERT_TRUE(second.wait_for_server(std::chrono::seconds(30)));
   for (int i = 0; i < 50; ++i) ASSERT_EQ(second.learn({s, a, s, -0.1}), Status::ok);
@@ -322,6 +350,7 @@ TEST(ClientServer, AnOverflowingRewardNeverReachesAPublishedOrSavedSnapshot) {
   o.action_size = 1;
   o.servers = {server.url()};
   o.key = wirefit::testing::test_key();
+  o.unpinned = true;  // this server does not sign
   o.session = 31;
   o.parameters.reward_transform = false;
   o.parameters.wire_bound = 0.0;
@@ -370,7 +399,8 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
   auto start = [&](std::vector<std::unique_ptr<Child>>& sims, int seed, int session) {
     sims.push_back(std::make_unique<Child>(std::vector<std::string>{
         WIREFIT_SIM_BIN, "boat", "--targets", "20", "--seed", std::to_string(seed),
-        "--agent", server.url(), "--session", std::to_string(session), "--key", testing::test_key_file(), "--json"}));
+        "--agent", server.url(), "--session", std::to_string(session), "--key", testing::test_key_file(), "--unpinned",
+        "--json"}));
   };
   // A fleet of 8 in session 500 and 4 single sessions beside it. The first
   // robot creates the session (its seed seeds the shared learner); seven join it.

@@ -61,6 +61,7 @@ void kill_nine_rounds(int per_second, std::uint32_t session, std::uint64_t seed)
   o.action_size = 1;
   o.servers = {server->url()};
   o.key = wirefit::testing::test_key();
+  o.unpinned = true;  // this server does not sign
   o.session = session;
   o.client_id = kClient;
   o.parameters.replay_capacity = 400000;  // the log keeps them all (it rotates at the replay capacity)
@@ -283,14 +284,37 @@ TEST(Durability, RunningOutOfDescriptorsEndsNothing) {
   o.parameters.replay_capacity = 50;  // the log rotates every 50 records: it needs new descriptors
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(5s));
-  asio::io_context io;
-  std::vector<std::unique_ptr<asio::ip::tcp::socket>> idle;
-  for (int i = 0; i < 150; ++i) {
-    auto socket = std::make_unique<asio::ip::tcp::socket>(io);
-    boost::system::error_code ec;
-    socket->connect({asio::ip::make_address("127.0.0.1"), http}, ec);
-    if (!ec) idle.push_back(std::move(socket));
-  }
+  // 150 idle connections from 30 loopback addresses (the server takes 8 from one address), each
+  // opened again when the server closes it at its request deadline, until `holding` ends.
+  std::atomic<bool> holding{true};
+  std::thread holder([&] {
+    asio::io_context io;
+    std::vector<std::unique_ptr<asio::ip::tcp::socket>> idle(150);
+    while (holding) {
+      for (std::size_t i = 0; i < idle.size(); ++i) {
+        boost::system::error_code ec;
+        if (idle[i]) {
+          char byte = 0;
+          idle[i]->read_some(asio::buffer(&byte, 1), ec);
+          if (ec == asio::error::would_block) continue;  // still open
+        }
+        idle[i] = std::make_unique<asio::ip::tcp::socket>(io);
+        idle[i]->open(asio::ip::tcp::v4(), ec);
+        if (!ec) idle[i]->bind({asio::ip::make_address("127.0.0." + std::to_string(2 + i % 30)), 0}, ec);
+        if (!ec) idle[i]->connect({asio::ip::make_address("127.0.0.1"), http}, ec);
+        if (!ec) idle[i]->non_blocking(true, ec);
+      }
+      std::this_thread::sleep_for(20ms);
+    }
+  });
+  struct Stop {  // the holder ends however the test does
+    std::atomic<bool>& holding;
+    std::thread& holder;
+    ~Stop() {
+      holding = false;
+      if (holder.joinable()) holder.join();
+    }
+  } stop{holding, holder};
   // The server has taken every descriptor it may (prlimit execs it: the same process).
   const auto descriptors = [&] {
     std::size_t n = 0;
@@ -304,7 +328,8 @@ TEST(Durability, RunningOutOfDescriptorsEndsNothing) {
   learn_some(client, 1000);
   std::this_thread::sleep_for(300ms);
   const std::uint64_t durable_while_starved = client.stats().durable_acknowledged;
-  idle.clear();  // the descriptors come back
+  holding = false;  // the descriptors come back
+  holder.join();
   ASSERT_TRUE(testing::eventually(10s, [&] {
     const auto s = session_status(http, 33);
     return !s.is_null() && s["experiences"] == 1000 && client.stats().durable_acknowledged == 1000;

@@ -163,8 +163,10 @@ class ServerProcess {
   std::uint16_t udp_ = 0, http_ = 0;
 };
 
-/// A remote client of these sizes for `session` of the server at `url`, keyed with the tests' key.
-/// Unscaled (ScalingMode::none), so that it thinks from its first experience.
+/// A remote client of these sizes for `session` of the server at `url`, keyed with the tests' key
+/// and, explicitly, unpinned: these servers do not sign (ClientServerSecurity and
+/// ClientServerKeyHolder pin). Unscaled (ScalingMode::none), so that it thinks from its first
+/// experience.
 inline ClientOptions keyed_client(const std::string& url, std::uint32_t session, int state_size, int action_size) {
   ClientOptions o;
   o.parameters.scaling.mode = ScalingMode::none;
@@ -172,6 +174,7 @@ inline ClientOptions keyed_client(const std::string& url, std::uint32_t session,
   o.action_size = action_size;
   o.servers = {url};
   o.key = test_key();
+  o.unpinned = true;
   o.session = session;
   return o;
 }

@@ -169,6 +169,7 @@ TEST(ClientServerKeyHolder, ACookieMovesNoWindowAndCannotMakeARobotFlood) {
   FakeServer fake;
   ClientOptions o = fake.client_options();
   o.server_public_key = server_key.public_key;
+  o.unpinned = false;
   o.hello_interval = std::chrono::milliseconds(200);
   Client robot(o);
   ASSERT_TRUE(fake.heard_hello());

@@ -213,8 +213,10 @@ TEST(ClientServerSecurity, PinnedClientsApplyOnlySnapshotsTheirServerSigned) {
   EXPECT_EQ(status_of(server)["snapshots_signed"], true);
   ClientOptions pinned = boat_sized(server.url(), 80);
   pinned.server_public_key = server_key;
+  pinned.unpinned = false;
   ClientOptions wrong = boat_sized(server.url(), 80);
   wrong.server_public_key = proto::signing_key_from_seed(proto::random_key()).public_key;
+  wrong.unpinned = false;
   const ClientOptions unpinned = boat_sized(server.url(), 80);
   Client a(pinned), b(wrong), c(unpinned);
   testing::ActLoop loop(a, 2ms);
@@ -244,6 +246,7 @@ TEST(ClientServerSecurity, APinnedClientFollowsItsServersRestartThroughTheHandsh
   const std::uint16_t port = server->udp();
   ClientOptions o = boat_sized(server->url(), 12);
   o.server_public_key = proto::signing_key_from_seed(seed).public_key;
+  o.unpinned = false;
   Client client(o);
   testing::ActLoop loop(client, 5ms);
   ASSERT_TRUE(testing::eventually(30s, [&] { return client.stats().snapshots_applied > 3; }));
@@ -276,6 +279,7 @@ TEST(ClientServerSecurity, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrIt
   FakeServer fake;
   ClientOptions o = fake.client_options();
   o.server_public_key = server_key.public_key;
+  o.unpinned = false;
   Client robot(o);
   ASSERT_TRUE(fake.heard_hello());
   EXPECT_NE(fake.hello().exchange_key, proto::Key{});  // a pinned client offers an exchange key
@@ -385,6 +389,7 @@ TEST(ClientServerSecurity, AnInsecureServerServesOnlyInsecureClients) {
   EXPECT_EQ(status_of(server)["authentication"], "off");
   ClientOptions plain = small_client(server.url(), 70);
   plain.key.reset();
+  plain.unpinned = false;
   plain.insecure = true;
   Client open(plain);
   ASSERT_TRUE(open.wait_for_server(std::chrono::seconds(30)));

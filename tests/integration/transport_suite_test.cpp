@@ -177,6 +177,7 @@ TEST_P(Transports, OneClientWithThreeServersLearnsTheBoatAsInProcess) {
   remote.servers = fleet.servers();
   remote.session = 40;
   remote.key = testing::test_key();
+  remote.unpinned = true;  // this server does not sign
   const double through_servers = run(remote);
   const double in_process = run(sim::Agent{});
   EXPECT_EQ(through_servers, in_process);
@@ -217,6 +218,7 @@ TEST_P(Transports, TheModernLearnerLearnsThroughServersAsInProcess) {
   remote.servers = fleet.servers();
   remote.session = 41;
   remote.key = testing::test_key();
+  remote.unpinned = true;  // this server does not sign
   const double through_servers = run(remote);
   const double in_process = run(sim::Agent{});
   EXPECT_EQ(through_servers, in_process);

@@ -84,6 +84,7 @@ TEST(SessionCreation, AHangingDiskForANewSessionDoesNotStopTheOthers) {
       o.parameters.replay_capacity = 1000;
       o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
       o.key = testing::test_key();
+      o.unpinned = true;  // this server does not sign
       o.session = session;
       return o;
     };

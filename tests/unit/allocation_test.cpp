@@ -176,6 +176,7 @@ TEST(Allocation, RemoteClientActAndLearnAllocateNothingWhileSnapshotsArrive) {
   o.parameters.replay_capacity = 1000;
   o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
   o.key = wirefit::testing::test_key();
+  o.unpinned = true;  // this server does not sign
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));
   std::vector<double> s(7, 0.1), n(7, 0.2), a(2);

@@ -50,6 +50,7 @@ namespace wirefit {
 /// reader live with the protocol (wirefit/proto/auth.hpp) and are named here too.
 using proto::Key;
 using proto::read_key_file;
+using proto::read_public_key_file;
 
 class ReplayTransform;  // wirefit/common/replay_transform.hpp, for set_replay_transform
 
@@ -110,8 +111,14 @@ struct ClientOptions {
   /// Every datagram is tagged with it, and only datagrams tagged with it are taken.
   std::optional<proto::Key> key;
   /// With servers: the public key of the server's signing key (wirefit-keygen --signing; FILE.pub,
-  /// proto::read_public_key_file). With it only snapshots that server signed are applied.
+  /// proto::read_public_key_file). With it only snapshots that server signed are applied, and
+  /// only an instance that proved itself is followed (PROTOCOL.md §8). A keyed remote client
+  /// needs it, or `unpinned`.
   std::optional<proto::Key> server_public_key;
+  /// With servers and a key, no `server_public_key`: take weights from any holder of the session
+  /// key, which every robot of the session is. Off by default: a robot must not be drivable by
+  /// another robot's key; set it only where every key holder is trusted (a lab, a test).
+  bool unpinned = false;
   /// With servers and no key: send and take untagged datagrams (a trusted
   /// lab network only). A remote client needs one of `key` and `insecure`.
   bool insecure = false;
@@ -145,6 +152,7 @@ struct ClientOptions {
 /// What a client has done; nothing it was given is lost without a count here.
 struct ClientStats {
   bool remote = false;
+  bool pinned = false;  ///< remote, and takes weights only from the server whose key it pins
   std::uint64_t acts = 0;
   std::uint64_t act_errors = 0;       ///< acts refused (bad state)
   std::uint64_t filtered = 0;         ///< acts changed by the safety filter

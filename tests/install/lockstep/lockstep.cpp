@@ -4,7 +4,7 @@
 // printed as a hexadecimal float, so that two runs compare bit for bit:
 // in process, and through `wirefit-server --budgeted`.
 //
-//   lockstep STEPS SEED [ADDRESS KEY_FILE]
+//   lockstep STEPS SEED [ADDRESS KEY_FILE SERVER_PUBLIC_KEY_FILE]
 #include <wirefit/client.hpp>
 
 #include <algorithm>
@@ -16,8 +16,8 @@
 #include <string>
 
 int main(int argc, char** argv) {
-  if (argc != 3 && argc != 5) {
-    std::fprintf(stderr, "usage: lockstep STEPS SEED [ADDRESS KEY_FILE]\n");
+  if (argc != 3 && argc != 6) {
+    std::fprintf(stderr, "usage: lockstep STEPS SEED [ADDRESS KEY_FILE SERVER_PUBLIC_KEY_FILE]\n");
     return 2;
   }
   const long steps = std::atol(argv[1]);
@@ -26,15 +26,18 @@ int main(int argc, char** argv) {
   options.action_size = 1;  // torque / 2
   options.parameters.seed = std::strtoull(argv[2], nullptr, 10);
   options.local.thinks_per_experience = options.parameters.thinks;
-  if (argc == 5) {
+  if (argc == 6) {
     options.servers = {argv[3]};
-    wirefit::proto::Key key{};
-    const std::string problem = wirefit::proto::read_key_file(argv[4], key);
+    // The session's key, and the server's public key this robot pins (wirefit-keygen --deployment).
+    wirefit::proto::Key key{}, server_key{};
+    std::string problem = wirefit::proto::read_key_file(argv[4], key);
+    if (problem.empty()) problem = wirefit::proto::read_public_key_file(argv[5], server_key);
     if (!problem.empty()) {
       std::fprintf(stderr, "lockstep: %s\n", problem.c_str());
       return 2;
     }
     options.key = key;
+    options.server_public_key = server_key;
   }
   wirefit::Client client(options);
   if (!client.wait_for_server(std::chrono::seconds(20))) {

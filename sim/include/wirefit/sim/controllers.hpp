@@ -37,6 +37,7 @@ struct Agent {
   double server_wait_seconds = 30.0;
   std::optional<proto::Key> key;  ///< the session's key; none: insecure (PROTOCOL.md §8)
   std::optional<proto::Key> server_public_key;  ///< apply only snapshots this key signed
+  bool unpinned = false;  ///< keyed, no server_public_key: any holder of the key may drive it (ClientOptions::unpinned)
   bool follow_best = false;  ///< follow the server with the best quality figure (ClientOptions::follow_best)
   /// Lockstep: each step waits until the learner has thought its `thinks`
   /// about everything learned. Off (wirefit-sim --realtime), the loop never
