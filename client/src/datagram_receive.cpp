@@ -24,7 +24,7 @@ void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::
       ignored_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
-    if (const auto e = proto::authenticate(d, key()); e != proto::DecodeError::ok) return reject(e);
+    if (const auto e = proto::unseal(d, key(), plain_); e != proto::DecodeError::ok) return reject(e);
     proto::CookieAnswer answer;
     if (const auto e = proto::decode_cookie(d.payload, answer); e != proto::DecodeError::ok) return reject(e);
     if (answer.challenge != announce_challenge_) return reject(proto::DecodeError::replayed);
@@ -37,7 +37,7 @@ void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::
   }
   ServerEntry& server = servers_[index];
   const bool from_current = server.sender != 0 && d.header.sender == server.sender;
-  // PROTOCOL.md §8: nothing is used before its tag is checked, nor twice. A pinned client takes
+  // PROTOCOL.md §8: nothing is used before its tag is checked and its payload opened, nor twice. A pinned client takes
   // chunks and heartbeats only under the key it shares with the instance it verified.
   const proto::Key* tag_key = key();
   const bool paired_type = d.header.type != proto::MessageType::hello && d.header.type != proto::MessageType::cookie;
@@ -45,7 +45,7 @@ void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::
     if (!from_current || !server.pair) return reject(proto::DecodeError::unauthenticated);
     tag_key = &server.pair->receive;
   }
-  if (const auto e = proto::authenticate(d, tag_key); e != proto::DecodeError::ok) return reject(e);
+  if (const auto e = proto::unseal(d, tag_key, plain_); e != proto::DecodeError::ok) return reject(e);
   if (server.retired(d.header.sender)) return reject(proto::DecodeError::replayed);  // an old instance's
   if (d.header.type == proto::MessageType::cookie) {
     // An answer to none of this client's HELLOs (forged by a key holder, or an old one replayed)

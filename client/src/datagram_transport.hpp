@@ -114,6 +114,7 @@ class DatagramTransport final : public Transport {
   proto::SnapshotAssembler assembler_;
   proto::ExperienceBatchWriter writer_;
   std::vector<std::uint8_t> payload_, hello_payload_, datagram_;
+  std::vector<std::uint8_t> plain_ = std::vector<std::uint8_t>(proto::kMaxDatagram);  // opened payloads (§8)
   proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this client's, for pairwise keys (pinned)
   // §9: the challenge of this client's announcements over a bus, which a new server's COOKIE echoes.
   const proto::Challenge announce_challenge_ = proto::random_challenge();

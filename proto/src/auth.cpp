@@ -33,29 +33,30 @@ static_assert(kKeySize == crypto_aead_chacha20poly1305_ietf_KEYBYTES);
 static_assert(kTagSize == crypto_aead_chacha20poly1305_ietf_ABYTES);
 static_assert(kNonceSize == crypto_aead_chacha20poly1305_ietf_NPUBBYTES);
 
-Tag tag_of(std::span<const std::uint8_t> bytes, const Key& key) noexcept {
-  // PROTOCOL.md §8: ChaCha20-Poly1305 (RFC 8439) with nothing to encrypt and
-  // the whole of `bytes` as associated data; the nonce is bytes 12..23.
+Tag seal_payload(std::span<std::uint8_t> payload, std::span<const std::uint8_t> head, const Key& key) noexcept {
+  // PROTOCOL.md §8: ChaCha20-Poly1305 (RFC 8439), the payload encrypted in place, the header as
+  // associated data, the header's bytes 12..23 as the nonce.
   static const int ready = sodium_init();  // picks the fastest implementation for this CPU
   static_cast<void>(ready);
   Tag tag{};
-  if (bytes.size() < kNonceOffset + kNonceSize) return tag;
+  if (head.size() < kNonceOffset + kNonceSize) return tag;
   unsigned long long length = 0;
-  unsigned char nothing = 0;  // no ciphertext (the library wants a pointer all the same)
-  crypto_aead_chacha20poly1305_ietf_encrypt_detached(&nothing, tag.data(), &length, nullptr, 0, bytes.data(),
-                                                     bytes.size(), nullptr, bytes.data() + kNonceOffset, key.data());
+  crypto_aead_chacha20poly1305_ietf_encrypt_detached(payload.data(), tag.data(), &length, payload.data(),
+                                                     payload.size(), head.data(), head.size(), nullptr,
+                                                     head.data() + kNonceOffset, key.data());
   return tag;
 }
 
-bool tag_matches(std::span<const std::uint8_t> bytes, std::span<const std::uint8_t> tag, const Key& key) noexcept {
-  if (tag.size() != kTagSize || bytes.size() < kNonceOffset + kNonceSize) return false;
+bool open_payload(std::span<const std::uint8_t> ciphertext, std::span<const std::uint8_t> head,
+                  std::span<const std::uint8_t> tag, const Key& key, std::uint8_t* plain) noexcept {
+  if (tag.size() != kTagSize || head.size() < kNonceOffset + kNonceSize) return false;
   static const int ready = sodium_init();
   static_cast<void>(ready);
-  // The library's verification compares in constant time.
-  unsigned char nothing = 0;
-  return crypto_aead_chacha20poly1305_ietf_decrypt_detached(&nothing, nullptr, &nothing, 0, tag.data(), bytes.data(),
-                                                            bytes.size(), bytes.data() + kNonceOffset,
-                                                            key.data()) == 0;
+  // The library checks the tag (in constant time) before it decrypts anything; with no output it
+  // only checks.
+  return crypto_aead_chacha20poly1305_ietf_decrypt_detached(plain, nullptr, ciphertext.data(), ciphertext.size(),
+                                                            tag.data(), head.data(), head.size(),
+                                                            head.data() + kNonceOffset, key.data()) == 0;
 }
 
 std::uint64_t random_sequence_start() {

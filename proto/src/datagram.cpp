@@ -45,16 +45,21 @@ void encode_datagram(const Header& h, std::span<const std::uint8_t> payload,
   w.u32(static_cast<std::uint32_t>(payload.size()));
   w.bytes(payload);
   if (key != nullptr) {
-    const Tag tag = tag_of(out, *key);
+    // PROTOCOL.md §8: the payload sealed in place, the header as associated data.
+    const std::span<std::uint8_t> bytes(out);
+    const Tag tag = seal_payload(bytes.subspan(kHeaderSize), bytes.first(kHeaderSize), *key);
     w.bytes(tag);
   }
   w.u32(crc32_of(out));
 }
 
-DecodeError authenticate(const DatagramView& d, const Key* key) noexcept {
+DecodeError unseal(DatagramView& d, const Key* key, std::span<std::uint8_t> plain) noexcept {
   if (key == nullptr) return d.authenticated() ? DecodeError::bad_tag : DecodeError::ok;
   if (!d.authenticated()) return DecodeError::unauthenticated;
-  return tag_matches(d.covered, d.tag, *key) ? DecodeError::ok : DecodeError::bad_tag;
+  if (plain.size() < d.payload.size()) return DecodeError::oversize;  // a receiver's buffer too small
+  if (!open_payload(d.payload, d.head, d.tag, *key, plain.data())) return DecodeError::bad_tag;
+  d.payload = plain.first(d.payload.size());
+  return DecodeError::ok;
 }
 
 DecodeError decode_datagram(std::span<const std::uint8_t> d, DatagramView& out,
@@ -82,7 +87,7 @@ DecodeError decode_datagram(std::span<const std::uint8_t> d, DatagramView& out,
   h.type = static_cast<MessageType>(type);
   out.header = h;
   out.payload = d.subspan(kHeaderSize, length);
-  out.covered = d.first(kHeaderSize + length);
+  out.head = d.first(kHeaderSize);
   out.tag = d.subspan(kHeaderSize + length, tag);
   return DecodeError::ok;
 }

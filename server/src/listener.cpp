@@ -140,8 +140,9 @@ void Listener::handle(std::span<const std::uint8_t> bytes, const link::Address& 
   if (const auto e = proto::decode_datagram(bytes, d, options_.max_datagram); e != proto::DecodeError::ok) {
     return reject(e);
   }
-  // PROTOCOL.md §8: nothing is read, created or answered before the tag is checked. A keyed
-  // server has no key for a session it does not serve: nothing of it is authentic.
+  // PROTOCOL.md §8: nothing is read, created or answered before the tag is checked and the
+  // payload opened. A keyed server has no key for a session it does not serve: nothing of it is
+  // authentic.
   const proto::Key* key = options_.key_for(d.header.session);
   if (!options_.insecure && key == nullptr) return reject(proto::DecodeError::bad_tag);
   // A client paired with this instance tags its batches and heartbeats with the key the two
@@ -153,13 +154,13 @@ void Listener::handle(std::span<const std::uint8_t> bytes, const link::Address& 
   if (client_data) {
     admitted = clients_.admitted(d.header.session, d.header.sender, from);
     if (admitted.client != nullptr && admitted.client->pair) {
-      const proto::DecodeError e = proto::authenticate(d, &admitted.client->pair->receive);
+      const proto::DecodeError e = proto::unseal(d, &admitted.client->pair->receive, plain_);
       paired = e == proto::DecodeError::ok;
       if (!paired && admitted.client->confirmed) return reject(e);
     }
   }
   if (!paired) {
-    if (const auto e = proto::authenticate(d, key); e != proto::DecodeError::ok) return reject(e);
+    if (const auto e = proto::unseal(d, key, plain_); e != proto::DecodeError::ok) return reject(e);
   }
   if (ignored(d.header.sender)) return;  // this server's own client (Population)
   switch (d.header.type) {

@@ -118,6 +118,7 @@ class Listener final : public Delivery {
   mutable std::mutex ignored_mutex_;
   std::vector<std::uint32_t> ignored_;  // sender ids of this server's own clients
   std::vector<std::uint8_t> payload_, datagram_;
+  std::vector<std::uint8_t> plain_ = std::vector<std::uint8_t>(proto::kMaxDatagram);  // opened payloads (§8)
   std::optional<proto::SigningKey> signing_;
   proto::ExchangeKey exchange_ = proto::random_exchange_key();  // this instance's, for pairwise keys
   proto::SourceRateLimiter limiter_;

@@ -324,11 +324,12 @@ void BM_ExperienceDatagram(benchmark::State& state, bool keyed) {
                           proto::experience_record_size(7, 2);
   for (std::size_t i = 0; i < per; ++i) w.add({s, a, s, -0.5});
   std::uint64_t sequence = 0;
+  std::vector<std::uint8_t> plain(proto::kMaxDatagram);
   for (auto _ : state) {
     proto::encode_message(proto::MessageType::experience_batch, 1, 2, sequence++, payload, datagram, k);
     proto::DatagramView v;
     if (proto::decode_datagram(datagram, v) != proto::DecodeError::ok ||
-        proto::authenticate(v, k) != proto::DecodeError::ok) {
+        proto::unseal(v, k, plain) != proto::DecodeError::ok) {
       state.SkipWithError("refused");
       break;
     }
@@ -356,7 +357,7 @@ void BM_SnapshotSignature(benchmark::State& state, bool verify) {
 BENCHMARK_CAPTURE(BM_SnapshotSignature, sign, false)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_SnapshotSignature, verify, true)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_ExperienceDatagram, untagged, false);
-BENCHMARK_CAPTURE(BM_ExperienceDatagram, tagged, true);
+BENCHMARK_CAPTURE(BM_ExperienceDatagram, sealed, true);
 
 BENCHMARK_CAPTURE(BM_Think, boat_fast_tanh, kBoat, true);
 BENCHMARK_CAPTURE(BM_Think, boat_std_tanh, kBoat, false);

@@ -235,7 +235,10 @@ class Publisher {
  private:
   void receive(std::span<const std::uint8_t> bytes, const link::Address& from) {
     proto::DatagramView d;
-    if (proto::decode_datagram(bytes, d) != proto::DecodeError::ok || d.header.type != proto::MessageType::hello) return;
+    if (proto::decode_datagram(bytes, d) != proto::DecodeError::ok || d.header.type != proto::MessageType::hello ||
+        proto::unseal(d, g_keyed ? &wirefit::testing::test_key() : nullptr, plain_) != proto::DecodeError::ok) {
+      return;
+    }
     proto::Hello theirs;
     if (proto::decode_hello(d.payload, theirs) != proto::DecodeError::ok || theirs.role != 0) return;
     client_ = from;
@@ -272,6 +275,7 @@ class Publisher {
   Snapshot snapshot_;
   std::uint64_t id_ = 0, sequence_ = 0;
   std::vector<std::uint8_t> payload_, datagram_;
+  std::vector<std::uint8_t> plain_ = std::vector<std::uint8_t>(proto::kMaxDatagram);
 };
 
 // Publish to swap: from the start of encoding to the client's weights being

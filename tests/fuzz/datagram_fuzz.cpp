@@ -26,7 +26,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* raw, std::size_t size)
   if (size >= kOverhead && raw[0] % 2 == 0) {
     const std::size_t end = size - kTrailerSize;
     if ((input[7] & kAuthenticated) != 0 && end >= kHeaderSize + kTagSize) {
-      const Tag tag = tag_of(std::span(input).first(end - kTagSize), kKey);
+      // The bytes after the header taken as a plaintext payload, sealed under the target's key.
+      const std::span<std::uint8_t> bytes(input);
+      const Tag tag = seal_payload(bytes.subspan(kHeaderSize, end - kTagSize - kHeaderSize), bytes.first(kHeaderSize), kKey);
       std::copy(tag.begin(), tag.end(), input.begin() + static_cast<std::ptrdiff_t>(end - kTagSize));
     }
     const std::uint32_t crc = wirefit::crc32_of(std::span(input).first(end));
@@ -35,11 +37,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* raw, std::size_t size)
   const std::uint8_t* data = input.data();
   DatagramView d;
   if (decode_datagram(input, d) != DecodeError::ok) return 0;
-  static_cast<void>(authenticate(d, &kKey));
-  static_cast<void>(authenticate(d, nullptr));
+  std::vector<std::uint8_t> plain(kMaxDatagram);
+  DatagramView unkeyed = d;
+  static_cast<void>(unseal(unkeyed, nullptr, plain));
+  const DecodeError opened = unseal(d, &kKey, plain);
+  if (d.authenticated() && opened != DecodeError::ok) return 0;  // a receiver reads nothing of it
   std::vector<std::uint8_t> again;
-  encode_datagram(d.header, d.payload, again);
-  if (!d.authenticated() && (again.size() != size || !std::equal(again.begin(), again.end(), data))) std::abort();
+  // A datagram accepted re-encodes to itself: untagged as it is, sealed from its opened payload.
+  encode_datagram(d.header, d.payload, again, d.authenticated() ? &kKey : nullptr);
+  if (again.size() != size || !std::equal(again.begin(), again.end(), data)) std::abort();
   switch (d.header.type) {
     case MessageType::hello: {
       Hello h;

@@ -82,6 +82,7 @@ inline std::vector<std::uint8_t> hello_with_cookie(boost::asio::ip::udp::socket&
   std::array<std::uint8_t, 65536> buffer{};
   socket.non_blocking(true);
   proto::CookieAnswer cookie;
+  std::vector<std::uint8_t> plain(proto::kMaxDatagram);
   const bool answered = testing::eventually(10s, [&] {
     boost::system::error_code ec;
     boost::asio::ip::udp::endpoint from;
@@ -89,6 +90,7 @@ inline std::vector<std::uint8_t> hello_with_cookie(boost::asio::ip::udp::socket&
     proto::DatagramView d;
     return !ec && proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok &&
            d.header.type == proto::MessageType::cookie && d.header.session == session &&
+           proto::unseal(d, key, plain) == proto::DecodeError::ok &&
            proto::decode_cookie(d.payload, cookie) == proto::DecodeError::ok && cookie.challenge == hello.challenge;
   });
   socket.non_blocking(false);
@@ -169,7 +171,7 @@ class FakeServer {
       const std::size_t n = socket_.receive_from(boost::asio::buffer(buffer_), client_at_, 0, ec);
       proto::DatagramView d;
       if (ec || proto::decode_datagram(std::span(buffer_.data(), n), d) != proto::DecodeError::ok ||
-          proto::authenticate(d, &testing::test_key()) != proto::DecodeError::ok ||
+          proto::unseal(d, &testing::test_key(), plain_) != proto::DecodeError::ok ||
           d.header.type != proto::MessageType::hello || proto::decode_hello(d.payload, hello_) != proto::DecodeError::ok) {
         return false;
       }
@@ -227,6 +229,7 @@ class FakeServer {
   udp::socket socket_;
   udp::endpoint client_at_;
   std::array<std::uint8_t, 65536> buffer_{};
+  std::vector<std::uint8_t> plain_ = std::vector<std::uint8_t>(proto::kMaxDatagram);
   std::uint64_t sequence_ = 0;
   proto::Hello hello_;
   std::uint32_t client_id_ = 0;

@@ -1,8 +1,11 @@
 // What a robot that holds the session's key cannot do to another robot (PROTOCOL.md §8): move
 // its replay windows with COOKIEs or datagrams under the session key, take its sender id, or make
-// the server give up its numbers. Real processes and raw sockets on 127.0.0.1; a fake server
-// where the attack is on the robot's side.
+// the server give up its numbers; and what an observer without the key cannot read. Real
+// processes and raw sockets on 127.0.0.1; a fake server where the attack is on the robot's side.
+#include <cstring>
+
 #include "client_server.hpp"
+#include "wirefit/proto/snapshot_assembler.hpp"
 
 namespace wirefit {
 namespace {
@@ -19,8 +22,9 @@ proto::Hello client_hello(const ClientOptions& o) {
   return h;
 }
 
-// Every datagram waiting on `socket` (non-blocking), decoded; those of `type` are kept, as bytes.
-std::vector<std::vector<std::uint8_t>> drain(asio::ip::udp::socket& socket, proto::MessageType type) {
+// Every datagram waiting on `socket` (non-blocking), decoded; those of `type` (any, without one)
+// are kept, as bytes.
+std::vector<std::vector<std::uint8_t>> drain(asio::ip::udp::socket& socket, std::optional<proto::MessageType> type) {
   std::vector<std::vector<std::uint8_t>> kept;
   socket.non_blocking(true);
   std::array<std::uint8_t, 65536> buffer{};
@@ -30,7 +34,8 @@ std::vector<std::vector<std::uint8_t>> drain(asio::ip::udp::socket& socket, prot
     const std::size_t n = socket.receive_from(asio::buffer(buffer), from, 0, ec);
     if (ec) break;
     proto::DatagramView d;
-    if (proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok && d.header.type == type) {
+    if (proto::decode_datagram(std::span(buffer.data(), n), d) == proto::DecodeError::ok &&
+        (!type || d.header.type == *type)) {
       kept.emplace_back(buffer.begin(), buffer.begin() + static_cast<std::ptrdiff_t>(n));
     }
   }
@@ -115,10 +120,12 @@ TEST(ClientServerKeyHolder, APairedClientsWindowMovesOnlyUnderItsPairKey) {
   // The server's answer, signed for this client over its challenge.
   std::optional<proto::PairKeys> pair;
   ASSERT_TRUE(testing::eventually(30s, [&] {
+    std::vector<std::uint8_t> plain(proto::kMaxDatagram);
     for (const auto& bytes : drain(socket, proto::MessageType::hello)) {
       proto::DatagramView d;
       proto::Hello answer;
       if (proto::decode_datagram(bytes, d) != proto::DecodeError::ok ||
+          proto::unseal(d, &testing::test_key(), plain) != proto::DecodeError::ok ||
           proto::decode_hello(d.payload, answer) != proto::DecodeError::ok || answer.challenge != hello.challenge ||
           !proto::hello_signature_valid(91, d.header.sender, id, d.payload.first(proto::kHelloSignedSize),
                                         answer.signature, server_public)) {
@@ -237,6 +244,105 @@ TEST(ClientServerKeyHolder, ACookieMovesNoWindowAndCannotMakeARobotFlood) {
   const std::size_t hellos = fake.drain_hellos();
   // At most one at once per 50 ms, plus the HELLO rounds (every 200 ms), over the flood and its tail.
   EXPECT_LE(static_cast<double>(hellos), seconds / 0.05 + seconds / 0.2 + 2) << hellos << " HELLOs in " << seconds << " s";
+}
+
+}  // namespace
+}  // namespace wirefit
+
+namespace wirefit {
+namespace {
+
+using namespace client_server;
+namespace asio = boost::asio;
+
+// Whether `needle` occurs in `hay`.
+bool contains(std::span<const std::uint8_t> hay, std::span<const std::uint8_t> needle) {
+  return std::search(hay.begin(), hay.end(), needle.begin(), needle.end()) != hay.end();
+}
+
+// PROTOCOL.md §8, privacy: what a passive observer of the wire (or of the DDS bus, which carries
+// the same datagrams) sees without the key. A robot's experiences, whose states hold a value
+// chosen to be found, and a server's HELLO answer and snapshot, which begins `WFNNSNAP`, appear
+// in no datagram; with the key every one of them opens, and there they are.
+TEST(ClientServerKeyHolder, APassiveObserverWithoutTheKeyReadsNoExperienceAndNoSnapshot) {
+  ServerProcess server({"--think-threads", "1", "--publish-ms", "20"});
+  asio::io_context io;
+  asio::ip::udp::socket socket(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
+  const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
+  const ClientOptions o = boat_sized(server.url(), 92);
+  std::uint64_t sequence = proto::random_sequence_start();
+  proto::Hello hello;
+  hello.state_size = 7;
+  hello.action_size = 2;
+  hello.parameters = o.parameters;
+  ASSERT_FALSE(hello_with_cookie(socket, to, 92, 5151, hello, sequence).empty());
+  // Admitted once the server answers (the session is made on its own thread).
+  std::vector<std::vector<std::uint8_t>> seen;
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    for (auto& bytes : drain(socket, proto::MessageType::hello)) seen.push_back(std::move(bytes));
+    return !seen.empty();
+  }));
+  // Experiences with a state component of 0.123456789 (its eight bytes, little-endian, as a batch holds it).
+  const double marker = 0.123456789;
+  std::array<std::uint8_t, 8> marker_bytes{};
+  {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &marker, 8);
+    for (int i = 0; i < 8; ++i) marker_bytes[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(bits >> (8 * i));
+  }
+  std::vector<std::uint8_t> payload, datagram;
+  proto::ExperienceBatchWriter w;
+  w.begin(payload, 7, 2, 0);
+  const std::vector<double> s{marker, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6}, a(2, 0.2);
+  for (int i = 0; i < 10; ++i) w.add({s, a, s, -0.5});
+  ASSERT_TRUE(contains(payload, marker_bytes)) << "the plaintext batch holds the marker";
+  proto::encode_message(proto::MessageType::experience_batch, 92, 5151, sequence++, payload, datagram,
+                        &testing::test_key());
+  EXPECT_FALSE(contains(datagram, marker_bytes)) << "an experience in the clear";
+  socket.send_to(asio::buffer(datagram), to);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(server), 92)["experiences"] == 10; }));
+
+  // What the server sends this client: its HELLO answers and a snapshot in chunks.
+  proto::SnapshotAssembler assembler;
+  std::vector<std::uint8_t> plain(proto::kMaxDatagram);
+  bool answered = false;
+  for (const auto& bytes : seen) {
+    proto::DatagramView d;
+    proto::Hello answer;
+    answered = answered || (proto::decode_datagram(bytes, d) == proto::DecodeError::ok &&
+                            proto::unseal(d, &testing::test_key(), plain) == proto::DecodeError::ok &&
+                            proto::decode_hello(d.payload, answer) == proto::DecodeError::ok);
+  }
+  const std::string magic = "WFNNSNAP";
+  const std::span<const std::uint8_t> magic_bytes(reinterpret_cast<const std::uint8_t*>(magic.data()), magic.size());
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    for (auto& bytes : drain(socket, std::nullopt)) {
+      seen.push_back(bytes);
+      proto::DatagramView d;
+      if (proto::decode_datagram(seen.back(), d) != proto::DecodeError::ok) continue;
+      EXPECT_EQ(proto::unseal(d, &testing::test_key(), plain), proto::DecodeError::ok);
+      if (d.header.type == proto::MessageType::hello) {
+        proto::Hello answer;
+        answered = answered || proto::decode_hello(d.payload, answer) == proto::DecodeError::ok;
+        continue;
+      }
+      proto::SnapshotChunk chunk;
+      if (d.header.type == proto::MessageType::snapshot_chunk &&
+          proto::decode_snapshot_chunk(d.payload, chunk) == proto::DecodeError::ok &&
+          assembler.add(chunk) == proto::SnapshotAssembler::Result::complete) {
+        EXPECT_TRUE(contains(assembler.bytes(), magic_bytes)) << "the opened snapshot begins with its magic";
+        return answered;
+      }
+    }
+    return false;
+  }));
+  for (const auto& bytes : seen) {
+    EXPECT_FALSE(contains(bytes, magic_bytes)) << "a snapshot in the clear";
+    proto::DatagramView d;
+    ASSERT_EQ(proto::decode_datagram(bytes, d), proto::DecodeError::ok);
+    EXPECT_TRUE(d.authenticated());
+    EXPECT_NE(proto::unseal(d, nullptr, plain), proto::DecodeError::ok) << "an observer without the key opens nothing";
+  }
 }
 
 }  // namespace

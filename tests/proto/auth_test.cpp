@@ -1,5 +1,5 @@
-// PROTOCOL.md §8: datagram tags, the replay window and key files, against
-// libsodium's BLAKE2b called directly and hand-worked windows.
+// PROTOCOL.md §8: sealed datagrams, the replay window and key files, against
+// libsodium called directly and hand-worked windows.
 #include <gtest/gtest.h>
 #include <sodium.h>
 #include <sys/stat.h>
@@ -34,42 +34,58 @@ void reseal(std::vector<std::uint8_t>& d) {
   for (int i = 0; i < 4; ++i) d[d.size() - 4 + i] = static_cast<std::uint8_t>(crc >> (8 * i));
 }
 
-// §8: the flag, the 16-byte tag after the payload: ChaCha20-Poly1305 with
-// nothing encrypted, header and payload as associated data, the sender and
-// sequence fields as the nonce (libsodium called here by hand).
-TEST(Auth, TheTagIsChaCha20Poly1305OverHeaderAndPayload) {
+// §8: the flag, the payload sealed and the 16-byte tag after it: ChaCha20-Poly1305
+// encrypting the payload, the header as associated data, the sender and sequence
+// fields as the nonce (libsodium called here by hand). Nothing of the plaintext is
+// on the wire; a receiver with the key opens it.
+TEST(Auth, ThePayloadIsSealedWithChaCha20Poly1305UnderTheHeader) {
   const Key key = key_of(1);
   const auto d = tagged(&key);
   ASSERT_EQ(d.size(), kOverhead + 20 + kTagSize);
   EXPECT_EQ(d[7], kAuthenticated);
   const std::array<std::uint8_t, 12> nonce{10, 0, 0, 0, 11, 0, 0, 0, 0, 0, 0, 0};  // sender 10, sequence 11
   EXPECT_TRUE(std::equal(nonce.begin(), nonce.end(), d.begin() + kNonceOffset));
-  std::array<std::uint8_t, 16> want{};
+  const std::vector<std::uint8_t> plaintext = [] {
+    std::vector<std::uint8_t> p(20);
+    for (std::size_t i = 0; i < p.size(); ++i) p[i] = static_cast<std::uint8_t>(3 * i);
+    return p;
+  }();
+  std::vector<std::uint8_t> want(20);
+  std::array<std::uint8_t, 16> want_tag{};
   unsigned long long length = 0;
-  unsigned char nothing = 0;
-  crypto_aead_chacha20poly1305_ietf_encrypt_detached(&nothing, want.data(), &length, nullptr, 0, d.data(),
-                                                     kHeaderSize + 20, nullptr, nonce.data(), key.data());
-  EXPECT_EQ(length, 16u);
-  EXPECT_TRUE(std::equal(want.begin(), want.end(), d.begin() + kHeaderSize + 20));
+  crypto_aead_chacha20poly1305_ietf_encrypt_detached(want.data(), want_tag.data(), &length, plaintext.data(),
+                                                     plaintext.size(), d.data(), kHeaderSize, nullptr, nonce.data(),
+                                                     key.data());
+  EXPECT_TRUE(std::equal(want.begin(), want.end(), d.begin() + kHeaderSize)) << "the payload is the ciphertext";
+  EXPECT_TRUE(std::equal(want_tag.begin(), want_tag.end(), d.begin() + kHeaderSize + 20));
+  EXPECT_FALSE(std::equal(plaintext.begin(), plaintext.end(), d.begin() + kHeaderSize)) << "nothing in the clear";
   DatagramView v;
   ASSERT_EQ(decode_datagram(d, v), DecodeError::ok);
   EXPECT_TRUE(v.authenticated());
   EXPECT_EQ(v.payload.size(), 20u);
-  EXPECT_EQ(authenticate(v, &key), DecodeError::ok);
+  std::vector<std::uint8_t> plain(kMaxDatagram);
+  EXPECT_EQ(unseal(v, &key, plain), DecodeError::ok);
+  EXPECT_EQ(std::vector<std::uint8_t>(v.payload.begin(), v.payload.end()), plaintext);
+  EXPECT_EQ(v.payload.data(), plain.data()) << "the view is of the receiver's buffer";
 }
 
 TEST(Auth, AWrongKeyAMissingTagOrAnEditedByteIsRefused) {
   const Key key = key_of(1), other = key_of(2);
+  std::vector<std::uint8_t> plain(kMaxDatagram, 0xee);
   DatagramView v;
   auto d = tagged(&key);
   ASSERT_EQ(decode_datagram(d, v), DecodeError::ok);
-  EXPECT_EQ(authenticate(v, &other), DecodeError::bad_tag);
-  EXPECT_EQ(authenticate(v, nullptr), DecodeError::bad_tag);  // a receiver without keys takes no tags
-  const auto plain = tagged(nullptr);
-  ASSERT_EQ(decode_datagram(plain, v), DecodeError::ok);
+  const auto received = v.payload;
+  EXPECT_EQ(unseal(v, &other, plain), DecodeError::bad_tag);
+  EXPECT_EQ(v.payload.data(), received.data()) << "a refusal leaves the view as it was";
+  EXPECT_NE(plain[1], 3) << "and decrypts nothing (the plaintext's second byte is 3)";
+  EXPECT_EQ(unseal(v, nullptr, plain), DecodeError::bad_tag);  // a receiver without keys takes no tags
+  EXPECT_EQ(unseal(v, &key, std::span(plain).first(19)), DecodeError::oversize) << "a buffer too small";
+  const auto unsealed = tagged(nullptr);
+  ASSERT_EQ(decode_datagram(unsealed, v), DecodeError::ok);
   EXPECT_FALSE(v.authenticated());
-  EXPECT_EQ(authenticate(v, &key), DecodeError::unauthenticated);
-  EXPECT_EQ(authenticate(v, nullptr), DecodeError::ok);
+  EXPECT_EQ(unseal(v, &key, plain), DecodeError::unauthenticated);
+  EXPECT_EQ(unseal(v, nullptr, plain), DecodeError::ok);
   // Every byte of header, payload and tag, edited with a valid CRC after it.
   for (std::size_t i = 0; i < d.size() - 4; ++i) {
     if (i < 8 || (i >= 24 && i < 28)) continue;  // magic, version, type, flags, length: refused before
@@ -77,7 +93,7 @@ TEST(Auth, AWrongKeyAMissingTagOrAnEditedByteIsRefused) {
     bad[i] ^= 0x20;
     reseal(bad);
     ASSERT_EQ(decode_datagram(bad, v), DecodeError::ok) << i;
-    EXPECT_EQ(authenticate(v, &key), DecodeError::bad_tag) << i;
+    EXPECT_EQ(unseal(v, &key, plain), DecodeError::bad_tag) << i;
   }
   // Stripping the tag and the flag leaves an untagged datagram: refused as such.
   auto stripped = std::vector<std::uint8_t>(d.begin(), d.begin() + kHeaderSize + 20);
@@ -85,7 +101,7 @@ TEST(Auth, AWrongKeyAMissingTagOrAnEditedByteIsRefused) {
   stripped.resize(stripped.size() + 4);
   reseal(stripped);
   ASSERT_EQ(decode_datagram(stripped, v), DecodeError::ok);
-  EXPECT_EQ(authenticate(v, &key), DecodeError::unauthenticated);
+  EXPECT_EQ(unseal(v, &key, plain), DecodeError::unauthenticated);
 }
 
 TEST(Auth, TheReplayWindowTakesEachNumberOnceAndNothingTooOld) {

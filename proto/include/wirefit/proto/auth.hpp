@@ -27,13 +27,16 @@ inline constexpr std::size_t kNonceOffset = 12, kNonceSize = 12;
 using Key = std::array<std::uint8_t, kKeySize>;
 using Tag = std::array<std::uint8_t, kTagSize>;
 
-/// The tag of `bytes` (a header and payload) under `key`: ChaCha20-Poly1305
-/// encrypting nothing, `bytes` the associated data, bytes 12..23 the nonce.
-/// A (sender, sequence) pair must never repeat under one key: senders start
-/// their sequence at random_sequence_start().
-Tag tag_of(std::span<const std::uint8_t> bytes, const Key& key) noexcept;
-/// Whether `tag` is the tag of `bytes` under `key` (compared in constant time).
-bool tag_matches(std::span<const std::uint8_t> bytes, std::span<const std::uint8_t> tag, const Key& key) noexcept;
+/// PROTOCOL.md §8: seal a payload in place under `key`: ChaCha20-Poly1305 encrypts it, with the
+/// datagram's header `head` (28 bytes) as associated data and the header's bytes 12..23 (sender and
+/// sequence number) as the nonce; returns the tag. A (sender, sequence) pair must never repeat
+/// under one key: senders start their sequence at random_sequence_start().
+Tag seal_payload(std::span<std::uint8_t> payload, std::span<const std::uint8_t> head, const Key& key) noexcept;
+/// Whether `tag` seals `ciphertext` with `head` under `key` (checked in constant time, before
+/// anything is decrypted); if it does, the plaintext is written to `plain` (at least as long as
+/// the ciphertext, or the ciphertext itself). With `plain` null it only checks.
+bool open_payload(std::span<const std::uint8_t> ciphertext, std::span<const std::uint8_t> head,
+                  std::span<const std::uint8_t> tag, const Key& key, std::uint8_t* plain) noexcept;
 
 /// A stateless cookie (PROTOCOL.md §8): the first 16 bytes of BLAKE2b keyed with `secret` over `bytes`.
 std::array<std::uint8_t, 16> cookie_of(std::span<const std::uint8_t> bytes, const Key& secret) noexcept;

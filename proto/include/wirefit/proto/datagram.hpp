@@ -48,22 +48,23 @@ struct Header {
   std::uint16_t version = kVersion;
 };
 
-/// A checked datagram: its header and a view of its payload.
+/// A checked datagram: its header and a view of its payload (as received: sealed, that is
+/// encrypted, when the kAuthenticated flag is set, until unseal() opens it).
 struct DatagramView {
   Header header;
   std::span<const std::uint8_t> payload;
-  std::span<const std::uint8_t> covered;  ///< header and payload: what the tag covers
-  std::span<const std::uint8_t> tag;      ///< empty unless the kAuthenticated flag is set
+  std::span<const std::uint8_t> head;  ///< the header's bytes: the seal's associated data and nonce
+  std::span<const std::uint8_t> tag;   ///< empty unless the kAuthenticated flag is set
   bool authenticated() const noexcept { return !tag.empty(); }
 };
 
-/// Append header, payload, the tag under `key` (when given: the
-/// kAuthenticated flag is then set) and the CRC to `out` (cleared first).
-/// Reuses `out`'s capacity.
+/// Append header, payload, and the CRC to `out` (cleared first); with `key`,
+/// the payload sealed under it and the tag (the kAuthenticated flag is then
+/// set; PROTOCOL.md §8). Reuses `out`'s capacity.
 void encode_datagram(const Header& header, std::span<const std::uint8_t> payload,
                      std::vector<std::uint8_t>& out, const Key* key = nullptr);
 
-/// encode_datagram for a message of this version, tagged under `key` when one is given.
+/// encode_datagram for a message of this version, sealed under `key` when one is given.
 inline void encode_message(MessageType type, std::uint32_t session, std::uint32_t sender,
                            std::uint64_t sequence, std::span<const std::uint8_t> payload,
                            std::vector<std::uint8_t>& out, const Key* key = nullptr) {
@@ -75,10 +76,12 @@ inline void encode_message(MessageType type, std::uint32_t session, std::uint32_
   encode_datagram(h, payload, out, key);
 }
 
-/// PROTOCOL.md §8: whether a checked datagram may be used by a receiver
-/// with this key for its session (nullptr: the receiver runs without keys,
-/// and takes untagged datagrams only). `ok`, `unauthenticated` or `bad_tag`.
-DecodeError authenticate(const DatagramView& datagram, const Key* key) noexcept;
+/// PROTOCOL.md §8: whether a checked datagram may be used by a receiver with this key for its
+/// session (nullptr: the receiver runs without keys, and takes untagged datagrams only), and its
+/// payload opened: on `ok` a sealed payload is decrypted into `plain` (at least kMaxDatagram
+/// bytes, the receiver's own) and `datagram.payload` views the plaintext there. `ok`,
+/// `unauthenticated` or `bad_tag`; on a refusal nothing is decrypted and the view is unchanged.
+DecodeError unseal(DatagramView& datagram, const Key* key, std::span<std::uint8_t> plain) noexcept;
 
 /// Check a datagram in the order of PROTOCOL.md §3 and expose its parts.
 DecodeError decode_datagram(std::span<const std::uint8_t> datagram, DatagramView& out,
