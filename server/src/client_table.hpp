@@ -30,8 +30,7 @@ struct ClientEntry {
   std::int64_t heard_ns = 0;
   std::uint64_t next_sequence = 0;
   std::uint64_t datagrams = 0;
-  std::uint64_t numbered = 0;         // one past the highest of this client's experience numbers received
-  std::uint64_t acked = 0;            // of those, how many acked_snapshot was trained on (client numbering)
+  std::uint64_t acked = 0;            // acked_snapshot was trained on its experiences numbered below this
   std::uint64_t acked_snapshot = 0;
   std::uint64_t durable_sent = 0;     // the durable mark last told to this client
   proto::ReplayWindow window;         // its sequence numbers seen under the session key (PROTOCOL.md §8)

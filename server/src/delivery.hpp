@@ -4,6 +4,7 @@
 // paths (the listener over UDP, DDS and the in-process bus).
 
 #include <cstdint>
+#include <functional>
 #include <span>
 
 namespace wirefit::server {
@@ -13,10 +14,13 @@ class Delivery {
   virtual ~Delivery() = default;
   /// A new snapshot of `session` (SNAPSHOT.md bytes). `complete`: it covers
   /// every experience ingested so far (and, budgeted, thought about all of
-  /// them), so the transport may acknowledge its clients' experiences.
-  /// Called on the thread that called Core::publish.
-  virtual void deliver(std::uint32_t session, std::uint64_t snapshot_id,
-                       std::span<const std::uint8_t> snapshot, bool complete) = 0;
+  /// them), so the transport may acknowledge its clients' experiences: each
+  /// client's numbered below `received_below(its sender id)`, a prefix
+  /// (PROTOCOL.md §4). Called on the thread that called Core::publish, with
+  /// the session's ingest side locked (`received_below` reads it).
+  using ReceivedBelow = std::function<std::uint64_t(std::uint32_t client)>;
+  virtual void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
+                       bool complete, const ReceivedBelow& received_below) = 0;
   /// Thinking met the budget of `session`: call Core::publish for it soon on
   /// the delivering thread. Called from a think thread; must not block.
   virtual void publish_soon(std::uint32_t session) = 0;

@@ -93,7 +93,7 @@ std::vector<std::string> Listener::links() const {
 // Delivery (I/O thread): the snapshot's chunks to every live client, then
 // the acknowledgement when it covers everything ingested.
 void Listener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
-                       bool complete) {
+                       bool complete, const ReceivedBelow& received_below) {
   SessionLink& link = clients_.link_of(session);
   link.latest.assign(snapshot.begin(), snapshot.end());
   if (signing_) {
@@ -108,7 +108,7 @@ void Listener::deliver(std::uint32_t session, std::uint64_t snapshot_id, std::sp
     if (!clients_.live(c, now)) continue;
     send_chunks(session, chunks, c);
     if (complete) {
-      c.acked = c.numbered;
+      c.acked = received_below(c.sender);  // a prefix: nothing missing below it (§4)
       c.acked_snapshot = snapshot_id;
       send_heartbeat(session, c);
     }
@@ -193,7 +193,13 @@ void Listener::on_batch(const proto::DatagramView& d, ClientTable::Admitted admi
   // HELLO before anything: a sender the session has not admitted creates no state.
   const auto [link, c] = admitted;
   if (c == nullptr) {
-    return reject(core_.known(session) ? proto::DecodeError::not_admitted : proto::DecodeError::unknown_session);
+    // PROTOCOL.md §3: unknown_session and wrong_shape (check 11) before not_admitted (12).
+    proto::Hello known;
+    if (!core_.answer(session, known)) return reject(proto::DecodeError::unknown_session);
+    if (known.state_size != batch.state_size() || known.action_size != batch.action_size()) {
+      return reject(proto::DecodeError::wrong_shape);
+    }
+    return reject(proto::DecodeError::not_admitted);
   }
   if (!fresh(*c, d.header.sequence, paired)) return;
   std::uint64_t accepted = 0;
@@ -201,7 +207,6 @@ void Listener::on_batch(const proto::DatagramView& d, ClientTable::Admitted admi
     return reject(e);
   }
   ClientTable::heard(*link, *c, d.header.sequence);
-  c->numbered = std::max(c->numbered, batch.first() + batch.count());
   link->datagrams.fetch_add(1, std::memory_order_relaxed);
   experiences_.fetch_add(batch.count(), std::memory_order_relaxed);
 }

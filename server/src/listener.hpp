@@ -63,7 +63,7 @@ class Listener final : public Delivery {
 
   // Delivery (called on the I/O thread, or posted to it).
   void deliver(std::uint32_t session, std::uint64_t snapshot_id, std::span<const std::uint8_t> snapshot,
-               bool complete) override;
+               bool complete, const ReceivedBelow& received_below) override;
   void publish_soon(std::uint32_t session) override;
   void durable_soon(std::uint32_t session) override;
   void session_opened(std::uint32_t session, bool created) override;

@@ -69,7 +69,10 @@ void ThinkScheduler::publish(Session& s, Delivery& delivery) {
   // A robot acts on the first network only: the twin (Algorithm::modern) stays
   // on the server, in its own snapshot files (SNAPSHOT.md, "The twin").
   snap.twin_weights.clear();
-  delivery.deliver(s.id, snap.snapshot_id, encode_snapshot(snap), complete);
+  delivery.deliver(s.id, snap.snapshot_id, encode_snapshot(snap), complete, [&s](std::uint32_t client) {
+    const auto it = s.clients.find(client);  // io_mutex held
+    return it == s.clients.end() ? std::uint64_t{0} : it->second.next;
+  });
   s.published.fetch_add(1, std::memory_order_relaxed);
 }
 

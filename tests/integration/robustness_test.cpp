@@ -58,7 +58,8 @@ TEST(ClientServerRobustness, HellosBeyondTheMemoryBudgetCreateNothing) {
 
 // HELLO before anything: experiences and heartbeats from a sender that has
 // sent no HELLO for the session from its address are refused and counted
-// (not_admitted), store nothing and get no reply; once it has sent its HELLO
+// (not_admitted; of another shape, wrong_shape first), store nothing and get
+// no reply; once it has sent its HELLO
 // the same experiences are taken.
 TEST(ClientServerRobustness, NothingIsTakenFromASenderBeforeItsHello) {
   ServerProcess server({"--think-threads", "1"});
@@ -84,7 +85,16 @@ TEST(ClientServerRobustness, NothingIsTakenFromASenderBeforeItsHello) {
   proto::encode_heartbeat({1, 10, 0, 0}, heartbeat);
   for (int i = 0; i < 5; ++i) send(proto::MessageType::experience_batch, batch);
   for (int i = 0; i < 3; ++i) send(proto::MessageType::heartbeat, heartbeat);
-  ASSERT_TRUE(testing::eventually(30s, [&] { return status_of(server)["datagrams_rejected"]["not_admitted"] == 8; }));
+  ASSERT_TRUE(testing::eventually(30s, [&] { return status_of(server)["datagrams_rejected"]["not_admitted"] == 8; }))
+      << status_of(server)["datagrams_rejected"].dump();
+  // PROTOCOL.md §3: a batch of another shape is wrong_shape (check 11) before not_admitted (12).
+  std::vector<std::uint8_t> wide;
+  w.begin(wide, 4, 1);
+  w.add({std::vector<double>(4, 0.1), a, std::vector<double>(4, 0.1), -0.5});
+  send(proto::MessageType::experience_batch, wide);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return status_of(server)["datagrams_rejected"]["wrong_shape"] == 1; }))
+      << status_of(server)["datagrams_rejected"].dump();
+  EXPECT_EQ(status_of(server)["datagrams_rejected"]["not_admitted"], 8);
   auto session = session_of(status_of(server), 41);
   EXPECT_EQ(session["experiences"], 0);
   EXPECT_EQ(session["clients"], 1);  // the robot only
