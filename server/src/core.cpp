@@ -4,6 +4,9 @@
 // §6), are the core's own.
 #include "core.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "session.hpp"
 
 namespace wirefit::server {
@@ -67,6 +70,18 @@ bool Core::adopt(std::uint32_t id, const Snapshot& weights, double factor) {
   return s != nullptr && ThinkScheduler::adopt(*s, weights, factor);
 }
 
+namespace {
+
+// ServerOptions::max_magnitude: every state, next-state and reward component within ±bound (0: any).
+bool within_magnitude(const ExperienceView& e, double bound) noexcept {
+  if (bound <= 0.0) return true;
+  const auto small = [bound](double v) { return std::abs(v) <= bound; };
+  return small(e.reward) && std::all_of(e.state.begin(), e.state.end(), small) &&
+         std::all_of(e.next_state.begin(), e.next_state.end(), small);
+}
+
+}  // namespace
+
 proto::DecodeError Core::ingest(std::uint32_t id, std::uint32_t client, const proto::ExperienceBatchView& batch,
                                 std::uint64_t& accepted) {
   accepted = 0;
@@ -95,7 +110,9 @@ proto::DecodeError Core::ingest(std::uint32_t id, std::uint32_t client, const pr
       batch.read(i, r);
       const ExperienceView e = r.view();
       // Checked again here (sizes, finiteness; §6.7.1): nothing bad reaches a learner or a log.
-      if (const Status st = check_experience(e, s.state_size, s.action_size, SanityLimits{}); st != Status::ok) {
+      Status st = check_experience(e, s.state_size, s.action_size, SanityLimits{});
+      if (st == Status::ok && !within_magnitude(e, options_.max_magnitude)) st = Status::out_of_limits;
+      if (st != Status::ok) {
         s.rejected[static_cast<std::size_t>(st)].fetch_add(1, std::memory_order_relaxed);
         continue;
       }

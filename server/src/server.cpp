@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -57,6 +58,7 @@ std::string ServerOptions::validate() const {
     return "max datagram must be in [32, 65507]";
   }
   if (!(rate_limit >= 0)) return "the rate limit must be non-negative";
+  if (!(max_magnitude >= 0 && std::isfinite(max_magnitude))) return "the largest magnitude must be finite and non-negative";
   if (insecure && (key || !session_keys.empty())) return "--insecure and keys exclude each other";
   if (!insecure && !key && session_keys.empty()) {
     return "no key: give --key FILE (wirefit-keygen makes one), or --insecure on a trusted network";

@@ -78,6 +78,10 @@ void ServerCommandLine::declare(CLI::App& app) {
                  "datagrams a second one source address and port may send (bursts as many); 0: no limit")
       ->capture_default_str()->check(CLI::Range(0.0, 1e9));
   app.add_option("--max-datagram", o.max_datagram, "larger datagrams are refused as oversize")->capture_default_str();
+  app.add_option("--max-magnitude", o.max_magnitude,
+                 "experiences with a state or reward component beyond +-this are refused (0: any finite value)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e300));
   app.add_option("--key", key_file, "the pre-shared key of every session (PROTOCOL.md §8; wirefit-keygen makes one)");
   app.add_option("--session-key", session_key_files,
                  "ID:FILE, repeatable: session ID's own key; without --key only these sessions are served");

@@ -349,6 +349,7 @@ if [ -n "$server" ]; then
   grep -q "nothing to listen on" "$dir/err" || fail "no link not explained: $(cat "$dir/err")"
   expect_code 2 "$server" --listen 127.0.0.1:0 --chunk-bytes 10
   expect_code 2 "$server" --listen 127.0.0.1:0 --think-priority realtime
+  expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --insecure --max-magnitude -1
   expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --insecure --quality best
   grep -q "quality" "$dir/err" || fail "a bad --quality not explained: $(cat "$dir/err")"
   expect_code 1 "$server" --listen 10.255.255.1:0 --http "" --insecure  # not an address of this machine

@@ -341,9 +341,13 @@ TEST(ClientServer, TheDefaultThinkCapIsTheSessionsThinks) {
 // The thesis's learner: a reward of 1e308 overflows its training, and the
 // weights are put back (nonfinite_restores). The modern learner skips a
 // non-finite gradient instead (BatchTrainer.NeverStepsOnANonFiniteGradient).
+// The server here takes any finite value (--max-magnitude 0; by default it
+// refuses 1e308 at ingest, ClientServerRobustness.NothingIsTakenFrom...), so
+// that the defence behind that bound is what is tested.
 TEST(ClientServer, AnOverflowingRewardNeverReachesAPublishedOrSavedSnapshot) {
   const std::string data = testing::temp_dir("overflow");
-  ServerProcess server({"--data-dir", data, "--budgeted", "--think-threads", "1", "--persist-ms", "50"});
+  ServerProcess server(
+      {"--data-dir", data, "--budgeted", "--think-threads", "1", "--persist-ms", "50", "--max-magnitude", "0"});
   ClientOptions o;
   o.parameters = thesis_client_parameters();
   o.state_size = 2;

@@ -109,6 +109,18 @@ TEST(ClientServerRobustness, NothingIsTakenFromASenderBeforeItsHello) {
   session = session_of(status_of(server), 41);
   EXPECT_EQ(session["clients"], 2);
   EXPECT_EQ(status_of(server)["datagrams_rejected"]["not_admitted"], 8);
+  // An admitted key holder's absurd values (--max-magnitude, 1e6 by default) are refused and
+  // counted, one by one; large but physical ones are taken.
+  std::vector<std::uint8_t> huge;
+  w.begin(huge, 3, 1, 10);
+  for (const double v : {1e308, -1e7, 0.5, 1e5}) {
+    w.add({std::vector<double>{v, 0.1, 0.1}, a, s, v == 0.5 ? 2e6 : -0.5});
+  }
+  send(proto::MessageType::experience_batch, huge);
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const auto now = session_of(status_of(server), 41);
+    return now["rejected"]["out_of_limits"] == 3 && now["experiences"] == 11;
+  })) << session_of(status_of(server), 41).dump();
 }
 
 TEST(ClientServerRobustness, DamagedDatagramsAreCountedByReasonAndServingGoesOn) {

@@ -65,6 +65,10 @@ struct ServerOptions {
   std::size_t memory = 0;
   std::size_t chunk_bytes = 1400;               ///< snapshot bytes per SNAPSHOT_CHUNK
   std::size_t max_datagram = 65507;             ///< larger datagrams are refused as oversize
+  /// An experience with a state, next-state or reward component beyond ±this is refused at ingest
+  /// (out_of_limits, counted): a key holder's 1e308s would otherwise train every robot of the
+  /// session on weights of 1e300. 0: no bound beyond finiteness.
+  double max_magnitude = 1e6;
   /// Sender id; 0 picks a random one. It must change at every start: that is how clients notice a restart.
   std::uint32_t server_id = 0;
   /// Added to every session's learner seed (a population's servers train from different seeds;
