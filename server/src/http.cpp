@@ -60,13 +60,18 @@ void fill_response(const http::request<http::string_body>& request, const HttpSe
 
 // Where a connection comes from, for the per-source cap: an IPv4 address, or an IPv6 address's /64
 // (one host can hold a whole /64).
-std::string source_of(const asio::ip::address& a) {
+// An IPv4-mapped IPv6 address is its IPv4 address.
+asio::ip::address unmapped(const asio::ip::address& a) {
+  return a.is_v6() && a.to_v6().is_v4_mapped() ? asio::ip::address(a.to_v6().to_v4()) : a;
+}
+
+std::string source_of(const asio::ip::address& address) {
+  const asio::ip::address a = unmapped(address);
   if (a.is_v4()) {
     const auto b = a.to_v4().to_bytes();
     return std::string(b.begin(), b.end());
   }
   const auto b = a.to_v6().to_bytes();
-  if (a.to_v6().is_v4_mapped()) return std::string(b.begin() + 12, b.end());
   return std::string(b.begin(), b.begin() + 8);
 }
 
@@ -175,9 +180,7 @@ class HttpServer::Impl {
         socket.close(ignored);  // at a cap: the client may retry
         refused_.fetch_add(1, std::memory_order_relaxed);
       } else {
-        const bool loopback = peer.address().is_loopback() ||
-                              (peer.address().is_v6() && peer.address().to_v6().is_v4_mapped() &&
-                               peer.address().to_v6().to_v4().is_loopback());
+        const bool loopback = unmapped(peer.address()).is_loopback();
         std::make_shared<Connection>(std::move(socket), handler_, token_, live_, std::move(source), loopback)->run();
       }
       accept();

@@ -62,7 +62,10 @@ int main(int argc, char** argv) {
   if (const auto status = wirefit::parse_command_line(app, argc, argv, 2)) return *status;
   if (!deployment) return make(path, signing) ? 0 : 1;
   const std::string session = path + "/session.key", signing_key = path + "/signing.key";
-  if (::mkdir(path.c_str(), 0700) != 0 && errno != EEXIST) return fail(path + ": " + std::strerror(errno)) ? 0 : 1;
+  if (::mkdir(path.c_str(), 0700) != 0 && errno != EEXIST) {
+    fail(path + ": " + std::strerror(errno));
+    return 1;
+  }
   if (!absent(session) || !absent(signing_key) || !absent(signing_key + ".pub")) return 1;
   if (!make(session, false) || !make(signing_key, true)) return 1;
   std::printf("%s  the session key: the server (--key) and every robot of its sessions (--key)\n"

@@ -82,13 +82,11 @@ void Listener::admit_client(std::uint32_t session, std::uint32_t sender, std::ui
   SessionLink& link = clients_.link_of(session);
   // PROTOCOL.md §8: a sender id is one client's while it is live.
   if (clients_.taken_elsewhere(link, sender, from)) return reject(proto::DecodeError::sender_in_use);
-  std::optional<proto::PairKeys> pair;
   const bool pairs = signing_ && !options_.insecure && hello.exchange_key != proto::Key{};
   const ClientEntry* known = ClientTable::find(link, sender, from);
   const bool same_pair = pairs && known != nullptr && known->pair && known->pair_of == hello.exchange_key;
-  if (same_pair) {
-    pair = known->pair;
-  } else if (pairs && !(pair = proto::server_pair_keys(exchange_, hello.exchange_key))) {
+  std::optional<proto::PairKeys> pair;  // derived anew unless the client repeats its exchange key
+  if (pairs && !same_pair && !(pair = proto::server_pair_keys(exchange_, hello.exchange_key))) {
     return reject(proto::DecodeError::malformed);
   }
   const bool first = known == nullptr;

@@ -271,11 +271,7 @@ TEST(ClientServerKeyHolder, APassiveObserverWithoutTheKeyReadsNoExperienceAndNoS
   const asio::ip::udp::endpoint to(asio::ip::make_address("127.0.0.1"), server.udp());
   const ClientOptions o = boat_sized(server.url(), 92);
   std::uint64_t sequence = proto::random_sequence_start();
-  proto::Hello hello;
-  hello.state_size = 7;
-  hello.action_size = 2;
-  hello.parameters = o.parameters;
-  ASSERT_FALSE(hello_with_cookie(socket, to, 92, 5151, hello, sequence).empty());
+  ASSERT_FALSE(hello_with_cookie(socket, to, 92, 5151, client_hello(o), sequence).empty());
   // Admitted once the server answers (the session is made on its own thread).
   std::vector<std::vector<std::uint8_t>> seen;
   ASSERT_TRUE(testing::eventually(30s, [&] {
