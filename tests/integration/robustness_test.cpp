@@ -118,8 +118,8 @@ TEST(ClientServerRobustness, NothingIsTakenFromASenderBeforeItsHello) {
   }
   send(proto::MessageType::experience_batch, huge);
   ASSERT_TRUE(testing::eventually(30s, [&] {
-    const auto now = session_of(status_of(server), 41);
-    return now["rejected"]["out_of_limits"] == 3 && now["experiences"] == 11;
+    const auto now = session_of(status_of(server), 41);  // `rejected` lists only the reasons seen
+    return now["rejected"].value("out_of_limits", 0) == 3 && now["experiences"] == 11;
   })) << session_of(status_of(server), 41).dump();
 }
 
