@@ -70,7 +70,7 @@ struct Args {
   int component = 0, steps = 21;
   double from = -1.0, to = 1.0;
   std::string vary = "joint";
-  double joint_limit = 0.5, joint_speed = 0.0, period = 2.0 / 30.0, half_width = 160.0, focal = 0.0;
+  double joint_limit = 0.5, joint_speed = 0.0, period = 2.0 / 30.0, half_width = 160.0;
 };
 
 /// What a subcommand works on.
@@ -316,7 +316,6 @@ const Command kCommands[] = {
        sub.add_option("--period", a.period, "s between actions")->capture_default_str();
        sub.add_option("--half-width", a.half_width, "pixels that the state's image error 1 stands for")
            ->capture_default_str();
-       sub.add_option("--focal", a.focal, "the camera's focal length in pixels (default: 160 / tan(10 degrees))");
        sub.add_option("--steps", a.steps, "number of points")->check(CLI::Range(2, 100000));
      },
      accel},

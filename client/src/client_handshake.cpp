@@ -88,11 +88,7 @@ void DatagramTransport::take_cookie(ServerEntry& server, const proto::CookieAnsw
 // the instance already verified, the one before) and with a usable exchange key, whose pairwise
 // keys are `pair`. Counted otherwise.
 bool DatagramTransport::verify_hello(const ServerEntry& server, const proto::DatagramView& d, bool from_current,
-                                     proto::Hello& hello, std::optional<proto::PairKeys>& pair) {
-  if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) {
-    reject(e);
-    return false;
-  }
+                                     const proto::Hello& hello, std::optional<proto::PairKeys>& pair) {
   const bool challenge_ok =
       hello.challenge == server.challenge || (from_current && hello.challenge == server.previous_challenge);
   if (!challenge_ok || hello.exchange_key == proto::Key{} ||

@@ -58,17 +58,18 @@ void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::
     }
     return take_cookie(server, answer);
   }
-  std::optional<proto::PairKeys> verified_pair;  // set once a pinned client verified this HELLO
-  if (pinned() && d.header.type == proto::MessageType::hello) {
-    proto::Hello hello;
-    if (!verify_hello(server, d, from_current, hello, verified_pair)) return;
+  proto::Hello hello;                            // a server's HELLO, decoded once
+  std::optional<proto::PairKeys> verified_pair;  // set once a pinned client verified it
+  if (d.header.type == proto::MessageType::hello) {
+    if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) return reject(e);
+    if (pinned() && !verify_hello(server, d, from_current, hello, verified_pair)) return;
   }
   if (server.sender != d.header.sender) new_instance(index, d.header.sender, verified_pair.has_value());
   if (verified_pair) server.pair = verified_pair;
   if (!server.window.accept(d.header.sequence)) return reject(proto::DecodeError::replayed);
   bool heard = false;
   switch (d.header.type) {
-    case proto::MessageType::hello: heard = on_hello(index, d); break;
+    case proto::MessageType::hello: heard = on_hello(index, hello); break;
     case proto::MessageType::heartbeat: heard = on_heartbeat(index, d); break;
     case proto::MessageType::snapshot_chunk: heard = on_chunk(index, d); break;
     case proto::MessageType::experience_batch:
@@ -84,13 +85,8 @@ void DatagramTransport::handle(std::span<const std::uint8_t> bytes, const link::
 
 // A server's answer to this client's HELLO (PROTOCOL.md §4): whether it trains the same learner
 // (it may have capped the replay capacity). False when the datagram does not count as heard.
-bool DatagramTransport::on_hello(int index, const proto::DatagramView& d) {
+bool DatagramTransport::on_hello(int index, const proto::Hello& hello) {
   ServerEntry& server = servers_[index];
-  proto::Hello hello;
-  if (const auto e = proto::decode_hello(d.payload, hello); e != proto::DecodeError::ok) {
-    reject(e);
-    return false;
-  }
   server.compatible = proto::same_learner(hello, host_->hello());
   if (!server.compatible) {
     reject(proto::DecodeError::wrong_shape);

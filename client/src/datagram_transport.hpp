@@ -77,8 +77,9 @@ class DatagramTransport final : public Transport {
   void on_burst_timer(const boost::system::error_code& ec);
   void on_hello_timer(const boost::system::error_code& ec);
   void take_cookie(ServerEntry& server, const proto::CookieAnswer& answer);
-  bool verify_hello(const ServerEntry& server, const proto::DatagramView& d, bool from_current, proto::Hello& hello,
-                    std::optional<proto::PairKeys>& pair);
+  /// `hello` is `d`'s payload, decoded.
+  bool verify_hello(const ServerEntry& server, const proto::DatagramView& d, bool from_current,
+                    const proto::Hello& hello, std::optional<proto::PairKeys>& pair);
   /// What this client's datagrams to `server` are tagged with: the session's key, or the key it
   /// shares with the verified instance (PROTOCOL.md §8).
   const proto::Key* key_for(const ServerEntry& server) const noexcept {
@@ -89,7 +90,7 @@ class DatagramTransport final : public Transport {
 
   // datagram_receive.cpp: a server's datagram, checked and dispatched by its type.
   void handle(std::span<const std::uint8_t> bytes, const link::Address& from);
-  bool on_hello(int index, const proto::DatagramView& d);
+  bool on_hello(int index, const proto::Hello& hello);
   bool on_heartbeat(int index, const proto::DatagramView& d);
   bool on_chunk(int index, const proto::DatagramView& d);
 

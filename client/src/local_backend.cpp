@@ -61,19 +61,7 @@ class LocalBackend final : public Client::Backend {
     s.acts = c.acts;
     s.learned = c.learned;
     s.rejected = c.rejected;
-    s.queue_dropped = c.queue_dropped;
-    s.stored = c.stored;
-    s.replay_overwritten = c.replay_overwritten;
-    s.replays = c.replays;
-    s.divergence_resets = c.divergence_resets;
-    s.nonfinite_restores = c.nonfinite_restores;
-    s.updates = c.updates;
-    s.updates_skipped = c.updates_skipped;
-    s.rewards_saturated = c.rewards_saturated;
-    s.inputs_outside = c.inputs_outside;
-    s.scaling_widened = c.scaling_widened;
-    s.divergence_value = c.divergence_value;
-    s.divergence_limit = c.divergence_limit;
+    for_each_learner_counter([](const CounterInfo&, auto& to, const auto& from) { to = from; }, s, c);
     s.snapshots_applied = c.swapped_in;
     // As a remote client reports them: the id (here, the count) of the weights published to the act
     // side, and how long ago that was (or since the client started).

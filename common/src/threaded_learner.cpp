@@ -25,16 +25,15 @@ ThreadedLearner::ThreadedLearner(int state_size, int action_size,
 ThreadedLearner::~ThreadedLearner() { stop(); }
 
 void ThreadedLearner::start() {
-  if (running_.exchange(true)) return;
-  thread_ = std::thread([this] { think_loop(); });
   // §5.2: think runs at lower priority so act can begin as soon as data arrives.
-  if (options_.priority != ThinkPriority::normal) set_think_priority(thread_, options_.priority);
+  workers_.start(1, [this](int) { think_loop(); }, options_.priority);
 }
 
 void ThreadedLearner::stop() {
-  if (!running_.exchange(false)) return;
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  workers_.stop([this] {
+    std::lock_guard lock(wake_mutex_);
+    wake_.notify_all();
+  });
 }
 
 Status ThreadedLearner::act(std::span<const double> state, std::span<double> action,
@@ -74,7 +73,7 @@ void ThreadedLearner::publish_locked() noexcept {
 }
 
 void ThreadedLearner::think_loop() {
-  while (running_.load(std::memory_order_acquire)) {
+  while (workers_.running()) {
     bool worked = false;
     {
       std::lock_guard lock(learner_mutex_);
@@ -90,7 +89,7 @@ void ThreadedLearner::think_loop() {
 }
 
 bool ThreadedLearner::wait_until_thought() {
-  if (!running_.load()) return false;
+  if (!workers_.running()) return false;
   if (!options_.budgeted()) return true;
   // The engine's work depends only on what was submitted and on the budget,
   // so doing it here gives the same weights as the think thread would.

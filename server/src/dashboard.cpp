@@ -86,16 +86,16 @@ function render(status, now) {
   box.replaceChildren();
   for (const s of status.sessions) {
     let h = history.get(s.session);
-    if (!h) { h = { t: [], experiences: [], thinks: [], exp_rate: [], think_rate: [], id: -1, id_at: now }; history.set(s.session, h); }
+    if (!h) { h = { t: [], experiences: [], replays: [], exp_rate: [], replay_rate: [], id: -1, id_at: now }; history.set(s.session, h); }
     const last = h.t.length - 1;
-    let exp_rate = NaN, think_rate = NaN;
+    let exp_rate = NaN, replay_rate = NaN;
     if (last >= 0 && now > h.t[last]) {
       exp_rate = (s.experiences - h.experiences[last]) / (now - h.t[last]);
-      think_rate = (s.thinks - h.thinks[last]) / (now - h.t[last]);
+      replay_rate = (s.replays - h.replays[last]) / (now - h.t[last]);
     }
-    h.t.push(now); h.experiences.push(s.experiences); h.thinks.push(s.thinks);
-    h.exp_rate.push(exp_rate); h.think_rate.push(think_rate);
-    for (const k of ["t", "experiences", "thinks", "exp_rate", "think_rate"]) if (h[k].length > keep) h[k].shift();
+    h.t.push(now); h.experiences.push(s.experiences); h.replays.push(s.replays);
+    h.exp_rate.push(exp_rate); h.replay_rate.push(replay_rate);
+    for (const k of ["t", "experiences", "replays", "exp_rate", "replay_rate"]) if (h[k].length > keep) h[k].shift();
     if (s.snapshot_id !== h.id) { h.id = s.snapshot_id; h.id_at = now; }
     const card = el("section", { class: "session", id: "session-" + s.session, "data-session": s.session });
     card.appendChild(el("h2", {}, `session ${s.session} · ${s.state_size} states, ${s.action_size} actions, ` +
@@ -106,9 +106,9 @@ function render(status, now) {
       ["clients", s.clients, "clients"],
       ["experiences", s.experiences, "experiences"],
       ["experiences per second", exp_rate, "experience-rate"],
-      ["replays", s.thinks, "thinks"],
-      ["replays per second", think_rate, "think-rate"],
-      ["replays per experience", s.experiences > 0 ? s.thinks / s.experiences : NaN, "thinks-per-experience"],
+      ["replays", s.replays, "replays"],
+      ["replays per second", replay_rate, "replay-rate"],
+      ["replays per experience", s.experiences > 0 ? s.replays / s.experiences : NaN, "replays-per-experience"],
       ["recent reward (raw, mean of about 1,000)", s.recent_reward, "reward"],
       ["snapshot id", s.snapshot_id, "snapshot-id"],
       ["weights age, s", now - h.id_at, "weight-age"],
@@ -134,7 +134,7 @@ function render(status, now) {
     card.appendChild(el("div", { class: "legend" }, "experiences per second"));
     card.appendChild(sparkline(h.exp_rate, "#1f6feb"));
     card.appendChild(el("div", { class: "legend" }, "replays per second"));
-    card.appendChild(sparkline(h.think_rate, "#bf5b04"));
+    card.appendChild(sparkline(h.replay_rate, "#bf5b04"));
     box.appendChild(card);
   }
 }

@@ -4,7 +4,9 @@
 // added to one is in both.
 #include "metrics_table.hpp"
 
+#include <string>
 #include <variant>
+#include <vector>
 
 #include "prometheus.hpp"
 #include "session.hpp"
@@ -36,19 +38,10 @@ Value log_count(const Session& s) {
 const Row rows[] = {
     {"experiences", "wirefit_session_experiences_total", "counter", "experiences accepted",
      [](const Session& s) -> Value { return s.accepted.load(); }},
-    {"stored", "wirefit_session_stored_total", "counter", "experiences stored in the replay buffer",
-     [](const Session& s) -> Value { return s.engine.counters().stored; }},
-    {"replay_overwritten", "wirefit_session_replay_overwritten_total", "counter",
-     "stored experiences overwritten, oldest first, by a full replay buffer",
-     [](const Session& s) -> Value { return s.engine.counters().replay_overwritten; }},
-    {"thinks", "wirefit_session_thinks_total", "counter", "experience replays",
-     [](const Session& s) -> Value { return s.engine.counters().replays; }},
     {"snapshot_id", "wirefit_session_snapshot_id", "gauge", "the id of the snapshot last published",
      [](const Session& s) -> Value { return s.snapshot_id.load(); }},
     {"snapshots", "wirefit_session_snapshots_total", "counter", "snapshots published",
      [](const Session& s) -> Value { return s.published.load(); }},
-    {"divergence_resets", "wirefit_session_divergence_resets_total", "counter", "weight resets after divergence",
-     [](const Session& s) -> Value { return s.engine.counters().divergence_resets; }},
     {"quality", "wirefit_session_quality", "gauge",
      "the quality figure of the weights last published (--quality; lower is better)",
      [](const Session& s) -> Value { return s.quality.load(); }},
@@ -60,30 +53,6 @@ const Row rows[] = {
        const double a = s.alpha.load();
        return std::isnan(a) ? s.hello.parameters.alpha : a;
      }},
-    {"nonfinite_restores", "wirefit_session_nonfinite_restores_total", "counter",
-     "training rounds that left a weight non-finite, undone (nothing non-finite is published)",
-     [](const Session& s) -> Value { return s.engine.counters().nonfinite_restores; }},
-    {"updates", "wirefit_session_updates_total", "counter",
-     "the modern learner's minibatch updates (0 for the thesis's learner)",
-     [](const Session& s) -> Value { return s.engine.counters().updates; }},
-    {"updates_skipped", "wirefit_session_updates_skipped_total", "counter",
-     "the modern learner's network updates skipped because the gradient was not finite",
-     [](const Session& s) -> Value { return s.engine.counters().updates_skipped; }},
-    {"rewards_saturated", "wirefit_session_rewards_saturated_total", "counter",
-     "stored experiences whose reward the transform (Eq 3.6) saturates, |r| > 2",
-     [](const Session& s) -> Value { return s.engine.counters().rewards_saturated; }},
-    {"inputs_outside", "wirefit_session_inputs_outside_total", "counter",
-     "stored experiences with a state component beyond +-2 under the scaling in use",
-     [](const Session& s) -> Value { return s.engine.counters().inputs_outside; }},
-    {"scaling_widened", "wirefit_session_scaling_widened_total", "counter",
-     "times a following scaling (ScalingMode::following) widened",
-     [](const Session& s) -> Value { return s.engine.counters().scaling_widened; }},
-    {"divergence_value", "wirefit_session_divergence_value", "gauge",
-     "the chosen-action value that completed the last divergent run (NaN before any reset)",
-     [](const Session& s) -> Value { return s.engine.counters().divergence_value; }},
-    {"divergence_limit", "wirefit_session_divergence_limit", "gauge",
-     "the limit that value was above (the threshold, or the one the session's rewards imply)",
-     [](const Session& s) -> Value { return s.engine.counters().divergence_limit; }},
     {"memory_reserved_bytes", "wirefit_session_memory_reserved_bytes", "gauge",
      "memory held against the budget for the session",
      [](const Session& s) -> Value { return std::uint64_t{s.reserved}; }},
@@ -92,8 +61,6 @@ const Row rows[] = {
     {"recent_reward", "wirefit_session_recent_reward", "gauge",
      "the reward clients report, averaged over about the last 1,000 experiences",
      [](const Session& s) -> Value { return s.recent_reward.load(std::memory_order_relaxed); }},
-    {"queue_dropped", "wirefit_session_queue_dropped_total", "counter", "experiences dropped from a full queue",
-     [](const Session& s) -> Value { return s.engine.counters().queue_dropped; }},
     {"persisted", "wirefit_session_persisted_experiences", "gauge", "experiences on disk (fsynced)",
      [](const Session& s) -> Value { return s.persisted.load(); }},
     {"restored_experiences", "wirefit_session_restored_experiences", "gauge",
@@ -136,6 +103,13 @@ nlohmann::json to_json(const Value& v) {
   return std::isnan(d) ? nlohmann::json(nullptr) : nlohmann::json(d);
 }
 
+// A session's learner counters (for_each_learner_counter), in the list's order.
+std::vector<Value> learner_values(const ThinkCounters& c) {
+  std::vector<Value> values;
+  for_each_learner_counter([&](const CounterInfo&, const auto& value) { values.emplace_back(value); }, c);
+  return values;
+}
+
 }  // namespace
 
 void MetricsTable::write_metrics(std::ostream& m) const {
@@ -156,6 +130,22 @@ void MetricsTable::write_metrics(std::ostream& m) const {
       std::visit([&](auto value) { prometheus::session_sample(m, r.metric, s.id, value); }, r.read(s));
     }
   }
+  // One family per learner counter, named after it, its samples together as Prometheus wants.
+  std::vector<std::vector<Value>> learner(n);
+  for (std::size_t i = 0; i < n; ++i) learner[i] = learner_values(registry_.at(i).engine.counters());
+  std::size_t column = 0;
+  const ThinkCounters names;
+  for_each_learner_counter(
+      [&](const CounterInfo& info, const auto&) {
+        const std::string metric = std::string("wirefit_session_") + info.name + (info.gauge ? "" : "_total");
+        prometheus::family(m, metric.c_str(), info.gauge ? "gauge" : "counter", info.help);
+        for (std::size_t i = 0; i < n; ++i) {
+          std::visit([&](auto value) { prometheus::session_sample(m, metric.c_str(), registry_.at(i).id, value); },
+                     learner[i][column]);
+        }
+        ++column;
+      },
+      names);
   prometheus::family(m, "wirefit_session_experiences_rejected_total", "counter", "experiences refused, by reason");
   for (std::size_t i = 0; i < n; ++i) {
     const Session& s = registry_.at(i);
@@ -182,6 +172,9 @@ nlohmann::json MetricsTable::status() const {
                         {"parameter_digest", s.hello.parameter_digest},
                         {"parameters", parameter_record_json(s.hello.parameters)}};
     for (const Row& r : rows) o[r.key] = to_json(r.read(s));
+    const ThinkCounters learner = s.engine.counters();
+    for_each_learner_counter([&](const CounterInfo& info, const auto& value) { o[info.name] = to_json(value); },
+                             learner);
     nlohmann::json rejected = nlohmann::json::object();
     for (int r = 1; r < status_count; ++r) {
       if (const auto v = s.refused(static_cast<std::size_t>(r))) {

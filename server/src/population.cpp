@@ -13,28 +13,24 @@ Population::Population(const ServerOptions& options, Core& core, std::function<v
 Population::~Population() { stop(); }
 
 void Population::start() {
-  std::lock_guard lock(mutex_);
-  if (running_) return;
-  running_ = true;
-  thread_ = std::thread([this] { loop(); });
+  workers_.start(1, [this](int) { loop(); });
 }
 
 void Population::stop() {
-  {
-    std::lock_guard lock(mutex_);
-    if (!running_) return;
-    running_ = false;
+  if (!workers_.stop([this] {
+        std::lock_guard lock(mutex_);
+        wake_.notify_all();
+      })) {
+    return;
   }
-  wake_.notify_all();
-  thread_.join();
   peers_.clear();
 }
 
 void Population::loop() {
   std::unique_lock lock(mutex_);
-  while (running_) {
+  while (workers_.running()) {
     wake_.wait_for(lock, options_.pbt_interval);
-    if (!running_) break;
+    if (!workers_.running()) break;
     lock.unlock();
     round();
     lock.lock();

@@ -15,11 +15,11 @@
 #include <mutex>
 #include <random>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "core.hpp"
 #include "wirefit/client.hpp"
+#include "wirefit/common/workers.hpp"
 #include "wirefit/server/options.hpp"
 
 namespace wirefit::server {
@@ -54,10 +54,9 @@ class Population {
   };
   std::map<std::uint32_t, Idle> idle_;
   std::mt19937_64 rng_{std::random_device{}()};
-  std::thread thread_;
-  std::mutex mutex_;
+  std::mutex mutex_;  // the rounds' wait
   std::condition_variable wake_;
-  bool running_ = false;
+  Workers workers_;  // the thread of the rounds
   std::atomic<std::uint64_t> adopted_{0}, rounds_{0};
 };
 

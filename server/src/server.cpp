@@ -130,8 +130,8 @@ class Server::Impl {
     if (!peers) {
       for (auto& session : sessions) session.erase("clients_heard");
     }
-    std::uint64_t thinks = 0;
-    for (const auto& s : sessions) thinks += s["thinks"].get<std::uint64_t>();
+    std::uint64_t replays = 0;
+    for (const auto& s : sessions) replays += s["replays"].get<std::uint64_t>();
     nlohmann::json j = listener_.status();
     j["uptime_seconds"] = std::chrono::duration<double>(Clock::now() - started_).count();
     j["think_threads"] = core_.think_threads();
@@ -151,7 +151,7 @@ class Server::Impl {
     j["can_persist"] = core_.healthy(why);
     j["persist_problem"] = why;
     j["commit_interval_ms"] = std::chrono::duration<double, std::milli>(options_.commit_interval).count();
-    j["thinks"] = thinks;
+    j["replays"] = replays;
     j["memory_budget_bytes"] = core_.memory_budget();
     j["memory_reserved_bytes"] = core_.memory_reserved();
     j["sessions_refused_memory"] = core_.refused_for_memory();

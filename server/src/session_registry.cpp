@@ -18,21 +18,19 @@ SessionRegistry::~SessionRegistry() { stop(); }
 void SessionRegistry::start(Delivery& delivery) {
   {
     std::lock_guard lock(mutex_);
-    if (running_) return;
-    running_ = true;
+    if (workers_.running()) return;
     delivery_ = &delivery;
   }
-  creator_ = std::thread([this] { creation_loop(); });
+  workers_.start(1, [this](int) { creation_loop(); });
 }
 
 void SessionRegistry::stop() {
-  {
-    std::lock_guard lock(mutex_);
-    if (!running_) return;
-    running_ = false;
-    wake_.notify_all();
+  if (!workers_.stop([this] {
+        std::lock_guard lock(mutex_);
+        wake_.notify_all();
+      })) {
+    return;
   }
-  if (creator_.joinable()) creator_.join();
   std::lock_guard lock(mutex_);  // what was still to be made is not: its reservations go
   for (const Creation& c : creations_) reserved_.fetch_sub(c.bytes, std::memory_order_relaxed);
   creations_.clear();
@@ -145,7 +143,7 @@ void SessionRegistry::creation_failed(std::uint32_t id, const char* why) {
 // neither the receiving thread nor the thinkers wait for a disk.
 void SessionRegistry::creation_loop() {
   std::unique_lock lock(mutex_);
-  while (running_) {
+  while (workers_.running()) {
     if (creations_.empty()) {
       wake_.wait(lock);
       continue;
@@ -179,7 +177,7 @@ Open SessionRegistry::open(std::uint32_t id, const proto::Hello& hello) {
       return proto::same_learner(hello, p->second) ? Open::pending : Open::wrong_shape;
     }
     Open why = Open::full;
-    if (!running_) {
+    if (!workers_.running()) {  // no creation thread: made here
       try {
         return create(id, hello, false, why) != nullptr ? Open::created : why;
       } catch (const std::exception& e) {

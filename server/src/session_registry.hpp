@@ -11,9 +11,9 @@
 #include <map>
 #include <memory>
 #include <mutex>
-#include <thread>
 #include <vector>
 
+#include "wirefit/common/workers.hpp"
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/server/options.hpp"
 
@@ -99,9 +99,8 @@ class SessionRegistry {
   std::map<std::uint32_t, proto::Hello> pending_;  // sessions being made, with their HELLOs
   std::deque<Creation> creations_;                 // what the creation thread has still to make
   std::condition_variable wake_;
-  std::thread creator_;
-  bool running_ = false;  // mutex_
   Delivery* delivery_ = nullptr;
+  Workers workers_;  // the creation thread
 };
 
 }  // namespace wirefit::server

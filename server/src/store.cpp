@@ -150,38 +150,39 @@ void Store::open(Session& s, const proto::Hello& hello, bool from_disk) const {
 }
 
 void Store::start(const SessionRegistry& registry, Delivery& delivery) {
-  std::lock_guard lock(mutex_);
-  if (running_ || !keeps()) return;
-  running_ = true;
+  if (workers_.running() || !keeps()) return;
   registry_ = &registry;
   delivery_ = &delivery;
-  // Every `interval`, `each` of every session, until stop.
-  const auto every = [this](auto interval, auto each) {
-    return std::thread([this, interval, each] {
-      std::unique_lock held(mutex_);
-      while (running_) {
-        wake_.wait_for(held, interval);
-        if (!running_) break;
-        held.unlock();
-        const std::size_t n = registry_->count();
-        for (std::size_t i = 0; i < n; ++i) each(registry_->at(i));
-        held.lock();
+  // Thread 0 commits every session's log each commit interval, thread 1 writes its snapshot each
+  // persist interval, until stop.
+  workers_.start(2, [this](int which) {
+    const std::chrono::microseconds interval =
+        which == 0 ? options_.commit_interval : std::chrono::microseconds(options_.persist_interval);
+    std::unique_lock held(mutex_);
+    while (workers_.running()) {
+      wake_.wait_for(held, interval);
+      if (!workers_.running()) break;
+      held.unlock();
+      const std::size_t n = registry_->count();
+      for (std::size_t i = 0; i < n; ++i) {
+        if (which == 0) {
+          commit(registry_->at(i));
+        } else {
+          persist(registry_->at(i));
+        }
       }
-    });
-  };
-  committer_ = every(options_.commit_interval, [this](Session& s) { commit(s); });
-  persister_ = every(options_.persist_interval, [this](Session& s) { persist(s); });
+      held.lock();
+    }
+  });
 }
 
 void Store::stop() {
-  {
-    std::lock_guard lock(mutex_);
-    if (!running_) return;
-    running_ = false;
-    wake_.notify_all();
+  if (!workers_.stop([this] {
+        std::lock_guard lock(mutex_);
+        wake_.notify_all();
+      })) {
+    return;
   }
-  committer_.join();
-  persister_.join();
   // Commit the logs and write the final snapshot of every session.
   const std::size_t n = registry_->count();
   for (std::size_t i = 0; i < n; ++i) {

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <mutex>
 #include <string>
-#include <thread>
+#include "wirefit/common/workers.hpp"
 
 #include "wirefit/proto/datagram.hpp"
 #include "wirefit/server/options.hpp"
@@ -57,10 +57,9 @@ class Store {
   const ServerOptions& options_;
   const SessionRegistry* registry_ = nullptr;
   Delivery* delivery_ = nullptr;
-  bool running_ = false;  // mutex_
-  std::mutex mutex_;
+  std::mutex mutex_;  // the two threads' wait
   std::condition_variable wake_;
-  std::thread committer_, persister_;
+  Workers workers_;  // the committer (0) and the persister (1)
 };
 
 }  // namespace wirefit::server

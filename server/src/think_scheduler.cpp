@@ -16,24 +16,18 @@ ThinkScheduler::ThinkScheduler(const ServerOptions& o, const SessionRegistry& re
 ThinkScheduler::~ThinkScheduler() { stop(); }
 
 void ThinkScheduler::start(Delivery& delivery) {
-  if (running_.exchange(true)) return;
+  if (workers_.running()) return;
   delivery_ = &delivery;
-  for (int t = 0; t < threads_; ++t) {
-    thinkers_.emplace_back([this, t] { loop(t); });
-    // §5.2: idle priority keeps thinking below ingest and everything else on
-    // the machine; normal (the default) suits a dedicated think server.
-    if (options_.think_priority != ThinkPriority::normal) set_think_priority(thinkers_.back(), options_.think_priority);
-  }
+  // §5.2: idle priority keeps thinking below ingest and everything else on
+  // the machine; normal (the default) suits a dedicated think server.
+  workers_.start(threads_, [this](int t) { loop(t); }, options_.think_priority);
 }
 
 void ThinkScheduler::stop() {
-  if (!running_.exchange(false)) return;
-  {
+  workers_.stop([this] {
     std::lock_guard lock(wake_mutex_);
     wake_.notify_all();
-  }
-  for (auto& t : thinkers_) t.join();
-  thinkers_.clear();
+  });
 }
 
 // ---- publishing -------------------------------------------------------------
@@ -89,7 +83,7 @@ bool ThinkScheduler::adopt(Session& s, const Snapshot& weights, double factor) {
 
 void ThinkScheduler::loop(int thread) {
   std::size_t start = static_cast<std::size_t>(thread);
-  while (running_.load(std::memory_order_acquire)) {
+  while (workers_.running()) {
     bool worked = false;
     const std::size_t n = registry_.count();
     for (std::size_t k = 0; k < n; ++k) {

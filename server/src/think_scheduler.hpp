@@ -3,14 +3,12 @@
 // one round of its engine in turn (§5.2), and publishing each session's
 // weights with their quality figure to the delivery paths.
 
-#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
-#include <thread>
-#include <vector>
 
 #include "wirefit/common/snapshot.hpp"
+#include "wirefit/common/workers.hpp"
 #include "wirefit/server/options.hpp"
 
 #include "delivery.hpp"
@@ -49,10 +47,9 @@ class ThinkScheduler {
   const SessionRegistry& registry_;
   int threads_ = 1;
   Delivery* delivery_ = nullptr;
-  std::vector<std::thread> thinkers_;
-  std::atomic<bool> running_{false};
   std::mutex wake_mutex_;
   std::condition_variable wake_;
+  Workers workers_;  // the think threads
 };
 
 }  // namespace wirefit::server

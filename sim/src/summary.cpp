@@ -12,6 +12,7 @@
 #include "invocation.hpp"
 #include "wirefit/common/parameter_json.hpp"
 #include "wirefit/common/statistics.hpp"
+#include "wirefit/common/think_engine.hpp"
 #include "wirefit/proto/snapshot.hpp"
 
 namespace wirefit::sim {
@@ -34,20 +35,14 @@ nlohmann::json metrics_json(const RunResult& r) {
 
 // A real that may not be known yet (NaN): null in JSON, as in the server's /status.
 nlohmann::json json_number(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
+nlohmann::json json_number(std::uint64_t v) { return v; }
 
 nlohmann::json counters_json(const ClientStats& c) {
   nlohmann::json rejected = nlohmann::json::object();
   for (std::size_t i = 0; i < c.rejected.size(); ++i) {
     if (c.rejected[i] != 0) rejected[std::string(to_string(static_cast<Status>(i)))] = c.rejected[i];
   }
-  return {{"acts", c.acts}, {"learned", c.learned}, {"rejected", rejected}, {"vetoes", c.vetoes},
-          {"queue_dropped", c.queue_dropped}, {"stored", c.stored},
-          {"replay_overwritten", c.replay_overwritten}, {"replays", c.replays},
-          {"divergence_resets", c.divergence_resets},
-          {"nonfinite_restores", c.nonfinite_restores}, {"rewards_saturated", c.rewards_saturated},
-          {"inputs_outside", c.inputs_outside}, {"scaling_widened", c.scaling_widened},
-          {"divergence_value", json_number(c.divergence_value)}, {"divergence_limit", json_number(c.divergence_limit)},
-          {"updates", c.updates}, {"updates_skipped", c.updates_skipped},
+  nlohmann::json j = {{"acts", c.acts}, {"learned", c.learned}, {"rejected", rejected}, {"vetoes", c.vetoes},
           {"remote", c.remote}, {"pinned", c.pinned}, {"snapshots_bad_signature", c.snapshots_bad_signature},
           {"hellos_bad_signature", c.hellos_bad_signature},
           {"experiences_sent", c.experiences_sent}, {"experiences_resent", c.experiences_resent},
@@ -56,6 +51,8 @@ nlohmann::json counters_json(const ClientStats& c) {
           {"snapshots_refused", c.snapshots_refused}, {"weight_wait_timeouts", c.weight_wait_timeouts},
           {"servers_known", c.servers_known}, {"servers_heard", c.servers_heard}, {"best_switches", c.best_switches},
           {"server_switches", c.server_switches}, {"followed_server_id", c.followed_server_id}};
+  for_each_learner_counter([&](const CounterInfo& info, const auto& v) { j[info.name] = json_number(v); }, c);
+  return j;
 }
 
 }  // namespace

@@ -406,7 +406,7 @@ nlohmann::json loop(double seconds, double hz, int state, int action) {
           {"step_us", {{"p50", percentile(step_us, 0.5)}, {"p99", percentile(step_us, 0.99)}}},
           {"act_ns", {{"p50", percentile(act_ns, 0.5)}, {"p99", percentile(act_ns, 0.99)}}},
           {"overruns", overruns}, {"act_errors", errors},
-          {"snapshots_applied", r.snapshots_applied}, {"server_thinks", status["sessions"][0]["thinks"]}};
+          {"snapshots_applied", r.snapshots_applied}, {"server_thinks", status["sessions"][0]["replays"]}};
 }
 
 // Run a command and return its standard output (empty when it cannot run).

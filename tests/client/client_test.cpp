@@ -396,7 +396,7 @@ TEST(Server, ThinkingIsSharedFairlyAcrossSessions) {
     if (status["sessions"].size() != 2) return t;
     for (const auto& session : status["sessions"]) {
       const std::size_t i = session["session"] == 21 ? 0 : 1;
-      t[i] = session["thinks"].get<double>();
+      t[i] = session["replays"].get<double>();
       t[2] += session["stored"].get<double>();
     }
     return t;

@@ -181,7 +181,7 @@ TEST(ClientServer, StatusAndMetricsShowEverySessionCounterAlike) {
       {"experiences", "wirefit_session_experiences_total"},
       {"stored", "wirefit_session_stored_total"},
       {"replay_overwritten", "wirefit_session_replay_overwritten_total"},
-      {"thinks", "wirefit_session_thinks_total"},
+      {"replays", "wirefit_session_replays_total"},
       {"snapshot_id", "wirefit_session_snapshot_id"},
       {"snapshots", "wirefit_session_snapshots_total"},
       {"divergence_resets", "wirefit_session_divergence_resets_total"},
@@ -230,7 +230,7 @@ TEST(ClientServer, StatusAndMetricsShowEverySessionCounterAlike) {
   for (const auto& [key, name] : names) EXPECT_TRUE(session.contains(key)) << key;
   // The figures are of this run, not zeros everywhere.
   EXPECT_EQ(session["experiences"], 300);
-  EXPECT_GT(session["thinks"].get<double>(), 0);
+  EXPECT_GT(session["replays"].get<double>(), 0);
   EXPECT_GT(session["snapshot_id"].get<double>(), 0);
   EXPECT_TRUE(session["quality"].is_number());
   EXPECT_EQ(session["can_persist"], 1);
@@ -288,10 +288,10 @@ TEST(ClientServer, TheThinkCapBoundsReplaysPerExperience) {
   learn_varied(client, 300);
   ASSERT_TRUE(testing::eventually(30s, [&] {
     const auto st = session_of(status_of(server), 61);
-    return !st.is_null() && st["stored"] == 300 && st["thinks"] == 7 * 300;
+    return !st.is_null() && st["stored"] == 300 && st["replays"] == 7 * 300;
   }));
   std::this_thread::sleep_for(200ms);  // an idle server with nothing owed thinks no further
-  EXPECT_EQ(session_of(status_of(server), 61)["thinks"], 7 * 300);
+  EXPECT_EQ(session_of(status_of(server), 61)["replays"], 7 * 300);
   EXPECT_EQ(status_of(server)["think_cap"], 7);
 }
 
@@ -306,10 +306,10 @@ TEST(ClientServer, TheThinkRateBoundsReplaysPerSecond) {
   learn_varied(client, 50);
   ASSERT_TRUE(testing::eventually(30s, [&] {
     const auto st = session_of(status_of(server), 63);
-    return !st.is_null() && st["stored"] == 50 && st["thinks"].get<double>() > 0;
+    return !st.is_null() && st["stored"] == 50 && st["replays"].get<double>() > 0;
   }));
   std::this_thread::sleep_for(300ms);
-  const double thinks = session_of(status_of(server), 63)["thinks"].get<double>();
+  const double thinks = session_of(status_of(server), 63)["replays"].get<double>();
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_LE(thinks, 1000.0 * elapsed + 20);
   EXPECT_EQ(status_of(server)["think_rate"], 1000.0);
@@ -327,10 +327,10 @@ TEST(ClientServer, TheDefaultThinkCapIsTheSessionsThinks) {
   learn_varied(client, 200);
   ASSERT_TRUE(testing::eventually(30s, [&] {
     const auto st = session_of(status_of(server), 62);
-    return !st.is_null() && st["stored"] == 200 && st["thinks"] == 11 * 200;
+    return !st.is_null() && st["stored"] == 200 && st["replays"] == 11 * 200;
   }));
   std::this_thread::sleep_for(200ms);
-  EXPECT_EQ(session_of(status_of(server), 62)["thinks"], 11 * 200);
+  EXPECT_EQ(session_of(status_of(server), 62)["replays"], 11 * 200);
   EXPECT_EQ(status_of(server)["think_cap"], "thinks");
 }
 
@@ -462,7 +462,7 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
     EXPECT_LE(single["experiences"].get<std::uint64_t>(), 20u * 199);
     EXPECT_GE(single["experiences"].get<std::uint64_t>() + 10 * single["datagrams_lost"].get<std::uint64_t>(),
               20u * 199);
-    EXPECT_GE(single["thinks"].get<std::uint64_t>(), 200u * 20 * 199);
+    EXPECT_GE(single["replays"].get<std::uint64_t>(), 200u * 20 * 199);
   }
 }
 

@@ -86,7 +86,7 @@ TEST(Http, PeerDetailGoesToLoopbackOrTheOperatorsTokenOnly) {
   EXPECT_EQ(status(false, "")["peer_detail"], false);
   EXPECT_EQ(status(false, "Bearer " + hex)["peer_detail"], true);
   std::string upper = hex;
-  for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  for (char& d : upper) d = static_cast<char>(std::toupper(static_cast<unsigned char>(d)));
   EXPECT_EQ(status(false, "Bearer " + upper)["peer_detail"], true) << "hexadecimal digits in either case";
   std::string wrong = hex;
   wrong[63] = wrong[63] == '0' ? '1' : '0';

@@ -66,6 +66,51 @@ struct ThinkCounters {
   std::uint64_t replay_bytes = 0;        ///< memory the replay buffer holds now
 };
 
+/// What one of the learner's counters is, for whoever reports it.
+struct CounterInfo {
+  /// Its one name: the JSON key in wirefit-sim's summary and the server's
+  /// /status, and `wirefit_session_<name>_total` (a gauge: without _total)
+  /// in /metrics.
+  const char* name;
+  bool gauge;        ///< a level that may fall (NaN: not known yet), not a running count
+  const char* help;  ///< one line, as /metrics gives it
+};
+
+/// The learner's counters that every report carries (the server's /status
+/// and /metrics, ClientStats, wirefit-sim's summary), in one list, as
+/// for_each_recorded_parameter lists the parameters: `f(info, field...)` is
+/// called once per counter with that field of each of `c...` (one record to
+/// read it, two to copy it). ThinkCounters and ClientStats both have every
+/// field.
+template <class F, class... C>
+constexpr void for_each_learner_counter(F&& f, C&... c) {
+  f(CounterInfo{"stored", false, "experiences stored in the replay buffer"}, c.stored...);
+  f(CounterInfo{"replay_overwritten", false, "stored experiences overwritten, oldest first, by a full replay buffer"},
+    c.replay_overwritten...);
+  f(CounterInfo{"replays", false, "experience replays (think steps)"}, c.replays...);
+  f(CounterInfo{"queue_dropped", false, "experiences dropped from a full queue"}, c.queue_dropped...);
+  f(CounterInfo{"divergence_resets", false, "weight resets after divergence (section 7.6.2)"}, c.divergence_resets...);
+  f(CounterInfo{"nonfinite_restores", false,
+                "training rounds that left a weight non-finite, undone (nothing non-finite is published)"},
+    c.nonfinite_restores...);
+  f(CounterInfo{"updates", false, "the modern learner's minibatch updates (0 for the thesis's learner)"}, c.updates...);
+  f(CounterInfo{"updates_skipped", false,
+                "the modern learner's network updates skipped because the gradient was not finite"},
+    c.updates_skipped...);
+  f(CounterInfo{"rewards_saturated", false, "stored experiences whose reward the transform (Eq 3.6) saturates, |r| > 2"},
+    c.rewards_saturated...);
+  f(CounterInfo{"inputs_outside", false, "stored experiences with a state component beyond +-2 under the scaling in use"},
+    c.inputs_outside...);
+  f(CounterInfo{"scaling_widened", false, "times a following scaling (ScalingMode::following) widened"},
+    c.scaling_widened...);
+  f(CounterInfo{"divergence_value", true,
+                "the chosen-action value that completed the last divergent run (NaN before any reset)"},
+    c.divergence_value...);
+  f(CounterInfo{"divergence_limit", true,
+                "the limit that value was above (the threshold, or the one the rewards imply)"},
+    c.divergence_limit...);
+}
+
 /// The cap on replays per second of a thread that thinks in real time
 /// (ThinkOptions::max_replays_per_second): a token bucket that fills at the
 /// rate and holds at most a tenth of a second's worth, so that a pause is

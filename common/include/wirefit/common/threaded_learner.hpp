@@ -17,13 +17,13 @@
 #include <memory>
 #include <mutex>
 #include <span>
-#include <thread>
 
 #include "wirefit/common/actor.hpp"
 #include "wirefit/common/experience_queue.hpp"
 #include "wirefit/common/learner.hpp"
 #include "wirefit/common/think_engine.hpp"
 #include "wirefit/common/weight_mailbox.hpp"
+#include "wirefit/common/workers.hpp"
 
 namespace wirefit {
 
@@ -116,10 +116,9 @@ class ThreadedLearner final {
   std::atomic<std::int64_t> published_at_ns_{0};
   Actor actor_;                   // act-thread-owned
 
-  std::thread thread_;
-  std::atomic<bool> running_{false};
   std::mutex wake_mutex_;
   std::condition_variable wake_;
+  Workers workers_;  // the think thread; last, so that it stops before the rest goes
   std::atomic<std::uint64_t> acts_{0};
   std::atomic<std::uint64_t> learned_{0};
   std::array<std::atomic<std::uint64_t>, status_count> rejected_{};
