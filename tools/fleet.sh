@@ -16,7 +16,7 @@ server_out=$(mktemp)
 keys=$(mktemp -u)
 build/release/server/wirefit-keygen --deployment "$keys" >/dev/null
 build/release/server/wirefit-server --listen 127.0.0.1:0 --http "" --budgeted --think-threads 1 \
-  --key "$keys/session.key" --signing-key "$keys/signing.key" --log-level warn >"$server_out" &
+  --key "$keys/master.key" --signing-key "$keys/signing.key" --log-level warn >"$server_out" &
 server_pid=$!
 trap 'kill -TERM "$server_pid" 2>/dev/null || true; rm -rf "$server_out" "$keys"' EXIT
 for _ in $(seq 100); do grep -q "^listening" "$server_out" && break; sleep 0.05; done
@@ -27,8 +27,10 @@ for rep in $(seq 1 "$reps"); do
   session=$((900 + rep))
   first_seed=$((100 + 10 * rep))
   pids=()
+  # The fleet's session key, which its eight robots share (derived from the master key).
+  build/release/server/wirefit-keygen --robot "$session" --master "$keys/master.key" "$keys/robot-$session.key"
   for i in $(seq 0 7); do
-    timeout 600 "$sim" boat --targets 20 --seed $((first_seed + i)) --agent "udp://127.0.0.1:$port" --key "$keys/session.key" --server-key "$keys/signing.key.pub" \
+    timeout 600 "$sim" boat --targets 20 --seed $((first_seed + i)) --agent "udp://127.0.0.1:$port" --key "$keys/robot-$session.key" --server-key "$keys/signing.key.pub" \
       --session "$session" --json | tail -1 >"$out/rep-$rep-member-$i.json" &
     pids+=("$!")
     [ "$i" = 0 ] && sleep 0.5  # the first robot creates the session (its seed seeds the learner)

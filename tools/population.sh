@@ -25,7 +25,7 @@ servers() {  # log file (one per server: .0, .1, ...), partition, then each serv
   local offset=0
   for extra in "$@"; do
     # shellcheck disable=SC2086
-    "$bin/server/wirefit-server" --listen '' --http '' --dds "0/$partition" --key "$keys/session.key" --signing-key "$keys/signing.key" --budgeted \
+    "$bin/server/wirefit-server" --listen '' --http '' --dds "0/$partition" --key "$keys/master.key" --signing-key "$keys/signing.key" --budgeted \
       --think-threads 1 --seed-offset "$offset" --log-level info $extra >"$log.$offset" 2>&1 &
     pids+=($!)
     offset=$((offset + 1))
@@ -35,7 +35,7 @@ servers() {  # log file (one per server: .0, .1, ...), partition, then each serv
 stop() { kill -TERM "${pids[@]}"; wait "${pids[@]}" || true; pids=(); }
 run() {  # name, partition, follow rule
   echo "== $1"
-  "$bin/sim/wirefit-sim" boat --runs 20 --seed 1 --agent "dds://0/$2" --key "$keys/session.key" --server-key "$keys/signing.key.pub" --follow "$3" --json \
+  "$bin/sim/wirefit-sim" boat --runs 20 --seed 1 --agent "dds://0/$2" --master-key "$keys/master.key" --server-key "$keys/signing.key.pub" --follow "$3" --json \
     | tail -1 >"$out/$1.json"
 }
 part=pop-$$

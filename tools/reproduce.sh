@@ -32,7 +32,7 @@ start_server() {  # a budgeted keyed think server on a free loopback port: sets 
   server_out=$(mktemp)
   keys=$(mktemp -u)
   build/release/server/wirefit-keygen --deployment "$keys" >/dev/null
-  build/release/server/wirefit-server --listen 127.0.0.1:0 --http "" --budgeted --key "$keys/session.key" \
+  build/release/server/wirefit-server --listen 127.0.0.1:0 --http "" --budgeted --key "$keys/master.key" \
     --signing-key "$keys/signing.key" --log-level warn >"$server_out" &
   server_pid=$!
   for _ in $(seq 100); do grep -q "^listening" "$server_out" && break; sleep 0.05; done
@@ -73,7 +73,7 @@ run track1d-veto-eq51       track1d --runs 20 --limit 0.5 --veto-learns-executed
 # The same 20 boat runs through a think server (act-learn-think-C/S over UDP on
 # loopback), thinking the thesis's fixed thinks per action (--budgeted).
 start_server
-run boat-server        boat --runs 20 --agent "udp://127.0.0.1:$port" --key "$keys/session.key" --server-key "$keys/signing.key.pub" --session 1000
+run boat-server        boat --runs 20 --agent "udp://127.0.0.1:$port" --master-key "$keys/master.key" --server-key "$keys/signing.key.pub" --session 1000
 stop_server
 }
 
@@ -161,7 +161,7 @@ run nomad-forage            nomad-forage --runs 10 --pursue-every 2 --trace
 run nomad-forage-own        nomad-forage --runs 10 --pursue-every 2 --no-behaviour-sharing
 # One servoing set through a think server: the same figures as in process.
 start_server
-run nomad-servo-server      nomad-servo --runs 10 --agent "udp://127.0.0.1:$port" --key "$keys/session.key" --server-key "$keys/signing.key.pub" --session 2000
+run nomad-servo-server      nomad-servo --runs 10 --agent "udp://127.0.0.1:$port" --master-key "$keys/master.key" --server-key "$keys/signing.key.pub" --session 2000
 stop_server
 }
 
@@ -258,7 +258,7 @@ run hydra4-static-40min       hydra --hydra-config all/all --runs 10 --target st
 run hydra4-unbounded-40min    hydra --hydra-config all/all --runs 10 --target elastic --train-actions 36000 --wire-bound 0
 # One set through a think server: the same figures as in process.
 start_server
-run hydra-static-server  hydra --runs 10 --target static --smoothing 0.05 --agent "udp://127.0.0.1:$port" --key "$keys/session.key" --server-key "$keys/signing.key.pub" --session 3000
+run hydra-static-server  hydra --runs 10 --target static --smoothing 0.05 --agent "udp://127.0.0.1:$port" --master-key "$keys/master.key" --server-key "$keys/signing.key.pub" --session 3000
 stop_server
 }
 "$py" tools/plot.py hydra-time "$out/hydra-static" "$figures/hydra_static_step.png" --phase 1 --seconds 6 \

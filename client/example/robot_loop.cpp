@@ -24,9 +24,10 @@ int main(int argc, char** argv) {
   options.local.thinks_per_experience = options.parameters.thinks;
   if (argc > 2) {
     options.servers = {argv[2]};
-    // The session's pre-shared key (the server's --key), and the public key of the server's signing
-    // key (its --signing-key), which this robot pins so that no other holder of the session key
-    // can drive it: `wirefit-keygen --deployment DIR` makes all three.
+    // This robot's own key, for its session (ClientOptions::session, 1 here: `wirefit-keygen --robot 1
+    // --master DIR/master.key robot-1.key`, derived from the server's --key), and the public key of
+    // the server's signing key (its --signing-key), which it pins so that no other holder of the
+    // session's key can drive it (`wirefit-keygen --deployment DIR` makes DIR/signing.key.pub).
     wirefit::proto::Key key{}, server_key{};
     std::string problem = argc > 4 ? wirefit::proto::read_key_file(argv[3], key) : "give KEY_FILE SERVER_PUBLIC_KEY_FILE";
     if (problem.empty()) problem = wirefit::proto::read_public_key_file(argv[4], server_key);

@@ -79,6 +79,13 @@ Key random_key() {
   return key;
 }
 
+Key session_key(const Key& master, std::uint32_t session) noexcept {
+  static_assert(sizeof(kSessionKeyContext) - 1 == crypto_kdf_CONTEXTBYTES && kKeySize == crypto_kdf_KEYBYTES);
+  Key key{};
+  crypto_kdf_derive_from_key(key.data(), key.size(), session, kSessionKeyContext, master.data());
+  return key;
+}
+
 namespace {
 
 // The text of a key file (at most `limit` bytes are read): a regular file, not readable or written

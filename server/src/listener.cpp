@@ -143,8 +143,7 @@ void Listener::handle(std::span<const std::uint8_t> bytes, const link::Address& 
   // PROTOCOL.md §8: nothing is read, created or answered before the tag is checked and the
   // payload opened. A keyed server has no key for a session it does not serve: nothing of it is
   // authentic.
-  const proto::Key* key = options_.key_for(d.header.session);
-  if (!options_.insecure && key == nullptr) return reject(proto::DecodeError::bad_tag);
+  if (!options_.serves(d.header.session)) return reject(proto::DecodeError::bad_tag);
   // A client paired with this instance tags its batches and heartbeats with the key the two
   // share; the header's session, sender and source say which client's key to check.
   const bool client_data = d.header.type == proto::MessageType::experience_batch ||
@@ -160,7 +159,8 @@ void Listener::handle(std::span<const std::uint8_t> bytes, const link::Address& 
     }
   }
   if (!paired) {
-    if (const auto e = proto::unseal(d, key, plain_); e != proto::DecodeError::ok) return reject(e);
+    const std::optional<proto::Key> key = options_.key_for(d.header.session);  // the session's (derived) key
+    if (const auto e = proto::unseal(d, key ? &*key : nullptr, plain_); e != proto::DecodeError::ok) return reject(e);
   }
   if (ignored(d.header.sender)) return;  // this server's own client (Population)
   switch (d.header.type) {
@@ -233,8 +233,9 @@ void Listener::on_heartbeat(const proto::DatagramView& d, ClientTable::Admitted 
 // Tagged with the session's key, or with a client's pairwise key when it has one (PROTOCOL.md §8).
 void Listener::send_to(std::uint32_t session, proto::MessageType type, std::span<const std::uint8_t> payload,
                        const link::Address& to, const std::optional<proto::PairKeys>& pair) {
+  const std::optional<proto::Key> key = pair ? std::nullopt : options_.key_for(session);
   proto::encode_message(type, session, id_, sequence_++, payload, datagram_,
-                        pair ? &pair->transmit : options_.key_for(session));
+                        pair ? &pair->transmit : key ? &*key : nullptr);
   if (!carriers_[to.link]->send(datagram_, to)) {
     send_errors_.fetch_add(1, std::memory_order_relaxed);
   } else {

@@ -49,6 +49,10 @@ int main(int argc, char** argv) {
     spdlog::warn("UNSIGNED: no --signing-key; robots cannot pin this server, and any holder of a session's key "
                  "can pose as it to that session's robots (wirefit-keygen --deployment makes one)");
   }
+  if (o.shared_key) {
+    spdlog::warn("SHARED KEY: --shared-key is every session's key; every robot that holds it can act as "
+                 "any other robot (give --key a master key and each robot its own, wirefit-keygen --robot)");
+  }
   try {
     wirefit::server::Server server(o);
     server.start();

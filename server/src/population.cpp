@@ -63,7 +63,7 @@ void Population::round() {
       std::stringstream list(options_.pbt_peers);
       for (std::string url; std::getline(list, url, ',');) o.servers.push_back(url);
       o.session = session;
-      if (const proto::Key* key = options_.key_for(session)) {
+      if (const std::optional<proto::Key> key = options_.key_for(session)) {
         o.key = *key;
         // The weights it takes go into this server's session: with a signing key, only those the
         // population's servers signed (they share the key, PROTOCOL.md §8); without, from any

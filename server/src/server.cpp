@@ -60,8 +60,9 @@ std::string ServerOptions::validate() const {
   if (!(rate_limit >= 0)) return "the rate limit must be non-negative";
   if (!(max_magnitude >= 0 && std::isfinite(max_magnitude))) return "the largest magnitude must be finite and non-negative";
   if (insecure && (key || !session_keys.empty())) return "--insecure and keys exclude each other";
+  if (shared_key && !key) return "a shared key needs the key";
   if (!insecure && !key && session_keys.empty()) {
-    return "no key: give --key FILE (wirefit-keygen makes one), or --insecure on a trusted network";
+    return "no key: give --key FILE (wirefit-keygen --deployment makes one), or --insecure on a trusted network";
   }
   return {};
 }

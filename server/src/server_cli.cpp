@@ -82,7 +82,14 @@ void ServerCommandLine::declare(CLI::App& app) {
                  "experiences with a state or reward component beyond +-this are refused (0: any finite value)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1e300));
-  app.add_option("--key", key_file, "the pre-shared key of every session (PROTOCOL.md §8; wirefit-keygen makes one)");
+  auto* master = app.add_option(
+      "--key", key_file,
+      "the master key (wirefit-keygen --deployment): each session's key is derived from it, and each robot "
+      "holds only its own (wirefit-keygen --robot; PROTOCOL.md §8)");
+  app.add_option("--shared-key", shared_key_file,
+                 "instead of --key: one key for every session, which every robot holds, so any robot can act as "
+                 "any other (a lab whose robots trust each other; logged)")
+      ->excludes(master);
   app.add_option("--session-key", session_key_files,
                  "ID:FILE, repeatable: session ID's own key; without --key only these sessions are served");
   app.add_option("--signing-key", signing_file,
@@ -100,6 +107,10 @@ bool ServerCommandLine::finish() {
     return read_key_option("wirefit-server", option, path, out);
   };
   if (!key_file.empty() && !read_key("--key", key_file, o.key)) return false;
+  if (!shared_key_file.empty()) {
+    if (!read_key("--shared-key", shared_key_file, o.key)) return false;
+    o.shared_key = true;
+  }
   if (!signing_file.empty() && !read_key("--signing-key", signing_file, o.signing_seed)) return false;
   if (!http_token_file.empty() && !read_key("--http-token", http_token_file, o.http_token)) return false;
   for (const std::string& entry : session_key_files) {

@@ -33,7 +33,7 @@ struct ServerCommandLine {
   double session_mb = static_cast<double>(o.session_memory) / (1 << 20);
   double memory_mb = 0;
   int pbt_ms = static_cast<int>(o.pbt_interval.count());
-  std::string key_file;
+  std::string key_file, shared_key_file;
   std::vector<std::string> session_key_files;
   std::string signing_file;
   std::string http_token_file;

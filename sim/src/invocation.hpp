@@ -44,7 +44,7 @@ struct Invocation {
   std::string names;  // of the tasks this build has
   std::uint32_t session = 0;
   double server_wait = 30.0;
-  std::string key_file;
+  std::string key_file, master_key_file;
   bool insecure = false;
   std::string follow = "first";
   std::string server_key_file;

@@ -55,7 +55,13 @@ void Invocation::declare_run(CLI::App& app) {
   app.add_option("--server-wait", server_wait, "with servers: seconds to wait for the first server's answer")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
-  app.add_option("--key", key_file, "with servers: the session's key file (wirefit-keygen; PROTOCOL.md §8)");
+  auto* robot_key =
+      app.add_option("--key", key_file,
+                     "with servers: the robot's key, for its one session (wirefit-keygen --robot; PROTOCOL.md §8)");
+  app.add_option("--master-key", master_key_file,
+                 "with servers, instead of --key: the deployment's master key (the servers' --key); each run's key "
+                 "is derived for its session, as a fleet's robots each hold their own")
+      ->excludes(robot_key);
   app.add_flag("--insecure", insecure, "with servers: no key (a server run with --insecure, trusted network only)");
   app.add_option("--follow", follow,
                  "with several servers: follow the first that answers (until it goes silent) or the best, the one "
@@ -97,9 +103,20 @@ bool Invocation::finish_run() {
     return usage("--phantom and --mirror rewrite replays, which happen on the server; they need --agent local");
   }
   if (!where.servers.empty()) {
-    if (key_file.empty() == !insecure) return usage("with servers give the session's key (--key FILE) or --insecure");
+    const bool keyed = !key_file.empty() || !master_key_file.empty();
+    if (keyed == insecure) {
+      return usage("with servers give the robot's key (--key FILE), the master key (--master-key FILE) or --insecure");
+    }
     if (!key_file.empty() && !read_key_option("wirefit-sim", "--key", key_file, where.key)) return false;
-    if (!key_file.empty() && server_key_file.empty() == !unpinned) {
+    if (!master_key_file.empty() &&
+        !read_key_option("wirefit-sim", "--master-key", master_key_file, where.master_key)) {
+      return false;
+    }
+    if (!key_file.empty() && (runs > 1 || spec->learners() > 1)) {
+      return usage("--key is one robot's key, for one session; these runs use " +
+                   std::to_string(runs * spec->learners()) + " sessions: give --master-key, or one run");
+    }
+    if (keyed && server_key_file.empty() == !unpinned) {
       return usage(unpinned ? "--server-key and --unpinned exclude each other"
                             : "with a key, pin the servers' public key (--server-key FILE.pub, wirefit-keygen "
                               "--signing) or say --unpinned");

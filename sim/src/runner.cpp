@@ -79,6 +79,7 @@ std::string run_all(const Invocation& in, std::vector<RunRecord>& records, doubl
         lp.seed = run_parameters.seed + 1000003ULL * static_cast<std::uint64_t>(l);
         Agent run_agent = in.where;
         run_agent.session = in.session + static_cast<std::uint32_t>(i) + 65536U * static_cast<std::uint32_t>(l);
+        if (run_agent.master_key) run_agent.key = proto::session_key(*run_agent.master_key, run_agent.session);
         const LearnerSetup setup = spec->learner_setup(o, l);
         learners.push_back(std::make_unique<LearnerController>(
             spec->state_size(o, l) + o.delays.extra_state(spec->action_size(o)), spec->action_size(o), lp,

@@ -312,9 +312,12 @@ BENCHMARK_CAPTURE(BM_EngineStore, hydra4x4_score_fresh, kHydra, true);
 
 // PROTOCOL.md §8: what a tag costs per datagram. A full experience batch of
 // the boat (1,472-byte datagrams: 6 records of 7 states and 2 actions),
-// encoded by a client and checked by a server, tagged or not.
-void BM_ExperienceDatagram(benchmark::State& state, bool keyed) {
-  const proto::Key key = proto::random_key();
+// encoded by a client and checked by a server, tagged or not; `derived`: the
+// server derives the session's key from its master key for each datagram, as
+// it does for a client it has no pairwise key with.
+void BM_ExperienceDatagram(benchmark::State& state, bool keyed, bool derived = false) {
+  const proto::Key master = proto::random_key();
+  proto::Key key = proto::session_key(master, 1);
   const proto::Key* k = keyed ? &key : nullptr;
   std::vector<std::uint8_t> payload, datagram;
   proto::ExperienceBatchWriter w;
@@ -328,6 +331,7 @@ void BM_ExperienceDatagram(benchmark::State& state, bool keyed) {
   for (auto _ : state) {
     proto::encode_message(proto::MessageType::experience_batch, 1, 2, sequence++, payload, datagram, k);
     proto::DatagramView v;
+    if (derived) key = proto::session_key(master, 1);
     if (proto::decode_datagram(datagram, v) != proto::DecodeError::ok ||
         proto::unseal(v, k, plain) != proto::DecodeError::ok) {
       state.SkipWithError("refused");
@@ -358,6 +362,14 @@ BENCHMARK_CAPTURE(BM_SnapshotSignature, sign, false)->Unit(benchmark::kMicroseco
 BENCHMARK_CAPTURE(BM_SnapshotSignature, verify, true)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_ExperienceDatagram, untagged, false);
 BENCHMARK_CAPTURE(BM_ExperienceDatagram, sealed, true);
+BENCHMARK_CAPTURE(BM_ExperienceDatagram, sealed_derived, true, true);
+// PROTOCOL.md §8: deriving one session's key from the master (crypto_kdf, BLAKE2b).
+void BM_SessionKey(benchmark::State& state) {
+  const proto::Key master = proto::random_key();
+  std::uint32_t session = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(proto::session_key(master, ++session));
+}
+BENCHMARK(BM_SessionKey);
 
 BENCHMARK_CAPTURE(BM_Think, boat_fast_tanh, kBoat, true);
 BENCHMARK_CAPTURE(BM_Think, boat_std_tanh, kBoat, false);

@@ -72,7 +72,7 @@ ClientOptions client_options(const std::string& url, std::uint32_t session, int 
   o.parameters.replay_capacity = 100000;
   o.servers = {url};
   if (g_keyed) {
-    o.key = wirefit::testing::test_key();
+    o.key = wirefit::testing::robot_key(session);
     o.unpinned = true;  // the fake server does not sign
   }
   o.insecure = !g_keyed;
@@ -236,7 +236,7 @@ class Publisher {
   void receive(std::span<const std::uint8_t> bytes, const link::Address& from) {
     proto::DatagramView d;
     if (proto::decode_datagram(bytes, d) != proto::DecodeError::ok || d.header.type != proto::MessageType::hello ||
-        proto::unseal(d, g_keyed ? &wirefit::testing::test_key() : nullptr, plain_) != proto::DecodeError::ok) {
+        proto::unseal(d, g_keyed ? &wirefit::testing::robot_key(session_) : nullptr, plain_) != proto::DecodeError::ok) {
       return;
     }
     proto::Hello theirs;
@@ -260,7 +260,7 @@ class Publisher {
   }
   void send(proto::MessageType type, const std::vector<std::uint8_t>& payload) {
     proto::encode_message(type, session_, 7, sequence_++, payload, datagram_,
-                          g_keyed ? &wirefit::testing::test_key() : nullptr);
+                          g_keyed ? &wirefit::testing::robot_key(session_) : nullptr);
     link_->send(datagram_, client_);
   }
   asio::io_context io_;

@@ -193,14 +193,35 @@ if [ -n "$keygen" ]; then
   expect_code 1 "$keygen" --signing "$dir/server.sign"   # FILE.pub exists: nothing overwritten
   [ ! -e "$dir/server.sign" ] || fail "wirefit-keygen --signing wrote a key beside an existing FILE.pub"
   expect_code 0 "$keygen" --signing "$dir/signing.key"
-  # A deployment in one step: the session key, the signing key and its public key, owner-only but the last.
+  # A deployment in one step: the master key, the signing key and its public key, owner-only but the last.
   expect_code 0 "$keygen" --deployment "$dir/deploy"
-  [ "$(stat -c %a "$dir/deploy/session.key")" = 600 ] || fail "the deployment's session key is not mode 600"
+  [ "$(stat -c %a "$dir/deploy/master.key")" = 600 ] || fail "the deployment's master key is not mode 600"
   [ "$(stat -c %a "$dir/deploy/signing.key")" = 600 ] || fail "the deployment's signing key is not mode 600"
   [ "$(stat -c %a "$dir/deploy/signing.key.pub")" = 644 ] || fail "the deployment's public key is not mode 644"
   grep -q "every robot pins it" "$dir/out" || fail "wirefit-keygen --deployment does not say what goes where: $(cat "$dir/out")"
+  grep -q -- "--robot ID" "$dir/out" || fail "wirefit-keygen --deployment does not say how to make a robot key: $(cat "$dir/out")"
   expect_code 1 "$keygen" --deployment "$dir/deploy"   # exists: nothing overwritten
   expect_code 2 "$keygen" --deployment --signing "$dir/deploy2"
+  # A robot's key: derived from the master for its session, owner-only, the same every time, its own.
+  expect_code 0 "$keygen" --robot 7 --master "$dir/deploy/master.key" "$dir/robot-7.key"
+  [ "$(stat -c %a "$dir/robot-7.key")" = 600 ] || fail "the robot key is not mode 600"
+  expect_code 0 "$keygen" --robot 7 --master "$dir/deploy/master.key" "$dir/robot-7-again.key"
+  cmp -s "$dir/robot-7.key" "$dir/robot-7-again.key" || fail "a robot key is not derived (two differ)"
+  expect_code 0 "$keygen" --robot 8 --master "$dir/deploy/master.key" "$dir/robot-8.key"
+  ! cmp -s "$dir/robot-7.key" "$dir/robot-8.key" || fail "two sessions' robot keys are equal"
+  ! cmp -s "$dir/robot-7.key" "$dir/deploy/master.key" || fail "a robot key is the master key"
+  expect_code 1 "$keygen" --robot 7 --master "$dir/deploy/master.key" "$dir/robot-7.key"  # exists: kept
+  expect_code 2 "$keygen" --robot 7 "$dir/robot-x.key"                                   # no master
+  expect_code 2 "$keygen" --robot 0 --master "$dir/deploy/master.key" "$dir/robot-x.key"  # no session 0
+  expect_code 2 "$keygen" --robot 7 --master "$dir/missing.key" "$dir/robot-x.key"
+  expect_code 2 "$keygen" --robot 7 --master "$dir/deploy/master.key" --signing "$dir/robot-x.key"
+  [ ! -e "$dir/robot-x.key" ] || fail "a refused wirefit-keygen --robot wrote a key"
+  # One robot key is one session: several runs need the master key (each run's key derived).
+  expect_code 2 "$sim" boat --runs 2 --agent udp://127.0.0.1:1 --key "$dir/robot-7.key" --unpinned
+  grep -q "one robot's key, for one session" "$dir/err" || fail "a robot key for two runs not explained: $(cat "$dir/err")"
+  expect_code 2 "$sim" boat --agent udp://127.0.0.1:1 --key "$dir/robot-7.key" --master-key "$dir/deploy/master.key" --unpinned
+  expect_code 1 "$sim" boat --runs 2 --agent udp://127.0.0.1:1 --server-wait 1 --master-key "$dir/deploy/master.key" \
+    --server-key "$dir/deploy/signing.key.pub"  # no server answers: a clear error
   key="$dir/session.key"
   expect_code 1 "$sim" boat --agent udp://127.0.0.1:1 --server-wait 1 --key "$key" --server-key "$dir/signing.key.pub"  # no server answers: a clear error
   # A keyed robot pins its server's key, or says --unpinned (loudly).
@@ -362,6 +383,8 @@ if [ -n "$server" ]; then
     expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$dir/open.key"
     grep -q "readable by group or others" "$dir/err" || fail "an open key not explained: $(cat "$dir/err")"
     expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$key" --insecure
+    expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$key" --shared-key "$key"
+    expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --shared-key "$key" --insecure
     expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --session-key "7=$key"
     expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --session-key "7:$key" --session-key "7:$key"
     expect_code 2 "$server" --listen 127.0.0.1:0 --http "" --key "$dir/missing.key"

@@ -48,7 +48,7 @@ ClientOptions options(int state = 3, int action = 2) {
 ClientOptions remote_options(const server::Server& server, std::uint32_t session, int state, int action) {
   ClientOptions o = options(state, action);
   o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
-  o.key = wirefit::testing::test_key();
+  o.key = wirefit::testing::robot_key(session);
   o.unpinned = true;  // this server does not sign
   o.session = session;
   return o;
@@ -483,7 +483,7 @@ TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted)
     // One live server and one that never answers: nothing is durable at every server.
     ClientOptions o = options(3, 1);
     o.servers = {live, "udp://127.0.0.1:9"};
-    o.key = wirefit::testing::test_key();
+    o.key = wirefit::testing::robot_key(5);
     o.unpinned = true;  // this server does not sign
     o.session = 5;
     o.resend_capacity = 64;
@@ -503,7 +503,7 @@ TEST(Client, TheResendBufferIsBoundedAndWhatItOverwritesUnacknowledgedIsCounted)
     // The live server alone (no data directory: it keeps what it received): all acknowledged.
     ClientOptions o = options(3, 1);
     o.servers = {live};
-    o.key = wirefit::testing::test_key();
+    o.key = wirefit::testing::robot_key(6);
     o.unpinned = true;  // this server does not sign
     o.session = 6;
     Client client(o);

@@ -19,12 +19,13 @@ cleanup() {
 trap cleanup EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 "$(dirname "$server")/wirefit-keygen" --deployment "$dir/keys" >/dev/null
-"$server" --listen 127.0.0.1:0 --http 127.0.0.1:0 --key "$dir/keys/session.key" --signing-key "$dir/keys/signing.key" --log-level warn \
+"$(dirname "$server")/wirefit-keygen" --robot 42 --master "$dir/keys/master.key" "$dir/keys/robot-42.key"
+"$server" --listen 127.0.0.1:0 --http 127.0.0.1:0 --key "$dir/keys/master.key" --signing-key "$dir/keys/signing.key" --log-level warn \
   >"$dir/server.out" 2>"$dir/server.err" &
 pids+=("$!")
 for _ in $(seq 600); do grep -q "^listening" "$dir/server.out" && break; sleep 0.05; done
 read -r _ _ udp _ http < <(grep "^listening" "$dir/server.out") || fail "the server did not start"
-"$sim" boat --targets 1000 --realtime --agent "udp://127.0.0.1:$udp" --session 42 --key "$dir/keys/session.key" --server-key "$dir/keys/signing.key.pub" >/dev/null 2>&1 &
+"$sim" boat --targets 1000 --realtime --agent "udp://127.0.0.1:$udp" --session 42 --key "$dir/keys/robot-42.key" --server-key "$dir/keys/signing.key.pub" >/dev/null 2>&1 &
 pids+=("$!")
 page() {  # the DOM after the page's script has run for a few (virtual) seconds
   timeout 120 "$browser" --headless=new --no-sandbox --disable-gpu --user-data-dir="$dir/profile-$1" \

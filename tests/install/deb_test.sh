@@ -37,30 +37,34 @@ done
 dpkg-deb -e "$deb" "$dir/control"
 grep -qx /etc/wirefit/wirefit-server.conf "$dir/control/conffiles" || fail "the configuration is not a conffile"
 dpkg-deb -x "$deb" "$dir/root"
-grep -qx 'ExecStart=/usr/bin/wirefit-server --config /etc/wirefit/wirefit-server.conf --key ${CREDENTIALS_DIRECTORY}/session.key --signing-key ${CREDENTIALS_DIRECTORY}/signing.key' \
+grep -qx 'ExecStart=/usr/bin/wirefit-server --config /etc/wirefit/wirefit-server.conf --key ${CREDENTIALS_DIRECTORY}/master.key --signing-key ${CREDENTIALS_DIRECTORY}/signing.key' \
   "$dir/root/usr/lib/systemd/system/wirefit-server.service" || fail "the unit does not run the packaged daemon, signing"
-grep -qx 'LoadCredential=session.key:/etc/wirefit/session.key' \
-  "$dir/root/usr/lib/systemd/system/wirefit-server.service" || fail "the unit does not load the session key"
+grep -qx 'LoadCredential=master.key:/etc/wirefit/master.key' \
+  "$dir/root/usr/lib/systemd/system/wirefit-server.service" || fail "the unit does not load the master key"
 grep -qx 'LoadCredential=signing.key:/etc/wirefit/signing.key' \
   "$dir/root/usr/lib/systemd/system/wirefit-server.service" || fail "the unit does not load the signing key"
 grep -qx 'MemoryMax=75%' "$dir/root/usr/lib/systemd/system/wirefit-server.service" || fail "the unit has no MemoryMax"
-# postinst makes the session key and the signing key once, owner-only (the public key 0644), and
+# postinst makes the master key and the signing key once, owner-only (the public key 0644), and
 # keeps existing ones.
 [ -x "$dir/control/postinst" ] || fail "no postinst"
 mkdir -p "$dir/etc"
 sed -e "s|/etc/wirefit/|$dir/etc/|g" -e "s|wirefit-keygen |$dir/root/usr/bin/wirefit-keygen |" \
   "$dir/control/postinst" >"$dir/postinst"
 bash "$dir/postinst" configure || fail "postinst failed"
-[ "$(stat -c %a "$dir/etc/session.key")" = 600 ] || fail "postinst made no owner-only key"
+[ "$(stat -c %a "$dir/etc/master.key")" = 600 ] || fail "postinst made no owner-only key"
 [ "$(stat -c %a "$dir/etc/signing.key")" = 600 ] || fail "postinst made no owner-only signing key"
 [ "$(stat -c %a "$dir/etc/signing.key.pub")" = 644 ] || fail "postinst made no public key"
-before=$(cat "$dir/etc/session.key" "$dir/etc/signing.key" "$dir/etc/signing.key.pub")
+before=$(cat "$dir/etc/master.key" "$dir/etc/signing.key" "$dir/etc/signing.key.pub")
+"$dir/root/usr/bin/wirefit-keygen" --robot 7 --master "$dir/etc/master.key" "$dir/etc/robot-7.key" ||
+  fail "the packaged wirefit-keygen makes no robot key"
+[ "$(stat -c %a "$dir/etc/robot-7.key")" = 600 ] || fail "the robot key is not owner-only"
+! cmp -s "$dir/etc/master.key" "$dir/etc/robot-7.key" || fail "a robot key is the master key"
 bash "$dir/postinst" configure || fail "postinst failed the second time"
-[ "$(cat "$dir/etc/session.key" "$dir/etc/signing.key" "$dir/etc/signing.key.pub")" = "$before" ] || fail "postinst replaced an existing key"
+[ "$(cat "$dir/etc/master.key" "$dir/etc/signing.key" "$dir/etc/signing.key.pub")" = "$before" ] || fail "postinst replaced an existing key"
 # The packaged daemon takes the packaged configuration (with a writable data directory and free ports).
 sed -e "s|/var/lib/wirefit|$dir/data|" -e 's|127.0.0.1:7700|127.0.0.1:0|' -e 's|127.0.0.1:7780|127.0.0.1:0|' \
   "$dir/root/etc/wirefit/wirefit-server.conf" >"$dir/test.conf"
-"$dir/root/usr/bin/wirefit-server" --config "$dir/test.conf" --key "$dir/etc/session.key" --signing-key "$dir/etc/signing.key" \
+"$dir/root/usr/bin/wirefit-server" --config "$dir/test.conf" --key "$dir/etc/master.key" --signing-key "$dir/etc/signing.key" \
   >"$dir/server.out" 2>"$dir/server.err" &
 pid=$!
 for _ in $(seq 200); do grep -q "^listening" "$dir/server.out" && break; sleep 0.05; done

@@ -58,9 +58,11 @@ quiet cmake --build "$dir/lockstep"
 steps=20000
 "$dir/lockstep/lockstep" $steps 7 >"$dir/local.txt" 2>"$dir/local.err" || { cat "$dir/local.err"; echo "FAIL: lockstep in process"; exit 1; }
 "$dir/prefix/bin/wirefit-keygen" --deployment "$dir/keys" >/dev/null
+# The robot's own key, for its session (the lockstep program's, 1), derived from the master key.
+"$dir/prefix/bin/wirefit-keygen" --robot 1 --master "$dir/keys/master.key" "$dir/keys/robot-1.key"
 start_server() {  # start_server NAME ARGS...: the installed server, budgeted, until it listens
   local name=$1; shift
-  "$dir/prefix/bin/wirefit-server" --budgeted --http '' --key "$dir/keys/session.key" --signing-key "$dir/keys/signing.key" "$@" \
+  "$dir/prefix/bin/wirefit-server" --budgeted --http '' --key "$dir/keys/master.key" --signing-key "$dir/keys/signing.key" "$@" \
     >"$dir/$name.out" 2>"$dir/$name.err" &
   echo $! >"$dir/$name.pid"
   for _ in $(seq 400); do grep -q "^listening" "$dir/$name.out" && return 0; sleep 0.05; done
@@ -68,7 +70,7 @@ start_server() {  # start_server NAME ARGS...: the installed server, budgeted, u
 }
 start_server udp --listen 127.0.0.1:0
 port=$(sed -n 's/^listening udp \([0-9]*\).*/\1/p' "$dir/udp.out")
-"$dir/lockstep/lockstep" $steps 7 "udp://127.0.0.1:$port" "$dir/keys/session.key" "$dir/keys/signing.key.pub" >"$dir/udp.txt" 2>"$dir/udp.err" \
+"$dir/lockstep/lockstep" $steps 7 "udp://127.0.0.1:$port" "$dir/keys/robot-1.key" "$dir/keys/signing.key.pub" >"$dir/udp.txt" 2>"$dir/udp.err" \
   || { cat "$dir/udp.err" "$dir/udp.err"; echo "FAIL: lockstep through the server"; exit 1; }
 kill -TERM "$(cat "$dir/udp.pid")"; wait "$(cat "$dir/udp.pid")" || true
 [ "$(grep -c '^0x\|^-0x' "$dir/local.txt")" -eq $steps ] || { echo "FAIL: lockstep printed too few actions"; exit 1; }
@@ -76,7 +78,7 @@ cmp "$dir/local.txt" "$dir/udp.txt" || { diff "$dir/local.txt" "$dir/udp.txt" | 
 export CYCLONEDDS_URI="file://$source/deploy/cyclonedds-loopback.xml"
 partition="lockstep$$"
 start_server dds --listen '' --dds "dds://0/$partition"
-"$dir/lockstep/lockstep" 1000 7 "dds://0/$partition" "$dir/keys/session.key" "$dir/keys/signing.key.pub" >"$dir/dds.txt" 2>"$dir/dds.err" \
+"$dir/lockstep/lockstep" 1000 7 "dds://0/$partition" "$dir/keys/robot-1.key" "$dir/keys/signing.key.pub" >"$dir/dds.txt" 2>"$dir/dds.err" \
   || { cat "$dir/dds.err"; echo "FAIL: lockstep through the server over DDS"; exit 1; }
 kill -TERM "$(cat "$dir/dds.pid")"; wait "$(cat "$dir/dds.pid")" || true
 head -n "$(wc -l <"$dir/dds.txt")" "$dir/local.txt" | cmp - "$dir/dds.txt" \
@@ -94,8 +96,8 @@ conf="$dir/prefix/etc/wirefit/wirefit-server.conf"
 # The shipped config parses (with a writable data directory and free ports).
 sed -e "s|/var/lib/wirefit|$dir/data|" -e 's|127.0.0.1:7700|127.0.0.1:0|' -e 's|127.0.0.1:7780|127.0.0.1:0|' \
   "$conf" > "$dir/test.conf"
-"$dir/prefix/bin/wirefit-keygen" "$dir/session.key" || { echo "FAIL: wirefit-keygen"; exit 1; }
-"$dir/prefix/bin/wirefit-server" --config "$dir/test.conf" --key "$dir/session.key" >"$dir/server.out" 2>"$dir/server.err" &
+"$dir/prefix/bin/wirefit-keygen" "$dir/master.key" || { echo "FAIL: wirefit-keygen"; exit 1; }
+"$dir/prefix/bin/wirefit-server" --config "$dir/test.conf" --key "$dir/master.key" >"$dir/server.out" 2>"$dir/server.err" &
 pid=$!
 for _ in $(seq 100); do grep -q "^listening" "$dir/server.out" && break; sleep 0.05; done
 grep -q "^listening udp [0-9]* http [0-9]*" "$dir/server.out" || { cat "$dir/server.err"; echo "FAIL: server did not start"; exit 1; }

@@ -19,12 +19,13 @@ cleanup() {
 trap cleanup EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 "$(dirname "$server")/wirefit-keygen" --deployment "$dir/keys" >/dev/null
-"$server" --listen 127.0.0.1:0 --http 127.0.0.1:0 --data-dir "$dir/data" --budgeted --key "$dir/keys/session.key" --signing-key "$dir/keys/signing.key" --log-level warn \
+"$(dirname "$server")/wirefit-keygen" --robot 7 --master "$dir/keys/master.key" "$dir/keys/robot-7.key"
+"$server" --listen 127.0.0.1:0 --http 127.0.0.1:0 --data-dir "$dir/data" --budgeted --key "$dir/keys/master.key" --signing-key "$dir/keys/signing.key" --log-level warn \
   >"$dir/server.out" 2>"$dir/server.err" &
 pid=$!
 for _ in $(seq 600); do grep -q "^listening" "$dir/server.out" && break; sleep 0.05; done
 read -r _ _ udp _ http < <(grep "^listening" "$dir/server.out") || fail "the server did not start: $(cat "$dir/server.err")"
-"$sim" boat --targets 1 --agent "udp://127.0.0.1:$udp" --session 7 --key "$dir/keys/session.key" --server-key "$dir/keys/signing.key.pub" --json >/dev/null || fail "the simulated robot failed"
+"$sim" boat --targets 1 --agent "udp://127.0.0.1:$udp" --session 7 --key "$dir/keys/robot-7.key" --server-key "$dir/keys/signing.key.pub" --json >/dev/null || fail "the simulated robot failed"
 python3 - "$source/deploy/monitoring/grafana-dashboard.json" "$http" <<'PY' || exit 1
 import json, re, sys, urllib.request
 dashboard = json.load(open(sys.argv[1]))

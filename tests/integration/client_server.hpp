@@ -43,7 +43,7 @@ inline nlohmann::json run_sim(const std::vector<std::string>& args, std::chrono:
   argv.insert(argv.end(), args.begin(), args.end());
   if (std::find(args.begin(), args.end(), "--agent") != args.end() &&
       std::find(args.begin(), args.end(), "--insecure") == args.end()) {
-    argv.insert(argv.end(), {"--key", testing::test_key_file()});
+    argv.insert(argv.end(), {"--master-key", testing::test_key_file()});  // a key per run's session
     // These servers do not sign, unless the run pins one.
     if (std::find(args.begin(), args.end(), "--server-key") == args.end()) argv.push_back("--unpinned");
   }
@@ -74,7 +74,8 @@ inline nlohmann::json session_of(const nlohmann::json& status, std::uint32_t id)
 inline std::vector<std::uint8_t> hello_with_cookie(boost::asio::ip::udp::socket& socket,
                                             const boost::asio::ip::udp::endpoint& to, std::uint32_t session,
                                             std::uint32_t sender, proto::Hello hello, std::uint64_t& sequence,
-                                            const proto::Key* key = &testing::test_key()) {
+                                            const proto::Key* key = nullptr) {
+  if (key == nullptr) key = &testing::robot_key(session);  // the session's robot key unless told
   std::vector<std::uint8_t> payload, datagram;
   proto::encode_hello(hello, payload);
   proto::encode_message(proto::MessageType::hello, session, sender, sequence++, payload, datagram, key);
@@ -171,7 +172,7 @@ class FakeServer {
       const std::size_t n = socket_.receive_from(boost::asio::buffer(buffer_), client_at_, 0, ec);
       proto::DatagramView d;
       if (ec || proto::decode_datagram(std::span(buffer_.data(), n), d) != proto::DecodeError::ok ||
-          proto::unseal(d, &testing::test_key(), plain_) != proto::DecodeError::ok ||
+          proto::unseal(d, &testing::robot_key(3), plain_) != proto::DecodeError::ok ||
           d.header.type != proto::MessageType::hello || proto::decode_hello(d.payload, hello_) != proto::DecodeError::ok) {
         return false;
       }
@@ -197,9 +198,9 @@ class FakeServer {
   const proto::Hello& hello() const { return hello_; }
   std::uint32_t client_id() const { return client_id_; }
   void send(const std::vector<std::uint8_t>& datagram) { socket_.send_to(boost::asio::buffer(datagram), client_at_); }
-  /// A message of session 3 from `sender` (42 unless told), tagged with `key` (the tests' session key unless told).
+  /// A message of session 3 from `sender` (42 unless told), tagged with `key` (session 3's key unless told).
   void send(proto::MessageType type, const std::vector<std::uint8_t>& payload, std::uint32_t sender = 42,
-            const proto::Key* key = &testing::test_key()) {
+            const proto::Key* key = &testing::robot_key(3)) {
     std::vector<std::uint8_t> d;
     proto::encode_message(type, 3, sender, sequence_++, payload, d, key);
     last_ = d;

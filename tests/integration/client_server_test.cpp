@@ -262,7 +262,7 @@ TEST(ClientServer, AServerThatCapsTheReplayCapacityIsFollowedAndRestoredWithIt) 
   // against the restarted server through a fresh client with the same HELLO.
   ClientOptions again = o;
   again.servers = {server->url()};
-  again.key = wirefit::testing::test_key();
+  again.key = wirefit::testing::robot_key(51);
   again.unpinned = true;  // this server does not sign
   Client second(again);
   ASSERT_TRUE(second.wait_for_server(std::chrono::seconds(30)));
@@ -353,7 +353,7 @@ TEST(ClientServer, AnOverflowingRewardNeverReachesAPublishedOrSavedSnapshot) {
   o.state_size = 2;
   o.action_size = 1;
   o.servers = {server.url()};
-  o.key = wirefit::testing::test_key();
+  o.key = wirefit::testing::robot_key(31);
   o.unpinned = true;  // this server does not sign
   o.session = 31;
   o.parameters.reward_transform = false;
@@ -403,7 +403,8 @@ TEST(ClientServer, FleetInOneSessionAndSeveralSessionsAllLearn) {
   auto start = [&](std::vector<std::unique_ptr<Child>>& sims, int seed, int session) {
     sims.push_back(std::make_unique<Child>(std::vector<std::string>{
         WIREFIT_SIM_BIN, "boat", "--targets", "20", "--seed", std::to_string(seed),
-        "--agent", server.url(), "--session", std::to_string(session), "--key", testing::test_key_file(), "--unpinned",
+        "--agent", server.url(), "--session", std::to_string(session), "--key", testing::robot_key_file(session),
+        "--unpinned",
         "--json"}));
   };
   // A fleet of 8 in session 500 and 4 single sessions beside it. The first

@@ -60,7 +60,7 @@ void kill_nine_rounds(int per_second, std::uint32_t session, std::uint64_t seed)
   o.state_size = 3;
   o.action_size = 1;
   o.servers = {server->url()};
-  o.key = wirefit::testing::test_key();
+  o.key = wirefit::testing::robot_key(session);
   o.unpinned = true;  // this server does not sign
   o.session = session;
   o.client_id = kClient;

@@ -142,9 +142,9 @@ class ServerProcess {
       argv.push_back(std::move(a));
     }
     argv.insert(argv.end(), extra.begin(), extra.end());
-    // Keyed (PROTOCOL.md §8) with the tests' key unless told otherwise.
+    // Keyed (PROTOCOL.md §8) with the tests' master key unless told otherwise.
     const auto given = [&](const char* option) { return std::find(extra.begin(), extra.end(), option) != extra.end(); };
-    if (!given("--insecure") && !given("--key") && !given("--session-key")) {
+    if (!given("--insecure") && !given("--key") && !given("--shared-key") && !given("--session-key")) {
       argv.insert(argv.end(), {"--key", test_key_file()});
     }
     child_ = std::make_unique<Child>(argv);
@@ -163,8 +163,8 @@ class ServerProcess {
   std::uint16_t udp_ = 0, http_ = 0;
 };
 
-/// A remote client of these sizes for `session` of the server at `url`, keyed with the tests' key
-/// and, explicitly, unpinned: these servers do not sign (ClientServerSecurity and
+/// A remote client of these sizes for `session` of the server at `url`, keyed with the session's
+/// robot key and, explicitly, unpinned: these servers do not sign (ClientServerSecurity and
 /// ClientServerKeyHolder pin). Unscaled (ScalingMode::none), so that it thinks from its first
 /// experience.
 inline ClientOptions keyed_client(const std::string& url, std::uint32_t session, int state_size, int action_size) {
@@ -173,7 +173,7 @@ inline ClientOptions keyed_client(const std::string& url, std::uint32_t session,
   o.state_size = state_size;
   o.action_size = action_size;
   o.servers = {url};
-  o.key = test_key();
+  o.key = robot_key(session);
   o.unpinned = true;
   o.session = session;
   return o;

@@ -1,6 +1,8 @@
-// What a robot that holds the session's key cannot do to another robot (PROTOCOL.md §8): move
-// its replay windows with COOKIEs or datagrams under the session key, take its sender id, or make
-// the server give up its numbers; and what an observer without the key cannot read. Real
+// What a robot that holds a key cannot do to another robot (PROTOCOL.md §8): with its own
+// session's key (the default, per-robot keys), anything of another session; with the key of the
+// victim's session (robots that share one), move the victim's replay windows with COOKIEs or
+// datagrams under the session key, take its sender id, or make the server give up its numbers;
+// and what an observer without the key cannot read. Real
 // processes and raw sockets on 127.0.0.1; a fake server where the attack is on the robot's side.
 #include <cstring>
 
@@ -66,14 +68,14 @@ TEST(ClientServerKeyHolder, ALiveRobotsSenderIdIsNotTakenFromAnotherAddress) {
   })) << status_of(server).dump();
   std::vector<std::uint8_t> payload, datagram;
   proto::encode_heartbeat({1, ~std::uint64_t{0} >> 1, 0, ~std::uint64_t{0} >> 1}, payload);
-  proto::encode_message(proto::MessageType::heartbeat, 90, 777, sequence++, payload, datagram, &testing::test_key());
+  proto::encode_message(proto::MessageType::heartbeat, 90, 777, sequence++, payload, datagram, &testing::robot_key(90));
   attacker.send_to(asio::buffer(datagram), to);
   proto::ExperienceBatchWriter w;
   w.begin(payload, 7, 2, std::uint64_t{1} << 40);
   const std::vector<double> s(7, 0.1), a(2, 0.2);
   for (int i = 0; i < 10; ++i) w.add({s, a, s, -0.5});
   proto::encode_message(proto::MessageType::experience_batch, 90, 777, sequence++, payload, datagram,
-                        &testing::test_key());
+                        &testing::robot_key(90));
   attacker.send_to(asio::buffer(datagram), to);
   ASSERT_TRUE(testing::eventually(30s, [&] {
     return status_of(server)["datagrams_rejected"]["not_admitted"].get<std::uint64_t>() >= 2;
@@ -91,6 +93,86 @@ TEST(ClientServerKeyHolder, ALiveRobotsSenderIdIsNotTakenFromAnotherAddress) {
   EXPECT_EQ(session["clients"], 1);
   EXPECT_EQ(session["experiences"], robot.stats().experiences_sent);
   EXPECT_EQ(drain(attacker, proto::MessageType::snapshot_chunk).size(), 0u);  // nothing of the session's weights
+}
+
+// PROTOCOL.md §8, per-robot keys (the default): a robot of session 93 holds only its session's
+// key, so everything it sends for any other session fails the tag before anything is read: the
+// squat (a HELLO for the victim's session 94, and for a session nobody has opened), the fill (a
+// HELLO for each of 80 sessions, more than the server's 64), the sender-id hijack (a HEARTBEAT
+// "durable 2^63" and a batch under the victim's id) and a COOKIE-style jam of the victim's
+// window. The server opens no session and admits no client for it, before and after a restart
+// from its data directory, and the victim's robot stores on with every acknowledged experience on
+// the server.
+TEST(ClientServerKeyHolder, AnotherRobotsKeyOpensNoSessionAndMovesNothingOfTheVictim) {
+  const std::string data = testing::temp_dir("own-keys");
+  const std::vector<std::string> args{"--think-threads", "1", "--data-dir", data};
+  auto server = std::make_unique<ServerProcess>(args);
+  const std::uint16_t port = server->udp();
+  ClientOptions o = boat_sized(server->url(), 94);
+  o.client_id = 4242;
+  Client victim(o);
+  testing::ActLoop loop(victim, 2ms);
+  ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(*server), 94)["experiences"] > 100; }));
+
+  asio::io_context io;
+  asio::ip::udp::socket attacker(io, asio::ip::udp::endpoint(asio::ip::udp::v4(), 0));
+  const proto::Key& own = testing::robot_key(93);  // the attacker's: its own session's key
+  std::uint64_t sequence = std::uint64_t{1} << 63;
+  const auto attack = [&](const asio::ip::udp::endpoint& to) {
+    std::vector<std::uint8_t> payload, datagram;
+    proto::encode_hello(client_hello(o), payload);
+    const auto send = [&](proto::MessageType type, std::uint32_t session, std::uint32_t sender) {
+      proto::encode_message(type, session, sender, sequence++, payload, datagram, &own);
+      attacker.send_to(asio::buffer(datagram), to);
+    };
+    send(proto::MessageType::hello, 94, 5000);  // squat the victim's session
+    for (std::uint32_t session = 1000; session < 1080; ++session) send(proto::MessageType::hello, session, 5001);
+    proto::encode_heartbeat({1, ~std::uint64_t{0} >> 1, 0, ~std::uint64_t{0} >> 1}, payload);
+    send(proto::MessageType::heartbeat, 94, 4242);
+    proto::ExperienceBatchWriter w;
+    w.begin(payload, 7, 2, std::uint64_t{1} << 40);
+    const std::vector<double> x(7, 0.1), u(2, 0.2);
+    for (int i = 0; i < 10; ++i) w.add({x, u, x, -0.5});
+    send(proto::MessageType::experience_batch, 94, 4242);
+    return 1 + 80 + 2;
+  };
+  const auto rejected_bad_tag = [&] {
+    return status_of(*server)["datagrams_rejected"]["bad_tag"].get<std::uint64_t>();
+  };
+  const auto settled = [&](std::uint64_t expected_bad_tags) {
+    ASSERT_TRUE(testing::eventually(30s, [&] { return rejected_bad_tag() >= expected_bad_tags; }))
+        << status_of(*server).dump();
+    const nlohmann::json status = status_of(*server);
+    ASSERT_EQ(status["sessions"].size(), 1u) << status.dump();  // the victim's only
+    EXPECT_EQ(session_of(status, 94)["clients"], 1);
+    // Every one of the attacker's datagrams, and nothing of the victim's, failed the tag.
+    EXPECT_EQ(status["datagrams_rejected"]["bad_tag"], expected_bad_tags);
+    EXPECT_EQ(status["datagrams_rejected"]["sender_in_use"], 0);
+    EXPECT_EQ(drain(attacker, std::nullopt).size(), 0u) << "not a byte back";
+  };
+  const std::uint64_t sent = static_cast<std::uint64_t>(attack({asio::ip::make_address("127.0.0.1"), port}));
+  settled(sent);
+  std::uint64_t before = session_of(status_of(*server), 94)["experiences"];
+  ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(*server), 94)["experiences"] > before + 100; }));
+
+  // After a restart from the data directory: the victim's session alone comes back, and the
+  // attack fails as before.
+  server.reset();
+  server = std::make_unique<ServerProcess>(args, port);
+  ASSERT_TRUE(testing::eventually(30s, [&] {  // restored, and the victim admitted again
+    const nlohmann::json session = session_of(status_of(*server), 94);
+    return !session.is_null() && session["clients"] == 1;
+  }));
+  attack({asio::ip::make_address("127.0.0.1"), port});
+  settled(sent);
+  before = session_of(status_of(*server), 94)["experiences"];
+  ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(*server), 94)["experiences"] > before + 100; }));
+  loop.stop();
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const ClientStats st = victim.stats();
+    return st.durable_acknowledged == st.experiences_sent && st.unacknowledged == 0;
+  }));
+  EXPECT_EQ(session_of(status_of(*server), 94)["missing"], 0);
 }
 
 // PROTOCOL.md §8, the pair's keys both ways: a client paired with a signing server tags its
@@ -125,7 +207,7 @@ TEST(ClientServerKeyHolder, APairedClientsWindowMovesOnlyUnderItsPairKey) {
       proto::DatagramView d;
       proto::Hello answer;
       if (proto::decode_datagram(bytes, d) != proto::DecodeError::ok ||
-          proto::unseal(d, &testing::test_key(), plain) != proto::DecodeError::ok ||
+          proto::unseal(d, &testing::robot_key(91), plain) != proto::DecodeError::ok ||
           proto::decode_hello(d.payload, answer) != proto::DecodeError::ok || answer.challenge != hello.challenge ||
           !proto::hello_signature_valid(91, d.header.sender, id, d.payload.first(proto::kHelloSignedSize),
                                         answer.signature, server_public)) {
@@ -155,7 +237,7 @@ TEST(ClientServerKeyHolder, APairedClientsWindowMovesOnlyUnderItsPairKey) {
   ASSERT_TRUE(testing::eventually(30s, [&] { return experiences() == 10; }));
   // The forged source: this client's id and address, the session's key, a window-jamming number.
   const std::uint64_t bad_tags = rejected("bad_tag");
-  batch(~std::uint64_t{0} - 1, testing::test_key());
+  batch(~std::uint64_t{0} - 1, testing::robot_key(91));
   ASSERT_TRUE(testing::eventually(30s, [&] { return rejected("bad_tag") == bad_tags + 1; }));
   batch(sequence++, pair->transmit);
   ASSERT_TRUE(testing::eventually(30s, [&] { return experiences() == 20; }));
@@ -221,7 +303,7 @@ TEST(ClientServerKeyHolder, ACookieMovesNoWindowAndCannotMakeARobotFlood) {
     c.challenge = challenge;
     std::vector<std::uint8_t> p;
     proto::encode_cookie(c, p);
-    proto::encode_message(proto::MessageType::cookie, 3, 42, sequence, p, datagram, &testing::test_key());
+    proto::encode_message(proto::MessageType::cookie, 3, 42, sequence, p, datagram, &testing::robot_key(3));
     fake.send(datagram);
   };
   const std::uint64_t replayed = rejected(proto::DecodeError::replayed);
@@ -293,7 +375,7 @@ TEST(ClientServerKeyHolder, APassiveObserverWithoutTheKeyReadsNoExperienceAndNoS
   for (int i = 0; i < 10; ++i) w.add({s, a, s, -0.5});
   ASSERT_TRUE(contains(payload, marker_bytes)) << "the plaintext batch holds the marker";
   proto::encode_message(proto::MessageType::experience_batch, 92, 5151, sequence++, payload, datagram,
-                        &testing::test_key());
+                        &testing::robot_key(92));
   EXPECT_FALSE(contains(datagram, marker_bytes)) << "an experience in the clear";
   socket.send_to(asio::buffer(datagram), to);
   ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(server), 92)["experiences"] == 10; }));
@@ -306,7 +388,7 @@ TEST(ClientServerKeyHolder, APassiveObserverWithoutTheKeyReadsNoExperienceAndNoS
     proto::DatagramView d;
     proto::Hello answer;
     answered = answered || (proto::decode_datagram(bytes, d) == proto::DecodeError::ok &&
-                            proto::unseal(d, &testing::test_key(), plain) == proto::DecodeError::ok &&
+                            proto::unseal(d, &testing::robot_key(92), plain) == proto::DecodeError::ok &&
                             proto::decode_hello(d.payload, answer) == proto::DecodeError::ok);
   }
   const std::string magic = "WFNNSNAP";
@@ -316,7 +398,7 @@ TEST(ClientServerKeyHolder, APassiveObserverWithoutTheKeyReadsNoExperienceAndNoS
       seen.push_back(bytes);
       proto::DatagramView d;
       if (proto::decode_datagram(seen.back(), d) != proto::DecodeError::ok) continue;
-      EXPECT_EQ(proto::unseal(d, &testing::test_key(), plain), proto::DecodeError::ok);
+      EXPECT_EQ(proto::unseal(d, &testing::robot_key(92), plain), proto::DecodeError::ok);
       if (d.header.type == proto::MessageType::hello) {
         proto::Hello answer;
         answered = answered || proto::decode_hello(d.payload, answer) == proto::DecodeError::ok;

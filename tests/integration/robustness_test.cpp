@@ -73,7 +73,7 @@ TEST(ClientServerRobustness, NothingIsTakenFromASenderBeforeItsHello) {
   std::uint64_t sequence = 0;
   auto send = [&](proto::MessageType type, const std::vector<std::uint8_t>& payload) {
     std::vector<std::uint8_t> d;
-    proto::encode_message(type, 41, 777, sequence++, payload, d, &testing::test_key());
+    proto::encode_message(type, 41, 777, sequence++, payload, d, &testing::robot_key(41));
     socket.send_to(asio::buffer(d), to);
   };
   std::vector<std::uint8_t> batch;
@@ -140,7 +140,7 @@ TEST(ClientServerRobustness, DamagedDatagramsAreCountedByReasonAndServingGoesOn)
   h.type = proto::MessageType::hello;
   h.session = 77;
   h.sender = 5;
-  proto::encode_datagram(h, payload, datagram, &testing::test_key());
+  proto::encode_datagram(h, payload, datagram, &testing::robot_key(77));
   const std::map<std::string, int> sent{{"checksum_mismatch", 5}, {"truncated", 4}, {"unsupported_version", 3},
                                         {"unknown_session", 2}, {"oversize", 6}, {"bad_magic", 1},
                                         {"unknown_type", 2}, {"length_mismatch", 1}};
@@ -154,7 +154,7 @@ TEST(ClientServerRobustness, DamagedDatagramsAreCountedByReasonAndServingGoesOn)
     proto::Header v = h;
     v.version = static_cast<std::uint16_t>(i == 2 ? proto::kVersion + 1 : i + 3);  // versions 3 and 4, and one to come
     std::vector<std::uint8_t> d;
-    proto::encode_datagram(v, payload, d, &testing::test_key());
+    proto::encode_datagram(v, payload, d, &testing::robot_key(77));
     send(d);
   }
   for (int i = 0; i < 2; ++i) {  // experiences for a session nobody announced
@@ -166,7 +166,7 @@ TEST(ClientServerRobustness, DamagedDatagramsAreCountedByReasonAndServingGoesOn)
     w.begin(batch, 7, 2);
     const std::vector<double> s(7, 0.1), a(2, 0.2);
     w.add({s, a, s, 0.5});
-    proto::encode_datagram(e, batch, d, &testing::test_key());
+    proto::encode_datagram(e, batch, d, &testing::robot_key(999));
     send(d);
   }
   for (int i = 0; i < 6; ++i) send(std::vector<std::uint8_t>(3000, 0x41));
@@ -305,11 +305,12 @@ TEST(ClientServerRobustness, FloodsKeepTheServersAndTheClientsMemoryBounded) {
   });
   flood(10000, [&](int i) {
     proto::encode_message(proto::MessageType::hello, 90, 10000 + static_cast<std::uint32_t>(i), 0, payload, d,
-                          &testing::test_key());
+                          &testing::robot_key(90));
   });
   flood(10000, [&](int i) {
-    proto::encode_message(proto::MessageType::hello, 1000 + static_cast<std::uint32_t>(i), 6000, sequence++, payload,
-                          d, &testing::test_key());
+    // Each under its session's key, as only the master's holder could make them.
+    const auto session = 1000 + static_cast<std::uint32_t>(i);
+    proto::encode_message(proto::MessageType::hello, session, 6000, sequence++, payload, d, &testing::robot_key(session));
   });
   nlohmann::json status;
   std::uint64_t received = 0;

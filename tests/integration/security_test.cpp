@@ -63,7 +63,7 @@ TEST(ClientServerSecurity, WithoutTheKeyNothingIsCreatedOrAnswered) {
   // (A keyed HELLO gets a cookie, 64 bytes against its 287, and only its echo is admitted.)
   const auto keyed_hello = hello_with_cookie(attacker, to, 61, 900, hello, sequence);
   ASSERT_FALSE(keyed_hello.empty());
-  const auto keyed_batch = datagram(proto::MessageType::experience_batch, 61, batch, &testing::test_key());
+  const auto keyed_batch = datagram(proto::MessageType::experience_batch, 61, batch, &testing::robot_key(61));
   ASSERT_TRUE(testing::eventually(30s, [&] { return attacker.available() > 0; }));  // its HELLO answer
   attacker.send_to(asio::buffer(keyed_batch), to);
   ASSERT_TRUE(testing::eventually(30s, [&] { return session_of(status_of(server), 61)["experiences"] == 10; }));
@@ -78,7 +78,7 @@ TEST(ClientServerSecurity, WithoutTheKeyNothingIsCreatedOrAnswered) {
   EXPECT_EQ(elsewhere.available(), 0u);
   // A fresh keyed HELLO that names `elsewhere` (as a spoofed source would): a cookie back, no larger
   // than the HELLO, and no session until its echo.
-  const auto fresh = datagram(proto::MessageType::hello, 62, hello_payload, &testing::test_key());
+  const auto fresh = datagram(proto::MessageType::hello, 62, hello_payload, &testing::robot_key(62));
   elsewhere.send_to(asio::buffer(fresh), to);
   ASSERT_TRUE(testing::eventually(30s, [&] { return elsewhere.available() > 0; }));
   std::array<std::uint8_t, 65536> reply{};
@@ -129,6 +129,30 @@ TEST(ClientServerSecurity, ASessionKeyOpensThatSessionOnly) {
   EXPECT_FALSE(squatter->wait_for_server(std::chrono::milliseconds(300)));
 }
 
+// --shared-key, the lab's choice: one key is every session's, as it is; robots holding it are
+// served in any session, and a robot holding a key derived from it (one for the default, --key)
+// is not.
+TEST(ClientServerSecurity, ASharedKeyIsEverySessionsKeyAsItIs) {
+  ServerProcess server({"--think-threads", "1", "--shared-key", testing::test_key_file()});
+  auto robot = [&](std::uint32_t session, const proto::Key& key) {
+    ClientOptions o = small_client(server.url(), session);
+    o.key = key;
+    return std::make_unique<Client>(o);
+  };
+  auto eight = robot(8, testing::test_key());
+  auto nine = robot(9, testing::test_key());
+  ASSERT_TRUE(eight->wait_for_server(std::chrono::seconds(30)));
+  ASSERT_TRUE(nine->wait_for_server(std::chrono::seconds(30)));
+  auto derived = robot(10, testing::robot_key(10));
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    return status_of(server)["datagrams_rejected"]["bad_tag"].get<std::uint64_t>() >= 1;
+  }));
+  EXPECT_FALSE(derived->wait_for_server(std::chrono::milliseconds(300)));
+  const auto status = status_of(server);
+  EXPECT_EQ(status["sessions"].size(), 2u);
+  EXPECT_TRUE(session_of(status, 10).is_null());
+}
+
 // PROTOCOL.md §8, at the client: snapshots with no tag, another key's tag,
 // or sent again are never applied and are counted; so are datagrams of a
 // server instance the client has seen replaced (an old sender id replayed).
@@ -161,7 +185,7 @@ TEST(ClientServerSecurity, ASpoofedOrReplayedSnapshotIsNeverApplied) {
   auto send_all = [&](const std::vector<std::vector<std::uint8_t>>& datagrams) {
     for (const auto& d : datagrams) fake.send(d);
   };
-  const auto [real, real_weights] = snapshot(42, 5, &testing::test_key());
+  const auto [real, real_weights] = snapshot(42, 5, &testing::robot_key(3));
   send_all(real);
   ASSERT_TRUE(testing::eventually(10s, [&] { return client.stats().snapshots_applied == 1; }))
       << "refused " << client.stats().snapshots_refused << ", wrong size " << client.stats().chunks_wrong_size
@@ -183,10 +207,10 @@ TEST(ClientServerSecurity, ASpoofedOrReplayedSnapshotIsNeverApplied) {
   send_all(real);  // the real server's datagrams again
   ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::replayed) == datagrams; }));
   // The server restarts (a new sender id): its snapshot is applied; the old instance's, replayed, never again.
-  const auto [restarted, restarted_weights] = snapshot(43, 1, &testing::test_key());
+  const auto [restarted, restarted_weights] = snapshot(43, 1, &testing::robot_key(3));
   send_all(restarted);
   ASSERT_TRUE(testing::eventually(10s, [&] { return client.stats().snapshots_applied == 2; }));
-  const auto [old_again, unused] = snapshot(42, 6, &testing::test_key());  // new numbers, a retired sender
+  const auto [old_again, unused] = snapshot(42, 6, &testing::robot_key(3));  // new numbers, a retired sender
   send_all(real);
   send_all(old_again);
   ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::replayed) == 3 * datagrams; }));
@@ -328,7 +352,7 @@ TEST(ClientServerSecurity, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrIt
   fake.send(proto::MessageType::hello, answer(42, &other));
   ASSERT_TRUE(testing::eventually(10s, [&] { return robot.stats().hellos_bad_signature == 2; }));
   // ...and snapshots the server signed, sent under the session key, are refused before assembly.
-  send_chunks(9, 42, &testing::test_key());
+  send_chunks(9, 42, &testing::robot_key(3));
   ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::unauthenticated) >= 1; }));
   EXPECT_EQ(robot.stats().chunks_received, 0u);
   EXPECT_EQ(robot.stats().snapshots_applied, 0u);
@@ -348,7 +372,7 @@ TEST(ClientServerSecurity, ASessionKeyHolderCannotPoseAsAPinnedClientsServerOrIt
   // A key holder stalling the assembler: chunks of id 2^64-1 posing as the server, under the
   // session key, fail the pairwise key's tag before they reach it; the server's next snapshot is applied.
   const auto chunks_before = robot.stats().chunks_received;
-  const std::size_t forged = send_chunks(~std::uint64_t{0}, 42, &testing::test_key()).size();
+  const std::size_t forged = send_chunks(~std::uint64_t{0}, 42, &testing::robot_key(3)).size();
   ASSERT_TRUE(testing::eventually(10s, [&] { return rejected(proto::DecodeError::bad_tag) == forged; }))
       << rejected(proto::DecodeError::bad_tag) << " of " << forged;
   EXPECT_EQ(robot.stats().chunks_received, chunks_before);

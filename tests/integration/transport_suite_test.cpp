@@ -176,7 +176,7 @@ TEST_P(Transports, OneClientWithThreeServersLearnsTheBoatAsInProcess) {
   sim::Agent remote;
   remote.servers = fleet.servers();
   remote.session = 40;
-  remote.key = testing::test_key();
+  remote.key = testing::robot_key(40);
   remote.unpinned = true;  // this server does not sign
   const double through_servers = run(remote);
   const double in_process = run(sim::Agent{});
@@ -217,7 +217,7 @@ TEST_P(Transports, TheModernLearnerLearnsThroughServersAsInProcess) {
   sim::Agent remote;
   remote.servers = fleet.servers();
   remote.session = 41;
-  remote.key = testing::test_key();
+  remote.key = testing::robot_key(41);
   remote.unpinned = true;  // this server does not sign
   const double through_servers = run(remote);
   const double in_process = run(sim::Agent{});

@@ -308,6 +308,30 @@ TEST(Auth, BothEndsOfAHandshakeDeriveOnePairOfKeys) {
   EXPECT_FALSE(client_pair_keys(client, Key{}).has_value());
 }
 
+// Per-robot keys (PROTOCOL.md §8): a session's key is BLAKE2b keyed with the master over nothing,
+// salted with the session id (u64 LE, then eight zero bytes) and personalised with "wirefitS"
+// (then eight zero bytes), 32 bytes: computed here by hand with BLAKE2b itself. Each session's
+// differs, each master's differs, and none is the master.
+TEST(Auth, ASessionsKeyIsBlake2bOfTheMasterSaltedWithTheSession) {
+  const Key master = random_key(), other = random_key();
+  for (const std::uint32_t session : {1u, 2u, 77u, 0xffffffffu}) {
+    std::array<std::uint8_t, crypto_generichash_blake2b_SALTBYTES> salt{};
+    std::array<std::uint8_t, crypto_generichash_blake2b_PERSONALBYTES> personal{};
+    for (int i = 0; i < 4; ++i) salt[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(session >> (8 * i));
+    const std::string context = "wirefitS";
+    std::copy(context.begin(), context.end(), personal.begin());
+    Key expected{};
+    ASSERT_EQ(crypto_generichash_blake2b_salt_personal(expected.data(), expected.size(), nullptr, 0, master.data(),
+                                                       master.size(), salt.data(), personal.data()),
+              0);
+    EXPECT_EQ(session_key(master, session), expected) << session;
+    EXPECT_NE(session_key(master, session), master);
+    EXPECT_NE(session_key(other, session), expected);
+  }
+  EXPECT_NE(session_key(master, 1), session_key(master, 2));
+  EXPECT_EQ(session_key(master, 5), session_key(master, 5));
+}
+
 // A HELLO signature covers the session, both sender ids and every byte of
 // the payload it signs (the challenge and the exchange key among them), and
 // only the signing key makes one.

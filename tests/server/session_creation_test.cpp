@@ -83,7 +83,7 @@ TEST(SessionCreation, AHangingDiskForANewSessionDoesNotStopTheOthers) {
       o.action_size = 1;
       o.parameters.replay_capacity = 1000;
       o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
-      o.key = testing::test_key();
+      o.key = testing::robot_key(session);
       o.unpinned = true;  // this server does not sign
       o.session = session;
       return o;

@@ -175,7 +175,7 @@ TEST(Allocation, RemoteClientActAndLearnAllocateNothingWhileSnapshotsArrive) {
   o.action_size = 2;
   o.parameters.replay_capacity = 1000;
   o.servers = {"udp://127.0.0.1:" + std::to_string(server.udp_port())};
-  o.key = wirefit::testing::test_key();
+  o.key = wirefit::testing::robot_key(o.session);
   o.unpinned = true;  // this server does not sign
   Client client(o);
   ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(5)));

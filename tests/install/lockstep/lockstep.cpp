@@ -28,7 +28,8 @@ int main(int argc, char** argv) {
   options.local.thinks_per_experience = options.parameters.thinks;
   if (argc == 6) {
     options.servers = {argv[3]};
-    // The session's key, and the server's public key this robot pins (wirefit-keygen --deployment).
+    // The robot's key for its session (wirefit-keygen --robot 1), and the server's public key it
+    // pins (wirefit-keygen --deployment).
     wirefit::proto::Key key{}, server_key{};
     std::string problem = wirefit::proto::read_key_file(argv[4], key);
     if (problem.empty()) problem = wirefit::proto::read_public_key_file(argv[5], server_key);

@@ -43,6 +43,14 @@ std::array<std::uint8_t, 16> cookie_of(std::span<const std::uint8_t> bytes, cons
 
 /// A fresh key from the operating system's random source.
 Key random_key();
+/// PROTOCOL.md §8, per-robot keys: session `session`'s key under a deployment's master key,
+/// libsodium's crypto_kdf_derive_from_key (BLAKE2b keyed with the master, salt the session id as
+/// a u64 LE, personalisation "wirefitS"). A server holding the master derives every session's
+/// key; a robot given only its own (wirefit-keygen --robot) can tag, or read, nothing of another
+/// session, nor derive the master or a sibling's key.
+Key session_key(const Key& master, std::uint32_t session) noexcept;
+/// The context of session_key's derivation: 8 bytes, as crypto_kdf takes it.
+inline constexpr char kSessionKeyContext[9] = "wirefitS";
 /// A sender's first sequence number: random, below 2^62, so that a sender id
 /// used again (a restart, a chosen id) never repeats a nonce under its key.
 std::uint64_t random_sequence_start();

@@ -85,9 +85,16 @@ struct ServerOptions {
   /// weights (PROTOCOL.md §9).
   std::string pbt_peers;
   std::chrono::milliseconds pbt_interval{5000};
-  /// PROTOCOL.md §8: the pre-shared key of every session not in `session_keys`.
-  /// Without it only the sessions in `session_keys` are served.
+  /// PROTOCOL.md §8: the deployment's master key. Every session not in
+  /// `session_keys` has the key derived from it (proto::session_key), so a
+  /// robot given its session's key (wirefit-keygen --robot) can tag nothing
+  /// of another session. Without it only the sessions in `session_keys` are
+  /// served.
   std::optional<proto::Key> key;
+  /// `key` is every session's key as it is, not a master (wirefit-server
+  /// --shared-key): every robot that holds it can act as any session's robot.
+  /// For a lab whose robots trust each other; logged at start.
+  bool shared_key = false;
   std::map<std::uint32_t, proto::Key> session_keys;  ///< a session's own key
   /// PROTOCOL.md §8: the seed of the server's Ed25519 key (the signing key file). With it every
   /// snapshot sent carries the server's signature, for clients that pin its public key.
@@ -98,12 +105,18 @@ struct ServerOptions {
   /// No keys: untagged datagrams from anyone (a trusted lab network only;
   /// logged loudly and shown in /status). Without it a key is required.
   bool insecure = false;
-  /// The key datagrams of this session are tagged with; nullptr when the
+  /// Whether datagrams of this session can be authentic: the server is
+  /// insecure, or has a key for it.
+  bool serves(std::uint32_t session) const noexcept {
+    return insecure || key.has_value() || session_keys.contains(session);
+  }
+  /// The key datagrams of this session are tagged with; none when the
   /// server is insecure or serves no such session.
-  const proto::Key* key_for(std::uint32_t session) const noexcept {
-    if (insecure) return nullptr;
-    if (const auto it = session_keys.find(session); it != session_keys.end()) return &it->second;
-    return key ? &*key : nullptr;
+  std::optional<proto::Key> key_for(std::uint32_t session) const noexcept {
+    if (insecure) return std::nullopt;
+    if (const auto it = session_keys.find(session); it != session_keys.end()) return it->second;
+    if (!key) return std::nullopt;
+    return shared_key ? *key : proto::session_key(*key, session);
   }
 
   /// Empty when usable; otherwise what is wrong.

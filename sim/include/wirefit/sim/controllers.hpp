@@ -36,6 +36,9 @@ struct Agent {
   /// starting on a loaded machine, so that only an absent server ends a run.
   double server_wait_seconds = 30.0;
   std::optional<proto::Key> key;  ///< the session's key; none: insecure (PROTOCOL.md §8)
+  /// A deployment's master key (wirefit-sim --master-key): each run's key is
+  /// derived for its session (proto::session_key), as the server derives it.
+  std::optional<proto::Key> master_key;
   std::optional<proto::Key> server_public_key;  ///< apply only snapshots this key signed
   bool unpinned = false;  ///< keyed, no server_public_key: any holder of the key may drive it (ClientOptions::unpinned)
   bool follow_best = false;  ///< follow the server with the best quality figure (ClientOptions::follow_best)
