@@ -34,7 +34,10 @@ std::string load_newest_snapshot(const std::string& dir, Snapshot& out, std::vec
 }
 
 // The data directory must take a file, its fsync and a rename now, or the server cannot keep what it
-// acknowledges: refuse to start rather than run without persistence (exit status 1).
+// acknowledges: refuse to start rather than run without persistence (exit status 1). A full one
+// (ENOSPC, EDQUOT) is a fault that passes: the server starts, restores what is there and serves,
+// says "cannot persist" (/healthz 503, /status health) and acknowledges nothing as durable until
+// its writes succeed again, as when the disk fills while it runs.
 void probe_data_dir(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -42,7 +45,15 @@ void probe_data_dir(const std::string& dir) {
   const std::string probe = dir + "/.wirefit-probe";
   const std::uint8_t byte = 0;
   if (!replace_file(probe, std::span<const std::uint8_t>(&byte, 1), false)) {
-    throw std::runtime_error("the data directory " + dir + " cannot be written: " + std::strerror(errno));
+    const int error = errno;
+    disk().unlink(probe.c_str());
+    if (error == ENOSPC || error == EDQUOT) {
+      spdlog::error("the data directory {} is full ({}): serving, but nothing is acknowledged as durable "
+                    "until space is freed",
+                    dir, std::strerror(error));
+      return;
+    }
+    throw std::runtime_error("the data directory " + dir + " cannot be written: " + std::strerror(error));
   }
   disk().unlink(probe.c_str());
 }

@@ -270,6 +270,68 @@ TEST(Durability, AFileSizeLimitIsReportedNotFatalAndNothingUnwrittenIsAcknowledg
   std::filesystem::remove_all(data);
 }
 
+// A full disk at start (a 4 MiB tmpfs, filled): the server starts all the same, restores what is
+// there, serves, and says it cannot persist; it acknowledges nothing new as durable until space
+// is freed, and then everything, without a restart. Needs root (it mounts the tmpfs).
+TEST(Durability, AFullDiskAtStartIsReportedAndPassesWhenSpaceIsFreed) {
+  const std::string mount = testing::temp_dir("full-disk");
+  if (::geteuid() != 0 || std::system(("mount -t tmpfs -o size=4m tmpfs " + mount + " 2>/dev/null").c_str()) != 0) {
+    GTEST_SKIP() << "cannot mount a tmpfs here";
+  }
+  struct Unmount {  // however the test ends
+    std::string at;
+    ~Unmount() {
+      if (std::system(("umount " + at + " 2>/dev/null").c_str()) == 0) std::filesystem::remove_all(at);
+    }
+  } unmount{mount};
+  const std::string data = mount + "/data";
+  const std::vector<std::string> args{"--data-dir", data, "--think-threads", "1"};
+  {
+    ServerProcess server(args);
+    ClientOptions o = small_client(server.url(), 33);
+    o.client_id = kClient + 1;  // another robot's
+    Client first(o);
+    ASSERT_TRUE(first.wait_for_server(30s));
+    learn_some(first, 200);
+    ASSERT_TRUE(testing::eventually(30s, [&] { return first.stats().durable_acknowledged == 200; }));
+  }  // stopped: its log and snapshot are on the disk
+  {  // the disk fills
+    std::ofstream filler(mount + "/filler", std::ios::binary);
+    const std::vector<char> block(1 << 16, 0);
+    while (filler.write(block.data(), static_cast<std::streamsize>(block.size()))) {
+    }
+  }
+  ServerProcess server(args);  // starts: a full disk is a fault that passes
+  const std::uint16_t http = server.http();
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const auto s = session_status(http, 33);
+    return !s.is_null() && s["restored_experiences"] == 200;
+  }));
+  ClientOptions o = small_client(server.url(), 33);
+  o.client_id = kClient;  // the one logged() reads
+  Client second(o);
+  ASSERT_TRUE(second.wait_for_server(30s));
+  learn_some(second, 2000);  // about 80 kB: more than the slack of the log's last page
+  ASSERT_TRUE(testing::eventually(30s, [&] {
+    const auto s = session_status(http, 33);
+    return !s.is_null() && s["experiences"] == 2200 && s["log_errors"].get<std::uint64_t>() > 0;
+  })) << session_status(http, 33).dump();
+  const auto full = session_status(http, 33);
+  EXPECT_NE(testing::http_get(http, "/healthz").find("cannot persist"), std::string::npos);
+  EXPECT_NE(full["health"].get<std::string>().find("No space left"), std::string::npos) << full["health"];
+  const std::uint64_t durable = second.stats().durable_acknowledged;
+  EXPECT_LT(durable, 2000u) << "acknowledged as durable on a full disk";
+  EXPECT_LE(durable + 200, full["persisted"].get<std::uint64_t>()) << "acknowledged beyond the disk";
+  std::filesystem::remove(mount + "/filler");
+  ASSERT_TRUE(testing::eventually(30s, [&] { return second.stats().durable_acknowledged == 2000; }));
+  EXPECT_EQ(testing::http_get(http, "/healthz"), "ok\n");
+  server.child().signal(SIGTERM);
+  EXPECT_EQ(server.child().wait(), 0);
+  const Logged on_disk = logged(data, 33);
+  EXPECT_EQ(on_disk.numbers.size(), 2000u);  // every one of the second robot's
+  EXPECT_EQ(on_disk.duplicates, 0u);
+}
+
 // Out of descriptors (RLIMIT_NOFILE 64, via prlimit, and 150 idle HTTP connections held open): the
 // server backs off instead of spinning or aborting, ingest and the log's rotation go on failing
 // and retrying, nothing unwritten is acknowledged, and once the connections close it serves again.
