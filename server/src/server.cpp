@@ -58,6 +58,9 @@ std::string ServerOptions::validate() const {
     return "max datagram must be in [32, 65507]";
   }
   if (!(rate_limit >= 0)) return "the rate limit must be non-negative";
+  if (snapshot_rate && !(*snapshot_rate >= 0 && std::isfinite(*snapshot_rate))) {
+    return "the snapshot rate must be finite and non-negative";
+  }
   if (!(max_magnitude >= 0 && std::isfinite(max_magnitude))) return "the largest magnitude must be finite and non-negative";
   if (insecure && (key || !session_keys.empty())) return "--insecure and keys exclude each other";
   if (shared_key && !key) return "a shared key needs the key";
@@ -138,6 +141,7 @@ class Server::Impl {
     j["think_threads"] = core_.think_threads();
     j["budgeted"] = options_.budgeted;
     j["think_rate"] = options_.think_rate;
+    j["snapshot_rate_bytes"] = options_.snapshot_rate_in_use();  // per session a second (0: no cap)
     if (options_.think_cap == ThinkOptions::parameters_thinks) {
       j["think_cap"] = "thinks";
     } else if (options_.think_cap == ThinkOptions::unlimited) {

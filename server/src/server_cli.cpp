@@ -78,6 +78,11 @@ void ServerCommandLine::declare(CLI::App& app) {
                  "datagrams a second one source address and port may send (bursts as many); 0: no limit")
       ->capture_default_str()->check(CLI::Range(0.0, 1e9));
   app.add_option("--max-datagram", o.max_datagram, "larger datagrams are refused as oversize")->capture_default_str();
+  app.add_option("--snapshot-rate-mb", snapshot_rate_mb,
+                 "MiB of snapshots a session may publish a second on average (0: no cap; default 4, none with "
+                 "--budgeted); a large network publishes less often, so that it cannot take the receiving "
+                 "thread from other sessions")
+      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--max-magnitude", o.max_magnitude,
                  "experiences with a state or reward component beyond +-this are refused (0: any finite value)")
       ->capture_default_str()
@@ -133,6 +138,7 @@ bool ServerCommandLine::finish() {
   o.session_memory = static_cast<std::size_t>(session_mb * (1 << 20));
   o.memory = static_cast<std::size_t>(memory_mb * (1 << 20));
   o.publish_interval = std::chrono::milliseconds(publish_ms);
+  if (snapshot_rate_mb >= 0) o.snapshot_rate = snapshot_rate_mb * (1 << 20);
   o.persist_interval = std::chrono::milliseconds(persist_ms);
   o.commit_interval = std::chrono::microseconds(static_cast<long>(commit_ms * 1000.0));
   o.client_timeout = std::chrono::milliseconds(client_timeout_ms);

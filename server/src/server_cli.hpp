@@ -32,6 +32,7 @@ struct ServerCommandLine {
   double queue_mb = static_cast<double>(o.queue_bytes) / (1 << 20);
   double session_mb = static_cast<double>(o.session_memory) / (1 << 20);
   double memory_mb = 0;
+  double snapshot_rate_mb = -1;  // unset: ServerOptions::snapshot_rate_in_use's default
   int pbt_ms = static_cast<int>(o.pbt_interval.count());
   std::string key_file, shared_key_file;
   std::vector<std::string> session_key_files;

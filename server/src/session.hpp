@@ -77,6 +77,7 @@ struct Session {
         reserved(reservation),
         engine(state_size, action_size, with_seed_offset(h.parameters, o.seed_offset), session_think_options(o, h),
                queue_capacity),
+        snapshot_bytes(o.snapshot_rate_in_use()),
         incoming(kIngestChunk, ExperienceRecord(state_size, action_size)) {
     hello.role = 1;
   }
@@ -97,6 +98,10 @@ struct Session {
   std::atomic<int> waiting{0};
   ThinkEngine engine;
   ReplayRate rate{engine.options().max_replays_per_second};  // think threads only, with the session locked
+  /// ServerOptions::snapshot_rate, in bytes (the same bucket as `rate`, with debt); the publishing
+  /// thread's only (ThinkScheduler::publish runs on the listener's I/O thread).
+  ReplayRate snapshot_bytes;
+  std::atomic<std::uint64_t> snapshots_deferred{0};  // publishes put off by snapshot_bytes
   std::uint64_t replays_at_publish = ~0ULL;
   std::uint64_t stored_at_publish = ~0ULL;  // while an online scaling watches, only the stored count moves
   std::uint64_t resets_at_publish = 0;

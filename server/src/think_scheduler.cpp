@@ -43,6 +43,12 @@ void ThinkScheduler::publish(Session& s, Delivery& delivery) {
         (s.engine.learner().scaling_fixed() || c.experiences_stored == s.stored_at_publish)) {
       return;
     }
+    // ServerOptions::snapshot_rate: in debt, this publish waits for an interval to come (the state
+    // above is not marked published, so the next one sends these weights or newer).
+    if (s.snapshot_bytes.allowance(ReplayRate::Clock::now()) == 0) {
+      s.snapshots_deferred.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
     s.replays_at_publish = c.replays;
     s.stored_at_publish = c.experiences_stored;
     s.resets_at_publish = c.divergence_resets;
@@ -63,7 +69,9 @@ void ThinkScheduler::publish(Session& s, Delivery& delivery) {
   // A robot acts on the first network only: the twin (Algorithm::modern) stays
   // on the server, in its own snapshot files (SNAPSHOT.md, "The twin").
   snap.twin_weights.clear();
-  delivery.deliver(s.id, snap.snapshot_id, encode_snapshot(snap), complete, [&s](std::uint32_t client) {
+  const std::vector<std::uint8_t> bytes = encode_snapshot(snap);
+  s.snapshot_bytes.spent(bytes.size());
+  delivery.deliver(s.id, snap.snapshot_id, bytes, complete, [&s](std::uint32_t client) {
     const auto it = s.clients.find(client);  // io_mutex held
     return it == s.clients.end() ? std::uint64_t{0} : it->second.next;
   });

@@ -184,6 +184,7 @@ TEST(ClientServer, StatusAndMetricsShowEverySessionCounterAlike) {
       {"replays", "wirefit_session_replays_total"},
       {"snapshot_id", "wirefit_session_snapshot_id"},
       {"snapshots", "wirefit_session_snapshots_total"},
+      {"snapshots_deferred", "wirefit_session_snapshots_deferred_total"},
       {"divergence_resets", "wirefit_session_divergence_resets_total"},
       {"quality", "wirefit_session_quality"},
       {"pbt_adopted", "wirefit_session_pbt_adopted_total"},
@@ -314,6 +315,40 @@ TEST(ClientServer, TheThinkRateBoundsReplaysPerSecond) {
   EXPECT_LE(thinks, 1000.0 * elapsed + 20);
   EXPECT_EQ(status_of(server)["think_rate"], 1000.0);
   EXPECT_EQ(status_of(server)["think_cap"], "none");
+}
+
+// --snapshot-rate-mb: a session whose network is large publishes its snapshots at most at the
+// rate (bytes published never exceed the rate times the server's uptime, plus one snapshot and
+// the bucket's tenth of a second), the rest of its publishes put off and counted; and a budgeted
+// lockstep client, which waits for each snapshot, is delayed, never left waiting: every wait ends.
+TEST(ClientServer, TheSnapshotRateBoundsASessionsSnapshotBytesAndDefersNeverDrops) {
+  const double rate = 1.0 * (1 << 20);
+  ServerProcess server({"--think-threads", "1", "--budgeted", "--publish-ms", "5", "--snapshot-rate-mb", "1"});
+  ClientOptions o = small_client(server.url(), 64);
+  o.parameters.hidden = 128;
+  o.parameters.modern.hidden2 = 128;
+  Snapshot shape = Learner(o.state_size, o.action_size, o.parameters).snapshot();
+  shape.twin_weights.clear();  // as a server sends it
+  const double bytes = static_cast<double>(encode_snapshot(shape).size());
+  ASSERT_GT(bytes, 0.1 * rate) << "a snapshot small against the rate proves nothing";
+  Client client(o);
+  ASSERT_TRUE(client.wait_for_server(std::chrono::seconds(30)));
+  std::vector<double> s{0.1, 0.2, 0.3}, a{0.5};
+  for (int i = 0; i < 12; ++i) {
+    s[0] = 0.01 * i;
+    ASSERT_EQ(client.learn({s, a, s, -0.1}), Status::ok);
+    ASSERT_TRUE(client.wait_for_weights(std::chrono::seconds(60))) << "step " << i;
+  }
+  const nlohmann::json status = status_of(server);
+  const nlohmann::json session = session_of(status, 64);
+  const double published = session["snapshots"].get<double>();
+  EXPECT_GE(published, 12.0);
+  EXPECT_LE(published * bytes, rate * status["uptime_seconds"].get<double>() + bytes + 0.1 * rate)
+      << published << " snapshots of " << bytes << " bytes";
+  EXPECT_GT(session["snapshots_deferred"].get<std::uint64_t>(), 0u);
+  std::printf("%.0f snapshots of %.0f bytes in %.2f s, %llu publishes deferred\n", published, bytes,
+              status["uptime_seconds"].get<double>(),
+              static_cast<unsigned long long>(session["snapshots_deferred"].get<std::uint64_t>()));
 }
 
 // By default the real-time cap is the session's own `thinks`: real time

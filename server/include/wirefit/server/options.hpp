@@ -44,6 +44,20 @@ struct ServerOptions {
   /// to think only on cycles nothing else on the machine wants.
   ThinkPriority think_priority = ThinkPriority::normal;
   std::chrono::milliseconds publish_interval{50};   ///< snapshots to every client of a session
+  /// Snapshot bytes a session may publish a second on average (0: no cap). A
+  /// publish goes whenever the session's bucket is not in debt and leaves it
+  /// in debt by the snapshot's size, so a large network publishes less often,
+  /// never never: the next interval tries again (counted, snapshots_deferred).
+  /// Publishing, signing and sending run on the thread that receives every
+  /// session's datagrams, so this bounds what one session's network size
+  /// takes from the others. Unset: 4 MiB/s, and no cap when `budgeted`
+  /// (a lockstep simulation, whose clients pace the publishes by waiting for
+  /// each: a cap would only stretch their waits).
+  std::optional<double> snapshot_rate;
+  double snapshot_rate_in_use() const noexcept {
+    return snapshot_rate.value_or(budgeted ? 0.0 : kDefaultSnapshotRate);
+  }
+  static constexpr double kDefaultSnapshotRate = 4.0 * (1 << 20);
   std::chrono::milliseconds heartbeat_interval{250};
   std::chrono::milliseconds persist_interval{200};  ///< snapshot file
   /// Group commit: how often the experiences logged since the last commit are written, fsynced and
