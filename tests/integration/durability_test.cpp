@@ -324,7 +324,9 @@ TEST(Durability, AFullDiskAtStartIsReportedAndPassesWhenSpaceIsFreed) {
   EXPECT_LE(durable + 200, full["persisted"].get<std::uint64_t>()) << "acknowledged beyond the disk";
   std::filesystem::remove(mount + "/filler");
   ASSERT_TRUE(testing::eventually(30s, [&] { return second.stats().durable_acknowledged == 2000; }));
-  EXPECT_EQ(testing::http_get(http, "/healthz"), "ok\n");
+  // The snapshot's next write (every --persist-ms) succeeds too.
+  EXPECT_TRUE(testing::eventually(30s, [&] { return testing::http_get(http, "/healthz") == "ok\n"; }))
+      << testing::http_get(http, "/healthz");
   server.child().signal(SIGTERM);
   EXPECT_EQ(server.child().wait(), 0);
   const Logged on_disk = logged(data, 33);
