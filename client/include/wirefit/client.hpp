@@ -7,7 +7,8 @@
 ///     options.state_size = 6;
 ///     options.action_size = 2;
 ///     options.servers = {"udp://127.0.0.1:7700"};   // empty: learn in-process
-///     proto::read_key_file("session.key", options.key.emplace());  // PROTOCOL.md §8
+///     options.session = 3;
+///     proto::read_key_file("robot-3.key", options.key.emplace());  // its own key, PROTOCOL.md §8
 ///     wirefit::Client client(options);
 ///     ...
 ///     client.act(state, action);                    // real-time safe
@@ -107,8 +108,10 @@ struct ClientOptions {
   std::vector<std::string> servers;
   std::uint32_t session = 1;     ///< the learning session this robot feeds
   std::uint32_t client_id = 0;   ///< sender id on the wire; 0 picks a random one
-  /// With servers: the session's pre-shared key (PROTOCOL.md §8; proto::read_key_file).
-  /// Every datagram is tagged with it, and only datagrams tagged with it are taken.
+  /// With servers: the session's key (PROTOCOL.md §8; proto::read_key_file): this robot's own,
+  /// derived from the server's master key for `session` (wirefit-keygen --robot), unless the
+  /// server runs --shared-key. Every datagram is sealed with it, and only datagrams sealed with
+  /// it are taken.
   std::optional<proto::Key> key;
   /// With servers: the public key of the server's signing key (wirefit-keygen --signing; FILE.pub,
   /// proto::read_public_key_file). With it only snapshots that server signed are applied, and
